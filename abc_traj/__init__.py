@@ -1,0 +1,16 @@
+"""abc-traj: optimal point-to-point motions for planar robot arms.
+
+Modules
+-------
+robot       Pinocchio model of a planar serial arm: plane frame, limits, batched dynamics, IK.
+trajectory  Via-point polynomial joint trajectories (quartic segments, quintic last segment).
+obstacles   Circular obstacles in the motion plane and link-segment clearance.
+cost        The paper's fitness terms evaluated on sampled motions.
+problem     A planning problem: decision vector, bounds, batched evaluation, decoding.
+abc         A generic Artificial Bee Colony minimiser (imports nothing from the robot side).
+replay      meshcat scene and self-contained browser replay.
+plots       Figures in the manner of the paper.
+cli         The ``abc-traj-plan`` / ``scripts/plan.py`` command line.
+"""
+
+__version__ = "0.1.0"
