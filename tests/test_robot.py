@@ -1,0 +1,232 @@
+"""The robot model against closed-form physics and against Pinocchio itself."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
+
+from abc_traj.robot import PlanarArm, RobotModelError, UnreachableError
+
+# The paper's rods, written out here rather than read from the URDF.
+MASS_KG = 0.175
+LENGTH_M = 0.3048
+G = 9.81
+
+
+def two_link_torques(q, qd, qdd, gravity_along_minus_y: float) -> np.ndarray:
+    """Lagrangian dynamics of two uniform rods (Spong, Robot Modeling and Control, §7.4)."""
+    m1 = m2 = MASS_KG
+    l1 = LENGTH_M
+    lc1 = lc2 = LENGTH_M / 2
+    i1 = i2 = MASS_KG * LENGTH_M**2 / 12
+    q1, q2 = q[:, 0], q[:, 1]
+    c2, s2 = np.cos(q2), np.sin(q2)
+    m11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + i1 + i2
+    m12 = m2 * (lc2**2 + l1 * lc2 * c2) + i2
+    m22 = m2 * lc2**2 + i2
+    h = -m2 * l1 * lc2 * s2
+    coriolis1 = h * qd[:, 1] ** 2 + 2 * h * qd[:, 0] * qd[:, 1]
+    coriolis2 = -h * qd[:, 0] ** 2
+    g = gravity_along_minus_y
+    gravity1 = (m1 * lc1 + m2 * l1) * g * np.cos(q1) + m2 * lc2 * g * np.cos(q1 + q2)
+    gravity2 = m2 * lc2 * g * np.cos(q1 + q2)
+    tau1 = m11 * qdd[:, 0] + m12 * qdd[:, 1] + coriolis1 + gravity1
+    tau2 = m12 * qdd[:, 0] + m22 * qdd[:, 1] + coriolis2 + gravity2
+    return np.stack([tau1, tau2], axis=1)
+
+
+def random_states(rng, rows, n):
+    q = rng.uniform(-np.pi, np.pi, (rows, n))
+    qd = rng.uniform(-5, 5, (rows, n))
+    qdd = rng.uniform(-50, 50, (rows, n))
+    return q, qd, qdd
+
+
+@pytest.fixture
+def horizontal_2r(tmp_path) -> PlanarArm:
+    """The 2R with its first joint turned so that the plane is horizontal."""
+    text = PLANAR_2R.read_text().replace('rpy="1.5707963267948966 0 0"', 'rpy="0 0 0"', 1)
+    path = tmp_path / "horizontal_2r.urdf"
+    path.write_text(text)
+    return PlanarArm(path)
+
+
+def test_vertical_2r_torques_match_lagrangian_dynamics(arm2):
+    q, qd, qdd = random_states(np.random.default_rng(1), 500, 2)
+    expected = two_link_torques(q, qd, qdd, gravity_along_minus_y=G)
+    np.testing.assert_allclose(arm2.inverse_dynamics(q, qd, qdd), expected, rtol=0, atol=1e-9)
+
+
+def test_horizontal_2r_has_no_gravity_torque(horizontal_2r):
+    np.testing.assert_allclose(horizontal_2r.plane.normal, [0, 0, 1], atol=1e-12)
+    q, qd, qdd = random_states(np.random.default_rng(2), 500, 2)
+    expected = two_link_torques(q, qd, qdd, gravity_along_minus_y=0.0)
+    np.testing.assert_allclose(horizontal_2r.inverse_dynamics(q, qd, qdd), expected, atol=1e-9)
+    rest = horizontal_2r.inverse_dynamics(q, 0 * qd, 0 * qdd)
+    np.testing.assert_allclose(rest, 0.0, atol=1e-12)
+
+
+def test_gravity_override_scales_static_torque(tmp_path):
+    arm = PlanarArm(PLANAR_2R, gravity=np.array([0.0, 0.0, -2 * G]))
+    q = np.zeros((1, 2))
+    expected = two_link_torques(q, q, q, gravity_along_minus_y=2 * G)
+    np.testing.assert_allclose(arm.inverse_dynamics(q, q, q), expected, atol=1e-9)
+    np.testing.assert_allclose(arm.gravity, [0, 0, -2 * G])
+
+
+@pytest.mark.parametrize("urdf", [PLANAR_2R, HUMAN_ARM, ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum_continuous.urdf"])
+def test_batched_dynamics_and_kinematics_equal_pinocchio_row_by_row(urdf):
+    arm = PlanarArm(urdf)
+    q, qd, qdd = random_states(np.random.default_rng(3), 64, arm.n)
+    tau = arm.inverse_dynamics(q.reshape(8, 8, arm.n), qd.reshape(8, 8, arm.n), qdd.reshape(8, 8, arm.n))
+    points = arm.chain_points(q)
+    model, data = arm.model, arm.model.createData()
+    for row in range(len(q)):
+        config = arm.configuration(q[row])
+        expected_tau = pin.rnea(model, data, config, qd[row], qdd[row])
+        np.testing.assert_allclose(tau.reshape(-1, arm.n)[row], expected_tau, rtol=0, atol=1e-10)
+        pin.forwardKinematics(model, data, config)
+        pin.updateFramePlacements(model, data)
+        world = [data.oMi[j].translation for j in range(1, arm.n + 1)]
+        world.append(data.oMf[arm.tip_frame_id].translation)
+        np.testing.assert_allclose(points[row], arm.plane.to_plane(np.array(world)), atol=1e-10)
+
+
+def test_plane_frame_of_the_2r():
+    arm = PlanarArm(PLANAR_2R)
+    # At q = 0 the arm points along +x, which is world X; up in the plane is world up.
+    np.testing.assert_allclose(arm.plane.x_axis, [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(arm.plane.y_axis, [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(np.cross(arm.plane.x_axis, arm.plane.y_axis), arm.plane.normal, atol=1e-12)
+    np.testing.assert_allclose(arm.tip_position(np.array([np.pi / 2, 0])), [0, 2 * LENGTH_M], atol=1e-12)
+    np.testing.assert_allclose(arm.torque_limits_Nm, [45, 20])
+    assert arm.tip_name == "tip"
+    assert arm.reach_m == pytest.approx((0.0, 2 * LENGTH_M))
+
+
+@pytest.mark.parametrize("elbow", [1, -1])
+def test_two_link_ik_round_trip_on_both_branches(arm2, elbow):
+    rng = np.random.default_rng(4)
+    radius = rng.uniform(0.02, 0.6096, 200)
+    angle = rng.uniform(-np.pi, np.pi, 200)
+    points = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+    for point in points:
+        q = arm2.ik_two_link(point, elbow)
+        np.testing.assert_allclose(arm2.tip_position(q), point, atol=1e-9)
+        bend = q[1]
+        assert bend * elbow >= -1e-12  # elbow +1: non-negative bend; −1: non-positive
+        if elbow == -1 and abs(bend) > 1e-6:
+            # "elbow up": the elbow lies counter-clockwise of the line from shoulder to tip.
+            elbow_point = arm2.chain_points(q)[1]
+            assert point[0] * elbow_point[1] - point[1] * elbow_point[0] > 0
+
+
+def test_two_link_ik_at_full_reach_and_the_paper_directions(arm2):
+    np.testing.assert_allclose(arm2.ik_two_link([0, -0.6096], 1), [-np.pi / 2, 0], atol=1e-7)
+    np.testing.assert_allclose(arm2.ik_two_link([0.6096, 0], -1), [0, 0], atol=1e-7)
+
+
+def test_unreachable_points_are_refused_with_the_reach(arm2, arm3):
+    with pytest.raises(UnreachableError, match=r"0\.76 m from the first joint.*at most 0\.6096 m"):
+        arm2.ik_two_link([0.0, -0.76], 1)
+    with pytest.raises(UnreachableError, match="at most 0.76 m"):
+        arm3.ik_posture([0.5, 0.6], np.zeros(1))
+
+
+def human_arm_points(rng, count):
+    radius = rng.uniform(0.0, 0.76, count)
+    angle = rng.uniform(-np.pi, np.pi, count)
+    return np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+
+
+def test_human_arm_posture_map_reaches_the_point_for_every_z(arm3):
+    z = np.linspace(-np.pi, np.pi, 721)[:, None]
+    points = np.vstack([human_arm_points(np.random.default_rng(5), 60), [[0, -0.76], [0.76, 0], [0, 0]]])
+    for point in points:
+        q = arm3.ik_posture(point, z)
+        assert q.shape == (721, 3)
+        np.testing.assert_allclose(arm3.tip_position(q), np.broadcast_to(point, (721, 2)), atol=1e-6)
+
+
+def test_human_arm_at_the_papers_points_is_stretched(arm3):
+    z = np.linspace(-np.pi, np.pi, 9)[:, None]
+    start = arm3.ik_posture([0, -0.76], z)
+    goal = arm3.ik_posture([0.76, 0], z)
+    np.testing.assert_allclose(start, np.broadcast_to([-np.pi / 2, 0, 0], start.shape), atol=1e-6)
+    np.testing.assert_allclose(goal, np.broadcast_to([0, 0, 0], goal.shape), atol=1e-6)
+
+
+def test_human_arm_posture_map_covers_every_goal_pose(arm3):
+    """Every pose putting the tip on a point is the image of some z (up to the z grid)."""
+    rng = np.random.default_rng(6)
+    z = np.linspace(-np.pi, np.pi, 20001)[:, None]
+    for q_true in rng.uniform(-np.pi, np.pi, (40, 3)):
+        point = arm3.tip_position(q_true)
+        poses = arm3.ik_posture(point, z)
+        gap = np.abs((poses - q_true + np.pi) % (2 * np.pi) - np.pi).max(axis=1)
+        assert gap.min() < 2e-3, (q_true, gap.min())
+
+
+def test_human_arm_z_zero_points_the_hand_along_the_line_to_the_point(arm3):
+    point = np.array([0.3, 0.2])
+    q = arm3.ik_posture(point, np.zeros(1))
+    hand_angle = np.sum(q)
+    assert hand_angle == pytest.approx(np.arctan2(point[1], point[0]), abs=1e-9)
+    assert q[1] >= 0
+
+
+@pytest.mark.parametrize(
+    "relative",
+    [
+        "double_pendulum_description/urdf/double_pendulum.urdf",
+        "double_pendulum_description/urdf/double_pendulum_simple.urdf",
+        "asr_twodof_description/urdf/TwoDofs.urdf",
+    ],
+)
+def test_planar_robots_from_example_robot_data_are_accepted(relative):
+    arm = PlanarArm(ERD_ROBOTS / relative)
+    assert arm.n == 2
+    q, qd, qdd = random_states(np.random.default_rng(7), 10, 2)
+    assert np.isfinite(arm.inverse_dynamics(q, qd, qdd)).all()
+
+
+def test_double_pendulum_limits_are_not_given():
+    arm = PlanarArm(ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf")
+    assert np.isnan(arm.torque_limits_Nm).all()
+    assert not arm.position_limits_given.any()
+    # Its axis is world X, so the plane is vertical with y = world up.
+    np.testing.assert_allclose(arm.plane.y_axis, [0, 0, 1], atol=1e-12)
+
+
+def test_ur5_is_refused_naming_the_first_non_parallel_joint():
+    with pytest.raises(RobotModelError, match="'shoulder_lift_joint' is not parallel"):
+        PlanarArm(ERD_ROBOTS / "ur_description/urdf/ur5_robot.urdf")
+
+
+def test_missing_file_and_broken_xml_are_clear_errors(tmp_path):
+    with pytest.raises(RobotModelError, match="no such file"):
+        PlanarArm(tmp_path / "absent.urdf")
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(RobotModelError, match="not valid XML"):
+        PlanarArm(broken)
+
+
+def test_prismatic_and_branching_robots_are_refused(tmp_path):
+    prismatic = PLANAR_2R.read_text().replace('name="elbow" type="revolute"', 'name="elbow" type="prismatic"')
+    path = tmp_path / "prismatic.urdf"
+    path.write_text(prismatic)
+    with pytest.raises(RobotModelError, match="joint 'elbow' is of type"):
+        PlanarArm(path)
+    branch = PLANAR_2R.read_text().replace(
+        '<parent link="link1"/>\n    <child link="link2"/>', '<parent link="base_link"/>\n    <child link="link2"/>'
+    )
+    path = tmp_path / "branch.urdf"
+    path.write_text(branch)
+    with pytest.raises(RobotModelError, match="not a serial chain: joints '(elbow|shoulder)' and '(elbow|shoulder)' both branch off the base"):
+        PlanarArm(path)
+
+
+def test_unknown_tip_frame_is_refused():
+    with pytest.raises(RobotModelError, match="no frame 'hand'"):
+        PlanarArm(PLANAR_2R, tip="hand")
