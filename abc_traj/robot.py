@@ -28,6 +28,7 @@ __all__ = [
     "PlaneFrame",
     "PlanarArm",
     "example_robot_data_dir",
+    "wrap_angle",
 ]
 
 # Pinocchio joint models that are a rotation about one axis: bounded (nq = 1) and
@@ -109,7 +110,7 @@ class PlaneFrame:
         }
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Wrap angles (rad) into [−π, π)."""
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
@@ -481,7 +482,7 @@ class PlanarArm:
         """Joint angles (rad, wrapped to [−π, π)) that give absolute link angles (..., n)."""
         cumulative = absolute - self._link_angles_rad
         relative = np.diff(cumulative, axis=-1, prepend=0.0)
-        return _wrap(self.axis_signs * relative)
+        return wrap_angle(self.axis_signs * relative)
 
 
 def _annulus(lengths: np.ndarray) -> tuple[float, float]:

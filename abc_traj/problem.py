@@ -1,0 +1,340 @@
+"""A motion-planning problem: robot, start, goal, obstacles and weights behind a decision vector.
+
+The decision vector (SPEC §2) is ``x = [via angles (mp·n), via velocities (mp·n), segment times
+(mp + 1), goal posture z (r)]``, with r = n − 2 when the goal is a point and the arm has three or
+more joints, else 0. :meth:`PlanningProblem.evaluate` turns a (B, D) batch of such vectors into
+fitness values and constraint violations in one vectorised pass: trajectory coefficients,
+samples, Pinocchio RNEA torques, plane kinematics, the cost terms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .cost import PAPER_WEIGHTS, PENETRATION_GAIN_PER_M, CostTerms, combine, excess_torque, joint_travel, path_length
+from .obstacles import Circle, circles_from, clearance, penetration_depth
+from .robot import PlanarArm, wrap_angle
+from .trajectory import Samples, ViaPointTrajectory
+
+__all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR"]
+
+DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
+VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
+SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything computed for a batch of B decision vectors at one sampling density."""
+
+    trajectory: ViaPointTrajectory
+    samples: Samples  # t (B, N) s; q, qd, qdd (B, N, n)
+    tau_Nm: np.ndarray  # (B, N, n)
+    chain_m: np.ndarray  # (B, N, n + 1, 2) joint origins and tip, plane coordinates
+    q_goal: np.ndarray  # (B, n) rad
+    terms: CostTerms  # each (B,)
+    violation: np.ndarray  # (B,) ≥ 0, 0 when feasible (with the safety margin)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One decoded decision vector with its cost terms and its dense re-check."""
+
+    x: np.ndarray
+    q_start: np.ndarray  # (n,) rad
+    q_goal: np.ndarray  # (n,) rad
+    via_q: np.ndarray  # (mp, n) rad
+    via_qd: np.ndarray  # (mp, n) rad/s
+    segment_times_s: np.ndarray  # (mp + 1,)
+    z: np.ndarray  # (r,) goal posture parameters, rad
+    terms: CostTerms  # floats, at the optimisation's sampling
+    dense: Evaluation  # batch of one, at DENSE_FACTOR × the sampling density
+    min_clearance_m: float  # dense, against the true radii; +inf without obstacles
+    peak_torque_Nm: np.ndarray  # (n,) dense
+    feasible: bool  # dense: torques and joint limits kept, no link touches an obstacle
+
+    @property
+    def trajectory(self) -> ViaPointTrajectory:
+        return self.dense.trajectory
+
+
+def _vector(values: Sequence[float] | np.ndarray, size: int, what: str) -> np.ndarray:
+    array = np.asarray(values, float).ravel()
+    if array.size != size:
+        raise ValueError(f"{what} needs {size} numbers, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be finite numbers, got {array.tolist()}")
+    return array
+
+
+class PlanningProblem:
+    """The paper's planning problem for one robot.
+
+    Parameters
+    ----------
+    arm
+        The robot model.
+    start, goal
+        Tip points (x, y) in plane coordinates, m. Give either these or ``start_q`` / ``goal_q``.
+    start_q, goal_q
+        Joint angles in rad, instead of points.
+    obstacles
+        Circles, as :class:`Circle` or (cx, cy, r) in m.
+    weights
+        β1..β4 for f_ot, f_q, f_c, t_T.
+    torque_limits_Nm
+        Per-joint torque limits in N·m (NaN = none); default the URDF's.
+    via_points
+        Number mp ≥ 1 of via points.
+    samples_per_segment
+        K ≥ 2 samples per segment for the cost.
+    margin_m
+        Safety margin added to every radius while optimising (the reported clearance is
+        against the true radius).
+    elbow
+        For a 2-link arm: +1 ("down", non-negative elbow bend) or −1 ("up") for start and goal;
+        None: the start takes +1 and the goal the branch nearer the start in joint distance.
+    penetration_gain_per_m
+        κ in f_ob = 1 / (1 + κ·P).
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        start: Sequence[float] | None = None,
+        goal: Sequence[float] | None = None,
+        *,
+        start_q: Sequence[float] | None = None,
+        goal_q: Sequence[float] | None = None,
+        obstacles: Iterable[Circle | Sequence[float]] = (),
+        weights: Sequence[float] = PAPER_WEIGHTS,
+        torque_limits_Nm: Sequence[float] | None = None,
+        via_points: int = 1,
+        samples_per_segment: int = 50,
+        margin_m: float = 0.01,
+        elbow: int | None = None,
+        penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
+    ) -> None:
+        self.arm = arm
+        n = arm.n
+        if (start is None) == (start_q is None):
+            raise ValueError("give the start either as a point or as joint angles, not both or neither")
+        if (goal is None) == (goal_q is None):
+            raise ValueError("give the goal either as a point or as joint angles, not both or neither")
+        if elbow not in (None, 1, -1):
+            raise ValueError("elbow must be +1 (down), -1 (up) or None")
+        if elbow is not None and n != 2:
+            raise ValueError("the elbow branch can only be chosen for a 2-link arm")
+        if int(via_points) != via_points or via_points < 1:
+            raise ValueError(f"via_points must be a whole number ≥ 1, got {via_points}")
+        if int(samples_per_segment) != samples_per_segment or samples_per_segment < 2:
+            raise ValueError(f"samples_per_segment must be a whole number ≥ 2, got {samples_per_segment}")
+        self.via_points = int(via_points)
+        self.samples_per_segment = int(samples_per_segment)
+        self.weights = tuple(_vector(weights, 4, "weights"))
+        if min(self.weights) < 0:
+            raise ValueError("weights must not be negative")
+        self.margin_m = float(_vector([margin_m], 1, "margin")[0])
+        if self.margin_m < 0:
+            raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
+        self.penetration_gain_per_m = float(penetration_gain_per_m)
+        self.obstacles = circles_from(obstacles)
+        limits = arm.torque_limits_Nm if torque_limits_Nm is None else np.asarray(torque_limits_Nm, float).ravel()
+        if limits.size != n or np.any(limits <= 0) or np.any(np.isinf(limits)):
+            raise ValueError(f"torque limits need {n} positive numbers (N·m)")
+        self.torque_limits_Nm = limits
+
+        self.start_point = None if start is None else arm.check_reachable(_vector(start, 2, "start"), "start")
+        self.goal_point = None if goal is None else arm.check_reachable(_vector(goal, 2, "goal"), "goal")
+        if start_q is not None:
+            self.q_start = self._checked_angles(start_q, "start")
+        elif n == 2:
+            self.q_start = arm.ik_two_link(self.start_point, elbow or 1)
+        else:
+            self.q_start = arm.ik_posture(self.start_point, np.zeros(n - 2))
+        if goal_q is not None:
+            self._q_goal_fixed = self._checked_angles(goal_q, "goal")
+        elif n == 2:
+            branches = [elbow] if elbow else [1, -1]
+            candidates = [arm.ik_two_link(self.goal_point, b) for b in branches]
+            distances = [np.linalg.norm(wrap_angle(c - self.q_start)) for c in candidates]
+            self._q_goal_fixed = candidates[int(np.argmin(distances))]
+        else:
+            self._q_goal_fixed = None
+        self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
+        self._check_obstacles_clear_of_endpoints()
+        self._build_bounds()
+
+    # ------------------------------------------------------------------------ set-up
+    def _checked_angles(self, values, what: str) -> np.ndarray:
+        q = _vector(values, self.arm.n, f"the {what} joint angles")
+        lower, upper = self.arm.position_lower_rad, self.arm.position_upper_rad
+        outside = (q < lower - 1e-12) | (q > upper + 1e-12)
+        if outside.any():
+            j = int(np.argmax(outside))
+            raise ValueError(
+                f"the {what} angle {q[j]:.4g} rad of joint '{self.arm.joint_names[j]}' is outside "
+                f"its limits [{lower[j]:.4g}, {upper[j]:.4g}] rad"
+            )
+        return q
+
+    def _check_obstacles_clear_of_endpoints(self) -> None:
+        if not self.obstacles:
+            return
+        poses = [("start", self.q_start)]
+        if self._q_goal_fixed is not None:
+            poses.append(("goal", self._q_goal_fixed))
+        for what, q in poses:
+            chain = self.arm.chain_points(q)[None, None]
+            depth = penetration_depth(chain, self.obstacles, per_circle=True)[0]
+            self._refuse_overlap(depth, f"the arm in its {what} pose")
+        if self._q_goal_fixed is None:  # the goal pose is free: only its tip point is fixed
+            tip = np.broadcast_to(self.goal_point, (1, 1, 2, 2))
+            self._refuse_overlap(penetration_depth(tip, self.obstacles, per_circle=True)[0], "the goal point")
+
+    def _refuse_overlap(self, depth: np.ndarray, what: str) -> None:
+        if np.any(depth > 0):
+            c = self.obstacles[int(np.argmax(depth))]
+            raise ValueError(
+                f"the obstacle at ({c.center[0]:g}, {c.center[1]:g}) m with radius {c.radius:g} m "
+                f"overlaps {what}"
+            )
+
+    def _build_bounds(self) -> None:
+        n, mp, r = self.arm.n, self.via_points, self.num_posture_params
+        angle_low = np.maximum(-np.pi, self.arm.position_lower_rad)
+        angle_high = np.minimum(np.pi, self.arm.position_upper_rad)
+        joints = self.arm.joint_names
+        rows, names = [], []
+        for v in range(1, mp + 1):
+            for j in range(n):
+                rows.append((angle_low[j], angle_high[j]))
+                names.append(f"via{v}_q[{joints[j]}] (rad)")
+        for v in range(1, mp + 1):
+            for j in range(n):
+                rows.append((-VIA_VELOCITY_BOUND_RAD_S, VIA_VELOCITY_BOUND_RAD_S))
+                names.append(f"via{v}_qd[{joints[j]}] (rad/s)")
+        for s in range(1, mp + 2):
+            rows.append(SEGMENT_TIME_BOUNDS_S)
+            names.append(f"T{s} (s)")
+        for k in range(1, r + 1):
+            rows.append((-np.pi, np.pi))
+            names.append(f"z{k} (rad)")
+        self.bounds = np.array(rows, float)
+        self.names = names
+
+    # -------------------------------------------------------------------------- layout
+    @property
+    def dim(self) -> int:
+        """Length D of the decision vector."""
+        return len(self.bounds)
+
+    def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(B, D) decision vectors → via_q (B, mp, n), via_qd (B, mp, n), times (B, mp+1), z (B, r)."""
+        n, mp = self.arm.n, self.via_points
+        batch = X.shape[0]
+        via_q = X[:, : mp * n].reshape(batch, mp, n)
+        via_qd = X[:, mp * n : 2 * mp * n].reshape(batch, mp, n)
+        times = X[:, 2 * mp * n : 2 * mp * n + mp + 1]
+        z = X[:, 2 * mp * n + mp + 1 :]
+        return via_q, via_qd, times, z
+
+    def q_goal(self, z: np.ndarray) -> np.ndarray:
+        """(B, n) goal angles in rad for posture parameters z (B, r)."""
+        if self._q_goal_fixed is not None:
+            return np.broadcast_to(self._q_goal_fixed, (z.shape[0], self.arm.n))
+        return self.arm.ik_posture(self.goal_point, z)
+
+    def _as_batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, float)
+        if X.ndim == 1:
+            X = X[None, :]
+        if X.ndim != 2 or X.shape[1] != self.dim:
+            raise ValueError(f"decision vectors must have shape (B, {self.dim}), got {np.shape(X)}")
+        if not np.all(np.isfinite(X)):
+            raise ValueError("decision vectors must be finite (no NaN or infinity)")
+        return X
+
+    # ---------------------------------------------------------------------- evaluation
+    def evaluate_batch(self, X: np.ndarray, samples_per_segment: int | None = None) -> Evaluation:
+        """Build, sample and cost a (B, D) batch of decision vectors (see :class:`Evaluation`)."""
+        X = self._as_batch(X)
+        via_q, via_qd, times, z = self.split(X)
+        if not np.all(times > 0):
+            raise ValueError("segment times must be positive")
+        q_goal = self.q_goal(z)
+        trajectory = ViaPointTrajectory.from_via_points(self.q_start, via_q, via_qd, q_goal, times)
+        samples = trajectory.sample(samples_per_segment or self.samples_per_segment)
+        tau = self.arm.inverse_dynamics(samples.q, samples.qd, samples.qdd)
+        chain = self.arm.chain_points(samples.q)
+        depth = penetration_depth(chain, self.obstacles, self.margin_m, per_circle=True)
+        terms = combine(
+            excess_torque(tau, self.torque_limits_Nm),
+            joint_travel(samples.q),
+            path_length(chain[:, :, -1]),
+            trajectory.duration_s,
+            depth.max(axis=1, initial=0.0),
+            self.weights,
+            self.penetration_gain_per_m,
+        )
+        violation = self._violation(samples.q, tau, depth)
+        return Evaluation(trajectory, samples, tau, chain, q_goal, terms, violation)
+
+    def _violation(self, q: np.ndarray, tau: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
+        """Sum of torque, joint-limit and obstacle excesses, each relative to its limit (B,)."""
+        limits = self.torque_limits_Nm
+        given = ~np.isnan(limits)
+        torque = (np.abs(tau[..., given]).max(axis=1) - limits[given]) / limits[given]
+        arm = self.arm
+        span = arm.position_upper_rad - arm.position_lower_rad
+        over = np.maximum(q.max(axis=1) - arm.position_upper_rad, arm.position_lower_rad - q.min(axis=1))
+        joints = np.where(arm.position_limits_given, over / span, 0.0)
+        radii = np.array([c.radius for c in self.obstacles]) + self.margin_m
+        return (
+            np.maximum(torque, 0.0).sum(axis=1)
+            + np.maximum(joints, 0.0).sum(axis=1)
+            + (depth_m / radii).sum(axis=1)
+        )
+
+    def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors."""
+        evaluation = self.evaluate_batch(X)
+        return evaluation.terms.f, evaluation.violation
+
+    def fitness(self, X: np.ndarray) -> np.ndarray:
+        """Fitness f (B,) alone: the paper's penalty formulation."""
+        return self.evaluate_batch(X).terms.f
+
+    def decode(self, x: np.ndarray) -> Solution:
+        """One decision vector (D,) → its trajectory, cost terms and dense re-check."""
+        x = self._as_batch(x)
+        coarse = self.evaluate_batch(x)
+        dense_k = DENSE_FACTOR * (self.samples_per_segment - 1) + 1  # contains the coarse grid
+        dense = self.evaluate_batch(x, dense_k)
+        min_clearance = float(clearance(dense.chain_m, self.obstacles)[0])
+        peak = np.abs(dense.tau_Nm[0]).max(axis=0)
+        torque_ok = np.all(np.isnan(self.torque_limits_Nm) | (peak <= self.torque_limits_Nm))
+        arm = self.arm
+        q = dense.samples.q[0]
+        joints_ok = np.all(
+            ~arm.position_limits_given
+            | ((q.min(axis=0) >= arm.position_lower_rad) & (q.max(axis=0) <= arm.position_upper_rad))
+        )
+        via_q, via_qd, times, z = self.split(x)
+        return Solution(
+            x=x[0].copy(),
+            q_start=self.q_start.copy(),
+            q_goal=np.array(coarse.q_goal[0]),
+            via_q=via_q[0].copy(),
+            via_qd=via_qd[0].copy(),
+            segment_times_s=times[0].copy(),
+            z=z[0].copy(),
+            terms=coarse.terms.row(0),
+            dense=dense,
+            min_clearance_m=min_clearance,
+            peak_torque_Nm=peak,
+            feasible=bool(torque_ok and joints_ok and min_clearance > 0),
+        )

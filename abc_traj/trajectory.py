@@ -1,0 +1,195 @@
+"""Via-point joint trajectories (paper eqs. 4–17), for a batch of candidates at once.
+
+A motion starts at rest at ``q_start``, passes mp ≥ 1 via points with given angles and velocities,
+and ends at rest at ``q_goal``. Segments 0..mp−1 are quartics: they start with the previous
+segment's end acceleration (0 for the first) and meet the next via point's angle and velocity.
+The last segment is a quintic that ends with zero velocity and acceleration. Position, velocity
+and acceleration are therefore continuous everywhere.
+
+Coefficients are solved in closed form; every array carries a leading batch axis B, so a whole
+colony of candidates is built and sampled with numpy, with no loop over samples or candidates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ViaPointTrajectory", "Samples"]
+
+_DEGREE = 5  # coefficients a0..a5 per segment; quartics have a5 = 0
+_POWERS = np.arange(_DEGREE + 1)
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Sampled motions: times (B, N) in s; q (rad), qd (rad/s), qdd (rad/s²) of shape (B, N, n)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+@dataclass(frozen=True)
+class ViaPointTrajectory:
+    """A batch of B via-point trajectories of n joints with S = mp + 1 segments.
+
+    Attributes
+    ----------
+    coefficients : (B, S, n, 6) array
+        Polynomial coefficients a0..a5 of each segment in its local time (rad, rad/s, …).
+    segment_times_s : (B, S) array
+        Duration of each segment in s.
+    """
+
+    coefficients: np.ndarray
+    segment_times_s: np.ndarray
+
+    @classmethod
+    def from_via_points(
+        cls,
+        q_start: np.ndarray,
+        via_q: np.ndarray,
+        via_qd: np.ndarray,
+        q_goal: np.ndarray,
+        segment_times_s: np.ndarray,
+    ) -> "ViaPointTrajectory":
+        """Solve the segment coefficients for a batch of candidates.
+
+        Parameters
+        ----------
+        q_start : (n,) or (B, n) start angles in rad (the motion starts at rest).
+        via_q : (B, mp, n) via-point angles in rad.
+        via_qd : (B, mp, n) via-point velocities in rad/s.
+        q_goal : (n,) or (B, n) goal angles in rad (the motion ends at rest).
+        segment_times_s : (B, mp + 1) segment durations in s, all > 0.
+        """
+        via_q = np.asarray(via_q, float)
+        via_qd = np.asarray(via_qd, float)
+        times = np.asarray(segment_times_s, float)
+        batch, mp, n = via_q.shape
+        if mp < 1:
+            raise ValueError("a via-point trajectory needs at least one via point")
+        if via_qd.shape != via_q.shape or times.shape != (batch, mp + 1):
+            raise ValueError(
+                f"via_qd must have shape {via_q.shape} and segment_times_s shape {(batch, mp + 1)}"
+            )
+        if not np.all(times > 0):
+            raise ValueError("segment times must be positive")
+        q_start = np.broadcast_to(np.asarray(q_start, float), (batch, n))
+        q_goal = np.broadcast_to(np.asarray(q_goal, float), (batch, n))
+
+        coefficients = np.zeros((batch, mp + 1, n, _DEGREE + 1))
+        position, velocity, acceleration = q_start, np.zeros((batch, n)), np.zeros((batch, n))
+        for i in range(mp):  # quartic segments: start state given, end angle and velocity given
+            h = times[:, i, None]
+            a0, a1, a2 = position, velocity, acceleration / 2
+            gap = via_q[:, i] - a0 - a1 * h - a2 * h**2
+            gap_velocity = via_qd[:, i] - a1 - 2 * a2 * h
+            a3 = (4 * gap - h * gap_velocity) / h**3
+            a4 = (h * gap_velocity - 3 * gap) / h**4
+            coefficients[:, i, :, :5] = np.stack([a0, a1, a2, a3, a4], axis=-1)
+            position, velocity = via_q[:, i], via_qd[:, i]
+            acceleration = 2 * a2 + 6 * a3 * h + 12 * a4 * h**2
+        # Quintic last segment: ends at the goal with zero velocity and acceleration.
+        h = times[:, mp, None]
+        b0, b1, b2 = position, velocity, acceleration / 2
+        gap = q_goal - b0 - b1 * h - b2 * h**2
+        gap_velocity = -b1 - 2 * b2 * h
+        gap_acceleration = -2 * b2
+        b3 = (20 * gap - 8 * h * gap_velocity + h**2 * gap_acceleration) / (2 * h**3)
+        b4 = (-30 * gap + 14 * h * gap_velocity - 2 * h**2 * gap_acceleration) / (2 * h**4)
+        b5 = (12 * gap - 6 * h * gap_velocity + h**2 * gap_acceleration) / (2 * h**5)
+        coefficients[:, mp] = np.stack([b0, b1, b2, b3, b4, b5], axis=-1)
+        return cls(coefficients, times)
+
+    # ------------------------------------------------------------------------------ shape
+    @property
+    def batch_size(self) -> int:
+        return self.coefficients.shape[0]
+
+    @property
+    def num_segments(self) -> int:
+        return self.coefficients.shape[1]
+
+    @property
+    def num_joints(self) -> int:
+        return self.coefficients.shape[2]
+
+    @property
+    def duration_s(self) -> np.ndarray:
+        """(B,) total motion time t_T in s."""
+        return self.segment_times_s.sum(axis=1)
+
+    @property
+    def segment_starts_s(self) -> np.ndarray:
+        """(B, S) start time of each segment in s."""
+        return np.cumsum(self.segment_times_s, axis=1) - self.segment_times_s
+
+    def __getitem__(self, index) -> "ViaPointTrajectory":
+        """The sub-batch ``index`` (an int keeps a batch of one)."""
+        index = np.atleast_1d(np.arange(self.batch_size)[index])
+        return ViaPointTrajectory(self.coefficients[index], self.segment_times_s[index])
+
+    # --------------------------------------------------------------------------- sampling
+    def sample(self, samples_per_segment: int) -> Samples:
+        """Sample every segment at K uniformly spaced local times, shared end points once.
+
+        Returns :class:`Samples` with N = S·(K − 1) + 1 samples per candidate.
+        """
+        k = int(samples_per_segment)
+        if k < 2:
+            raise ValueError("samples_per_segment must be at least 2")
+        local = self.segment_times_s[:, :, None] * np.linspace(0.0, 1.0, k)  # (B, S, K)
+        q, qd, qdd = _polynomial_values(self.coefficients, local)  # each (B, S, K, n)
+        absolute = local + self.segment_starts_s[:, :, None]
+
+        def join(values: np.ndarray) -> np.ndarray:
+            # Segment s's first sample is segment s−1's last: keep it once.
+            head = values[:, 0, :1]
+            tail = values[:, :, 1:].reshape((values.shape[0], -1) + values.shape[3:])
+            return np.concatenate([head, tail], axis=1)
+
+        return Samples(join(absolute[..., None])[..., 0], join(q), join(qd), join(qdd))
+
+    def evaluate(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q̇, q̈ at arbitrary times.
+
+        Parameters
+        ----------
+        t_s : (M,) or (B, M) times in s; times outside [0, t_T] are clamped to it (the arm is at
+            rest before and after the motion).
+
+        Returns
+        -------
+        q, qd, qdd : (B, M, n) arrays in rad, rad/s, rad/s².
+        """
+        t = np.broadcast_to(np.asarray(t_s, float), (self.batch_size,) + np.shape(t_s)[-1:])
+        t = np.clip(t, 0.0, self.duration_s[:, None])
+        starts = self.segment_starts_s
+        segment = np.clip((t[:, :, None] >= starts[:, None, 1:]).sum(axis=-1), 0, self.num_segments - 1)
+        rows = np.arange(self.batch_size)[:, None]
+        local = t - starts[rows, segment]
+        coefficients = self.coefficients[rows, segment]  # (B, M, n, 6)
+        return _polynomial_values(coefficients, local[..., None], per_point=True)
+
+
+def _polynomial_values(coefficients: np.ndarray, t: np.ndarray, per_point: bool = False):
+    """Values and first two derivatives of degree-5 polynomials.
+
+    With ``per_point=False``: coefficients (B, S, n, 6), t (B, S, K) → three (B, S, K, n) arrays.
+    With ``per_point=True``: coefficients (B, M, n, 6), t (B, M, 1) → three (B, M, n) arrays.
+    """
+    velocity_c = coefficients[..., 1:] * _POWERS[1:]
+    acceleration_c = velocity_c[..., 1:] * _POWERS[1:-1]
+    powers = t[..., None] ** _POWERS  # (..., K, 6)
+    if per_point:
+        spec = "bmkp,bmnp->bmn"
+    else:
+        spec = "bskp,bsnp->bskn"
+    q = np.einsum(spec, powers, coefficients)
+    qd = np.einsum(spec, powers[..., :-1], velocity_c)
+    qdd = np.einsum(spec, powers[..., :-2], acceleration_c)
+    return q, qd, qdd
