@@ -1,0 +1,140 @@
+"""The planning problem: decision vector, batched evaluation, decoding, bad arguments."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from abc_traj.problem import DENSE_FACTOR, PlanningProblem
+
+REACH_2R, REACH_3R = 0.6096, 0.76
+OBSTACLE = (0.30, -0.30, 0.05)
+WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
+
+
+@pytest.fixture(scope="module")
+def obstacle_2r(arm2):
+    return PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE])
+
+
+def test_decision_vector_of_the_papers_2r_case(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    assert problem.dim == 6  # the paper's six parameters
+    np.testing.assert_allclose(problem.bounds[:2], [[-np.pi, np.pi]] * 2)
+    np.testing.assert_allclose(problem.bounds[2:4], [[-np.pi / 4, np.pi / 4]] * 2)
+    np.testing.assert_allclose(problem.bounds[4:], [[0.1, 8.0]] * 2)
+    assert problem.names[0] == "via1_q[shoulder] (rad)" and problem.names[-1] == "T2 (s)"
+    np.testing.assert_allclose(problem.q_start, [-np.pi / 2, 0], atol=1e-7)
+
+
+def test_human_arm_has_the_papers_eight_parameters(arm3):
+    problem = PlanningProblem(arm3, (0, -REACH_3R), (REACH_3R, 0))
+    # [q1, q2, q3, q̇1, q̇2, q̇3, t1, t2] plus the goal posture z.
+    assert problem.dim == 9
+    assert problem.names[-1] == "z1 (rad)"
+    two_via = PlanningProblem(arm3, (0, -0.5), (0.5, 0.1), via_points=2)
+    assert two_via.dim == 2 * 3 * 2 + 3 + 1
+
+
+def test_goal_posture_follows_z_and_reaches_the_goal(arm3):
+    problem = PlanningProblem(arm3, (0, -0.5), (0.4, 0.2))
+    rng = np.random.default_rng(0)
+    X = rng.uniform(*problem.bounds.T, (16, problem.dim))
+    evaluation = problem.evaluate_batch(X)
+    tips = evaluation.chain_m[:, -1, -1]
+    np.testing.assert_allclose(tips, np.broadcast_to([0.4, 0.2], tips.shape), atol=1e-6)
+    assert len({tuple(np.round(q, 6)) for q in evaluation.q_goal}) == 16
+
+
+def test_batched_evaluation_equals_row_by_row(obstacle_2r):
+    rng = np.random.default_rng(1)
+    X = rng.uniform(*obstacle_2r.bounds.T, (7, obstacle_2r.dim))
+    f, violation = obstacle_2r.evaluate(X)
+    assert f.shape == violation.shape == (7,)
+    for row in range(7):
+        f_row, v_row = obstacle_2r.evaluate(X[row])
+        assert f_row[0] == pytest.approx(f[row], rel=1e-12)
+        assert v_row[0] == pytest.approx(violation[row], rel=1e-12)
+
+
+def test_torques_are_pinocchio_rnea_of_the_samples(obstacle_2r, arm2):
+    evaluation = obstacle_2r.evaluate_batch(WAIT_THEN_TURN)
+    data = arm2.model.createData()
+    s = evaluation.samples
+    for k in range(0, s.q.shape[1], 7):
+        expected = pin.rnea(arm2.model, data, s.q[0, k], s.qd[0, k], s.qdd[0, k])
+        np.testing.assert_allclose(evaluation.tau_Nm[0, k], expected, atol=1e-10)
+
+
+def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
+    # The stretched turn sweeps straight through the circle at (0.3, −0.3).
+    evaluation = obstacle_2r.evaluate_batch(WAIT_THEN_TURN)
+    depth = evaluation.terms.penetration_m[0]
+    # The stretched arm is a ray from the shoulder at angle q1; the centre is 0.3·√2 m out at −45°.
+    nearest = 0.3 * np.sqrt(2) * np.abs(np.sin(evaluation.samples.q[0, :, 0] + np.pi / 4)).min()
+    assert depth == pytest.approx(0.05 + 0.01 - nearest, abs=1e-12)
+    assert evaluation.terms.f[0] == pytest.approx(evaluation.terms.f_f[0] * (1 + 100 * depth))
+    assert evaluation.violation[0] == pytest.approx(depth / 0.06)
+    solution = obstacle_2r.decode(WAIT_THEN_TURN)
+    assert not solution.feasible
+    assert solution.min_clearance_m == pytest.approx(-0.05, abs=2e-3)
+
+
+def test_decode_gives_the_trajectory_and_a_dense_check(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=20)
+    solution = problem.decode(WAIT_THEN_TURN)
+    assert solution.feasible
+    assert solution.min_clearance_m == np.inf
+    np.testing.assert_allclose(solution.q_goal, [0, 0], atol=1e-7)
+    np.testing.assert_allclose(solution.segment_times_s, [0.1, 0.1])
+    dense = solution.dense.samples
+    assert dense.t.shape[1] == 2 * DENSE_FACTOR * 19 + 1
+    # The dense grid contains the coarse one, so its peak torque is at least the coarse peak.
+    coarse = problem.evaluate_batch(WAIT_THEN_TURN).tau_Nm[0]
+    assert np.all(solution.peak_torque_Nm >= np.abs(coarse).max(axis=0) - 1e-12)
+    np.testing.assert_allclose(dense.q[0, 0], problem.q_start)
+    np.testing.assert_allclose(dense.q[0, -1], solution.q_goal, atol=1e-9)
+
+
+def test_default_goal_branch_is_nearer_the_start(arm2):
+    problem = PlanningProblem(arm2, (0.2, -0.4), (0.4, 0.1))
+    up, down = arm2.ik_two_link([0.4, 0.1], -1), arm2.ik_two_link([0.4, 0.1], 1)
+    nearer = min((up, down), key=lambda q: np.linalg.norm(q - problem.q_start))
+    np.testing.assert_allclose(problem.q_goal(np.zeros((1, 0)))[0], nearer)
+    assert problem.q_start[1] >= 0
+    forced = PlanningProblem(arm2, (0.2, -0.4), (0.4, 0.1), elbow=-1)
+    assert forced.q_start[1] <= 0 and forced.q_goal(np.zeros((1, 0)))[0, 1] <= 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(obstacles=[(0.3, -0.3, -0.05)]), "positive"),
+        (dict(obstacles=[(np.nan, -0.3, 0.05)]), "finite"),
+        (dict(start=(0, np.nan), goal=(0.6, 0)), "finite"),
+        (dict(start=(0, -0.3, 1), goal=(0.6, 0)), "start needs 2 numbers"),
+        (dict(start=(0, -0.9), goal=(0.6, 0)), "reaches only"),
+        (dict(obstacles=[(0.0, -0.3, 0.05)]), "overlaps the arm in its start pose"),
+        (dict(obstacles=[(0.6, 0.0, 0.05)]), "overlaps the arm in its goal pose"),
+        (dict(weights=(1, 2, 2)), "weights needs 4 numbers"),
+        (dict(torque_limits_Nm=(45, -1)), "positive"),
+        (dict(via_points=0), "via_points"),
+        (dict(samples_per_segment=1), "samples_per_segment"),
+        (dict(margin_m=-0.01), "margin"),
+        (dict(start_q=(0, 4.0), start=None), "outside its limits"),
+        (dict(start_q=(0, 0)), "not both"),
+    ],
+)
+def test_bad_arguments_raise_clear_errors(arm2, kwargs, message):
+    arguments = dict(start=(0, -REACH_2R), goal=(REACH_2R, 0))
+    arguments.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        PlanningProblem(arm2, **arguments)
+
+
+def test_bad_decision_vectors_raise(obstacle_2r):
+    with pytest.raises(ValueError, match=r"shape \(B, 6\)"):
+        obstacle_2r.evaluate(np.zeros((3, 5)))
+    with pytest.raises(ValueError, match="finite"):
+        obstacle_2r.evaluate(np.array([np.nan, 0, 0, 0, 1, 1]))
+    with pytest.raises(ValueError, match="positive"):
+        obstacle_2r.evaluate(np.array([0, 0, 0, 0, 0.0, 1]))
