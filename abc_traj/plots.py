@@ -1,0 +1,145 @@
+"""Figures in the manner of the paper's figures 3–5, and a picture of the arm's motion.
+
+Every function draws on a fresh :class:`matplotlib.figure.Figure` (no pyplot, no global state,
+no display needed) and writes a PNG. Each takes one or more labelled runs so that, as in the
+paper, free and obstacle cases can share a figure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle as CirclePatch
+
+from .obstacles import Circle
+
+__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion"]
+
+_LINE_STYLES = ("-", "--", ":", "-.")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One motion to draw: times (N,) s, q (N, n) rad, tau (N, n) N·m, chain (N, n+1, 2) m."""
+
+    label: str
+    t_s: np.ndarray
+    q_rad: np.ndarray
+    tau_Nm: np.ndarray
+    chain_m: np.ndarray
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    return path
+
+
+def _joint_colours(n: int) -> list:
+    return [f"C{j}" for j in range(n)]
+
+
+def plot_joint_angles(runs: Sequence[Run], joint_names: Sequence[str], path: Path) -> Path:
+    """Joint angles against time (paper's figure 3)."""
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    colours = _joint_colours(len(joint_names))
+    for r, run in enumerate(runs):
+        for j, name in enumerate(joint_names):
+            label = f"{name}" if len(runs) == 1 else f"{name}, {run.label}"
+            ax.plot(run.t_s, run.q_rad[:, j], _LINE_STYLES[r % 4], color=colours[j], label=label)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("joint angle (rad)")
+    ax.set_title("Joint angles" if len(runs) != 1 else f"Joint angles: {runs[0].label}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_torques(
+    runs: Sequence[Run], joint_names: Sequence[str], torque_limits_Nm: np.ndarray, path: Path
+) -> Path:
+    """Joint torques against time with ± the torque limits (paper's figure 4)."""
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    colours = _joint_colours(len(joint_names))
+    for r, run in enumerate(runs):
+        for j, name in enumerate(joint_names):
+            label = f"{name}" if len(runs) == 1 else f"{name}, {run.label}"
+            ax.plot(run.t_s, run.tau_Nm[:, j], _LINE_STYLES[r % 4], color=colours[j], label=label)
+    for j, limit in enumerate(np.asarray(torque_limits_Nm, float)):
+        if np.isfinite(limit):
+            ax.axhline(limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
+            ax.axhline(-limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
+            ax.annotate(f"±{limit:g} N·m", (0.0, limit), xycoords=("axes fraction", "data"),
+                        fontsize=7, color=colours[j], va="bottom")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("torque (N·m)")
+    ax.set_title("Joint torques (dashed: limits)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_convergence(
+    histories: Sequence[tuple[str, np.ndarray, np.ndarray]], path: Path, *, band=None
+) -> Path:
+    """Best fitness so far against function evaluations (paper's figure 5).
+
+    ``histories`` holds (label, evaluations, best f). ``band`` optionally holds, per history,
+    (lower, upper) arrays on the same evaluations, drawn as a shaded band.
+    """
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    for h, (label, evals, best) in enumerate(histories):
+        line = ax.plot(evals, best, label=label)[0]
+        if band is not None and band[h] is not None:
+            ax.fill_between(evals, band[h][0], band[h][1], color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("function evaluations")
+    ax.set_ylabel("best fitness f so far")
+    ax.set_yscale("log")
+    ax.set_title("Convergence")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_motion(
+    run: Run,
+    path: Path,
+    *,
+    obstacles: Sequence[Circle] = (),
+    margin_m: float = 0.0,
+    start: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    snapshots: int = 9,
+) -> Path:
+    """The arm in its plane: link snapshots over time, the tip path, obstacles, start and goal."""
+    fig = Figure(figsize=(6, 6))
+    ax = fig.subplots()
+    chain = run.chain_m
+    picks = np.unique(np.linspace(0, len(chain) - 1, snapshots).round().astype(int))
+    shades = np.linspace(0.85, 0.15, len(picks))
+    for k, shade in zip(picks, shades):
+        ax.plot(chain[k, :, 0], chain[k, :, 1], "-o", color=str(shade), lw=2, ms=3, zorder=2)
+    ax.plot(chain[:, -1, 0], chain[:, -1, 1], color="C3", lw=1.5, label="tip path", zorder=3)
+    for c in obstacles:
+        ax.add_patch(CirclePatch(c.center, c.radius, color="C1", alpha=0.5, zorder=1))
+        if margin_m > 0:
+            ax.add_patch(CirclePatch(c.center, c.radius + margin_m, fill=False, ls="--", color="C1", zorder=1))
+    if start is not None:
+        ax.plot(*start, "s", color="C2", ms=8, label="start", zorder=4)
+    if goal is not None:
+        ax.plot(*goal, "*", color="C4", ms=12, label="goal", zorder=4)
+    ax.plot(0, 0, "k^", ms=8, label="first joint", zorder=4)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"Motion in the plane: {run.label} (light → dark = early → late)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return _save(fig, path)

@@ -1,0 +1,205 @@
+"""The command line end to end, through a subprocess, as a user runs it."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO
+
+from abc_traj.problem import PlanningProblem
+from abc_traj.robot import PlanarArm
+
+PLAN = REPO / "scripts" / "plan.py"
+OUTPUTS = {
+    "result.json",
+    "trajectory.csv",
+    "joint_angles.png",
+    "torques.png",
+    "convergence.png",
+    "motion.png",
+    "replay.html",
+}
+SPEC_KEYS = {
+    "robot": {"urdf", "joints", "tip", "plane"},
+    "scenario": {"start", "goal", "obstacles", "weights", "torque_limits", "gravity"},
+    "optimizer": {"name", "colony_size", "max_evals", "limit", "seed", "nfev", "wall_time_s"},
+    "solution": {"x", "q_start", "q_goal", "via_q", "via_qd", "segment_times"},
+    "fitness": {"f", "f_f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "min_clearance", "feasible"},
+    "samples": {"t", "q", "qd", "qdd", "tau", "tip"},
+    "history": {"nfev", "best_f"},
+}
+# The free-workspace 2R optimum: wait 0.1 s at the start, turn stretched in 0.1 s.
+KNOWN_OPTIMUM_X = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
+
+
+def run_plan(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, str(PLAN), *map(str, args), "--no-replay", "--quiet"],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+    )
+
+
+def load_result(out: Path) -> dict:
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    return json.loads((out / "result.json").read_text())
+
+
+def check_samples(document: dict, urdf: Path) -> None:
+    """Dense samples rise from 0 to t_T, start at q_start, end at q_goal at rest, τ = RNEA."""
+    for section, keys in SPEC_KEYS.items():
+        assert keys <= set(document[section]), section
+    samples = {k: np.array(v) for k, v in document["samples"].items()}
+    t = samples["t"]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    assert t[-1] == pytest.approx(document["fitness"]["t_T"], rel=1e-12)
+    assert t[-1] == pytest.approx(sum(document["solution"]["segment_times"]), rel=1e-12)
+    np.testing.assert_allclose(samples["q"][0], document["solution"]["q_start"], atol=1e-12)
+    np.testing.assert_allclose(samples["q"][-1], document["solution"]["q_goal"], atol=1e-8)
+    np.testing.assert_allclose(samples["qd"][[0, -1]], 0.0, atol=1e-7)
+    np.testing.assert_allclose(samples["qdd"][[0, -1]], 0.0, atol=1e-6)
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    for k in range(0, len(t), 25):
+        expected = pin.rnea(model, data, samples["q"][k], samples["qd"][k], samples["qdd"][k])
+        np.testing.assert_allclose(samples["tau"][k], expected, atol=1e-9)
+    arm = PlanarArm(urdf)
+    np.testing.assert_allclose(samples["tip"], arm.tip_position(samples["q"]), atol=1e-12)
+    np.testing.assert_allclose(samples["tip"][-1], document["scenario"]["goal"], atol=1e-6)
+
+
+def test_2r_small_budget_end_to_end(tmp_path):
+    out = tmp_path / "out"
+    proc = run_plan(PLANAR_2R, "--evals", 500, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(out)
+    check_samples(document, PLANAR_2R)
+    assert document["optimizer"]["nfev"] == 500
+    assert document["scenario"]["start"] == [0.0, -0.6096]
+    assert "straight down at full reach" in proc.stdout
+    for term in ("f_ot", "f_q", "f_c", "t_T", "feasible", "min clearance", "peak torque", "evaluations"):
+        assert term in proc.stdout
+    header = (out / "trajectory.csv").read_text().splitlines()[0]
+    assert header.startswith("t_s,q_shoulder_rad,q_elbow_rad,qd_shoulder")
+    assert header.endswith("tau_elbow_Nm,tip_x_m,tip_y_m")
+
+
+def test_3r_human_arm_at_the_papers_points(tmp_path):
+    out = tmp_path / "out"
+    proc = run_plan(HUMAN_ARM, "--start", 0, -0.76, "--goal", 0.76, 0, "--evals", 400, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(out)
+    check_samples(document, HUMAN_ARM)
+    assert len(document["solution"]["x"]) == 9
+
+
+def test_same_seed_same_result(tmp_path):
+    docs = []
+    for name in ("a", "b"):
+        proc = run_plan(PLANAR_2R, "--evals", 300, "--seed", 7, "--out", tmp_path / name)
+        assert proc.returncode == 0, proc.stderr
+        docs.append(load_result(tmp_path / name))
+    assert docs[0]["solution"]["x"] == docs[1]["solution"]["x"]
+    assert docs[0]["history"] == docs[1]["history"]
+
+
+def test_free_2r_with_the_papers_budget_reaches_the_known_optimum(tmp_path, arm2):
+    known = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0)).fitness(KNOWN_OPTIMUM_X)[0]
+    proc = run_plan(PLANAR_2R, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(tmp_path / "out")
+    assert document["optimizer"]["nfev"] == 20_000
+    assert document["fitness"]["f"] == pytest.approx(known, rel=1e-3)
+    assert document["fitness"]["feasible"]
+
+
+def test_obstacle_case_is_feasible_with_positive_clearance(tmp_path):
+    proc = run_plan(PLANAR_2R, "--obstacle", 0.30, -0.30, 0.05, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(tmp_path / "out")
+    fitness = document["fitness"]
+    assert fitness["feasible"]
+    assert fitness["min_clearance"] > 0
+    # The dense samples in the file are clear of the true circle too (checked independently).
+    arm = PlanarArm(PLANAR_2R)
+    chain = arm.chain_points(np.array(document["samples"]["q"]))
+    s = np.linspace(0, 1, 50)[:, None]
+    for a, b in zip(chain[:, :-1].reshape(-1, 2), chain[:, 1:].reshape(-1, 2)):
+        points = a + s * (b - a)
+        assert np.min(np.linalg.norm(points - [0.30, -0.30], axis=1)) > 0.05
+
+
+def test_double_pendulum_runs_without_torque_limits(tmp_path):
+    urdf = ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf"
+    proc = run_plan(urdf, "--evals", 200, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert "no torque limit is given" in proc.stdout
+    document = load_result(tmp_path / "out")
+    assert document["scenario"]["torque_limits"] == [None, None]
+    assert document["fitness"]["f_ot"] == 0.0
+    with_limits = run_plan(urdf, "--evals", 200, "--torque-limits", 0.5, 0.5, "--out", tmp_path / "limited")
+    assert with_limits.returncode == 0, with_limits.stderr
+    assert json.loads((tmp_path / "limited/result.json").read_text())["scenario"]["torque_limits"] == [0.5, 0.5]
+
+
+def test_help_explains_options_with_units():
+    proc = subprocess.run([sys.executable, str(PLAN), "--help"], capture_output=True, text=True)
+    assert proc.returncode == 0
+    for option in ("--start", "--start-q", "--goal", "--goal-q", "--obstacle", "--via-points", "--colony",
+                   "--evals", "--seed", "--weights", "--torque-limits", "--samples", "--mode", "--margin",
+                   "--tip", "--elbow", "--out", "--no-replay"):
+        assert option in proc.stdout
+    assert "N·m" in proc.stdout and "rad" in proc.stdout and " m" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["missing.urdf"], "no such file"),
+        ([ERD_ROBOTS / "ur_description/urdf/ur5_robot.urdf"], "not a planar arm"),
+        ([PLANAR_2R, "--goal", 0.9, 0.0], "reaches only"),
+        ([PLANAR_2R, "--start", 0.0, -0.9], "reaches only"),
+        ([PLANAR_2R, "--obstacle", 0.0, -0.4, 0.05], "overlaps the arm in its start pose"),
+        ([PLANAR_2R, "--obstacle", 0.5, 0.0, 0.05], "overlaps the arm in its goal pose"),
+        ([PLANAR_2R, "--obstacle", 0.3, -0.3, -0.05], "radius must be positive"),
+        ([PLANAR_2R, "--obstacle", 0.3, -0.3, 0.0], "radius must be positive"),
+        ([PLANAR_2R, "--goal", "nan", 0.0], "finite"),
+        ([PLANAR_2R, "--obstacle", 0.3, "nan", 0.05], "finite"),
+        ([PLANAR_2R, "--goal", 0.5], "expected 2 arguments"),
+        ([PLANAR_2R, "--obstacle", 0.3, -0.3], "expected 3 arguments"),
+        ([PLANAR_2R, "--start-q", 0.1], "needs 2 numbers"),
+        ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
+        ([PLANAR_2R, "--weights", 1, 2, 2], "expected 4 arguments"),
+        ([PLANAR_2R, "--colony", 7], "even"),
+        ([PLANAR_2R, "--evals", "many"], "invalid int value"),
+        ([PLANAR_2R, "--samples", 1], "samples_per_segment"),
+        ([PLANAR_2R, "--tip", "hand"], "no frame 'hand'"),
+        ([HUMAN_ARM, "--elbow", "up"], "2-link arms"),
+        ([PLANAR_2R, "--mode", "greedy"], "invalid choice"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, message):
+    out = tmp_path / "out"
+    proc = run_plan(*args, "--out", out, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert message in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_broken_xml_is_one_line(tmp_path):
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='x'><link name='a'>")
+    proc = run_plan(broken, "--out", tmp_path / "out")
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and "not valid XML" in proc.stderr
+    assert not (tmp_path / "out").exists()

@@ -1,0 +1,426 @@
+"""The meshcat replay, rendered by a real headless Chromium (no mocks).
+
+Chromium must be installed (CI installs Debian's ``chromium``); without it these tests fail.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import os
+import re
+import shutil
+import socket
+import sys
+import threading
+import _thread
+from pathlib import Path
+
+import meshcat
+import numpy as np
+import pytest
+import umsgpack
+from conftest import ERD_ROBOTS, PLANAR_2R, REPO
+from PIL import Image
+
+from abc_traj.replay import (
+    LOCALHOST,
+    SceneRecorder,
+    build_scene,
+    serve_replay,
+    serve_until_interrupted,
+    write_replay_html,
+)
+from abc_traj.robot import PlanarArm
+
+DOUBLE_PENDULUM = ERD_ROBOTS / "double_pendulum_description" / "urdf" / "double_pendulum.urdf"
+VIEWPORT = {"width": 800, "height": 600}
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+    "--use-angle=swiftshader",  # software WebGL
+    "--enable-unsafe-swiftshader",
+]
+LOCAL_SCHEMES = ("file:", "data:", "blob:")
+
+
+# ------------------------------------------------------------------------------- helpers
+def chromium_executable() -> str:
+    for name in ("chromium", "chromium-browser"):
+        found = shutil.which(name)
+        if found:
+            return found
+    if os.path.exists("/usr/bin/chromium"):
+        return "/usr/bin/chromium"
+    pytest.fail(
+        "Chromium is needed to test the browser replay but was not found on PATH "
+        "(install it, e.g. `apt-get install chromium`)",
+        pytrace=False,
+    )
+
+
+def motion_2r(samples: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """Joint 1 from −π/2 (hanging down) to 0 (pointing along +x) in 2 s; joint 2 at 0."""
+    t = np.linspace(0.0, 2.0, samples)
+    s = t / t[-1]
+    q1 = -np.pi / 2 + (np.pi / 2) * (3 * s**2 - 2 * s**3)
+    return t, np.column_stack([q1, np.zeros_like(t)])
+
+
+def hsv(image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hue (deg), saturation and value of an (H, W, 3) uint8 RGB image."""
+    rgb = image[..., :3].astype(float) / 255.0
+    top, bottom = rgb.max(axis=-1), rgb.min(axis=-1)
+    span = top - bottom
+    safe = np.where(span > 0, span, 1.0)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    hue = np.where(
+        top == r, ((g - b) / safe) % 6, np.where(top == g, (b - r) / safe + 2, (r - g) / safe + 4)
+    )
+    hue = np.where(span > 0, 60.0 * hue, 0.0)
+    saturation = np.where(top > 0, span / np.where(top > 0, top, 1.0), 0.0)
+    return hue, saturation, top
+
+
+def colour_mask(image: np.ndarray, hue_lo: float, hue_hi: float) -> np.ndarray:
+    """Pixels of a saturated colour whose hue lies in [hue_lo, hue_hi] degrees (any shading)."""
+    hue, sat, val = hsv(image)
+    return (hue >= hue_lo) & (hue <= hue_hi) & (sat > 0.5) & (val > 0.25)
+
+
+def orange(image):  # link1: rgba 0.90 0.45 0.10 → hue 26°
+    return colour_mask(image, 15, 40)
+
+
+def blue(image):  # link2: rgba 0.15 0.45 0.85 → hue 214°
+    return colour_mask(image, 200, 228)
+
+
+def yellow(image):  # double pendulum base: rgba 0.96 1 0 → hue 58°
+    return colour_mask(image, 48, 70)
+
+
+def screenshot(page) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+
+
+def wait_until_rendered(page) -> None:
+    """Wait until the viewer has its animation and has drawn a couple of frames."""
+    page.wait_for_function(
+        "() => window.viewer && viewer.animator && viewer.animator.actions.length > 0",
+        timeout=15000,
+    )
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
+def is_error(message) -> bool:
+    """A console error, other than the browser's own probe for a favicon on a live server."""
+    where = (message.location or {}).get("url", "")
+    return message.type == "error" and not where.endswith("/favicon.ico")
+
+
+def page_commands(text: str) -> list[dict]:
+    """The scene commands embedded in a replay page (base64 msgpack strings), decoded."""
+    payloads = re.findall(r'"([A-Za-z0-9+/]{40,}={0,2})"', text)
+    return [umsgpack.unpackb(base64.b64decode(p)) for p in payloads]
+
+
+def open_page(browser, url: str):
+    """A new page on ``url`` with every request, page error and console error recorded."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.requests, page.errors = [], []
+    page.on("request", lambda request: page.requests.append(request.url))
+    page.on("pageerror", lambda error: page.errors.append(str(error)))
+    page.on("console", lambda m: page.errors.append(m.text) if is_error(m) else None)
+    page.goto(url)
+    wait_until_rendered(page)
+    return page
+
+
+def recorded_commands(arm, times, q, **options) -> tuple[list[bytes], list[dict]]:
+    recorder = SceneRecorder()
+    build_scene(meshcat.Visualizer(window=recorder), arm, times, q, **options)
+    packed = recorder.commands()
+    return packed, [umsgpack.unpackb(c) for c in packed]
+
+
+def machine_paths(*extra: Path) -> list[str]:
+    """Absolute paths of this machine that must not leak into a page."""
+    paths = {str(REPO), str(REPO.resolve()), sys.prefix, str(Path(meshcat.__file__).parent)}
+    paths.update(str(p) for p in extra)
+    home = str(Path.home())
+    if home not in ("/", ""):
+        paths.add(home)
+    return sorted(p for p in paths if len(p) > 1)
+
+
+def listening_addresses(port: int) -> list[str]:
+    """Local addresses with a listening TCP socket on ``port`` (from /proc on Linux, else [])."""
+    found = []
+    for table, width in (("/proc/net/tcp", 8), ("/proc/net/tcp6", 32)):
+        if not os.path.exists(table):
+            continue
+        with open(table) as handle:
+            next(handle)
+            for line in handle:
+                fields = line.split()
+                address, port_hex = fields[1].split(":")
+                if fields[3] != "0A" or int(port_hex, 16) != port:  # 0A = LISTEN
+                    continue
+                raw = bytes.fromhex(address)
+                if width == 8:
+                    found.append(socket.inet_ntop(socket.AF_INET, raw[::-1]))
+                else:  # four little-endian 32-bit words
+                    words = b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4))
+                    found.append(socket.inet_ntop(socket.AF_INET6, words))
+    return found
+
+
+def can_connect(host: str, port: int) -> bool:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as sock:
+            sock.settimeout(1.0)
+            sock.connect((host, port))
+        return True
+    except OSError:
+        return False
+
+
+def port_of(url: str) -> int:
+    return int(re.match(r"^\w+://[^:/]+:(\d+)", url).group(1))
+
+
+# ------------------------------------------------------------------------------ fixtures
+@pytest.fixture(scope="module")
+def browser():
+    executable = chromium_executable()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        launched = playwright.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+        yield launched
+        launched.close()
+
+
+@pytest.fixture(scope="module")
+def replay_page(tmp_path_factory, arm2):
+    times, q = motion_2r()
+    path = tmp_path_factory.mktemp("replay") / "replay.html"
+    written = write_replay_html(
+        path,
+        arm2,
+        times,
+        q,
+        obstacles=[(0.30, -0.30, 0.05)],
+        start=arm2.tip_position(q[0]),
+        goal=arm2.tip_position(q[-1]),
+    )
+    return written
+
+
+# --------------------------------------------------------------------------- static page
+def test_replay_page_renders_the_arm_and_plays_offline(browser, replay_page):
+    page = open_page(browser, replay_page.as_uri())
+    try:
+        first = screenshot(page)
+        page.wait_for_timeout(700)
+        second = screenshot(page)
+        (replay_page.parent / "replay.png").write_bytes(page.screenshot())
+    finally:
+        page.close()
+    assert page.errors == []
+    for shot in (first, second):
+        assert orange(shot).sum() > 400, "link 1 (orange) is not on screen"
+        assert blue(shot).sum() > 400, "link 2 (blue) is not on screen"
+    changed = np.any(np.abs(first.astype(int) - second.astype(int)) > 30, axis=-1)
+    assert changed.mean() > 0.002, "the animation did not advance"
+    ys1, xs1 = np.nonzero(orange(first))
+    ys2, xs2 = np.nonzero(orange(second))
+    assert np.hypot(xs1.mean() - xs2.mean(), ys1.mean() - ys2.mean()) > 3, "link 1 did not move"
+    foreign = [u for u in page.requests if not u.startswith(LOCAL_SCHEMES)]
+    assert foreign == [], f"the page made network requests: {foreign}"
+
+
+def test_replay_page_is_self_contained(replay_page, tmp_path_factory):
+    text = replay_page.read_text(encoding="utf-8")
+    assert not re.search(r"<script[^>]*\bsrc\s*=", text, re.I), "the page loads an external script"
+    assert not re.search(r"""\b(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", text, re.I)
+    payloads = re.findall(r'"([A-Za-z0-9+/]{40,}={0,2})"', text)
+    assert payloads, "no embedded scene commands"
+    decoded = b"".join(base64.b64decode(p) for p in payloads)
+    for path in machine_paths(replay_page.parent, tmp_path_factory.getbasetemp()):
+        assert path not in text, f"the page contains the machine path {path}"
+        assert path.encode() not in decoded, f"a scene command contains the machine path {path}"
+    last = umsgpack.unpackb(base64.b64decode(payloads[-1]))
+    assert last["type"] == "set_animation" and last["options"]["play"] is True
+    assert last["options"]["repetitions"] == float("inf")  # loops forever
+
+
+def test_scene_holds_geometry_markers_path_and_animation(arm2):
+    times, q = motion_2r()
+    _, commands = recorded_commands(
+        arm2, times, q, obstacles=[(0.30, -0.30, 0.05), (-0.2, -0.4, 0.03)], start=(0.0, -0.6096),
+        goal=(0.6096, 0.0), fps=30, hold_s=0.5,
+    )
+    objects = {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+    visuals = [p for p in objects if "/robot/visuals/" in p]
+    assert sorted(p.rsplit("/", 1)[1] for p in visuals) == ["base_link_0", "link1_0", "link2_0"]
+    colours = {p.rsplit("/", 1)[1]: objects[p]["materials"][0]["color"] for p in visuals}
+    assert colours["link1_0"] == (229 << 16) + (114 << 8) + 25  # URDF rgba 0.90 0.45 0.10
+    assert colours["link2_0"] == (38 << 16) + (114 << 8) + 216  # URDF rgba 0.15 0.45 0.85
+    assert sum("/obstacles/" in p for p in objects) == 2
+    for marker in ("start", "goal", "tip_path"):
+        assert f"/meshcat/abc_traj/{marker}" in objects
+    assert objects["/meshcat/abc_traj/tip_path"]["object"]["type"] == "Line"
+
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    assert commands[-1] is animation
+    clips = {a["path"]: a["clip"] for a in animation["animations"]}
+    assert set(clips) == set(visuals)
+    clip = clips["/meshcat/abc_traj/robot/visuals/link2_0"]
+    assert clip["fps"] == 30
+    tracks = {t["name"]: t["keys"] for t in clip["tracks"]}
+    assert set(tracks) == {".position", ".quaternion", ".scale"}
+    times_in_frames = [k["time"] for k in tracks[".position"]]
+    # 2 s at 30 fps = frames 0..60, plus a 0.5 s (15-frame) hold at each end
+    assert times_in_frames[0] == 0 and times_in_frames[1] == 15 and times_in_frames[-1] == 90
+    assert len(times_in_frames) == 61 + 2
+    # link 2's cylinder is centred between elbow and tip, first below the shoulder, then right of it
+    for key, pose in ((tracks[".position"][1], q[0]), (tracks[".position"][-1], q[-1])):
+        middle = arm2.plane.to_world(arm2.chain_points(pose)[1:].mean(axis=0))
+        np.testing.assert_allclose(key["value"], middle, atol=1e-9)
+
+
+def test_building_twice_replaces_the_scene(arm2):
+    times, q = motion_2r()
+    recorder = SceneRecorder()
+    visualizer = meshcat.Visualizer(window=recorder)
+    build_scene(visualizer, arm2, times, q, obstacles=[(0.3, -0.3, 0.05)])
+    first = len(recorder.commands())
+    build_scene(visualizer, arm2, times, q)
+    second = recorder.commands()
+    assert len(second) == first - 2  # the obstacle (object, transform) is gone; nothing doubled
+    assert not any(b"/obstacles/" in c for c in second)
+
+
+def test_bad_motion_is_refused_and_leaves_no_file(tmp_path, arm2):
+    times, q = motion_2r()
+    target = tmp_path / "replay.html"
+    target.write_text("previous page")
+    with pytest.raises(ValueError, match="shape"):
+        write_replay_html(target, arm2, times, q[:, :1])
+    with pytest.raises(ValueError, match="increasing"):
+        write_replay_html(target, arm2, times[::-1], q)
+    assert target.read_text() == "previous page"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["replay.html"]
+    written = write_replay_html(tmp_path / "new" / "replay.html", arm2, times, q)
+    assert written.is_file() and sorted(p.name for p in written.parent.iterdir()) == ["replay.html"]
+
+
+def test_double_pendulum_scene_embeds_its_stl_meshes(browser, tmp_path):
+    arm = PlanarArm(DOUBLE_PENDULUM)
+    times = np.linspace(0.0, 1.5, 40)
+    q = np.column_stack([np.linspace(0.0, 1.2, 40), np.linspace(0.0, -0.8, 40)])
+    path = write_replay_html(tmp_path / "double_pendulum.html", arm, times, q)
+    meshes = {
+        c["path"].rsplit("/", 1)[1]: c["object"]["geometries"][0]
+        for c in page_commands(path.read_text(encoding="utf-8"))
+        if c["type"] == "set_object" and "/robot/visuals/" in c["path"]
+    }
+    assert sorted(meshes) == ["base_link_0", "link1_0", "link2_0"]
+    for name, geometry in meshes.items():  # each STL file is in the page, byte for byte
+        assert geometry["format"] == "stl"
+        stl = DOUBLE_PENDULUM.parents[1] / "meshes" / f"{name[:-2]}.stl"
+        assert geometry["data"].data == stl.read_bytes()
+    page = open_page(browser, path.as_uri())
+    try:
+        shot = screenshot(page)
+    finally:
+        page.close()
+    assert page.errors == []
+    assert yellow(shot).sum() > 200, "the (yellow) base mesh is not on screen"
+
+
+def test_links_without_visuals_are_drawn_as_cylinders(tmp_path):
+    text = PLANAR_2R.read_text()
+    bare = tmp_path / "bare_2r.urdf"
+    bare.write_text(re.sub(r"<visual>.*?</visual>", "", text, flags=re.S))
+    arm = PlanarArm(bare)
+    times, q = motion_2r(10)
+    recorder = SceneRecorder()
+    scene = build_scene(meshcat.Visualizer(window=recorder), arm, times, q)
+    assert scene.skeleton
+    assert scene.node_paths == [f"/meshcat/abc_traj/robot/skeleton/link{k}" for k in (1, 2)]
+    cylinders = [
+        umsgpack.unpackb(c)["object"]["geometries"][0]
+        for c in recorder.commands()
+        if b"/robot/skeleton/" in c and umsgpack.unpackb(c)["type"] == "set_object"
+    ]
+    assert [g["height"] for g in cylinders] == pytest.approx([0.3048, 0.3048])
+
+
+# ---------------------------------------------------------------------------- live server
+def test_served_replay_listens_on_localhost_only_and_stops(browser, arm2):
+    times, q = motion_2r()
+    server = serve_replay(arm2, times, q, obstacles=[(0.30, -0.30, 0.05)])
+    try:
+        assert server.url.startswith(f"http://{LOCALHOST}:")
+        assert server.zmq_url.startswith(f"tcp://{LOCALHOST}:")
+        ports = [port_of(server.url), port_of(server.zmq_url)]
+        for port in ports:
+            addresses = listening_addresses(port)
+            assert all(a == LOCALHOST for a in addresses), f"port {port} listens on {addresses}"
+            assert can_connect(LOCALHOST, port)
+            assert not can_connect("127.0.0.2", port), f"port {port} is not bound to 127.0.0.1 only"
+            assert not can_connect("::1", port)
+        page = open_page(browser, server.url)
+        try:
+            shot = screenshot(page)
+        finally:
+            page.close()
+        assert page.errors == []
+        assert orange(shot).sum() > 400 and blue(shot).sum() > 400
+        origin = server.url.split("/static/")[0]
+        foreign = [u for u in page.requests if not u.startswith((origin,) + LOCAL_SCHEMES)]
+        assert foreign == [], f"the live page made requests elsewhere: {foreign}"
+    finally:
+        server.close()
+    assert server.closed
+    assert server.process.poll() is not None, "the server process is still running"
+    with pytest.raises(ProcessLookupError):
+        os.kill(server.process.pid, 0)
+    assert not any(can_connect(LOCALHOST, port) for port in ports)
+    server.close()  # idempotent
+
+
+def test_serve_until_interrupted_closes_on_ctrl_c(arm2):
+    times, q = motion_2r(20)
+
+    class Console(io.StringIO):
+        """Presses Ctrl-C shortly after the URL has been printed."""
+
+        def write(self, text):
+            if "http://" in text:
+                threading.Timer(0.3, _thread.interrupt_main).start()
+            return super().write(text)
+
+    console = Console()
+    server = serve_until_interrupted(arm2, times, q, stream=console, poll_s=0.05)
+    assert f"Replay served at {server.url}" in console.getvalue()
+    assert server.url.startswith(f"http://{LOCALHOST}:")
+    assert server.closed and server.process.poll() is not None
+    assert not can_connect(LOCALHOST, port_of(server.url))
+
+
+def test_context_manager_stops_the_server(arm2):
+    times, q = motion_2r(10)
+    with serve_replay(arm2, times, q) as server:
+        assert server.process.poll() is None
+        assert can_connect(LOCALHOST, port_of(server.url))
+    assert server.process.poll() is not None
