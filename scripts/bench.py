@@ -1,0 +1,283 @@
+#!/usr/bin/env python
+"""Benchmarks of abc-traj.
+
+Usage::
+
+    python scripts/bench.py                    # every section
+    python scripts/bench.py --only abc         # one section (repeatable / comma list)
+    python scripts/bench.py --only abc --seeds 5 --quick
+
+Sections are registered in ``SECTIONS`` (name -> function taking the parsed
+arguments); add a new one by writing a function and adding it there.
+
+Section ``abc``: our ABC (batch and sequential updates) against niapy's
+``ArtificialBeeColonyAlgorithm`` and scipy's ``differential_evolution`` on the
+standard functions at D = 10 with the same budget (colony / population 20,
+50 000 evaluations), median and best final value over the seeds, then the
+per-evaluation overhead of each optimiser measured with a trivial objective.
+niapy is optional (the ``bench`` extra); without it its columns are skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import multiprocessing as mp
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+
+import numpy as np
+import scipy
+from scipy.optimize import differential_evolution
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from abc_traj.abc import minimize as abc_minimize  # noqa: E402
+from abc_traj.benchmark_functions import FUNCTIONS  # noqa: E402
+
+
+# ---------------------------------------------------------------------------
+# helpers
+# ---------------------------------------------------------------------------
+def _niapy():
+    """Import niapy lazily; return the module or None."""
+    try:
+        import niapy  # noqa: F401
+        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm  # noqa: F401
+        from niapy.problems import Problem  # noqa: F401
+        from niapy.task import Task  # noqa: F401
+    except ImportError:
+        return None
+    return niapy
+
+
+def _machine() -> str:
+    proc = platform.processor() or platform.machine()
+    return (
+        f"{proc}, {os.cpu_count()} cores, {platform.system()}, "
+        f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}"
+    )
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
+    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(header), sep, *(line(r) for r in rows)])
+
+
+# ---------------------------------------------------------------------------
+# section "abc"
+# ---------------------------------------------------------------------------
+ABC_OPTIMISERS = ["ABC batch", "ABC sequential", "niapy ABC", "scipy DE"]
+
+
+def _make_nia_problem(func: Callable, low: float, high: float, dim: int):
+    """A niapy Problem evaluating ``func`` on one point (niapy's convention)."""
+    from niapy.problems import Problem
+
+    class _P(Problem):
+        def __init__(self):
+            super().__init__(dimension=dim, lower=low, upper=high)
+
+        def _evaluate(self, x):
+            return func(x)
+
+    return _P()
+
+
+def _run_abc_case(case: tuple) -> tuple:
+    """One run: (optimiser, function, seed, D, colony, budget) -> (value, nfev)."""
+    opt, name, seed, dim, colony, budget = case
+    f, (low, high) = FUNCTIONS[name]
+    bounds = [(low, high)] * dim
+    limit = colony // 2 * dim
+    if opt in ("ABC batch", "ABC sequential"):
+        res = abc_minimize(f, bounds, colony_size=colony, max_evals=budget, limit=limit,
+                           vectorized=True, update=opt.split()[1], rng=seed)
+        return case, float(res.fun), int(res.nfev)
+    if opt == "niapy ABC":
+        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm
+        from niapy.task import Task
+
+        task = Task(problem=_make_nia_problem(f, low, high, dim), max_evals=budget)
+        algo = ArtificialBeeColonyAlgorithm(population_size=colony, limit=limit, seed=seed)
+        _, fx = algo.run(task)
+        return case, float(fx), int(task.evals)
+    if opt == "scipy DE":
+        popsize = colony // dim if colony % dim == 0 else max(1, round(colony / dim))
+        npop = popsize * dim
+        res = differential_evolution(
+            f, bounds, popsize=popsize, maxiter=budget // npop - 1, tol=0.0, atol=0.0,
+            polish=False, rng=seed,
+        )
+        return case, float(res.fun), int(res.nfev)
+    raise KeyError(opt)
+
+
+def _overhead(opt: str, dim: int, colony: int, budget: int, repeats: int = 3) -> tuple[float, int]:
+    """Best-of-``repeats`` wall time per evaluation with a trivial objective."""
+    bounds = [(-1.0, 1.0)] * dim
+    limit = colony // 2 * dim
+    count = [0]  # evaluations counted inside the objective (scipy's vectorized
+    #              nfev counts calls, not points)
+
+    def vec(X):
+        count[0] += X.shape[0]
+        return X.sum(axis=1)
+
+    def vec_de(X):  # scipy's convention: one point per column
+        count[0] += X.shape[1]
+        return X.sum(axis=0)
+
+    def plain(x):
+        count[0] += 1
+        return float(x.sum())
+
+    if opt.startswith("niapy"):
+        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm
+        from niapy.task import Task
+    best, nfev = np.inf, 0
+    for r in range(repeats):
+        count[0] = 0
+        t0 = time.perf_counter()
+        if opt.startswith("ABC"):
+            update = "batch" if "batch" in opt else "sequential"
+            vectorized = "vectorized" in opt
+            abc_minimize(vec if vectorized else plain, bounds, colony_size=colony,
+                         max_evals=budget, limit=limit, vectorized=vectorized,
+                         update=update, rng=r)
+        elif opt.startswith("niapy"):
+            task = Task(problem=_make_nia_problem(plain, -1.0, 1.0, dim), max_evals=budget)
+            ArtificialBeeColonyAlgorithm(population_size=colony, limit=limit, seed=r).run(task)
+        else:
+            popsize = max(1, round(colony / dim))
+            npop = popsize * dim
+            # atol = -1 switches the convergence test off, so the trivial
+            # objective cannot end the run early and the timing covers the budget
+            kw = dict(popsize=popsize, maxiter=budget // npop - 1, tol=0.0, atol=-1.0,
+                      polish=False, rng=r)
+            if "vectorized" in opt:
+                differential_evolution(vec_de, bounds, vectorized=True,
+                                       updating="deferred", **kw)
+            else:
+                differential_evolution(plain, bounds, **kw)
+        dt = time.perf_counter() - t0
+        n = count[0]
+        if dt / n < best:
+            best, nfev = dt / n, n
+    return best, nfev
+
+
+def _fmt(v: float) -> str:
+    return "0" if v == 0 else f"{v:.3g}"
+
+
+def section_abc(args: argparse.Namespace) -> None:
+    dim, colony = 10, 20
+    budget = 10_000 if args.quick else 50_000
+    seeds = list(range(args.seeds))
+    nia = _niapy()
+    opts = [o for o in ABC_OPTIMISERS if o != "niapy ABC" or nia is not None]
+    print("## Section abc: ABC optimiser versus peers\n")
+    print(f"Date: {_dt.date.today().isoformat()}")
+    print(f"Machine: {_machine()}")
+    if nia is None:
+        print("Note: niapy is not installed (optional extra `bench`: pip install .[bench]); "
+              "its columns are skipped.")
+    else:
+        print(f"niapy {nia.__version__} (ArtificialBeeColonyAlgorithm, population_size={colony}, "
+              f"limit={colony // 2 * dim})")
+    print(f"D = {dim}, colony / population = {colony}, budget = {budget} evaluations, "
+          f"{len(seeds)} seeds (0..{len(seeds) - 1}), ABC limit = SN*D = {colony // 2 * dim}\n")
+
+    cases = [(o, n, s, dim, colony, budget) for o in opts for n in FUNCTIONS for s in seeds]
+    results: dict[tuple, list[tuple[float, int]]] = {}
+    t0 = time.perf_counter()
+    procs = min(args.processes, len(cases))
+    if procs > 1:
+        with mp.get_context("spawn").Pool(procs) as pool:
+            out = pool.imap_unordered(_run_abc_case, cases, chunksize=4)
+            for case, val, nfev in out:
+                results.setdefault(case[:2], []).append((val, nfev))
+    else:
+        for case in cases:
+            case, val, nfev = _run_abc_case(case)
+            results.setdefault(case[:2], []).append((val, nfev))
+    wall = time.perf_counter() - t0
+
+    header = ["function"] + [f"{o} median / best" for o in opts] + ["DE nfev (median)"]
+    rows = []
+    for name in FUNCTIONS:
+        row = [name]
+        for o in opts:
+            v = np.array([r[0] for r in results[(o, name)]])
+            row.append(f"{_fmt(np.median(v))} / {_fmt(v.min())}")
+        row.append(str(int(np.median([r[1] for r in results[("scipy DE", name)]]))))
+        rows.append(row)
+    print("Final best value (lower is better), median / best over the seeds:\n")
+    print(_table(header, rows))
+    used = {o: sorted({r[1] for n in FUNCTIONS for r in results[(o, n)]}) for o in opts}
+    print("\nEvaluations used: " + "; ".join(
+        f"{o}: {u[0]}" if len(u) == 1 else f"{o}: {u[0]}..{u[-1]}" for o, u in used.items()))
+    print(f"\n(quality runs: {wall:.0f} s wall on {procs} process(es))\n")
+
+    if nia is not None:
+        print("Our ABC (median) at least as good as niapy's ABC (median), per function:")
+        for name in FUNCTIONS:
+            med = {o: np.median([r[0] for r in results[(o, name)]]) for o in opts}
+            for o in ("ABC batch", "ABC sequential"):
+                verdict = "yes" if med[o] <= med["niapy ABC"] else "NO"
+                print(f"  {name:10s} {o:15s} {verdict:3s} ({_fmt(med[o])} vs {_fmt(med['niapy ABC'])})")
+        print()
+
+    # per-evaluation overhead, serially in this process
+    settings = [(10, 20, 10_000 if args.quick else 50_000), (6, 10, 20_000)]
+    ov_opts = ["ABC batch, vectorized", "ABC batch, plain", "ABC sequential, plain",
+               "ABC sequential, vectorized (1, D) calls"]
+    if nia is not None:
+        ov_opts.append("niapy ABC, plain")
+    ov_opts += ["scipy DE, plain (immediate)", "scipy DE, vectorized (deferred)"]
+    rows = []
+    for o in ov_opts:
+        row = [o]
+        for d, c, b in settings:
+            per, n = _overhead(o, d, c, b)
+            row.append(f"{per * 1e6:.1f} us ({n} evals)")
+        rows.append(row)
+    print("Overhead per evaluation, trivial objective (sum of x), best of 3, one process:\n")
+    print(_table(["optimiser", *[f"D={d}, N={c}, {b} evals" for d, c, b in settings]], rows))
+    print()
+
+
+SECTIONS: dict[str, Callable[[argparse.Namespace], None]] = {
+    "abc": section_abc,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--only", action="append", default=None,
+                        help=f"section(s) to run, from {sorted(SECTIONS)} (repeatable or comma list)")
+    parser.add_argument("--seeds", type=int, default=25, help="number of seeds (default 25)")
+    parser.add_argument("--quick", action="store_true",
+                        help="smaller budgets for a fast smoke run (abc: 10 000 evaluations)")
+    parser.add_argument("--processes", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes for independent runs (default: min(2, cores))")
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error("--seeds must be >= 1")
+    names = list(SECTIONS) if not args.only else [s for a in args.only for s in a.split(",") if s]
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        parser.error(f"unknown section(s) {unknown}; choose from {sorted(SECTIONS)}")
+    for n in names:
+        SECTIONS[n](args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
