@@ -184,12 +184,11 @@ def _polynomial_values(coefficients: np.ndarray, t: np.ndarray, per_point: bool 
     """
     velocity_c = coefficients[..., 1:] * _POWERS[1:]
     acceleration_c = velocity_c[..., 1:] * _POWERS[1:-1]
-    powers = t[..., None] ** _POWERS  # (..., K, 6)
-    if per_point:
-        spec = "bmkp,bmnp->bmn"
-    else:
-        spec = "bskp,bsnp->bskn"
-    q = np.einsum(spec, powers, coefficients)
-    qd = np.einsum(spec, powers[..., :-1], velocity_c)
-    qdd = np.einsum(spec, powers[..., :-2], acceleration_c)
-    return q, qd, qdd
+    powers = t[..., None] ** _POWERS  # (..., K, 6); K = 1 when per_point
+
+    # A stacked matrix product (…, K, p) @ (…, p, n) is much faster than einsum at these sizes.
+    def apply(c: np.ndarray, order: int) -> np.ndarray:
+        values = powers[..., : _DEGREE + 1 - order] @ np.swapaxes(c, -1, -2)
+        return values[..., 0, :] if per_point else values
+
+    return apply(coefficients, 0), apply(velocity_c, 1), apply(acceleration_c, 2)

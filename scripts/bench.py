@@ -10,6 +10,14 @@ Usage::
 Sections are registered in ``SECTIONS`` (name -> function taking the parsed
 arguments); add a new one by writing a function and adding it there.
 
+Section ``eval``: evaluations per second of the 2R default problem (batch of 5 candidates, as
+one ABC phase with colony 10) next to a plain baseline measured in the same run (one candidate
+at a time, ``pinocchio.rnea`` and ``forwardKinematics`` called per sample), and the floor: the
+time ``rneaInParallel`` alone takes for the same samples.
+
+Section ``run``: wall time of whole 20 000-evaluation runs of the 2R default (free and obstacle
+case), the RNEA floor for the same samples, and the same run with the one-at-a-time baseline.
+
 Section ``abc``: our ABC (batch and sequential updates) against niapy's
 ``ArtificialBeeColonyAlgorithm`` and scipy's ``differential_evolution`` on the
 standard functions at D = 10 with the same budget (colony / population 20,
@@ -33,10 +41,20 @@ import numpy as np
 import scipy
 from scipy.optimize import differential_evolution
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import pinocchio as pin
 
-from abc_traj.abc import minimize as abc_minimize  # noqa: E402
-from abc_traj.benchmark_functions import FUNCTIONS  # noqa: E402
+from abc_traj.abc import minimize as abc_minimize
+from abc_traj.benchmark_functions import FUNCTIONS
+from abc_traj.cost import combine, excess_torque, joint_travel, path_length
+from abc_traj.planner import plan
+from abc_traj.problem import PlanningProblem
+from abc_traj.robot import PlanarArm
+from abc_traj.trajectory import ViaPointTrajectory
+
+REPO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+PLANAR_2R = os.path.join(REPO, "robots", "planar_2r.urdf")
+REACH_2R = 0.6096
+OBSTACLE_2R = (0.30, -0.30, 0.05)
 
 
 # ---------------------------------------------------------------------------
@@ -253,7 +271,119 @@ def section_abc(args: argparse.Namespace) -> None:
     print()
 
 
+# ---------------------------------------------------------------------------
+# sections "eval" and "run": the planning problem's evaluation
+# ---------------------------------------------------------------------------
+def _default_problem(arm: PlanarArm, obstacle: bool = False) -> PlanningProblem:
+    return PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else ())
+
+
+def _baseline_fitness(problem: PlanningProblem, x: np.ndarray) -> float:
+    """The plain way: one candidate, Pinocchio called once per sample for torque and kinematics."""
+    arm = problem.arm
+    model, data = arm.model, arm.data
+    via_q, via_qd, times, z = problem.split(np.asarray(x, float)[None])
+    trajectory = ViaPointTrajectory.from_via_points(problem.q_start, via_q, via_qd, problem.q_goal(z), times)
+    samples = trajectory.sample(problem.samples_per_segment)
+    q, qd, qdd = samples.q[0], samples.qd[0], samples.qdd[0]
+    tau = np.empty_like(q)
+    chain = np.empty((len(q), arm.n + 1, 2))
+    for k in range(len(q)):
+        tau[k] = pin.rnea(model, data, q[k], qd[k], qdd[k])
+        pin.forwardKinematics(model, data, q[k])
+        pin.updateFramePlacements(model, data)
+        world = [data.oMi[j].translation for j in range(1, arm.n + 1)] + [data.oMf[arm.tip_frame_id].translation]
+        chain[k] = arm.plane.to_plane(np.array(world))
+    from abc_traj.obstacles import penetration_depth
+
+    depth = penetration_depth(chain[None], problem.obstacles, problem.margin_m)
+    terms = combine(excess_torque(tau[None], problem.torque_limits_Nm), joint_travel(q[None]),
+                    path_length(chain[None, :, -1]), trajectory.duration_s, depth, problem.weights)
+    return float(terms.f[0])
+
+
+def _best_time(func: Callable[[], object], repeats: int, rounds: int = 5) -> float:
+    """Best over ``rounds`` of the mean wall time of ``repeats`` calls, in s."""
+    best = np.inf
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            func()
+        best = min(best, (time.perf_counter() - t0) / repeats)
+    return best
+
+
+def _rnea_floor(arm: PlanarArm, rows: int, threads: int, repeats: int, rounds: int = 5) -> float:
+    """Time in s of one ``rneaInParallel`` call on ``rows`` samples (arrays prepared outside)."""
+    rng = np.random.default_rng(0)
+    q, v, a = (np.ascontiguousarray(rng.normal(size=(rows, arm.n))).T for _ in range(3))
+    return _best_time(lambda: pin.rneaInParallel(threads, arm.pool, q, v, a), repeats, rounds)
+
+
+def section_eval(args: argparse.Namespace) -> None:
+    print("## Section eval: batched evaluation of the 2R default problem\n")
+    print(f"Date: {_dt.date.today().isoformat()}")
+    print(f"Machine: {_machine()}, Pinocchio {pin.__version__}\n")
+    repeats = 200 if args.quick else 1000
+    rows = []
+    for obstacle in (False, True):
+        for threads in (1, os.cpu_count() or 1):
+            arm = PlanarArm(PLANAR_2R, num_threads=threads)
+            problem = _default_problem(arm, obstacle)
+            X = np.random.default_rng(0).uniform(*problem.bounds.T, (5, problem.dim))
+            batched = problem.fitness(X)
+            plain = np.array([_baseline_fitness(problem, x) for x in X])
+            if not np.allclose(batched, plain, rtol=1e-10):
+                raise SystemExit(f"batched and baseline fitness disagree: {batched} vs {plain}")
+            samples = problem.evaluate_batch(X).samples.q.shape[1] * len(X)
+            t_batch = _best_time(lambda: problem.fitness(X), repeats)
+            t_plain = _best_time(lambda: [_baseline_fitness(problem, x) for x in X], repeats // 10)
+            t_floor = _rnea_floor(arm, samples, threads, repeats)
+            rows.append([
+                "obstacle" if obstacle else "free", str(threads),
+                f"{len(X) / t_batch:,.0f}", f"{len(X) / t_plain:,.0f}", f"{t_plain / t_batch:.1f}x",
+                f"{t_floor * 1e6:.0f} us", f"{t_batch / t_floor:.1f}x",
+            ])
+    print("Batch of 5 candidates (one ABC phase at colony 10), K = 50 samples per segment, "
+          "99 samples per candidate:\n")
+    print(_table(["case", "RNEA threads", "batched evals/s", "baseline evals/s", "speed-up",
+                  "rneaInParallel alone (495 samples)", "batched / floor"], rows))
+    print()
+
+
+def section_run(args: argparse.Namespace) -> None:
+    print("## Section run: whole 20 000-evaluation runs of the 2R default\n")
+    print(f"Date: {_dt.date.today().isoformat()}")
+    print(f"Machine: {_machine()}, Pinocchio {pin.__version__}\n")
+    budget = 4_000 if args.quick else 20_000
+    rows = []
+    for obstacle in (False, True):
+        arm = PlanarArm(PLANAR_2R, num_threads=1)
+        problem = _default_problem(arm, obstacle)
+        result = plan(problem, max_evals=budget, seed=0)
+        per_candidate = problem.evaluate_batch(result.solution.x).samples.q.shape[1]
+        # The floor: rneaInParallel on the same samples, in the same batches of 5 candidates.
+        batches = budget // 5
+        t_floor = _rnea_floor(arm, 5 * per_candidate, 1, batches, rounds=1) * batches
+        t0 = time.perf_counter()
+        baseline = abc_minimize(lambda x: _baseline_fitness(problem, x), problem.bounds, colony_size=10,
+                                max_evals=budget, rng=0, update="sequential")
+        t_baseline = time.perf_counter() - t0
+        rows.append([
+            "obstacle" if obstacle else "free", f"{result.wall_time_s:.2f} s", f"{t_floor:.2f} s",
+            f"{result.wall_time_s / t_floor:.1f}x", f"{t_baseline:.2f} s",
+            f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
+        ])
+    print(f"One run: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread; the baseline "
+          "runs the sequential ABC on the one-at-a-time evaluation:\n")
+    print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "baseline run",
+                  "baseline / ours", "best f (ours / baseline)"], rows))
+    print()
+
+
 SECTIONS: dict[str, Callable[[argparse.Namespace], None]] = {
+    "eval": section_eval,
+    "run": section_run,
     "abc": section_abc,
 }
 
