@@ -106,6 +106,7 @@ from scipy.optimize import OptimizeResult
 __all__ = [
     "ABCSolver",
     "DEFAULT_MAX_EVALS",
+    "DEFAULT_POLISH_SHARE",
     "deb_better",
     "minimize",
     "selection_probabilities",
@@ -114,6 +115,13 @@ __all__ = [
 #: Evaluation budget used when neither ``max_iter`` nor ``max_evals`` is given
 #: (the paper's budget: about 2000 cycles of a colony of 10).
 DEFAULT_MAX_EVALS = 20000
+
+#: Share of ``max_evals`` that ``polish=True`` reserves for the local search.
+DEFAULT_POLISH_SHARE = 0.1
+
+
+class _BudgetSpent(Exception):
+    """Raised inside the polish objective when its share of the budget is used."""
 
 _UPDATE_MODES = ("batch", "sequential")
 _STOP_CALLBACK = "callback function requested stop early"
@@ -346,6 +354,15 @@ class ABCSolver:
         :class:`~scipy.optimize.OptimizeResult` holding ``x``, ``fun``,
         ``violation``, ``nfev``, ``nit``. Returning ``True`` (or raising
         ``StopIteration``) stops :meth:`solve`.
+    polish : bool or float, optional
+        Off by default (Karaboga's algorithm as it is). ``True`` reserves
+        :data:`DEFAULT_POLISH_SHARE` (10 %) of ``max_evals``, a float in (0, 1)
+        that share, for a local Nelder–Mead search from the best point after
+        the ABC cycles, inside the same budget (``nfev <= max_evals`` still);
+        like ``polish`` in :func:`scipy.optimize.differential_evolution`, but
+        derivative-free and bounded. With constraints it minimises the value
+        among feasible points (infeasible ones count as ``+inf``) when the best
+        point is feasible, and the violation otherwise. Needs ``max_evals``.
 
     Attributes
     ----------
@@ -380,6 +397,7 @@ class ABCSolver:
         update: str = "batch",
         violation: Callable[..., Any] | None = None,
         callback: Callable[[OptimizeResult], Any] | None = None,
+        polish: bool | float = False,
     ) -> None:
         if not callable(func):
             raise ValueError("func must be callable")
@@ -406,6 +424,18 @@ class ABCSolver:
                 )
         if max_iter is None and max_evals is None:
             max_evals = max(DEFAULT_MAX_EVALS, SN)
+        if polish is True:
+            polish = DEFAULT_POLISH_SHARE
+        if polish is False or polish == 0:
+            polish_evals = 0
+        elif isinstance(polish, numbers.Real) and 0.0 < float(polish) < 1.0:
+            if max_evals is None:
+                raise ValueError("polish needs max_evals: its share is taken from that budget")
+            polish_evals = int(round(float(polish) * max_evals))
+            if max_evals - polish_evals < SN:
+                raise ValueError(f"polish leaves fewer than SN = {SN} evaluations for the ABC")
+        else:
+            raise ValueError(f"polish must be True, False or a share in (0, 1), got {polish!r}")
         if limit is None:
             limit = SN * D
         elif isinstance(limit, float) and limit == float("inf"):
@@ -425,6 +455,9 @@ class ABCSolver:
         self.limit = limit
         self.vectorized = bool(vectorized)
         self.update = update
+        self.polish_evals = polish_evals
+        self.polish_nfev = 0  # evaluations the polish actually made
+        self._polish_message: str | None = None
         self.rng = np.random.default_rng(rng)
         self.bounds = np.stack([self._low, self._high], axis=1)
         self._span = self._high - self._low
@@ -583,15 +616,16 @@ class ABCSolver:
     # ------------------------------------------------------------ properties
     @property
     def remaining_evals(self) -> int | float:
-        """Evaluations left in the budget (``inf`` without ``max_evals``)."""
-        return float("inf") if self.max_evals is None else self.max_evals - self.nfev
+        """Evaluations left for the ABC cycles (``inf`` without ``max_evals``);
+        the share reserved for ``polish`` is not counted."""
+        if self.max_evals is None:
+            return float("inf")
+        return self.max_evals - self.polish_evals - self.nfev
 
     @property
     def done(self) -> bool:
-        """Whether a stopping rule (``max_evals`` or ``max_iter``) holds."""
-        return (self.max_evals is not None and self.nfev >= self.max_evals) or (
-            self.max_iter is not None and self.nit >= self.max_iter
-        )
+        """Whether the ABC cycles are over (budget or ``max_iter`` reached)."""
+        return self.remaining_evals <= 0 or (self.max_iter is not None and self.nit >= self.max_iter)
 
     @property
     def feasible(self) -> bool:
@@ -760,7 +794,38 @@ class ABCSolver:
                 if stop:
                     self._stop_message = _STOP_CALLBACK
                     break
+        if self.polish_evals and self._stop_message is None and self.polish_nfev == 0:
+            self._polish()
         return self.result()
+
+    def _polish(self) -> None:
+        """Nelder–Mead from the best point with the reserved evaluations."""
+        from scipy.optimize import minimize as local_minimize
+
+        budget = self.max_evals - self.nfev
+        if budget <= 0:
+            return
+        start_nfev = self.nfev
+        by_value = self.feasible
+
+        def objective(x: np.ndarray) -> float:
+            if self.nfev - start_nfev >= budget:
+                raise _BudgetSpent
+            f, v = self._evaluate(np.asarray(x, float)[None, :])
+            if by_value:
+                return float(f[0]) if v[0] <= 0.0 else np.inf
+            return float(v[0])
+
+        try:
+            local = local_minimize(
+                objective, self.best_x.copy(), method="Nelder-Mead", bounds=self.bounds,
+                options={"maxfev": budget, "xatol": 1e-12, "fatol": 0.0},
+            )
+            ending = "converged" if local.success else local.message.rstrip(".").lower()
+        except _BudgetSpent:
+            ending = "used its whole share"
+        self.polish_nfev = self.nfev - start_nfev
+        self._polish_message = f" Nelder-Mead polish: {self.polish_nfev} evaluations, {ending}."
 
     def result(self) -> OptimizeResult:
         """The result so far.
@@ -787,7 +852,9 @@ class ABCSolver:
         if self._stop_message is not None:
             message, success = self._stop_message, False
         else:
-            if self.max_evals is not None and self.nfev >= self.max_evals:
+            if self._polish_message is not None:
+                message = "ABC cycles used their budget." + self._polish_message
+            elif self.max_evals is not None and self.nfev >= self.max_evals:
                 message = "Maximum number of function evaluations reached."
             elif self.max_iter is not None and self.nit >= self.max_iter:
                 message = "Maximum number of cycles (iterations) reached."
@@ -811,6 +878,7 @@ class ABCSolver:
             nfev=n,
             nit=self.nit,
             nscout=self.nscout,
+            polish_nfev=self.polish_nfev,
             success=success,
             message=message,
             population=self.population.copy(),
@@ -838,6 +906,7 @@ def minimize(
     update: str = "batch",
     violation: Callable[..., Any] | None = None,
     callback: Callable[[OptimizeResult], Any] | None = None,
+    polish: bool | float = False,
 ) -> OptimizeResult:
     """Minimise ``func`` over a box with Karaboga's Artificial Bee Colony.
 
@@ -875,12 +944,16 @@ def minimize(
     callback : callable, optional
         ``callback(intermediate_result)`` after each cycle; return ``True`` to
         stop.
+    polish : bool or float, optional
+        Reserve 10 % (``True``) or the given share of ``max_evals`` for a
+        bounded Nelder–Mead search from the best point after the cycles, inside
+        the budget. Off by default. See :class:`ABCSolver`.
 
     Returns
     -------
     scipy.optimize.OptimizeResult
         ``x``, ``fun``, ``violation``, ``feasible``, ``nfev``, ``nit``,
-        ``nscout``, ``success``, ``message``, final ``population`` /
+        ``nscout``, ``polish_nfev``, ``success``, ``message``, final ``population`` /
         ``population_values`` / ``population_violations`` / ``trials``, and the
         history after every evaluation: ``history_nfev`` (1..nfev),
         ``history_fun``, ``history_violation`` (1-D arrays). See
@@ -915,5 +988,6 @@ def minimize(
         update=update,
         violation=violation,
         callback=callback,
+        polish=polish,
     )
     return solver.solve()

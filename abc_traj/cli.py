@@ -100,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="penalty: minimise f (the paper); feasibility: Deb's rules on the violation")
     opt.add_argument("--update", choices=("batch", "sequential"), default="batch",
                      help="ABC update: batch (one vectorised call per phase, default) or sequential")
+    opt.add_argument("--polish", action="store_true",
+                     help="spend the last 10%% of --evals on a bounded Nelder-Mead search from the best "
+                          "point (off by default: the paper's plain ABC)")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default out/)")
     out.add_argument("--no-replay", action="store_true",
@@ -206,7 +209,9 @@ def format_report(result: PlanResult) -> str:
         torques.append(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)"))
     lines.append("  peak torque    " + ", ".join(torques))
     opt = result.optimizer
-    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  ({opt.nit} cycles, {opt.nscout} scouts)")
+    polish = f", {opt.polish_nfev} in the polish" if opt.polish_nfev else ""
+    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  "
+                 f"({opt.nit} cycles, {opt.nscout} scouts{polish})")
     return "\n".join(lines)
 
 
@@ -281,12 +286,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         result = plan(problem, colony_size=args.colony, max_evals=args.evals, seed=args.seed,
-                      mode=args.mode, update=args.update, progress=progress if bar else None)
+                      mode=args.mode, update=args.update, polish=args.polish,
+                      progress=progress if bar else None)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted before the optimisation finished; nothing written", file=sys.stderr)
         return 130
     finally:
         if bar is not None:
+            bar.update(bar.total - bar.n)  # the polish, if any, reports no cycles
             bar.close()
 
     print(format_report(result))

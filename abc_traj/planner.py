@@ -37,6 +37,7 @@ class PlanResult:
     optimizer: OptimizeResult
     mode: str
     update: str
+    polish: bool | float
     seed: int | None
     colony_size: int
     max_evals: int
@@ -53,6 +54,7 @@ def plan(
     mode: str = "penalty",
     update: str = "batch",
     limit: int | None = None,
+    polish: bool | float = False,
     progress: Callable[[int, float], object] | None = None,
 ) -> PlanResult:
     """Optimise the via points and segment times of ``problem`` with the ABC.
@@ -61,9 +63,9 @@ def plan(
     ----------
     problem
         The planning problem.
-    colony_size, max_evals, limit, update
+    colony_size, max_evals, limit, update, polish
         ABC settings (see :func:`abc_traj.abc.minimize`); the paper uses colony 10 and 20 000
-        evaluations.
+        evaluations and no polish.
     seed
         Seed of every random choice.
     mode
@@ -91,6 +93,7 @@ def plan(
         vectorized=True,
         update=update,
         callback=callback,
+        polish=polish,
     )
     wall_time = time.perf_counter() - started
     solver_limit = limit if limit is not None else (colony_size // 2) * problem.dim
@@ -100,6 +103,7 @@ def plan(
         optimizer=result,
         mode=mode,
         update=update,
+        polish=polish,
         seed=seed,
         colony_size=colony_size,
         max_evals=max_evals,
@@ -149,6 +153,8 @@ def result_dict(result: PlanResult) -> dict:
         "optimizer": {
             "name": "abc",
             "update": result.update,
+            "polish": result.polish,
+            "polish_nfev": int(result.optimizer.polish_nfev),
             "colony_size": result.colony_size,
             "max_evals": result.max_evals,
             "limit": _finite_or_none(result.limit),

@@ -581,3 +581,61 @@ def test_infeasible_problem_reports_failure():
     assert "No feasible point" in res.message
     assert res.violation == pytest.approx(1.0, abs=1e-6)  # least violation at x1 = 0
     assert abs(res.x[0]) < 1e-3
+
+
+# ---------------------------------------------------------------- polish
+def test_polish_stays_inside_the_budget_and_in_bounds():
+    rec = Recorder(FUNCTIONS["rosenbrock"][0], vectorized=True)
+    res = minimize(rec, [(-30, 30)] * 10, colony_size=20, max_evals=20_000, rng=0,
+                   vectorized=True, polish=0.2)
+    assert res.nfev == rec.n <= 20_000
+    assert 0 < res.polish_nfev <= 4_000
+    assert len(res.history_fun) == res.nfev
+    assert np.all(np.diff(res.history_fun) <= 0)
+    points = np.array(rec.points)
+    assert points.min() >= -30 and points.max() <= 30
+    assert res.fun == min(rec.values)
+    assert "Nelder-Mead polish" in res.message
+
+
+def test_polish_improves_rosenbrock_at_equal_budget():
+    f, (low, high) = FUNCTIONS["rosenbrock"]
+    plain, polished = [], []
+    for seed in range(5):
+        kw = dict(colony_size=20, max_evals=20_000, rng=seed, vectorized=True)
+        plain.append(minimize(f, [(low, high)] * 10, **kw).fun)
+        polished.append(minimize(f, [(low, high)] * 10, polish=True, **kw).fun)
+    # Measured: plain median ~1, polished median ~1e-20 (the valley floor is found locally).
+    assert np.median(polished) < 1e-6 < np.median(plain)
+
+
+def test_polish_off_is_the_plain_algorithm():
+    kw = dict(colony_size=10, max_evals=3_000, rng=4, vectorized=True)
+    a = minimize(sphere_shifted, [(-5, 5)] * 4, **kw)
+    b = minimize(sphere_shifted, [(-5, 5)] * 4, polish=False, **kw)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert a.polish_nfev == 0 and a.nfev == 3_000
+
+
+def test_polish_with_constraints_keeps_the_best_feasible():
+    def func(X):
+        return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)  # inside the unit disk
+
+    kw = dict(vectorized=True, max_evals=4_000, rng=1)
+    plain = minimize(func, [(-2.0, 2.0)] * 2, **kw)
+    res = minimize(func, [(-2.0, 2.0)] * 2, polish=True, **kw)
+    assert res.feasible and res.violation == 0.0
+    # The optimum lies on the boundary, at x = −(1, 1)/√2.
+    assert res.fun == pytest.approx(-np.sqrt(2), abs=1e-4)
+    assert res.fun <= plain.fun
+
+
+@pytest.mark.parametrize("polish", [1.0, -0.1, "yes", 1.5])
+def test_bad_polish_raises(polish):
+    with pytest.raises(ValueError, match="polish"):
+        minimize(sphere_shifted, [(-1, 1)] * 2, max_evals=100, polish=polish)
+
+
+def test_polish_needs_an_evaluation_budget():
+    with pytest.raises(ValueError, match="polish needs max_evals"):
+        minimize(sphere_shifted, [(-1, 1)] * 2, max_iter=10, polish=True)

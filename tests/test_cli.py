@@ -203,3 +203,11 @@ def test_broken_xml_is_one_line(tmp_path):
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "not valid XML" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_polish_spends_its_share_inside_the_budget(tmp_path):
+    proc = run_plan(PLANAR_2R, "--evals", 600, "--polish", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    optimizer = load_result(tmp_path / "out")["optimizer"]
+    assert optimizer["nfev"] <= 600 and optimizer["polish"] is True
+    assert 0 < optimizer["polish_nfev"] <= 60
