@@ -1,0 +1,339 @@
+"""The paper's experiments over many seeds, optimisers side by side, and best-known optima.
+
+Everything here is deterministic given the seeds: each run is an independent task
+(case, optimiser, seed, budget) whose result does not depend on which worker runs it or when.
+``scripts/reproduce_paper.py`` drives it and writes ``docs/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import functools
+import multiprocessing
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+from scipy.optimize import differential_evolution
+from scipy.optimize import minimize as local_minimize
+
+from .abc import minimize as abc_minimize
+from .planner import plan
+from .problem import PlanningProblem, Solution
+from .robot import PlanarArm
+
+__all__ = [
+    "Case",
+    "CASES",
+    "OPTIMISERS",
+    "PAPER_TABLE_1",
+    "RunRecord",
+    "run_task",
+    "run_tasks",
+    "best_known",
+    "CHECKPOINTS",
+]
+
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+OBSTACLE = (0.30, -0.30, 0.05)  # SPEC §6: the paper gives no position; ours for both arms
+
+
+@dataclass(frozen=True)
+class Case:
+    """One planning case of SPEC §6."""
+
+    name: str
+    urdf: str  # file name in robots/
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    obstacles: tuple[tuple[float, float, float], ...] = ()
+
+    @property
+    def label(self) -> str:
+        return f"{self.name} ({'obstacle' if self.obstacles else 'free'})"
+
+    def problem(self, arm: PlanarArm | None = None) -> PlanningProblem:
+        """The paper's problem: weights 1 2 2 1, K = 50, margin 0.01 m, one via point."""
+        arm = arm or _arm(self.urdf)
+        return PlanningProblem(arm, self.start, self.goal, obstacles=self.obstacles)
+
+
+CASES = {
+    "2R free": Case("2R", "planar_2r.urdf", (0.0, -0.6096), (0.6096, 0.0)),
+    "2R obstacle": Case("2R", "planar_2r.urdf", (0.0, -0.6096), (0.6096, 0.0), (OBSTACLE,)),
+    "3R free": Case("3R human arm", "planar_3r_human_arm.urdf", (0.0, -0.76), (0.76, 0.0)),
+    "3R obstacle": Case("3R human arm", "planar_3r_human_arm.urdf", (0.0, -0.76), (0.76, 0.0), (OBSTACLE,)),
+}
+
+# The paper's Table 1 (its 2-link arm; see SPEC §6 for why it cannot be matched exactly).
+PAPER_TABLE_1 = {
+    "free": {"t_T": 2.0106, "f_q": 1.5776, "f_c": 3.1403, "f": 11.2367},
+    "obstacle": {"t_T": 2.1078, "f_q": 6.6167, "f_c": 3.2623, "f": 16.4495},
+}
+
+# Optimisers compared at equal budget. ABC variants: (mode, update, polish, limit factor).
+ABC_VARIANTS = {
+    "ABC batch, penalty (paper)": ("penalty", "batch", False, None),
+    "ABC sequential, penalty": ("penalty", "sequential", False, None),
+    "ABC batch, feasibility": ("feasibility", "batch", False, None),
+    "ABC sequential, feasibility": ("feasibility", "sequential", False, None),
+    "ABC batch, penalty, limit 4·SN·D": ("penalty", "batch", False, 4),
+    "ABC batch, penalty + polish": ("penalty", "batch", True, None),
+    "ABC batch, feasibility + polish": ("feasibility", "batch", True, None),
+}
+PEERS = ("scipy DE", "random search", "niapy ABC")
+OPTIMISERS = tuple(ABC_VARIANTS) + PEERS
+PAPER_OPTIMISER = "ABC batch, penalty (paper)"
+POLISHED_OPTIMISER = "ABC batch, penalty + polish"
+
+CHECKPOINTS = 200  # points of each convergence history kept
+
+
+@dataclass
+class RunRecord:
+    """What one run leaves behind (small enough to send between processes)."""
+
+    case: str
+    optimiser: str
+    seed: int
+    x: np.ndarray
+    f: float
+    terms: dict
+    feasible: bool
+    min_clearance_m: float
+    nfev: int
+    history_f: np.ndarray  # best f after each of CHECKPOINTS equal steps of the budget
+    wall_time_s: float
+    extra: dict = field(default_factory=dict)
+
+
+@functools.lru_cache(maxsize=None)
+def _arm(urdf: str) -> PlanarArm:
+    # One RNEA thread: runs share the cores, one per worker process.
+    return PlanarArm(ROBOTS / urdf, num_threads=1)
+
+
+@functools.lru_cache(maxsize=None)
+def _problem(case: str) -> PlanningProblem:
+    return CASES[case].problem()
+
+
+class _Recorder:
+    """A vectorised penalty objective that counts rows and keeps the best f after each one."""
+
+    def __init__(self, problem: PlanningProblem, budget: int):
+        self.problem = problem
+        self.best = np.full(budget, np.nan)
+        self.count = 0
+        self.best_value = np.inf
+
+    def __call__(self, X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(X)
+        take = min(len(X), len(self.best) - self.count)
+        f = self.problem.fitness(X)
+        run = np.minimum.accumulate(np.concatenate([[self.best_value], f]))[1:]
+        self.best[self.count : self.count + take] = run[:take]
+        self.best_value = min(self.best_value, float(f[:take].min())) if take else self.best_value
+        self.count += len(X)
+        return f
+
+
+def _checkpoints(best_per_eval: np.ndarray, budget: int) -> np.ndarray:
+    at = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS).astype(int) - 1
+    filled = np.asarray(best_per_eval, float)
+    if len(filled) < budget:  # an optimiser that stopped early keeps its last value
+        filled = np.concatenate([filled, np.full(budget - len(filled), filled[-1])])
+    return filled[at]
+
+
+def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tuple[np.ndarray, _Recorder]:
+    recorder = _Recorder(problem, budget)
+    dim = problem.dim
+    if name == "scipy DE":
+        popsize = 5  # 5·D members, as many generations as the budget allows
+        members = popsize * dim
+        result = differential_evolution(
+            lambda X: recorder(X.T), problem.bounds, popsize=popsize, maxiter=budget // members - 1,
+            tol=0.0, polish=False, rng=seed, vectorized=True, updating="deferred", init="latinhypercube",
+        )
+        return result.x, recorder
+    if name == "random search":
+        rng = np.random.default_rng(seed)
+        best_x, best_f = None, np.inf
+        for start in range(0, budget, 1000):
+            X = rng.uniform(*problem.bounds.T, (min(1000, budget - start), dim))
+            f = recorder(X)
+            if f.min() < best_f:
+                best_f, best_x = float(f.min()), X[int(f.argmin())]
+        return best_x, recorder
+    if name == "niapy ABC":
+        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm
+        from niapy.problems import Problem
+        from niapy.task import Task
+
+        class _Niapy(Problem):
+            def __init__(self):
+                super().__init__(dimension=dim, lower=problem.bounds[:, 0], upper=problem.bounds[:, 1])
+
+            def _evaluate(self, x):
+                return float(recorder(x[None, :])[0])
+
+        task = Task(problem=_Niapy(), max_evals=budget)
+        algorithm = ArtificialBeeColonyAlgorithm(population_size=10, limit=5 * dim, seed=seed)
+        best_x, _ = algorithm.run(task)
+        return np.asarray(best_x, float), recorder
+    raise KeyError(name)
+
+
+def run_task(task: tuple[str, str, int, int]) -> RunRecord:
+    """One run: (case, optimiser, seed, budget) → :class:`RunRecord`."""
+    case, optimiser, seed, budget = task
+    problem = _problem(case)
+    started = time.perf_counter()
+    extra = {}
+    if optimiser in ABC_VARIANTS:
+        mode, update, polish, limit_factor = ABC_VARIANTS[optimiser]
+        limit = None if limit_factor is None else limit_factor * 5 * problem.dim
+        result = plan(problem, max_evals=budget, seed=seed, mode=mode, update=update, polish=polish, limit=limit)
+        x, nfev = result.solution.x, int(result.optimizer.nfev)
+        history = result.optimizer.history_fun
+        extra = {"nscout": int(result.optimizer.nscout), "polish_nfev": int(result.optimizer.polish_nfev)}
+        solution = result.solution
+    else:
+        x, recorder = _run_peer(optimiser, problem, seed, budget)
+        nfev, history = recorder.count, recorder.best[: min(recorder.count, budget)]
+        solution = problem.decode(x)
+    wall = time.perf_counter() - started
+    terms = solution.terms
+    return RunRecord(
+        case=case, optimiser=optimiser, seed=seed, x=np.asarray(x, float), f=terms.f,
+        terms={k: getattr(terms, k) for k in ("f", "f_f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
+        feasible=solution.feasible, min_clearance_m=solution.min_clearance_m, nfev=nfev,
+        history_f=_checkpoints(history, budget), wall_time_s=wall, extra=extra,
+    )
+
+
+def run_tasks(
+    tasks: Sequence[tuple[str, str, int, int]],
+    processes: int,
+    progress: Callable[[RunRecord], object] | None = None,
+) -> list[RunRecord]:
+    """Run tasks on ``processes`` worker processes; results come back in task order."""
+    records: list[RunRecord | None] = [None] * len(tasks)
+    if processes <= 1:
+        for i, task in enumerate(tasks):
+            records[i] = run_task(task)
+            if progress:
+                progress(records[i])
+        return records
+    with multiprocessing.get_context("spawn").Pool(processes) as pool:
+        for i, record in pool.imap_unordered(_indexed, list(enumerate(tasks)), chunksize=1):
+            records[i] = record
+            if progress:
+                progress(record)
+    return records
+
+
+def _indexed(item: tuple[int, tuple]) -> tuple[int, RunRecord]:
+    return item[0], run_task(item[1])
+
+
+# --------------------------------------------------------------------------- best known
+@dataclass(frozen=True)
+class BestKnown:
+    case: str
+    x: np.ndarray
+    f: float
+    feasible: bool
+    how: str
+    nfev: int
+
+
+def _nelder_mead(problem: PlanningProblem, x0: np.ndarray, maxfev: int) -> tuple[np.ndarray, float, int]:
+    """Bounded Nelder–Mead restarted from its own result until it stops improving."""
+    f = lambda x: float(problem.fitness(x)[0])  # noqa: E731
+    x, value, used = np.asarray(x0, float), f(x0), 1
+    for _ in range(5):
+        result = local_minimize(f, x, method="Nelder-Mead", bounds=problem.bounds,
+                                options={"maxfev": maxfev, "xatol": 1e-12, "fatol": 1e-14})
+        used += result.nfev
+        if result.fun >= value - 1e-12:
+            break
+        x, value = result.x, float(result.fun)
+    return x, value, used
+
+
+def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> BestKnown:
+    """Large-effort search for one case: DE restarts, then Nelder–Mead from the best points.
+
+    task = (case, DE generations, DE restarts, evaluations per Nelder–Mead restart, starting
+    points from the runs).
+    """
+    case, generations, restarts, local_evals, starts = task
+    problem = _problem(case)
+    candidates, nfev = [], 0
+    for seed in range(restarts):
+        result = differential_evolution(
+            lambda X: problem.fitness(X.T), problem.bounds, popsize=20, maxiter=generations, tol=1e-12,
+            polish=False, rng=1000 + seed, vectorized=True, updating="deferred",
+        )
+        nfev += result.nfev * 20 * problem.dim  # scipy counts vectorised calls; rows are what cost
+        candidates.append(("DE", result.x))
+    candidates += [("ABC", x) for x in starts]
+    best = None
+    for origin, x0 in candidates:
+        x, value, used = _nelder_mead(problem, x0, local_evals)
+        nfev += used
+        if best is None or value < best[2]:
+            best = (origin, x, value)
+    origin, x, value = best
+    solution = problem.decode(x)
+    how = (
+        f"scipy differential_evolution ({restarts} restarts, 20·D members, up to {generations} "
+        f"generations) and the best ABC runs, each then polished by restarted bounded "
+        f"Nelder–Mead; best from a {origin} start"
+    )
+    return BestKnown(case, x, float(solution.terms.f), solution.feasible, how, nfev)
+
+
+def best_known(
+    cases: Iterable[str],
+    starts: dict[str, list[np.ndarray]],
+    generations: int,
+    restarts: int,
+    processes: int,
+    local_evals: int = 4_000,
+) -> dict[str, BestKnown]:
+    """:func:`best_known_task` for several cases, in parallel."""
+    tasks = [(c, generations, restarts, local_evals, tuple(starts.get(c, ()))) for c in cases]
+    if processes <= 1:
+        found = [best_known_task(t) for t in tasks]
+    else:
+        with multiprocessing.get_context("spawn").Pool(min(processes, len(tasks))) as pool:
+            found = pool.map(best_known_task, tasks, chunksize=1)
+    return {b.case: b for b in found}
+
+
+def solution_of(record: RunRecord) -> Solution:
+    """Decode a run's final point again (in this process) for figures and checks."""
+    return _problem(record.case).decode(record.x)
+
+
+def brute_force_collision_free(record: RunRecord, points_per_link: int = 50) -> bool:
+    """Independent check of a run: every link, densely sampled in space and time, misses every
+    true circle (does not reuse the segment–circle distance code)."""
+    solution = solution_of(record)
+    problem = _problem(record.case)
+    chain = solution.dense.chain_m[0]  # (N, n + 1, 2)
+    s = np.linspace(0.0, 1.0, points_per_link)[:, None, None, None]
+    points = chain[None, :, :-1] + s * (chain[None, :, 1:] - chain[None, :, :-1])
+    for c in problem.obstacles:
+        if np.min(np.linalg.norm(points - np.asarray(c.center), axis=-1)) <= c.radius:
+            return False
+    return True
+
+
+def cpu_count() -> int:
+    return os.cpu_count() or 1

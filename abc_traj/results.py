@@ -1,0 +1,245 @@
+"""``docs/RESULTS.md`` from the experiments: tables, figures and the explanation around them."""
+
+from __future__ import annotations
+
+import datetime
+import platform
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import plots
+from .experiments import (
+    CASES,
+    CHECKPOINTS,
+    OPTIMISERS,
+    PAPER_OPTIMISER,
+    PAPER_TABLE_1,
+    POLISHED_OPTIMISER,
+    BestKnown,
+    RunRecord,
+    brute_force_collision_free,
+    solution_of,
+)
+
+__all__ = ["write_results"]
+
+TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
+         ("f_c", "Total Cartesian length (m)"), ("f", "Fitness f"))
+
+
+def _select(records: Sequence[RunRecord], case: str, optimiser: str) -> list[RunRecord]:
+    return [r for r in records if r.case == case and r.optimiser == optimiser]
+
+
+def median_run(runs: Sequence[RunRecord]) -> RunRecord:
+    """The run whose f is the (lower) median of the runs."""
+    ordered = sorted(runs, key=lambda r: (r.f, r.seed))
+    return ordered[(len(ordered) - 1) // 2]
+
+
+def _stats(values: Sequence[float]) -> str:
+    v = np.asarray(values, float)
+    return f"{np.median(v):.4f} ({v.min():.4f} – {v.max():.4f})"
+
+
+def _share(runs: Sequence[RunRecord]) -> str:
+    return f"{sum(r.feasible for r in runs)}/{len(runs)}"
+
+
+def _gap(value: float, best: float) -> str:
+    return f"{100 * (value - best) / best:+.2f} %"
+
+
+def _run_of(record: RunRecord, label: str) -> plots.Run:
+    s = solution_of(record).dense
+    return plots.Run(label, s.samples.t[0], s.samples.q[0], s.tau_Nm[0], s.chain_m[0])
+
+
+def _figures(records, robot_key: str, figures: Path, arm_names, limits, budget: int) -> dict[str, str]:
+    """Paper-style figures 3–5 for the median runs of one robot, and motion pictures."""
+    free = median_run(_select(records, f"{robot_key} free", PAPER_OPTIMISER))
+    obstacle = median_run(_select(records, f"{robot_key} obstacle", PAPER_OPTIMISER))
+    runs = [_run_of(obstacle, "obstacle"), _run_of(free, "free")]  # obstacle solid, free dashed
+    stem = robot_key.lower()
+    paths = {
+        "angles": plots.plot_joint_angles(runs, arm_names, figures / f"{stem}_joint_angles.png"),
+        "torques": plots.plot_torques(runs, arm_names, limits, figures / f"{stem}_torques.png"),
+    }
+    evals = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS)
+    paths["convergence"] = plots.plot_convergence(
+        [("obstacle", evals, obstacle.history_f), ("free", evals, free.history_f)],
+        figures / f"{stem}_convergence.png",
+    )
+    for record, run in ((free, runs[1]), (obstacle, runs[0])):
+        case = CASES[record.case]
+        problem = case.problem()
+        paths[f"motion {run.label}"] = plots.plot_motion(
+            run, figures / f"{stem}_motion_{run.label}.png", obstacles=problem.obstacles,
+            margin_m=problem.margin_m, start=case.start, goal=case.goal,
+        )
+    return {k: p.name for k, p in paths.items()}
+
+
+def write_results(
+    records: Sequence[RunRecord],
+    best: dict[str, BestKnown],
+    out_dir: Path,
+    *,
+    seeds: int,
+    budget: int,
+    command: str,
+    wall_time_s: float,
+) -> Path:
+    """Write ``RESULTS.md`` and its figures into ``out_dir`` (figures under ``figures/``)."""
+    out_dir = Path(out_dir)
+    figures = out_dir / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    lines: list[str] = []
+    add = lines.append
+    add("# Results: reproducing the paper, and ABC against other optimisers\n")
+    add(f"Regenerate everything on this page (tables, figures, text) with `{command}`.")
+    add(f"Last run: {datetime.date.today().isoformat()}, {platform.machine()}, "
+        f"{_cores()} cores, {wall_time_s / 60:.1f} min wall time. Every run is seeded "
+        f"(seeds 0..{seeds - 1}) and deterministic; only the wall time varies between machines.\n")
+    add("Settings as in the paper: colony 10, "
+        f"{budget} evaluations per run, weights (1, 2, 2, 1), one via point, K = 50 samples per "
+        "segment, penalty formulation f = f_f / f_ob. Obstacle cases: the circle at (0.30, −0.30) m, "
+        "radius 0.05 m (SPEC §6; the paper gives no position), inflated by the 0.01 m safety margin "
+        "while optimising. Feasibility is that of the dense re-check at 10× the samples (torques "
+        "within limits, joints within limits, no link touching a true circle).\n")
+
+    # ---- Table 1
+    add("## Table 1, reproduced\n")
+    add(f"Median (best – worst) over {seeds} seeds of the paper's ABC (batch update, penalty), "
+        "beside the paper's numbers. The 2R cases use `robots/planar_2r.urdf` at the paper's "
+        "directions at full reach, (0, −0.6096) → (0.6096, 0) m; the 3R human arm reaches the "
+        "paper's own points (0, −0.76) → (0.76, 0) m.\n")
+    header = "| | paper free | paper obstacle | " + " | ".join(CASES) + " |"
+    add(header)
+    add("|" + "---|" * (3 + len(CASES)))
+    for key, label in TERMS:
+        cells = [f"{PAPER_TABLE_1['free'][key]:.4f}", f"{PAPER_TABLE_1['obstacle'][key]:.4f}"]
+        cells += [_stats([r.terms[key] for r in _select(records, c, PAPER_OPTIMISER)]) for c in CASES]
+        add(f"| {label} | " + " | ".join(cells) + " |")
+    add("| Feasible runs | – | – | " + " | ".join(_share(_select(records, c, PAPER_OPTIMISER)) for c in CASES) + " |")
+    add("")
+
+    # ---- best known
+    add("## Best-known optima, and ABC's gap to them\n")
+    add("| case | best-known f | feasible | ABC (paper) median | gap | ABC + polish median | gap | evaluations spent on the search |")
+    add("|---|---|---|---|---|---|---|---|")
+    for c in CASES:
+        b = best[c]
+        paper_median = float(np.median([r.f for r in _select(records, c, PAPER_OPTIMISER)]))
+        polished_median = float(np.median([r.f for r in _select(records, c, POLISHED_OPTIMISER)]))
+        add(f"| {c} | {b.f:.5f} | {'yes' if b.feasible else 'no'} | {paper_median:.5f} | "
+            f"{_gap(paper_median, b.f)} | {polished_median:.5f} | {_gap(polished_median, b.f)} | {b.nfev:,} |")
+    add("")
+    add(f"How they were found: {best['2R free'].how}. The starting points are the five best final "
+        "points of all runs of that case on this page.\n")
+    known = best["2R free"]
+    add(f"For the 2R free case the best-known f is {known.f:.5f} at x = "
+        f"[{', '.join(f'{v:.4f}' for v in known.x)}]: the known optimum of the trajectory tests "
+        "(wait 0.1 s at the start, then turn stretched in 0.1 s; f = 5.25652 at K = 50). "
+        "Any other first segment either moves the arm early, which costs joint travel and path, "
+        "or lasts longer, which costs time.\n")
+
+    # ---- comparison
+    comparison_case = "2R obstacle"
+    add(f"## Optimisers side by side: {comparison_case}\n")
+    add(f"Each optimiser gets the same {budget} evaluations of the same penalty objective on "
+        f"{seeds} seeds. scipy DE: `differential_evolution(popsize=5, tol=0, polish=False, "
+        "vectorized=True, updating='deferred')`, 5·D = 30 members for as many generations as the "
+        "budget allows; random search: uniform samples; niapy ABC: "
+        "`ArtificialBeeColonyAlgorithm(population_size=10, limit=SN·D)`. "
+        "*Polish* spends the last 10 % of the budget on a bounded Nelder–Mead from the best point "
+        "(`polish=True`); *limit 4·SN·D* abandons sources four times later than the default. "
+        "Gaps are to the best-known optimum above.\n")
+    add("| optimiser | median f | best f | worst f | median gap | feasible runs | collision-free (brute force) |")
+    add("|---|---|---|---|---|---|---|")
+    reference = best[comparison_case].f
+    present = [o for o in OPTIMISERS if _select(records, comparison_case, o)]
+    for o in present:
+        runs = _select(records, comparison_case, o)
+        f = np.array([r.f for r in runs])
+        clear = sum(brute_force_collision_free(r) for r in runs if r.feasible)
+        add(f"| {o} | {np.median(f):.4f} | {f.min():.4f} | {f.max():.4f} | {_gap(np.median(f), reference)} | "
+            f"{_share(runs)} | {clear}/{sum(r.feasible for r in runs)} of the feasible |")
+    add("")
+    evals = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS)
+    histories, bands = [], []
+    for o in present:
+        h = np.array([r.history_f for r in _select(records, comparison_case, o)])
+        histories.append((o, evals, np.median(h, axis=0)))
+        bands.append((np.quantile(h, 0.25, axis=0), np.quantile(h, 0.75, axis=0)))
+    plots.plot_convergence(histories, figures / "comparison_convergence.png", band=bands)
+    add("![Median best f against evaluations, band from the 25th to the 75th percentile]"
+        "(figures/comparison_convergence.png)\n")
+
+    # ---- figures
+    for robot_key, title in (("2R", "2-link arm"), ("3R", "3-link human arm")):
+        arm = CASES[f"{robot_key} free"].problem().arm
+        names = _figures(records, robot_key, figures, arm.joint_names, arm.torque_limits_Nm, budget)
+        add(f"## Figures for the median runs: {title}\n")
+        add("In the manner of the paper's figures 3 (joint angles), 4 (torques, limits dashed) and 5 "
+            "(best fitness against evaluations); solid lines are the obstacle case, dashed the free "
+            "case.\n")
+        for key in ("angles", "torques", "convergence", "motion free", "motion obstacle"):
+            add(f"![{title}: {key}](figures/{names[key]})")
+        add("")
+
+    add(_explanation(records, best))
+    path = out_dir / "RESULTS.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _cores() -> int:
+    import os
+
+    return os.cpu_count() or 1
+
+
+def _explanation(records: Sequence[RunRecord], best: dict[str, BestKnown]) -> str:
+    med = {c: {k: float(np.median([r.terms[k] for r in _select(records, c, PAPER_OPTIMISER)]))
+               for k, _ in TERMS} for c in CASES}
+    free, obstacle = med["2R free"], med["2R obstacle"]
+    paper_free, paper_obstacle = PAPER_TABLE_1["free"], PAPER_TABLE_1["obstacle"]
+    weighted = 2 * paper_free["f_q"] + 2 * paper_free["f_c"] + paper_free["t_T"]
+    return f"""## What matches the paper, what cannot, and why
+
+**What matches.** The shape of the solutions. In free space the arm turns fully stretched: joint 1
+sweeps π/2 while joint 2 stays at 0, so the joint travel is f_q = {free['f_q']:.4f} rad (median)
+against the paper's {paper_free['f_q']:.4f} rad, and its joint plot (joint 1 over ~1.6 rad, joint 2
+~0) is ours. With the obstacle the elbow folds over to pass it and unfolds again, and the joint
+travel jumps to {obstacle['f_q']:.4f} rad against the paper's {paper_obstacle['f_q']:.4f}; the
+obstacle case costs more than the free one in every term, as in the paper.
+
+**What cannot match, and why** (SPEC §6):
+
+- *Reach.* Two links of 0.3048 m reach 0.6096 m, so the paper's points at 0.76 m are out of reach
+  for its own arm. We run the 2R at the paper's directions at full reach and the paper's own
+  points on a 3-link human arm (0.3048 + 0.3048 + 0.1504 = 0.76 m), which its variable list
+  [q1, q2, q3, q̇1, q̇2, q̇3, t1, t2] and "one degree of redundancy" also suggest.
+- *Time and torque.* With 175 g links the torques stay far below 45 and 20 N·m, so nothing but the
+  0.1 s lower bound of each segment limits the time term: our median t_T is {free['t_T']:.4f} s
+  (free) against the paper's {paper_free['t_T']:.4f} s. Moving π/2 in 0.1 s takes about 39 N·m at
+  the shoulder; the paper's ~33 N·m over 2 s cannot come from these masses either.
+- *Path length.* The tip of a 0.6096 m arm turning a quarter circle travels 0.9576 m; our median
+  f_c is {free['f_c']:.4f} m. The paper's {paper_free['f_c']:.4f} m is more than three times that
+  and cannot come from a quarter turn of this arm.
+- *Fitness.* The paper's fitness does not equal its own weighted sum: 2·{paper_free['f_q']} +
+  2·{paper_free['f_c']} + {paper_free['t_T']} = {weighted:.3f}, not {paper_free['f']}. Ours is
+  computed from the formula, so it is smaller mostly because t_T and f_c are.
+
+**Is ABC the right tool?** See the comparison table: the plain ABC of the paper ends
+{_gap(float(np.median([r.f for r in _select(records, '2R obstacle', PAPER_OPTIMISER)])), best['2R obstacle'].f)}
+above the best-known optimum in median on the 2R obstacle case; spending the last 10 % of the
+same budget on a local Nelder–Mead polish brings it to
+{_gap(float(np.median([r.f for r in _select(records, '2R obstacle', POLISHED_OPTIMISER)])), best['2R obstacle'].f)}.
+The optimum sits on several bounds at once (the via velocities at ±π/4 rad/s, the last segment at
+0.1 s) and against the safety margin of the obstacle, where one-coordinate ABC moves creep slowly
+and a local simplex finishes the job.
+"""

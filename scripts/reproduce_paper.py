@@ -1,0 +1,76 @@
+#!/usr/bin/env python3
+"""Reproduce the paper's Table 1 and figures 3–5 over many seeds, compare optimisers, and write
+``docs/RESULTS.md`` with its figures.
+
+    python scripts/reproduce_paper.py                 # 30 seeds, 20 000 evaluations (≈ 15 min on 2 cores)
+    python scripts/reproduce_paper.py --quick --out /tmp/results   # a small smoke run
+
+The logic lives in ``abc_traj.experiments`` and ``abc_traj.results``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from abc_traj.experiments import CASES, OPTIMISERS, PAPER_OPTIMISER, POLISHED_OPTIMISER, best_known, cpu_count, run_tasks
+from abc_traj.results import write_results
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=int, default=30, help="seeds per case and optimiser (default 30)")
+    parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
+    parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
+    parser.add_argument("--out", type=Path, default=REPO / "docs", help="folder for RESULTS.md and figures/")
+    parser.add_argument("--quick", action="store_true",
+                        help="smoke run: 3 seeds, 600 evaluations, a small best-known search")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.seeds, args.evals = 3, 600
+    if args.seeds < 1 or args.evals < 100:
+        parser.error("--seeds must be ≥ 1 and --evals ≥ 100")
+    try:
+        import niapy  # noqa: F401
+
+        optimisers = OPTIMISERS
+    except ImportError:
+        print("niapy is not installed (pip install -e '.[bench]'); its column is left out", file=sys.stderr)
+        optimisers = tuple(o for o in OPTIMISERS if o != "niapy ABC")
+
+    tasks = []
+    for case in CASES:
+        chosen = optimisers if case == "2R obstacle" else (PAPER_OPTIMISER, POLISHED_OPTIMISER)
+        tasks += [(case, o, seed, args.evals) for o in chosen for seed in range(args.seeds)]
+    started = time.perf_counter()
+    with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
+        records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())
+
+    starts = {}
+    for case in CASES:
+        ordered = sorted((r for r in records if r.case == case), key=lambda r: r.f)
+        starts[case] = [r.x for r in ordered[:5]]
+    generations, restarts, local_evals = (50, 1, 1_000) if args.quick else (1500, 3, 4_000)
+    print("best-known optima: large-effort search ...", file=sys.stderr)
+    best = best_known(CASES, starts, generations, restarts, args.processes, local_evals)
+
+    command = "python scripts/reproduce_paper.py" + ("" if argv is None else " " + shlex.join(argv))
+    path = write_results(records, best, args.out, seeds=args.seeds, budget=args.evals, command=command,
+                         wall_time_s=time.perf_counter() - started)
+    for case, b in best.items():
+        medians = np.median([r.f for r in records if r.case == case and r.optimiser == PAPER_OPTIMISER])
+        print(f"{case:12s} best-known f {b.f:.5f}; ABC median {medians:.5f}", file=sys.stderr)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
