@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from .cost import PAPER_WEIGHTS
-from .planner import MODES, PlanResult, plan, result_dict, write_trajectory_csv
+from .planner import MODES, PlanResult, endpoints, plan, result_dict, write_trajectory_csv
 from .problem import PlanningProblem
 from .robot import PlanarArm, RobotModelError, UnreachableError
 
@@ -215,6 +215,13 @@ def format_report(result: PlanResult) -> str:
     return "\n".join(lines)
 
 
+def _replay_scene(result: PlanResult) -> dict:
+    """What the replay shows besides the arm: obstacles, start and goal markers, tip path."""
+    start, goal = endpoints(result)
+    return {"obstacles": result.problem.obstacles, "start": start, "goal": goal,
+            "tip_path": result.solution.dense.chain_m[0, :, -1]}
+
+
 def _write_outputs(result: PlanResult, out: Path) -> list[Path]:
     """Write every output into a temporary folder, then move the files into ``out``."""
     from . import plots, replay
@@ -234,7 +241,7 @@ def _write_outputs(result: PlanResult, out: Path) -> list[Path]:
             tau_Nm=dense.tau_Nm[0],
             chain_m=dense.chain_m[0],
         )
-        start, goal = document["scenario"]["start"], document["scenario"]["goal"]
+        scene = _replay_scene(result)
         plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png")
         plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png")
         plots.plot_convergence(
@@ -242,10 +249,8 @@ def _write_outputs(result: PlanResult, out: Path) -> list[Path]:
             staging / "convergence.png",
         )
         plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
-                          margin_m=problem.margin_m, start=start, goal=goal)
-        replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad,
-                                 obstacles=problem.obstacles, start=start, goal=goal,
-                                 tip_path=run.chain_m[:, -1])
+                          margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"])
+        replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene)
         written = []
         for item in sorted(staging.iterdir()):
             target = out / item.name
@@ -303,9 +308,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.no_replay:
         from . import replay
 
-        replay.serve_until_interrupted(arm, result.solution.dense.samples.t[0], result.solution.dense.samples.q[0],
-                                       obstacles=problem.obstacles, start=problem.start_point,
-                                       goal=problem.goal_point, tip_path=result.solution.dense.chain_m[0, :, -1])
+        samples = result.solution.dense.samples
+        replay.serve_until_interrupted(arm, samples.t[0], samples.q[0], **_replay_scene(result))
     return 0
 
 

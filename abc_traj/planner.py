@@ -23,7 +23,7 @@ from scipy.optimize import OptimizeResult
 from . import abc
 from .problem import PlanningProblem, Solution
 
-__all__ = ["PlanResult", "plan", "result_dict", "write_trajectory_csv", "MODES"]
+__all__ = ["PlanResult", "plan", "endpoints", "result_dict", "write_trajectory_csv", "MODES"]
 
 MODES = ("penalty", "feasibility")
 
@@ -123,14 +123,21 @@ def _history_steps(nfev: np.ndarray, best: np.ndarray) -> tuple[list[int], list[
     return nfev[keep].astype(int).tolist(), best[keep].astype(float).tolist()
 
 
+def endpoints(result: PlanResult) -> tuple[list[float], list[float]]:
+    """Start and goal tip points (plane, m), also when they were given as joint angles."""
+    problem, arm = result.problem, result.problem.arm
+    start = problem.start_point if problem.start_point is not None else arm.tip_position(problem.q_start)
+    goal = problem.goal_point if problem.goal_point is not None else arm.tip_position(result.solution.q_goal)
+    return [float(v) for v in start], [float(v) for v in goal]
+
+
 def result_dict(result: PlanResult) -> dict:
     """The JSON document of SPEC §5 for a plan result (dense samples included)."""
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     dense = solution.dense
     terms = solution.terms
     nfev, best = _history_steps(result.optimizer.history_nfev, result.optimizer.history_fun)
-    start = problem.start_point if problem.start_point is not None else arm.tip_position(problem.q_start)
-    goal = problem.goal_point if problem.goal_point is not None else arm.tip_position(solution.q_goal)
+    start, goal = endpoints(result)
     return {
         "robot": {
             "urdf": str(arm.urdf_path),
@@ -139,8 +146,8 @@ def result_dict(result: PlanResult) -> dict:
             "plane": arm.plane.as_dict(),
         },
         "scenario": {
-            "start": [float(v) for v in start],
-            "goal": [float(v) for v in goal],
+            "start": start,
+            "goal": goal,
             "obstacles": [c.as_dict() for c in problem.obstacles],
             "margin_m": problem.margin_m,
             "weights": list(problem.weights),

@@ -43,20 +43,26 @@ def _joint_colours(n: int) -> list:
     return [f"C{j}" for j in range(n)]
 
 
-def plot_joint_angles(runs: Sequence[Run], joint_names: Sequence[str], path: Path) -> Path:
-    """Joint angles against time (paper's figure 3)."""
+def _time_series(runs: Sequence[Run], joint_names: Sequence[str], field: str, ylabel: str):
+    """A figure with one line per joint and run: colour by joint, line style by run."""
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
     colours = _joint_colours(len(joint_names))
     for r, run in enumerate(runs):
         for j, name in enumerate(joint_names):
             label = f"{name}" if len(runs) == 1 else f"{name}, {run.label}"
-            ax.plot(run.t_s, run.q_rad[:, j], _LINE_STYLES[r % 4], color=colours[j], label=label)
+            ax.plot(run.t_s, getattr(run, field)[:, j], _LINE_STYLES[r % 4], color=colours[j], label=label)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("joint angle (rad)")
-    ax.set_title("Joint angles" if len(runs) != 1 else f"Joint angles: {runs[0].label}")
+    ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    return fig, ax, colours
+
+
+def plot_joint_angles(runs: Sequence[Run], joint_names: Sequence[str], path: Path) -> Path:
+    """Joint angles against time (paper's figure 3)."""
+    fig, ax, _ = _time_series(runs, joint_names, "q_rad", "joint angle (rad)")
+    ax.set_title("Joint angles" if len(runs) != 1 else f"Joint angles: {runs[0].label}")
     return _save(fig, path)
 
 
@@ -64,34 +70,30 @@ def plot_torques(
     runs: Sequence[Run], joint_names: Sequence[str], torque_limits_Nm: np.ndarray, path: Path
 ) -> Path:
     """Joint torques against time with ± the torque limits (paper's figure 4)."""
-    fig = Figure(figsize=(7, 4))
-    ax = fig.subplots()
-    colours = _joint_colours(len(joint_names))
-    for r, run in enumerate(runs):
-        for j, name in enumerate(joint_names):
-            label = f"{name}" if len(runs) == 1 else f"{name}, {run.label}"
-            ax.plot(run.t_s, run.tau_Nm[:, j], _LINE_STYLES[r % 4], color=colours[j], label=label)
+    fig, ax, colours = _time_series(runs, joint_names, "tau_Nm", "torque (N·m)")
     for j, limit in enumerate(np.asarray(torque_limits_Nm, float)):
         if np.isfinite(limit):
             ax.axhline(limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
             ax.axhline(-limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
             ax.annotate(f"±{limit:g} N·m", (0.0, limit), xycoords=("axes fraction", "data"),
                         fontsize=7, color=colours[j], va="bottom")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("torque (N·m)")
     ax.set_title("Joint torques (dashed: limits)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
     return _save(fig, path)
 
 
 def plot_convergence(
-    histories: Sequence[tuple[str, np.ndarray, np.ndarray]], path: Path, *, band=None
+    histories: Sequence[tuple[str, np.ndarray, np.ndarray]],
+    path: Path,
+    *,
+    band=None,
+    ylim: tuple[float, float] | None = None,
+    title: str = "Convergence",
 ) -> Path:
     """Best fitness so far against function evaluations (paper's figure 5).
 
     ``histories`` holds (label, evaluations, best f). ``band`` optionally holds, per history,
-    (lower, upper) arrays on the same evaluations, drawn as a shaded band.
+    (lower, upper) arrays on the same evaluations, drawn as a shaded band. ``ylim`` zooms the
+    (logarithmic) value axis.
     """
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
@@ -102,7 +104,9 @@ def plot_convergence(
     ax.set_xlabel("function evaluations")
     ax.set_ylabel("best fitness f so far")
     ax.set_yscale("log")
-    ax.set_title("Convergence")
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     return _save(fig, path)

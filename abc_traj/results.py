@@ -25,6 +25,8 @@ from .experiments import (
 
 __all__ = ["write_results"]
 
+CONVERGENCE_PLOTTED = (PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
+                       "random search", "niapy ABC")
 TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
          ("f_c", "Total Cartesian length (m)"), ("f", "Fitness f"))
 
@@ -170,13 +172,18 @@ def write_results(
     add("")
     evals = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS)
     histories, bands = [], []
-    for o in present:
+    drawn = [o for o in CONVERGENCE_PLOTTED if o in present]
+    for o in drawn:
         h = np.array([r.history_f for r in _select(records, comparison_case, o)])
         histories.append((o, evals, np.median(h, axis=0)))
         bands.append((np.quantile(h, 0.25, axis=0), np.quantile(h, 0.75, axis=0)))
-    plots.plot_convergence(histories, figures / "comparison_convergence.png", band=bands)
-    add("![Median best f against evaluations, band from the 25th to the 75th percentile]"
-        "(figures/comparison_convergence.png)\n")
+    # Zoom on the end game: from just below the best-known optimum to the median at 10 % budget.
+    top = max(float(h[2][CHECKPOINTS // 10]) for h in histories)
+    plots.plot_convergence(histories, figures / "comparison_convergence.png", band=bands,
+                           ylim=(0.98 * reference, 1.1 * top),
+                           title=f"{comparison_case}: median best f over {seeds} seeds (band: 25–75 %)")
+    add(f"![Median best f against evaluations for {', '.join(drawn)}; band from the 25th to the 75th "
+        "percentile](figures/comparison_convergence.png)\n")
 
     # ---- figures
     for robot_key, title in (("2R", "2-link arm"), ("3R", "3-link human arm")):

@@ -320,10 +320,14 @@ def _rnea_floor(arm: PlanarArm, rows: int, threads: int, repeats: int, rounds: i
     return _best_time(lambda: pin.rneaInParallel(threads, arm.pool, q, v, a), repeats, rounds)
 
 
-def section_eval(args: argparse.Namespace) -> None:
-    print("## Section eval: batched evaluation of the 2R default problem\n")
+def _header(title: str) -> None:
+    print(f"## {title}\n")
     print(f"Date: {_dt.date.today().isoformat()}")
     print(f"Machine: {_machine()}, Pinocchio {pin.__version__}\n")
+
+
+def section_eval(args: argparse.Namespace) -> None:
+    _header("Section eval: batched evaluation of the 2R default problem")
     repeats = 200 if args.quick else 1000
     rows = []
     for obstacle in (False, True):
@@ -352,9 +356,7 @@ def section_eval(args: argparse.Namespace) -> None:
 
 
 def section_run(args: argparse.Namespace) -> None:
-    print("## Section run: whole 20 000-evaluation runs of the 2R default\n")
-    print(f"Date: {_dt.date.today().isoformat()}")
-    print(f"Machine: {_machine()}, Pinocchio {pin.__version__}\n")
+    _header("Section run: whole 20 000-evaluation runs of the 2R default")
     budget = 4_000 if args.quick else 20_000
     rows = []
     for obstacle in (False, True):

@@ -211,3 +211,33 @@ def test_polish_spends_its_share_inside_the_budget(tmp_path):
     optimizer = load_result(tmp_path / "out")["optimizer"]
     assert optimizer["nfev"] <= 600 and optimizer["polish"] is True
     assert 0 < optimizer["polish_nfev"] <= 60
+
+
+def test_live_replay_is_served_on_loopback_until_ctrl_c(tmp_path):
+    """Without --no-replay: the URL is printed, the page is served, Ctrl-C ends it cleanly."""
+    import re
+    import signal
+    import urllib.request
+
+    proc = subprocess.Popen(
+        [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "200", "--quiet", "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        url = None
+        for line in proc.stdout:
+            match = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
+            if match:
+                url = match.group(1)
+                break
+        assert url, "no replay URL printed"
+        page = urllib.request.urlopen(url, timeout=10).read().decode()
+        assert "<html" in page.lower()
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, proc.stderr.read()
+    with pytest.raises(OSError):
+        urllib.request.urlopen(url, timeout=2)
