@@ -3,7 +3,7 @@
 ``docs/RESULTS.md`` with its figures.
 
     python scripts/reproduce_paper.py                 # 30 seeds, 20 000 evaluations (≈ 15 min on 2 cores)
-    python scripts/reproduce_paper.py --quick --out /tmp/results   # a small smoke run
+    python scripts/reproduce_paper.py --quick --out quick-results   # a small smoke run
 
 The logic lives in ``abc_traj.experiments`` and ``abc_traj.results``.
 """

@@ -55,8 +55,6 @@ def chromium_executable() -> str:
         found = shutil.which(name)
         if found:
             return found
-    if os.path.exists("/usr/bin/chromium"):
-        return "/usr/bin/chromium"
     pytest.fail(
         "Chromium is needed to test the browser replay but was not found on PATH "
         "(install it, e.g. `apt-get install chromium`)",
