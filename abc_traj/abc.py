@@ -360,7 +360,7 @@ class ABCSolver:
         that share, for a local Nelder–Mead search from the best point after
         the ABC cycles, inside the same budget (``nfev <= max_evals`` still);
         like ``polish`` in :func:`scipy.optimize.differential_evolution`, but
-        derivative-free and bounded. With constraints it minimises the value
+        derivative-free and bounded (scipy's Nelder–Mead with ``adaptive=True``). With constraints it minimises the value
         among feasible points (infeasible ones count as ``+inf``) when the best
         point is feasible, and the violation otherwise. Needs ``max_evals``.
 
@@ -819,7 +819,9 @@ class ABCSolver:
         try:
             local = local_minimize(
                 objective, self.best_x.copy(), method="Nelder-Mead", bounds=self.bounds,
-                options={"maxfev": budget, "xatol": 1e-12, "fatol": 0.0},
+                # Gao & Han's dimension-adapted coefficients: the plain simplex stalls in
+                # narrow valleys, where the ABC's one-coordinate moves leave the best point.
+                options={"maxfev": budget, "xatol": 1e-12, "fatol": 0.0, "adaptive": True},
             )
             ending = "converged" if local.success else local.message.rstrip(".").lower()
         except _BudgetSpent:

@@ -103,6 +103,7 @@ class RunRecord:
     terms: dict
     feasible: bool
     min_clearance_m: float
+    torque_excess_Nm: float  # largest excess of a peak torque over its limit, dense check (0 if none)
     nfev: int
     history_f: np.ndarray  # best f after each of CHECKPOINTS equal steps of the budget
     wall_time_s: float
@@ -207,10 +208,12 @@ def run_task(task: tuple[str, str, int, int]) -> RunRecord:
         solution = problem.decode(x)
     wall = time.perf_counter() - started
     terms = solution.terms
+    excess = np.nan_to_num(solution.peak_torque_Nm - problem.torque_limits_Nm, nan=0.0)
     return RunRecord(
         case=case, optimiser=optimiser, seed=seed, x=np.asarray(x, float), f=terms.f,
         terms={k: getattr(terms, k) for k in ("f", "f_f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
-        feasible=solution.feasible, min_clearance_m=solution.min_clearance_m, nfev=nfev,
+        feasible=solution.feasible, min_clearance_m=solution.min_clearance_m,
+        torque_excess_Nm=float(max(0.0, excess.max())), nfev=nfev,
         history_f=_checkpoints(history, budget), wall_time_s=wall, extra=extra,
     )
 

@@ -125,7 +125,9 @@ def write_results(
         cells = [f"{PAPER_TABLE_1['free'][key]:.4f}", f"{PAPER_TABLE_1['obstacle'][key]:.4f}"]
         cells += [_stats([r.terms[key] for r in _select(records, c, PAPER_OPTIMISER)]) for c in CASES]
         add(f"| {label} | " + " | ".join(cells) + " |")
-    add("| Feasible runs | – | – | " + " | ".join(_share(_select(records, c, PAPER_OPTIMISER)) for c in CASES) + " |")
+    add("| Feasible runs (dense check) | – | – | " + " | ".join(_share(_select(records, c, PAPER_OPTIMISER)) for c in CASES) + " |")
+    add("| Largest torque excess at the dense check (N·m) | – | – | " + " | ".join(
+        _stats([r.torque_excess_Nm for r in _select(records, c, PAPER_OPTIMISER)]) for c in CASES) + " |")
     add("")
 
     # ---- best known
@@ -159,17 +161,22 @@ def write_results(
         "*Polish* spends the last 10 % of the budget on a bounded Nelder–Mead from the best point "
         "(`polish=True`); *limit 4·SN·D* abandons sources four times later than the default. "
         "Gaps are to the best-known optimum above.\n")
-    add("| optimiser | median f | best f | worst f | median gap | feasible runs | collision-free (brute force) |")
-    add("|---|---|---|---|---|---|---|")
+    add("| optimiser | median f | best f | worst f | median gap | feasible runs | collision-free (brute force) | median wall time per run |")
+    add("|---|---|---|---|---|---|---|---|")
     reference = best[comparison_case].f
     present = [o for o in OPTIMISERS if _select(records, comparison_case, o)]
     for o in present:
         runs = _select(records, comparison_case, o)
         f = np.array([r.f for r in runs])
         clear = sum(brute_force_collision_free(r) for r in runs if r.feasible)
+        wall = np.median([r.wall_time_s for r in runs])
         add(f"| {o} | {np.median(f):.4f} | {f.min():.4f} | {f.max():.4f} | {_gap(np.median(f), reference)} | "
-            f"{_share(runs)} | {clear}/{sum(r.feasible for r in runs)} of the feasible |")
+            f"{_share(runs)} | {clear}/{sum(r.feasible for r in runs)} of the feasible | {wall:.1f} s |")
     add("")
+    add("*Collision-free (brute force)* re-checks every run reported feasible with code independent of "
+        "the planner's segment–circle distance: 50 points along every link at every dense sample, "
+        "against the true circle. Wall times are measured with two runs sharing the two cores; the "
+        "sequential updates and niapy evaluate one candidate per call, the others a batch.\n")
     evals = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS)
     histories, bands = [], []
     drawn = [o for o in CONVERGENCE_PLOTTED if o in present]
@@ -209,20 +216,57 @@ def _cores() -> int:
     return os.cpu_count() or 1
 
 
+def _median(records, case: str, optimiser: str, key: str = "f") -> float:
+    runs = _select(records, case, optimiser)
+    return float(np.median([r.terms[key] if key in r.terms else getattr(r, key) for r in runs]))
+
+
+def _active_bounds(best: BestKnown) -> list[str]:
+    """Names of the decision variables that sit on a bound at the best-known point."""
+    problem = CASES[best.case].problem()
+    low, high = problem.bounds.T
+    on = (np.abs(best.x - low) < 1e-6) | (np.abs(best.x - high) < 1e-6)
+    return [name for name, hit in zip(problem.names, on) if hit]
+
+
 def _explanation(records: Sequence[RunRecord], best: dict[str, BestKnown]) -> str:
-    med = {c: {k: float(np.median([r.terms[k] for r in _select(records, c, PAPER_OPTIMISER)]))
-               for k, _ in TERMS} for c in CASES}
+    med = {c: {k: _median(records, c, PAPER_OPTIMISER, k) for k, _ in TERMS} for c in CASES}
     free, obstacle = med["2R free"], med["2R obstacle"]
     paper_free, paper_obstacle = PAPER_TABLE_1["free"], PAPER_TABLE_1["obstacle"]
     weighted = 2 * paper_free["f_q"] + 2 * paper_free["f_c"] + paper_free["t_T"]
+    dearer = [k for k, _ in TERMS if obstacle[k] > free[k]]
+    costs = ("costs more than the free one in every term, as in the paper" if len(dearer) == len(TERMS)
+             else f"costs more than the free one in {', '.join(dearer)}")
+    arm3 = CASES["3R free"].problem().arm
+    run3 = median_run(_select(records, "3R free", PAPER_OPTIMISER))
+    peak3 = solution_of(run3).peak_torque_Nm
+    shoulder3 = f"{peak3[0]:.1f} N·m against its {arm3.torque_limits_Nm[0]:g} N·m limit"
+    runs3 = _select(records, "3R free", PAPER_OPTIMISER)
+    over3 = [r.torque_excess_Nm for r in runs3 if not r.feasible]
+    if over3:
+        infeasible3 = (f"{len(over3)} of the {len(runs3)} runs exceed it, by a median "
+                       f"{np.median(over3):.3g} N·m: that, not a collision, is what makes them "
+                       "infeasible (see the torque-excess row)")
+    else:
+        infeasible3 = "yet every run stays within it at the dense check"
+    comparison = "2R obstacle"
+    reference = best[comparison].f
+    gaps = {o: (_median(records, comparison, o) - reference) / reference for o in OPTIMISERS
+            if _select(records, comparison, o)}
+    winner = min(gaps, key=gaps.get)
+    ours = [o for o in gaps if o.startswith("ABC")]
+    best_ours = min(ours, key=gaps.get)
+    niapy = (f" niapy's ABC ends {100 * gaps['niapy ABC']:+.2f} % off, against {100 * gaps[PAPER_OPTIMISER]:+.2f} % "
+             "for ours without polish." if "niapy ABC" in gaps else "")
+    active = ", ".join(_active_bounds(best[comparison])) or "none"
     return f"""## What matches the paper, what cannot, and why
 
-**What matches.** The shape of the solutions. In free space the arm turns fully stretched: joint 1
-sweeps π/2 while joint 2 stays at 0, so the joint travel is f_q = {free['f_q']:.4f} rad (median)
-against the paper's {paper_free['f_q']:.4f} rad, and its joint plot (joint 1 over ~1.6 rad, joint 2
-~0) is ours. With the obstacle the elbow folds over to pass it and unfolds again, and the joint
-travel jumps to {obstacle['f_q']:.4f} rad against the paper's {paper_obstacle['f_q']:.4f}; the
-obstacle case costs more than the free one in every term, as in the paper.
+**What matches.** The shape of the solutions. In free space the 2R arm turns fully stretched:
+joint 1 sweeps π/2 while joint 2 stays at 0, so the joint travel is f_q = {free['f_q']:.4f} rad
+(median) against the paper's {paper_free['f_q']:.4f} rad, and its joint plot (joint 1 over
+~1.6 rad, joint 2 ~0) is ours. With the obstacle the elbow folds to let the arm pass it and
+unfolds again, and the joint travel jumps to {obstacle['f_q']:.4f} rad against the paper's
+{paper_obstacle['f_q']:.4f}; the obstacle case {costs}.
 
 **What cannot match, and why** (SPEC §6):
 
@@ -230,10 +274,14 @@ obstacle case costs more than the free one in every term, as in the paper.
   for its own arm. We run the 2R at the paper's directions at full reach and the paper's own
   points on a 3-link human arm (0.3048 + 0.3048 + 0.1504 = 0.76 m), which its variable list
   [q1, q2, q3, q̇1, q̇2, q̇3, t1, t2] and "one degree of redundancy" also suggest.
-- *Time and torque.* With 175 g links the torques stay far below 45 and 20 N·m, so nothing but the
-  0.1 s lower bound of each segment limits the time term: our median t_T is {free['t_T']:.4f} s
-  (free) against the paper's {paper_free['t_T']:.4f} s. Moving π/2 in 0.1 s takes about 39 N·m at
-  the shoulder; the paper's ~33 N·m over 2 s cannot come from these masses either.
+- *Time and torque.* With 175 g links the torques of the 2R stay below 45 and 20 N·m even for a
+  quarter turn in 0.1 s, so nothing but the 0.1 s lower bound of each segment limits the time
+  term: our median t_T is {free['t_T']:.4f} s (free) against the paper's {paper_free['t_T']:.4f} s.
+  The paper's torque plots (~33 N·m over 2 s) cannot come from these masses. On the longer 3R arm
+  the torque limit does bind: its median free run takes {med['3R free']['t_T']:.4f} s, with a peak
+  shoulder torque of {shoulder3}. The penalty formulation prices excess torque at 1 per N·m, so
+  the optimum rides the limit; at the 10× dense check {infeasible3}. `--mode feasibility` is the
+  remedy when the limit must hold strictly.
 - *Path length.* The tip of a 0.6096 m arm turning a quarter circle travels 0.9576 m; our median
   f_c is {free['f_c']:.4f} m. The paper's {paper_free['f_c']:.4f} m is more than three times that
   and cannot come from a quarter turn of this arm.
@@ -241,12 +289,14 @@ obstacle case costs more than the free one in every term, as in the paper.
   2·{paper_free['f_c']} + {paper_free['t_T']} = {weighted:.3f}, not {paper_free['f']}. Ours is
   computed from the formula, so it is smaller mostly because t_T and f_c are.
 
-**Is ABC the right tool?** See the comparison table: the plain ABC of the paper ends
-{_gap(float(np.median([r.f for r in _select(records, '2R obstacle', PAPER_OPTIMISER)])), best['2R obstacle'].f)}
-above the best-known optimum in median on the 2R obstacle case; spending the last 10 % of the
-same budget on a local Nelder–Mead polish brings it to
-{_gap(float(np.median([r.f for r in _select(records, '2R obstacle', POLISHED_OPTIMISER)])), best['2R obstacle'].f)}.
-The optimum sits on several bounds at once (the via velocities at ±π/4 rad/s, the last segment at
-0.1 s) and against the safety margin of the obstacle, where one-coordinate ABC moves creep slowly
-and a local simplex finishes the job.
+**Is ABC the right tool?** Not on its own, on this problem. At equal budget on the 2R obstacle
+case the best median comes from {winner} ({100 * gaps[winner]:+.2f} % from the best-known
+optimum); the paper's ABC ends {100 * gaps[PAPER_OPTIMISER]:+.2f} % off, and the best of our ABC
+variants, {best_ours}, {100 * gaps[best_ours]:+.2f} %.{niapy} At the best-known point these
+decision variables sit on a bound: {active}; the rest of the optimum lies in a narrow, curved
+valley. ABC moves one coordinate at a time, which finds the right basin but creeps along such a
+valley (as on Rosenbrock in `docs/PERFORMANCE.md`); differential evolution's difference vectors
+follow it, and so does a local simplex, which is why spending the last 10 % of the budget on a
+Nelder–Mead polish closes most of the gap. The runs that stay far off sit in other basins (the
+elbow folded the other way, or a long last segment), which a local polish cannot leave.
 """
