@@ -8,9 +8,13 @@ obstacles   Circular obstacles in the motion plane and link-segment clearance.
 cost        The paper's fitness terms evaluated on sampled motions.
 problem     A planning problem: decision vector, bounds, batched evaluation, decoding.
 abc         A generic Artificial Bee Colony minimiser (imports nothing from the robot side).
+benchmark_functions  Standard test functions for the optimiser.
+planner     Runs the ABC on a problem; the result document and CSV.
 replay      meshcat scene and self-contained browser replay.
 plots       Figures in the manner of the paper.
 cli         The ``abc-traj-plan`` / ``scripts/plan.py`` command line.
+experiments The paper's cases over many seeds, other optimisers, best-known optima.
+results     ``docs/RESULTS.md`` from the experiments.
 """
 
 __version__ = "0.1.0"

@@ -1,7 +1,8 @@
 """A generic Artificial Bee Colony (ABC) minimiser.
 
-This module is self-contained: it depends on numpy and on
-:class:`scipy.optimize.OptimizeResult` only, and knows nothing about robots.
+This module is self-contained: it depends on numpy and scipy.optimize only
+(``OptimizeResult``, and Nelder–Mead for the optional polish), and knows
+nothing about robots.
 It is shaped like :func:`scipy.optimize.differential_evolution`: a small public
 function, :func:`minimize`, in front of a solver class, :class:`ABCSolver`, that
 can also be driven one cycle at a time.

@@ -251,6 +251,7 @@ class BestKnown:
     f: float
     feasible: bool
     how: str
+    origin: str  # "DE" or "a run's end": the kind of start that led to the best point
     nfev: int
 
 
@@ -284,7 +285,7 @@ def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> 
         )
         nfev += result.nfev * 20 * problem.dim  # scipy counts vectorised calls; rows are what cost
         candidates.append(("DE", result.x))
-    candidates += [("ABC", x) for x in starts]
+    candidates += [("a run's end", x) for x in starts]
     best = None
     for origin, x0 in candidates:
         x, value, used = _nelder_mead(problem, x0, local_evals)
@@ -295,10 +296,9 @@ def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> 
     solution = problem.decode(x)
     how = (
         f"scipy differential_evolution ({restarts} restarts, 20·D members, up to {generations} "
-        f"generations) and the best ABC runs, each then polished by restarted bounded "
-        f"Nelder–Mead; best from a {origin} start"
+        "generations) and the best runs, each then polished by restarted bounded Nelder–Mead"
     )
-    return BestKnown(case, x, float(solution.terms.f), solution.feasible, how, nfev)
+    return BestKnown(case, x, float(solution.terms.f), solution.feasible, how, origin, nfev)
 
 
 def best_known(

@@ -87,13 +87,14 @@ def plot_convergence(
     *,
     band=None,
     ylim: tuple[float, float] | None = None,
+    log: bool = True,
     title: str = "Convergence",
 ) -> Path:
     """Best fitness so far against function evaluations (paper's figure 5).
 
     ``histories`` holds (label, evaluations, best f). ``band`` optionally holds, per history,
     (lower, upper) arrays on the same evaluations, drawn as a shaded band. ``ylim`` zooms the
-    (logarithmic) value axis.
+    value axis, logarithmic unless ``log=False``.
     """
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
@@ -103,7 +104,8 @@ def plot_convergence(
             ax.fill_between(evals, band[h][0], band[h][1], color=line.get_color(), alpha=0.2)
     ax.set_xlabel("function evaluations")
     ax.set_ylabel("best fitness f so far")
-    ax.set_yscale("log")
+    if log:
+        ax.set_yscale("log")
     if ylim is not None:
         ax.set_ylim(*ylim)
     ax.set_title(title)

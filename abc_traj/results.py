@@ -27,6 +27,7 @@ __all__ = ["write_results"]
 
 CONVERGENCE_PLOTTED = (PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
                        "random search", "niapy ABC")
+KNOWN_2R_FREE_OPTIMUM = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
          ("f_c", "Total Cartesian length (m)"), ("f", "Fitness f"))
 
@@ -132,23 +133,27 @@ def write_results(
 
     # ---- best known
     add("## Best-known optima, and ABC's gap to them\n")
-    add("| case | best-known f | feasible | ABC (paper) median | gap | ABC + polish median | gap | evaluations spent on the search |")
-    add("|---|---|---|---|---|---|---|---|")
+    add("| case | best-known f | feasible | polished from | ABC (paper) median | gap | ABC + polish median | gap | evaluations spent on the search |")
+    add("|---|---|---|---|---|---|---|---|---|")
     for c in CASES:
         b = best[c]
         paper_median = float(np.median([r.f for r in _select(records, c, PAPER_OPTIMISER)]))
         polished_median = float(np.median([r.f for r in _select(records, c, POLISHED_OPTIMISER)]))
-        add(f"| {c} | {b.f:.5f} | {'yes' if b.feasible else 'no'} | {paper_median:.5f} | "
+        add(f"| {c} | {b.f:.5f} | {'yes' if b.feasible else 'no'} | {b.origin} | {paper_median:.5f} | "
             f"{_gap(paper_median, b.f)} | {polished_median:.5f} | {_gap(polished_median, b.f)} | {b.nfev:,} |")
     add("")
-    add(f"How they were found: {best['2R free'].how}. The starting points are the five best final "
-        "points of all runs of that case on this page.\n")
+    add(f"How they were found: {best['2R free'].how}. The runs' ends used as starts are the five best "
+        "final points of all runs of that case on this page; *polished from* names the start that "
+        "led to the best point.\n")
     known = best["2R free"]
+    problem = CASES["2R free"].problem()
+    known_f = float(problem.fitness(KNOWN_2R_FREE_OPTIMUM)[0])
+    agreement = ("agrees with" if abs(known.f - known_f) <= 1e-6 * known_f else "differs from")
     add(f"For the 2R free case the best-known f is {known.f:.5f} at x = "
-        f"[{', '.join(f'{v:.4f}' for v in known.x)}]: the known optimum of the trajectory tests "
-        "(wait 0.1 s at the start, then turn stretched in 0.1 s; f = 5.25652 at K = 50). "
-        "Any other first segment either moves the arm early, which costs joint travel and path, "
-        "or lasts longer, which costs time.\n")
+        f"[{', '.join(f'{v:.4f}' for v in known.x)}]; it {agreement} the known optimum of the "
+        f"trajectory tests, which waits 0.1 s at the start and then turns stretched in 0.1 s "
+        f"(x = [−π/2, 0, 0, 0, 0.1, 0.1], f = {known_f:.5f} at K = 50; difference "
+        f"{known.f - known_f:+.1e}).\n")
 
     # ---- comparison
     comparison_case = "2R obstacle"
@@ -187,7 +192,7 @@ def write_results(
     # Zoom on the end game: from just below the best-known optimum to the median at 10 % budget.
     top = max(float(h[2][CHECKPOINTS // 10]) for h in histories)
     plots.plot_convergence(histories, figures / "comparison_convergence.png", band=bands,
-                           ylim=(0.98 * reference, 1.1 * top),
+                           ylim=(0.98 * reference, 1.1 * top), log=False,
                            title=f"{comparison_case}: median best f over {seeds} seeds (band: 25–75 %)")
     add(f"![Median best f against evaluations for {', '.join(drawn)}; band from the 25th to the 75th "
         "percentile](figures/comparison_convergence.png)\n")

@@ -639,3 +639,17 @@ def test_bad_polish_raises(polish):
 def test_polish_needs_an_evaluation_budget():
     with pytest.raises(ValueError, match="polish needs max_evals"):
         minimize(sphere_shifted, [(-1, 1)] * 2, max_iter=10, polish=True)
+
+
+def test_the_optimiser_core_imports_nothing_from_the_robot_side():
+    import ast
+    from pathlib import Path
+
+    import abc_traj.abc as core
+
+    tree = ast.parse(Path(core.__file__).read_text())
+    imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
+    imported |= {node.module or "" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
+    relative = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level > 0]
+    assert not relative
+    assert {name.split(".")[0] for name in imported} <= {"__future__", "numbers", "collections", "typing", "numpy", "scipy"}
