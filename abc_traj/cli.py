@@ -293,12 +293,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = plan(problem, colony_size=args.colony, max_evals=args.evals, seed=args.seed,
                       mode=args.mode, update=args.update, polish=args.polish,
                       progress=progress if bar else None)
+        if bar is not None:
+            bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted before the optimisation finished; nothing written", file=sys.stderr)
         return 130
     finally:
         if bar is not None:
-            bar.update(bar.total - bar.n)  # the polish, if any, reports no cycles
             bar.close()
 
     print(format_report(result))

@@ -241,3 +241,27 @@ def test_live_replay_is_served_on_loopback_until_ctrl_c(tmp_path):
     assert proc.returncode == 0, proc.stderr.read()
     with pytest.raises(OSError):
         urllib.request.urlopen(url, timeout=2)
+
+
+def test_ctrl_c_during_the_optimisation_writes_nothing(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "10000000", "--no-replay", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        for line in proc.stdout:  # the optimisation starts after this line
+            if line.startswith("decision vector"):
+                break
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert not out.exists()
