@@ -67,9 +67,6 @@ class CostTerms:
         """The terms of candidate ``index`` as floats."""
         return CostTerms(**{f.name: float(getattr(self, f.name)[index]) for f in fields(self)})
 
-    def as_dict(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
 
 def combine(
     f_ot: np.ndarray,

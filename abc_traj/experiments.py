@@ -30,6 +30,7 @@ __all__ = [
     "OPTIMISERS",
     "PAPER_TABLE_1",
     "RunRecord",
+    "problem_of",
     "run_task",
     "run_tasks",
     "best_known",
@@ -117,7 +118,8 @@ def _arm(urdf: str) -> PlanarArm:
 
 
 @functools.lru_cache(maxsize=None)
-def _problem(case: str) -> PlanningProblem:
+def problem_of(case: str) -> PlanningProblem:
+    """The planning problem of a case in :data:`CASES`, built once per process."""
     return CASES[case].problem()
 
 
@@ -191,7 +193,7 @@ def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tu
 def run_task(task: tuple[str, str, int, int]) -> RunRecord:
     """One run: (case, optimiser, seed, budget) → :class:`RunRecord`."""
     case, optimiser, seed, budget = task
-    problem = _problem(case)
+    problem = problem_of(case)
     started = time.perf_counter()
     extra = {}
     if optimiser in ABC_VARIANTS:
@@ -276,7 +278,7 @@ def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> 
     points from the runs).
     """
     case, generations, restarts, local_evals, starts = task
-    problem = _problem(case)
+    problem = problem_of(case)
     candidates, nfev = [], 0
     for seed in range(restarts):
         result = differential_evolution(
@@ -321,14 +323,14 @@ def best_known(
 
 def solution_of(record: RunRecord) -> Solution:
     """Decode a run's final point again (in this process) for figures and checks."""
-    return _problem(record.case).decode(record.x)
+    return problem_of(record.case).decode(record.x)
 
 
 def brute_force_collision_free(record: RunRecord, points_per_link: int = 50) -> bool:
     """Independent check of a run: every link, densely sampled in space and time, misses every
     true circle (does not reuse the segment–circle distance code)."""
     solution = solution_of(record)
-    problem = _problem(record.case)
+    problem = problem_of(record.case)
     chain = solution.dense.chain_m[0]  # (N, n + 1, 2)
     s = np.linspace(0.0, 1.0, points_per_link)[:, None, None, None]
     points = chain[None, :, :-1] + s * (chain[None, :, 1:] - chain[None, :, :-1])

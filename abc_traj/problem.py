@@ -36,7 +36,8 @@ class Evaluation:
     chain_m: np.ndarray  # (B, N, n + 1, 2) joint origins and tip, plane coordinates
     q_goal: np.ndarray  # (B, n) rad
     terms: CostTerms  # each (B,)
-    violation: np.ndarray  # (B,) ≥ 0, 0 when feasible (with the safety margin)
+    limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
+    violation: np.ndarray  # (B,) ≥ 0: limit_excess plus obstacle depths relative to the inflated radii
 
 
 @dataclass(frozen=True)
@@ -263,8 +264,6 @@ class PlanningProblem:
         """Build, sample and cost a (B, D) batch of decision vectors (see :class:`Evaluation`)."""
         X = self._as_batch(X)
         via_q, via_qd, times, z = self.split(X)
-        if not np.all(times > 0):
-            raise ValueError("segment times must be positive")
         q_goal = self.q_goal(z)
         trajectory = ViaPointTrajectory.from_via_points(self.q_start, via_q, via_qd, q_goal, times)
         samples = trajectory.sample(samples_per_segment or self.samples_per_segment)
@@ -280,11 +279,13 @@ class PlanningProblem:
             self.weights,
             self.penetration_gain_per_m,
         )
-        violation = self._violation(samples.q, tau, depth)
-        return Evaluation(trajectory, samples, tau, chain, q_goal, terms, violation)
+        limit_excess = self._limit_excess(samples.q, tau)
+        radii = np.array([c.radius for c in self.obstacles]) + self.margin_m
+        violation = limit_excess + (depth / radii).sum(axis=1)
+        return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, violation)
 
-    def _violation(self, q: np.ndarray, tau: np.ndarray, depth_m: np.ndarray) -> np.ndarray:
-        """Sum of torque, joint-limit and obstacle excesses, each relative to its limit (B,)."""
+    def _limit_excess(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Sum of torque and joint-limit excesses over the samples, each relative to its limit (B,)."""
         limits = self.torque_limits_Nm
         given = ~np.isnan(limits)
         torque = (np.abs(tau[..., given]).max(axis=1) - limits[given]) / limits[given]
@@ -292,12 +293,7 @@ class PlanningProblem:
         span = arm.position_upper_rad - arm.position_lower_rad
         over = np.maximum(q.max(axis=1) - arm.position_upper_rad, arm.position_lower_rad - q.min(axis=1))
         joints = np.where(arm.position_limits_given, over / span, 0.0)
-        radii = np.array([c.radius for c in self.obstacles]) + self.margin_m
-        return (
-            np.maximum(torque, 0.0).sum(axis=1)
-            + np.maximum(joints, 0.0).sum(axis=1)
-            + (depth_m / radii).sum(axis=1)
-        )
+        return np.maximum(torque, 0.0).sum(axis=1) + np.maximum(joints, 0.0).sum(axis=1)
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors."""
@@ -315,14 +311,6 @@ class PlanningProblem:
         dense_k = DENSE_FACTOR * (self.samples_per_segment - 1) + 1  # contains the coarse grid
         dense = self.evaluate_batch(x, dense_k)
         min_clearance = float(clearance(dense.chain_m, self.obstacles)[0])
-        peak = np.abs(dense.tau_Nm[0]).max(axis=0)
-        torque_ok = np.all(np.isnan(self.torque_limits_Nm) | (peak <= self.torque_limits_Nm))
-        arm = self.arm
-        q = dense.samples.q[0]
-        joints_ok = np.all(
-            ~arm.position_limits_given
-            | ((q.min(axis=0) >= arm.position_lower_rad) & (q.max(axis=0) <= arm.position_upper_rad))
-        )
         via_q, via_qd, times, z = self.split(x)
         return Solution(
             x=x[0].copy(),
@@ -335,6 +323,6 @@ class PlanningProblem:
             terms=coarse.terms.row(0),
             dense=dense,
             min_clearance_m=min_clearance,
-            peak_torque_Nm=peak,
-            feasible=bool(torque_ok and joints_ok and min_clearance > 0),
+            peak_torque_Nm=np.abs(dense.tau_Nm[0]).max(axis=0),
+            feasible=bool(dense.limit_excess[0] == 0 and min_clearance > 0),
         )

@@ -20,6 +20,8 @@ from .experiments import (
     BestKnown,
     RunRecord,
     brute_force_collision_free,
+    cpu_count,
+    problem_of,
     solution_of,
 )
 
@@ -77,7 +79,7 @@ def _figures(records, robot_key: str, figures: Path, arm_names, limits, budget: 
     )
     for record, run in ((free, runs[1]), (obstacle, runs[0])):
         case = CASES[record.case]
-        problem = case.problem()
+        problem = problem_of(record.case)
         paths[f"motion {run.label}"] = plots.plot_motion(
             run, figures / f"{stem}_motion_{run.label}.png", obstacles=problem.obstacles,
             margin_m=problem.margin_m, start=case.start, goal=case.goal,
@@ -104,7 +106,7 @@ def write_results(
     add("# Results: reproducing the paper, and ABC against other optimisers\n")
     add(f"Regenerate everything on this page (tables, figures, text) with `{command}`.")
     add(f"Last run: {datetime.date.today().isoformat()}, {platform.machine()}, "
-        f"{_cores()} cores, {wall_time_s / 60:.1f} min wall time. Every run is seeded "
+        f"{cpu_count()} cores, {wall_time_s / 60:.1f} min wall time. Every run is seeded "
         f"(seeds 0..{seeds - 1}) and deterministic; only the wall time varies between machines.\n")
     add("Settings as in the paper: colony 10, "
         f"{budget} evaluations per run, weights (1, 2, 2, 1), one via point, K = 50 samples per "
@@ -146,7 +148,7 @@ def write_results(
         "final points of all runs of that case on this page; *polished from* names the start that "
         "led to the best point.\n")
     known = best["2R free"]
-    problem = CASES["2R free"].problem()
+    problem = problem_of("2R free")
     known_f = float(problem.fitness(KNOWN_2R_FREE_OPTIMUM)[0])
     agreement = ("agrees with" if abs(known.f - known_f) <= 1e-6 * known_f else "differs from")
     add(f"For the 2R free case the best-known f is {known.f:.5f} at x = "
@@ -199,7 +201,7 @@ def write_results(
 
     # ---- figures
     for robot_key, title in (("2R", "2-link arm"), ("3R", "3-link human arm")):
-        arm = CASES[f"{robot_key} free"].problem().arm
+        arm = problem_of(f"{robot_key} free").arm
         names = _figures(records, robot_key, figures, arm.joint_names, arm.torque_limits_Nm, budget)
         add(f"## Figures for the median runs: {title}\n")
         add("In the manner of the paper's figures 3 (joint angles), 4 (torques, limits dashed) and 5 "
@@ -215,12 +217,6 @@ def write_results(
     return path
 
 
-def _cores() -> int:
-    import os
-
-    return os.cpu_count() or 1
-
-
 def _median(records, case: str, optimiser: str, key: str = "f") -> float:
     runs = _select(records, case, optimiser)
     return float(np.median([r.terms[key] if key in r.terms else getattr(r, key) for r in runs]))
@@ -228,7 +224,7 @@ def _median(records, case: str, optimiser: str, key: str = "f") -> float:
 
 def _active_bounds(best: BestKnown) -> list[str]:
     """Names of the decision variables that sit on a bound at the best-known point."""
-    problem = CASES[best.case].problem()
+    problem = problem_of(best.case)
     low, high = problem.bounds.T
     on = (np.abs(best.x - low) < 1e-6) | (np.abs(best.x - high) < 1e-6)
     return [name for name, hit in zip(problem.names, on) if hit]
@@ -242,7 +238,7 @@ def _explanation(records: Sequence[RunRecord], best: dict[str, BestKnown]) -> st
     dearer = [k for k, _ in TERMS if obstacle[k] > free[k]]
     costs = ("costs more than the free one in every term, as in the paper" if len(dearer) == len(TERMS)
              else f"costs more than the free one in {', '.join(dearer)}")
-    arm3 = CASES["3R free"].problem().arm
+    arm3 = problem_of("3R free").arm
     run3 = median_run(_select(records, "3R free", PAPER_OPTIMISER))
     peak3 = solution_of(run3).peak_torque_Nm
     shoulder3 = f"{peak3[0]:.1f} N·m against its {arm3.torque_limits_Nm[0]:g} N·m limit"

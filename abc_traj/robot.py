@@ -396,11 +396,6 @@ class PlanarArm:
         return self.chain_points(q)[..., -1, :]
 
     # ---------------------------------------------------------------------- inverse kinematics
-    @property
-    def num_posture_params(self) -> int:
-        """Number r = n − 2 of goal posture parameters z (0 for a 2-link arm)."""
-        return max(self.n - 2, 0)
-
     def check_reachable(self, point: np.ndarray, what: str = "point") -> np.ndarray:
         """Return ``point`` as a (2,) array, or raise :class:`UnreachableError` stating the reach."""
         point = np.asarray(point, float).reshape(2)

@@ -115,10 +115,6 @@ class ViaPointTrajectory:
         return self.coefficients.shape[1]
 
     @property
-    def num_joints(self) -> int:
-        return self.coefficients.shape[2]
-
-    @property
     def duration_s(self) -> np.ndarray:
         """(B,) total motion time t_T in s."""
         return self.segment_times_s.sum(axis=1)

@@ -46,6 +46,7 @@ import pinocchio as pin
 from abc_traj.abc import minimize as abc_minimize
 from abc_traj.benchmark_functions import FUNCTIONS
 from abc_traj.cost import combine, excess_torque, joint_travel, path_length
+from abc_traj.obstacles import penetration_depth
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
@@ -294,8 +295,6 @@ def _baseline_fitness(problem: PlanningProblem, x: np.ndarray) -> float:
         pin.updateFramePlacements(model, data)
         world = [data.oMi[j].translation for j in range(1, arm.n + 1)] + [data.oMf[arm.tip_frame_id].translation]
         chain[k] = arm.plane.to_plane(np.array(world))
-    from abc_traj.obstacles import penetration_depth
-
     depth = penetration_depth(chain[None], problem.obstacles, problem.margin_m)
     terms = combine(excess_torque(tau[None], problem.torque_limits_Nm), joint_travel(q[None]),
                     path_length(chain[None, :, -1]), trajectory.duration_s, depth, problem.weights)
