@@ -15,7 +15,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .cost import PAPER_WEIGHTS, PENETRATION_GAIN_PER_M, CostTerms, combine, excess_torque, joint_travel, path_length
-from .obstacles import Circle, circles_from, clearance, penetration_depth
+from .obstacles import Circle, circles_from, link_gaps, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
 from .trajectory import Samples, ViaPointTrajectory
 
@@ -37,7 +37,9 @@ class Evaluation:
     q_goal: np.ndarray  # (B, n) rad
     terms: CostTerms  # each (B,)
     limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
-    violation: np.ndarray  # (B,) ≥ 0: limit_excess plus obstacle depths relative to the inflated radii
+    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link to each circle inflated by the margin
+    swept_gaps_m: np.ndarray  # (B, M) lower bound on each circle's gap over the whole motion
+    violation: np.ndarray  # (B,) ≥ 0: limit_excess plus swept obstacle depths relative to the inflated radii
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,8 @@ class Solution:
     min_clearance_m: float  # dense, against the true radii; +inf without obstacles
     peak_torque_Nm: np.ndarray  # (n,) dense
     feasible: bool  # dense: torques and joint limits kept, no link touches an obstacle
+    infeasibility: tuple[dict, ...] = ()  # dense: each broken constraint, where, when, by how much
+    swept_clearance_m: float = np.inf  # dense lower bound over the whole motion, between samples too
 
     @property
     def trajectory(self) -> ViaPointTrajectory:
@@ -143,6 +147,7 @@ class PlanningProblem:
             raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
         self.penetration_gain_per_m = float(penetration_gain_per_m)
         self.obstacles = circles_from(obstacles)
+        self._inflated_radii_m = np.array([c.radius for c in self.obstacles]) + self.margin_m
         limits = arm.torque_limits_Nm if torque_limits_Nm is None else np.asarray(torque_limits_Nm, float).ravel()
         if limits.size != n or np.any(limits <= 0) or np.any(np.isinf(limits)):
             raise ValueError(f"torque limits need {n} positive numbers (N·m)")
@@ -269,7 +274,8 @@ class PlanningProblem:
         samples = trajectory.sample(samples_per_segment or self.samples_per_segment)
         tau = self.arm.inverse_dynamics(samples.q, samples.qd, samples.qdd)
         chain = self.arm.chain_points(samples.q)
-        depth = penetration_depth(chain, self.obstacles, self.margin_m, per_circle=True)
+        gaps = link_gaps(chain, self.obstacles, self.margin_m)  # (B, N, L, M)
+        depth = np.maximum(0.0, -gaps.min(axis=(1, 2), initial=np.inf))  # (B, M), at the samples
         terms = combine(
             excess_torque(tau, self.torque_limits_Nm),
             joint_travel(samples.q),
@@ -280,9 +286,14 @@ class PlanningProblem:
             self.penetration_gain_per_m,
         )
         limit_excess = self._limit_excess(samples.q, tau)
-        radii = np.array([c.radius for c in self.obstacles]) + self.margin_m
-        violation = limit_excess + (depth / radii).sum(axis=1)
-        return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, violation)
+        if self.obstacles:
+            k = samples_per_segment or self.samples_per_segment
+            bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
+            swept = swept_gaps(gaps, self._inflated_radii_m, *self.arm.link_motion_bounds(bounds), bounds.step_s)
+        else:
+            swept = np.zeros((X.shape[0], 0))
+        violation = limit_excess + (np.maximum(0.0, -swept) / self._inflated_radii_m).sum(axis=1)
+        return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
 
     def _limit_excess(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Sum of torque and joint-limit excesses over the samples, each relative to its limit (B,)."""
@@ -305,13 +316,17 @@ class PlanningProblem:
         return self.evaluate_batch(X).terms.f
 
     def decode(self, x: np.ndarray) -> Solution:
-        """One decision vector (D,) → its trajectory, cost terms and dense re-check."""
+        """One decision vector (D,) → its trajectory, cost terms and dense re-check.
+
+        The dense re-check samples DENSE_FACTOR× as often. A plan is feasible there when no
+        torque exceeds its limit, no joint leaves its limits and the swept bound keeps every link
+        outside every true circle between the samples too.
+        """
         x = self._as_batch(x)
         coarse = self.evaluate_batch(x)
-        dense_k = DENSE_FACTOR * (self.samples_per_segment - 1) + 1  # contains the coarse grid
-        dense = self.evaluate_batch(x, dense_k)
-        min_clearance = float(clearance(dense.chain_m, self.obstacles)[0])
+        dense = self.evaluate_batch(x, self.dense_samples_per_segment)
         via_q, via_qd, times, z = self.split(x)
+        problems = tuple(self._infeasibility(dense))
         return Solution(
             x=x[0].copy(),
             q_start=self.q_start.copy(),
@@ -322,7 +337,48 @@ class PlanningProblem:
             z=z[0].copy(),
             terms=coarse.terms.row(0),
             dense=dense,
-            min_clearance_m=min_clearance,
+            min_clearance_m=float(dense.gaps_m[0].min(initial=np.inf)) + self.margin_m,
             peak_torque_Nm=np.abs(dense.tau_Nm[0]).max(axis=0),
-            feasible=bool(dense.limit_excess[0] == 0 and min_clearance > 0),
+            feasible=not problems,
+            infeasibility=problems,
+            swept_clearance_m=float(dense.swept_gaps_m[0].min(initial=np.inf)) + self.margin_m,
         )
+
+    @property
+    def dense_samples_per_segment(self) -> int:
+        """Samples per segment of the dense re-check; its grid contains the optimisation's."""
+        return DENSE_FACTOR * (self.samples_per_segment - 1) + 1
+
+    def _infeasibility(self, dense: Evaluation) -> list[dict]:
+        """Every constraint a decoded plan breaks at the dense check: what, where, when, how much."""
+        arm, t = self.arm, dense.samples.t[0]
+        found = []
+        tau = np.abs(dense.tau_Nm[0])
+        for j, limit in enumerate(self.torque_limits_Nm):
+            k = int(tau[:, j].argmax())
+            if np.isfinite(limit) and tau[k, j] > limit:
+                found.append(_broken("torque", f"joint {arm.joint_names[j]}", t[k], tau[k, j] - limit, limit, "N·m"))
+        q = dense.samples.q[0]
+        for j in np.flatnonzero(arm.position_limits_given):
+            lower, upper = arm.position_lower_rad[j], arm.position_upper_rad[j]
+            over = np.maximum(q[:, j] - upper, lower - q[:, j])
+            k = int(over.argmax())
+            if over[k] > 0:
+                limit = upper if q[k, j] > upper else lower
+                found.append(_broken("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k], limit, "rad"))
+        if self.obstacles:
+            clear = dense.gaps_m[0] + self.margin_m  # (N, L, M) against the true radii
+            for m, circle in enumerate(self.obstacles):
+                if dense.swept_gaps_m[0, m] + self.margin_m > 0:
+                    continue
+                k, link = np.unravel_index(int(clear[:, :, m].argmin()), clear.shape[:2])
+                where = (f"obstacle {m + 1} (circle at ({circle.center[0]:g}, {circle.center[1]:g}) m, "
+                         f"r {circle.radius:g} m), link {link + 1}")
+                depth = max(-float(clear[k, link, m]), -float(dense.swept_gaps_m[0, m] + self.margin_m))
+                found.append(_broken("obstacle", where, t[k], depth, circle.radius, "m"))
+        return found
+
+
+def _broken(constraint: str, where: str, time_s: float, amount: float, limit: float, unit: str) -> dict:
+    return {"constraint": constraint, "where": where, "time_s": float(time_s), "amount": float(amount),
+            "limit": float(limit), "unit": unit}

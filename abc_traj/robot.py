@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .trajectory import IntervalBounds
+
 __all__ = [
     "RobotModelError",
     "UnreachableError",
@@ -372,6 +374,29 @@ class PlanarArm:
         """Absolute plane angles (..., n) in rad of the link vectors for joint angles q (..., n)."""
         q = np.asarray(q, float)
         return np.cumsum(self.axis_signs * q, axis=-1) + self._link_angles_rad
+
+    @property
+    def angle_mixing(self) -> np.ndarray:
+        """(n, n) matrix A with plane_angles(q) = A @ q + const: link i turns with joints 1..i."""
+        return np.tril(np.ones((self.n, self.n))) * self.axis_signs
+
+    def link_motion_bounds(self, bounds: IntervalBounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """How far, how fast and how sharply any point of each link can move within each interval.
+
+        A point of link l is Σ_{i<l} L_i·e(θ_i) + s·L_l·e(θ_l), with θ the plane angles. Since
+        |e(a) − e(b)| ≤ |a − b| it moves at most Σ_{i≤l} L_i·∫|θ̇_i|, at a speed of at most
+        Σ_{i≤l} L_i·|θ̇_i|, and its acceleration Σ L_i·(θ̈_i·e⊥ − θ̇_i²·e) is at most
+        Σ_{i≤l} L_i·(|θ̈_i| + θ̇_i²) in size.
+
+        ``bounds`` are plane-angle bounds (from :meth:`ViaPointTrajectory.interval_bounds` with
+        ``mixing=angle_mixing``). Returns the movement (m), speed (m/s) and acceleration (m/s²)
+        bounds, each (B, N − 1, n), one per link.
+        """
+        lengths = self.link_lengths_m
+        movement = np.cumsum(lengths * bounds.variation, axis=-1)
+        speed = np.cumsum(lengths * bounds.peak_rate, axis=-1)
+        acceleration = np.cumsum(lengths * (bounds.peak_acceleration + bounds.peak_rate**2), axis=-1)
+        return movement, speed, acceleration
 
     def chain_points(self, q: np.ndarray) -> np.ndarray:
         """Joint origins and tip in plane coordinates, for many configurations at once.

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ViaPointTrajectory", "Samples"]
+__all__ = ["ViaPointTrajectory", "Samples", "IntervalBounds"]
 
 _DEGREE = 5  # coefficients a0..a5 per segment; quartics have a5 = 0
 _POWERS = np.arange(_DEGREE + 1)
@@ -30,6 +30,18 @@ class Samples:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+
+
+@dataclass(frozen=True)
+class IntervalBounds:
+    """Bounds over each interval between two consecutive samples (see
+    :meth:`ViaPointTrajectory.interval_bounds`): step h (B, N − 1) in s and, each (B, N − 1, n),
+    the total variation ∫|θ̇| dt (rad), the largest |θ̇| (rad/s) and the largest |θ̈| (rad/s²)."""
+
+    step_s: np.ndarray
+    variation: np.ndarray
+    peak_rate: np.ndarray
+    peak_acceleration: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -150,6 +162,39 @@ class ViaPointTrajectory:
 
         return Samples(join(absolute[..., None])[..., 0], join(q), join(qd), join(qdd))
 
+    def interval_bounds(self, samples_per_segment: int, mixing: np.ndarray | None = None) -> "IntervalBounds":
+        """Bounds on the motion between consecutive samples of the grid of :meth:`sample`.
+
+        For θ = ``mixing`` @ q (``mixing`` (n, n), default the identity: the joint angles) and
+        each of the N − 1 intervals [t_k, t_k + h], the polynomial is expanded about t_k,
+        θ(t_k + s) = Σ_m c_m s^m with c_m = θ^(m)(t_k) / m!, and bounded term by term in absolute
+        value over s ∈ [0, h]. The bounds are exact arithmetic on the degree-5 segments: no
+        motion between two samples can exceed them.
+        """
+        k = int(samples_per_segment)
+        if k < 2:
+            raise ValueError("samples_per_segment must be at least 2")
+        coefficients = self.coefficients
+        if mixing is not None:
+            coefficients = np.einsum("ij,bsjp->bsip", np.asarray(mixing, float), coefficients)
+        steps = self.segment_times_s / (k - 1)  # (B, S) interval length h per segment
+        local = steps[:, :, None] * np.arange(k - 1)  # (B, S, K − 1) interval starts
+        derivatives = np.stack(_polynomial_values(coefficients, local, orders=_DEGREE + 1)[1:])
+        m = _POWERS[1:, None, None, None, None]  # orders 1..5, broadcast over (B, S, K − 1, n)
+        taylor = np.abs(derivatives) / np.cumprod(_POWERS[1:])[:, None, None, None, None]
+        h = steps[None, :, :, None, None]
+        batch, n = self.batch_size, coefficients.shape[2]
+
+        def flat(a: np.ndarray) -> np.ndarray:
+            return a.reshape(batch, -1, n)
+
+        return IntervalBounds(
+            step_s=np.repeat(steps, k - 1, axis=1),
+            variation=flat((taylor * h**m).sum(axis=0)),
+            peak_rate=flat((taylor * m * h ** (m - 1)).sum(axis=0)),
+            peak_acceleration=flat((taylor * m * (m - 1) * h ** np.maximum(m - 2, 0))[1:].sum(axis=0)),
+        )
+
     def evaluate(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, q̇, q̈ at arbitrary times.
 
@@ -172,19 +217,18 @@ class ViaPointTrajectory:
         return _polynomial_values(coefficients, local[..., None], per_point=True)
 
 
-def _polynomial_values(coefficients: np.ndarray, t: np.ndarray, per_point: bool = False):
-    """Values and first two derivatives of degree-5 polynomials.
+def _polynomial_values(coefficients: np.ndarray, t: np.ndarray, per_point: bool = False, orders: int = 3):
+    """Values and derivatives (orders 0 .. ``orders`` − 1) of degree-5 polynomials.
 
-    With ``per_point=False``: coefficients (B, S, n, 6), t (B, S, K) → three (B, S, K, n) arrays.
-    With ``per_point=True``: coefficients (B, M, n, 6), t (B, M, 1) → three (B, M, n) arrays.
+    With ``per_point=False``: coefficients (B, S, n, 6), t (B, S, K) → (B, S, K, n) arrays.
+    With ``per_point=True``: coefficients (B, M, n, 6), t (B, M, 1) → (B, M, n) arrays.
     """
-    velocity_c = coefficients[..., 1:] * _POWERS[1:]
-    acceleration_c = velocity_c[..., 1:] * _POWERS[1:-1]
     powers = t[..., None] ** _POWERS  # (..., K, 6); K = 1 when per_point
-
-    # A stacked matrix product (…, K, p) @ (…, p, n) is much faster than einsum at these sizes.
-    def apply(c: np.ndarray, order: int) -> np.ndarray:
-        values = powers[..., : _DEGREE + 1 - order] @ np.swapaxes(c, -1, -2)
-        return values[..., 0, :] if per_point else values
-
-    return apply(coefficients, 0), apply(velocity_c, 1), apply(acceleration_c, 2)
+    values = []
+    c = coefficients
+    for order in range(orders):
+        # A stacked matrix product (…, K, p) @ (…, p, n) is much faster than einsum at these sizes.
+        product = powers[..., : _DEGREE + 1 - order] @ np.swapaxes(c, -1, -2)
+        values.append(product[..., 0, :] if per_point else product)
+        c = c[..., 1:] * _POWERS[1 : _DEGREE + 1 - order]
+    return tuple(values)

@@ -73,7 +73,10 @@ def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
     nearest = 0.3 * np.sqrt(2) * np.abs(np.sin(evaluation.samples.q[0, :, 0] + np.pi / 4)).min()
     assert depth == pytest.approx(0.05 + 0.01 - nearest, abs=1e-12)
     assert evaluation.terms.f[0] == pytest.approx(evaluation.terms.f_f[0] * (1 + 100 * depth))
-    assert evaluation.violation[0] == pytest.approx(depth / 0.06)
+    # The violation takes the swept depth, between the samples too: never less than at them.
+    swept_depth = -evaluation.swept_gaps_m[0, 0]
+    assert swept_depth >= depth
+    assert evaluation.violation[0] == pytest.approx(swept_depth / 0.06)
     solution = obstacle_2r.decode(WAIT_THEN_TURN)
     assert not solution.feasible
     assert solution.min_clearance_m == pytest.approx(-0.05, abs=2e-3)
