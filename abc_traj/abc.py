@@ -399,6 +399,10 @@ class ABCSolver:
         violation: Callable[..., Any] | None = None,
         callback: Callable[[OptimizeResult], Any] | None = None,
         polish: bool | float = False,
+        guidance: float = 0.0,
+        modification_rate: float | None = None,
+        initial_sources: Any = None,
+        polish_restarts: bool = False,
     ) -> None:
         if not callable(func):
             raise ValueError("func must be callable")
@@ -437,6 +441,24 @@ class ABCSolver:
                 raise ValueError(f"polish leaves fewer than SN = {SN} evaluations for the ABC")
         else:
             raise ValueError(f"polish must be True, False or a share in (0, 1), got {polish!r}")
+        guidance = float(guidance)
+        if not (np.isfinite(guidance) and guidance >= 0.0):
+            raise ValueError(f"guidance must be a finite number >= 0, got {guidance!r}")
+        if modification_rate is not None:
+            modification_rate = float(modification_rate)
+            if not 0.0 < modification_rate <= 1.0:
+                raise ValueError(f"modification_rate must lie in (0, 1], got {modification_rate!r}")
+        if (guidance or modification_rate is not None) and update != "batch":
+            raise ValueError("guidance and modification_rate need update='batch'")
+        if initial_sources is not None:
+            initial_sources = np.atleast_2d(np.asarray(initial_sources, dtype=float))
+            if initial_sources.ndim != 2 or initial_sources.shape[1] != D or len(initial_sources) > SN:
+                raise ValueError(
+                    f"initial_sources must be at most SN = {SN} points of dimension {D}, "
+                    f"got shape {initial_sources.shape}"
+                )
+            if not np.all(np.isfinite(initial_sources)):
+                raise ValueError("initial_sources must be finite")
         if limit is None:
             limit = SN * D
         elif isinstance(limit, float) and limit == float("inf"):
@@ -457,6 +479,7 @@ class ABCSolver:
         self.vectorized = bool(vectorized)
         self.update = update
         self.polish_evals = polish_evals
+        self.polish_restarts = bool(polish_restarts)
         self.polish_nfev = 0  # evaluations the polish actually made
         self._polish_message: str | None = None
         self.rng = np.random.default_rng(rng)
@@ -477,7 +500,11 @@ class ABCSolver:
         self._hist_v = np.empty(self._cap)
         self._stop_message: str | None = None
 
+        self.guidance = guidance
+        self.modification_rate = modification_rate
         self.population = self._low + self._span * self.rng.random((SN, D))
+        if initial_sources is not None:  # given sources replace the first random ones, clipped
+            self.population[: len(initial_sources)] = np.clip(initial_sources, self._low, self._high)
         self.trials = np.zeros(SN, dtype=np.int64)
         self._rows = np.arange(SN)
         self._zeros = np.zeros(SN)
@@ -678,11 +705,14 @@ class ABCSolver:
         B = src.size
         rows = self._rows[:B]
         X = P[src]
-        xij = X[rows, j]
-        vj = xij + phi * (xij - P[k, j])
-        np.maximum(vj, self._low[j], out=vj)
-        np.minimum(vj, self._high[j], out=vj)
-        X[rows, j] = vj
+        if self.guidance or self.modification_rate is not None:
+            X = self._guided_moves(X, rows, j, k, phi)
+        else:
+            xij = X[rows, j]
+            vj = xij + phi * (xij - P[k, j])
+            np.maximum(vj, self._low[j], out=vj)
+            np.minimum(vj, self._high[j], out=vj)
+            X[rows, j] = vj
         f, v = self._evaluate(X)
         if unique or len(set(src.tolist())) == B:
             vals = self.values
@@ -712,6 +742,27 @@ class ABCSolver:
                 trials[i] = 0
             else:
                 trials[i] += 1
+
+    def _guided_moves(self, X: np.ndarray, rows: np.ndarray, j: np.ndarray, k: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        """Candidates of the published variants: several dimensions, pulled towards the best.
+
+        With ``modification_rate`` MR (Akay & Karaboga 2012) each dimension moves with
+        probability MR (dimension ``j`` always), with its own φ; with ``guidance`` C (Zhu & Kwong
+        2010, gbest-guided ABC) a move adds ψ·(best_j − x_j), ψ ~ U(0, C).
+        """
+        B, D = X.shape
+        if self.modification_rate is None:
+            moved = np.zeros((B, D), bool)
+            phis = np.zeros((B, D))
+            phis[rows, j] = phi
+        else:
+            moved = self.rng.random((B, D)) < self.modification_rate
+            phis = 2.0 * self.rng.random((B, D)) - 1.0
+        moved[rows, j] = True
+        step = phis * (X - self.population[k])
+        if self.guidance:
+            step += self.guidance * self.rng.random((B, D)) * (self.best_x - X)
+        return np.clip(np.where(moved, X + step, X), self._low, self._high)
 
     def _sequential(self, src, j, k, phi) -> None:
         P = self.population
@@ -800,7 +851,12 @@ class ABCSolver:
         return self.result()
 
     def _polish(self) -> None:
-        """Nelder–Mead from the best point with the reserved evaluations."""
+        """Nelder–Mead from the best point with the reserved evaluations.
+
+        With ``polish_restarts`` the simplex is rebuilt around its own result and the search
+        run again until the share is spent: a converged simplex has shrunk across a narrow
+        valley, and a fresh one can follow the valley further.
+        """
         from scipy.optimize import minimize as local_minimize
 
         budget = self.max_evals - self.nfev
@@ -817,18 +873,25 @@ class ABCSolver:
                 return float(f[0]) if v[0] <= 0.0 else np.inf
             return float(v[0])
 
+        runs = 0
         try:
-            local = local_minimize(
-                objective, self.best_x.copy(), method="Nelder-Mead", bounds=self.bounds,
-                # Gao & Han's dimension-adapted coefficients: the plain simplex stalls in
-                # narrow valleys, where the ABC's one-coordinate moves leave the best point.
-                options={"maxfev": budget, "xatol": 1e-12, "fatol": 0.0, "adaptive": True},
-            )
-            ending = "converged" if local.success else local.message.rstrip(".").lower()
+            while True:
+                runs += 1
+                local = local_minimize(
+                    objective, self.best_x.copy(), method="Nelder-Mead", bounds=self.bounds,
+                    # Gao & Han's dimension-adapted coefficients: the plain simplex stalls in
+                    # narrow valleys, where the ABC's one-coordinate moves leave the best point.
+                    options={"maxfev": budget - (self.nfev - start_nfev), "xatol": 1e-12, "fatol": 0.0,
+                             "adaptive": True},
+                )
+                ending = "converged" if local.success else local.message.rstrip(".").lower()
+                if not self.polish_restarts or self.nfev - start_nfev >= budget:
+                    break
         except _BudgetSpent:
             ending = "used its whole share"
         self.polish_nfev = self.nfev - start_nfev
-        self._polish_message = f" Nelder-Mead polish: {self.polish_nfev} evaluations, {ending}."
+        restarts = f" in {runs} runs" if self.polish_restarts else ""
+        self._polish_message = f" Nelder-Mead polish: {self.polish_nfev} evaluations{restarts}, {ending}."
 
     def result(self) -> OptimizeResult:
         """The result so far.
@@ -881,6 +944,7 @@ class ABCSolver:
             nfev=n,
             nit=self.nit,
             nscout=self.nscout,
+            limit=self.limit,
             polish_nfev=self.polish_nfev,
             success=success,
             message=message,
@@ -910,6 +974,10 @@ def minimize(
     violation: Callable[..., Any] | None = None,
     callback: Callable[[OptimizeResult], Any] | None = None,
     polish: bool | float = False,
+    guidance: float = 0.0,
+    modification_rate: float | None = None,
+    initial_sources: Any = None,
+    polish_restarts: bool = False,
 ) -> OptimizeResult:
     """Minimise ``func`` over a box with Karaboga's Artificial Bee Colony.
 
@@ -992,5 +1060,9 @@ def minimize(
         violation=violation,
         callback=callback,
         polish=polish,
+        guidance=guidance,
+        modification_rate=modification_rate,
+        initial_sources=initial_sources,
+        polish_restarts=polish_restarts,
     )
     return solver.solve()

@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from .cost import PAPER_WEIGHTS
-from .planner import MODES, PlanResult, endpoints, plan, result_dict, write_trajectory_csv
+from .planner import METHODS, MODES, PlanResult, default_colony_size, endpoints, plan, result_dict, write_trajectory_csv
 from .problem import PlanningProblem
 from .robot import PlanarArm, RobotModelError, UnreachableError
 
@@ -93,16 +93,23 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--samples", type=int, default=50, metavar="K",
                        help="samples per segment for the cost (default 50); the result is re-checked at 10x")
     opt = p.add_argument_group("optimiser")
-    opt.add_argument("--colony", type=int, default=10, metavar="N", help="ABC colony size, even (default 10)")
+    opt.add_argument("--method", choices=METHODS, default="hybrid",
+                     help="hybrid (default): bee colony, then CMA-ES refinement of its best sources, then "
+                          "the timing stretched where the dense check finds a torque over its limit; "
+                          "paper: the paper's plain ABC (penalty), as it is")
+    opt.add_argument("--colony", type=int, default=None, metavar="N",
+                     help="ABC colony size, even (default 20 for hybrid, 10 for paper)")
     opt.add_argument("--evals", type=int, default=20_000, metavar="N", help="evaluation budget (default 20000)")
     opt.add_argument("--seed", type=int, default=0, metavar="N", help="seed of every random choice (default 0)")
-    opt.add_argument("--mode", choices=MODES, default="penalty",
-                     help="penalty: minimise f (the paper); feasibility: Deb's rules on the violation")
+    opt.add_argument("--mode", choices=MODES, default=None,
+                     help="with --method paper: penalty (default) minimises f as the paper does; "
+                          "feasibility applies Deb's rules on the violation")
     opt.add_argument("--update", choices=("batch", "sequential"), default="batch",
-                     help="ABC update: batch (one vectorised call per phase, default) or sequential")
+                     help="with --method paper: ABC update, batch (one vectorised call per phase, "
+                          "default) or sequential")
     opt.add_argument("--polish", action="store_true",
-                     help="spend the last 10%% of --evals on a bounded Nelder-Mead search from the best "
-                          "point (off by default: the paper's plain ABC)")
+                     help="with --method paper: spend the last 10%% of --evals on a bounded "
+                          "Nelder-Mead search from the best point")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default out/)")
     out.add_argument("--no-replay", action="store_true",
@@ -123,10 +130,13 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
     for obstacle in args.obstacle:
         _finite(obstacle, "--obstacle")
     _finite([args.margin], "--margin")
-    if args.colony < 4 or args.colony % 2:
+    if args.colony is not None and (args.colony < 4 or args.colony % 2):
         raise _BadInput(f"--colony must be an even number of at least 4, got {args.colony}")
-    if args.evals < args.colony // 2:
-        raise _BadInput(f"--evals must be at least colony/2 = {args.colony // 2}, got {args.evals}")
+    colony = args.colony or default_colony_size(args.method)
+    if args.evals < colony // 2:
+        raise _BadInput(f"--evals must be at least colony/2 = {colony // 2}, got {args.evals}")
+    if args.method != "paper" and (args.mode or args.update != "batch" or args.polish):
+        raise _BadInput("--mode, --update and --polish choose variants of the paper's ABC: add --method paper")
     notes = []
     try:
         arm = PlanarArm(args.urdf, tip=args.tip, gravity=args.gravity)
@@ -200,6 +210,8 @@ def format_report(result: PlanResult) -> str:
         f"  t_T    {t.t_T:12.6g} s    motion time  (segments {', '.join(f'{v:.4g}' for v in s.segment_times_s)} s)",
         f"  feasible       {'yes' if s.feasible else 'NO'}  (dense check, 10x samples)",
     ]
+    for broken in s.infeasibility:
+        lines.append(f"    {_reason(broken)}")
     if problem.obstacles:
         lines.append(f"  min clearance  {s.min_clearance_m * 1000:.2f} mm  (true radii; margin {problem.margin_m * 1000:g} mm)")
     else:
@@ -209,10 +221,23 @@ def format_report(result: PlanResult) -> str:
         torques.append(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)"))
     lines.append("  peak torque    " + ", ".join(torques))
     opt = result.optimizer
-    polish = f", {opt.polish_nfev} in the polish" if opt.polish_nfev else ""
+    local = "CMA-ES refinement" if result.method == "hybrid" else "polish"
+    polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
+    if result.time_scale != 1.0:
+        lines.append(f"  timing         stretched x{result.time_scale:.6g} so that the dense check keeps the torque limits")
     lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  "
-                 f"({opt.nit} cycles, {opt.nscout} scouts{polish})")
+                 f"(method {result.method}: {opt.nit} ABC cycles, {opt.nscout} scouts{polish})")
     return "\n".join(lines)
+
+
+def _reason(broken: dict) -> str:
+    """One broken constraint of the dense check, in words."""
+    what = {"torque": "torque over its limit", "joint_limit": "joint outside its limit",
+            "obstacle": "link inside an obstacle"}[broken["constraint"]]
+    scale = 1000.0 if broken["unit"] == "m" else 1.0
+    unit = "mm" if broken["unit"] == "m" else broken["unit"]
+    return (f"{what}: {broken['where']}, by {broken['amount'] * scale:.4g} {unit} at t = {broken['time_s']:.4g} s "
+            f"(limit {broken['limit']:g} {broken['unit']})")
 
 
 def _replay_scene(result: PlanResult) -> dict:
@@ -276,8 +301,9 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"reach {arm.reach_m[1]:.4g} m)")
     for note in notes:
         print(note)
-    print(f"decision vector: {problem.dim} parameters; ABC colony {args.colony}, {args.evals} evaluations, "
-          f"seed {args.seed}, mode {args.mode}")
+    colony = args.colony or default_colony_size(args.method)
+    print(f"decision vector: {problem.dim} parameters; method {args.method}, ABC colony {colony}, "
+          f"{args.evals} evaluations, seed {args.seed}")
 
     bar = None
     if not args.quiet:
@@ -290,8 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         bar.set_postfix_str(f"best f {best:.6g}", refresh=False)
 
     try:
-        result = plan(problem, colony_size=args.colony, max_evals=args.evals, seed=args.seed,
-                      mode=args.mode, update=args.update, polish=args.polish,
+        result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
+                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish,
                       progress=progress if bar else None)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles

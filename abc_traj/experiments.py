@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import multiprocessing
 import os
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,15 +23,18 @@ from scipy.optimize import minimize as local_minimize
 from .abc import minimize as abc_minimize
 from .planner import plan
 from .problem import PlanningProblem, Solution
+from .random_scenes import random_scene
 from .robot import PlanarArm
 
 __all__ = [
     "Case",
     "CASES",
+    "DEFAULT_OPTIMISER",
     "OPTIMISERS",
     "PAPER_TABLE_1",
     "RunRecord",
     "problem_of",
+    "random_cases",
     "run_task",
     "run_tasks",
     "best_known",
@@ -84,8 +88,9 @@ ABC_VARIANTS = {
     "ABC batch, penalty + polish": ("penalty", "batch", True, None),
     "ABC batch, feasibility + polish": ("feasibility", "batch", True, None),
 }
-PEERS = ("scipy DE", "random search", "niapy ABC")
-OPTIMISERS = tuple(ABC_VARIANTS) + PEERS
+DEFAULT_OPTIMISER = "hybrid (default)"
+PEERS = ("scipy DE", "CMA-ES", "random search", "niapy ABC")
+OPTIMISERS = (DEFAULT_OPTIMISER,) + tuple(ABC_VARIANTS) + PEERS
 PAPER_OPTIMISER = "ABC batch, penalty (paper)"
 POLISHED_OPTIMISER = "ABC batch, penalty + polish"
 
@@ -117,9 +122,25 @@ def _arm(urdf: str) -> PlanarArm:
     return PlanarArm(ROBOTS / urdf, num_threads=1)
 
 
+RANDOM_PREFIX = "random "
+
+
+def random_cases(count: int, seed: int = 0) -> list[str]:
+    """Names of ``count`` random scenes (see :mod:`abc_traj.random_scenes`), from one seed."""
+    return [f"{RANDOM_PREFIX}{int(s)}" for s in np.random.SeedSequence(seed).generate_state(count)]
+
+
+@functools.lru_cache(maxsize=None)
+def _scene_folder() -> Path:
+    return Path(tempfile.mkdtemp(prefix="abc-traj-scenes-"))
+
+
 @functools.lru_cache(maxsize=None)
 def problem_of(case: str) -> PlanningProblem:
-    """The planning problem of a case in :data:`CASES`, built once per process."""
+    """The planning problem of a case in :data:`CASES` or of a :func:`random_cases` name,
+    built once per process."""
+    if case.startswith(RANDOM_PREFIX):
+        return random_scene(int(case.removeprefix(RANDOM_PREFIX)), _scene_folder()).problem()
     return CASES[case].problem()
 
 
@@ -162,6 +183,8 @@ def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tu
             tol=0.0, polish=False, rng=seed, vectorized=True, updating="deferred", init="latinhypercube",
         )
         return result.x, recorder
+    if name == "CMA-ES":
+        return _cma_es(recorder, problem.bounds, seed, budget), recorder
     if name == "random search":
         rng = np.random.default_rng(seed)
         best_x, best_f = None, np.inf
@@ -190,16 +213,48 @@ def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tu
     raise KeyError(name)
 
 
+def _cma_es(objective: Callable[[np.ndarray], np.ndarray], bounds: np.ndarray, seed: int, budget: int) -> np.ndarray:
+    """pycma on the unit box of the bounds, σ0 = 0.3, restarted with a doubled population
+    (IPOP) until the budget is spent; the best point of all restarts."""
+    import cma
+
+    low, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
+    rng = np.random.default_rng(seed)
+    best_x, best_f, used, popsize, restart = None, np.inf, 0, None, 0
+    while used < budget:
+        options = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31)), "verbose": -9,
+                   "tolfun": 1e-12, "tolx": 1e-12}
+        if popsize:
+            options["popsize"] = popsize
+        es = cma.CMAEvolutionStrategy(rng.uniform(0.0, 1.0, len(low)), 0.3, options)
+        while not es.stop() and used < budget:
+            Z = np.clip(np.array(es.ask()), 0.0, 1.0)[: budget - used]
+            f = objective(low + span * Z)
+            used += len(Z)
+            if f.min() < best_f:
+                best_f, best_x = float(f.min()), low + span * Z[int(f.argmin())]
+            if len(Z) < es.popsize:
+                break
+            es.tell(list(Z), f.tolist())
+        popsize = 2 * es.popsize
+        restart += 1
+    return best_x
+
+
 def run_task(task: tuple[str, str, int, int]) -> RunRecord:
     """One run: (case, optimiser, seed, budget) → :class:`RunRecord`."""
     case, optimiser, seed, budget = task
     problem = problem_of(case)
     started = time.perf_counter()
     extra = {}
-    if optimiser in ABC_VARIANTS:
-        mode, update, polish, limit_factor = ABC_VARIANTS[optimiser]
-        limit = None if limit_factor is None else limit_factor * 5 * problem.dim
-        result = plan(problem, max_evals=budget, seed=seed, mode=mode, update=update, polish=polish, limit=limit)
+    if optimiser in ABC_VARIANTS or optimiser == DEFAULT_OPTIMISER:
+        if optimiser == DEFAULT_OPTIMISER:
+            result = plan(problem, max_evals=budget, seed=seed)
+        else:
+            mode, update, polish, limit_factor = ABC_VARIANTS[optimiser]
+            limit = None if limit_factor is None else limit_factor * 5 * problem.dim
+            result = plan(problem, method="paper", max_evals=budget, seed=seed, mode=mode, update=update,
+                          polish=polish, limit=limit)
         x, nfev = result.solution.x, int(result.optimizer.nfev)
         history = result.optimizer.history_fun
         extra = {"nscout": int(result.optimizer.nscout), "polish_nfev": int(result.optimizer.polish_nfev)}

@@ -20,12 +20,23 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from . import abc
-from .problem import PlanningProblem, Solution
+from . import abc, refine
+from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
-__all__ = ["PlanResult", "plan", "endpoints", "result_dict", "write_trajectory_csv", "MODES"]
+__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv", "MODES", "METHODS", "default_colony_size"]
 
 MODES = ("penalty", "feasibility")
+METHODS = ("hybrid", "paper")
+
+# The default method's settings (docs/METHOD.md, "The default planner"), measured by
+# scripts/study_planner.py on random arms and scenes.
+HYBRID_COLONY = 20  # bees in the global phase
+HYBRID_GUIDANCE = 1.5  # C of the gbest-guided move
+HYBRID_GLOBAL_SHARE = 0.4  # share of the budget for the bee colony
+HYBRID_STARTS = 4  # distinct food sources refined one by one
+HYBRID_START_SHARE = 0.075  # share of the budget for each of them
+HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
+REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
 
 
 @dataclass(frozen=True)
@@ -43,73 +54,207 @@ class PlanResult:
     max_evals: int
     limit: float
     wall_time_s: float
+    method: str = "paper"
+    time_scale: float = 1.0  # > 1 where the timing was stretched to keep the torque limits
+    repair_nfev: int = 0  # evaluations spent on that, counted 10 per dense re-check
 
 
 def plan(
     problem: PlanningProblem,
     *,
-    colony_size: int = 10,
+    method: str = "hybrid",
+    colony_size: int | None = None,
     max_evals: int = 20_000,
     seed: int | None = 0,
-    mode: str = "penalty",
+    mode: str | None = None,
     update: str = "batch",
     limit: int | None = None,
     polish: bool | float = False,
     progress: Callable[[int, float], object] | None = None,
 ) -> PlanResult:
-    """Optimise the via points and segment times of ``problem`` with the ABC.
+    """Optimise the via points and segment times of ``problem`` with the bee colony.
 
     Parameters
     ----------
     problem
         The planning problem.
-    colony_size, max_evals, limit, update, polish
-        ABC settings (see :func:`abc_traj.abc.minimize`); the paper uses colony 10 and 20 000
-        evaluations and no polish.
+    method
+        ``"hybrid"`` (default): the bee colony with gbest-guided moves under Deb's feasibility
+        rules on the problem's constraints (the swept obstacle check included) explores; CMA-ES
+        refines its best distinct food sources one by one, then the best of them until the
+        budget is spent; where the dense re-check then finds a torque over its limit, the same
+        path is slowed down just enough. Every evaluation counts against ``max_evals``.
+        ``"paper"``: the paper's plain ABC, as it is.
+    colony_size, max_evals, limit
+        ABC settings (see :func:`abc_traj.abc.minimize`); default colony 20 for the hybrid and
+        the paper's 10 for the paper's method.
+    mode, update, polish
+        Only for ``method="paper"``: ``mode="penalty"`` (default) minimises f as the paper does,
+        ``"feasibility"`` applies Deb's rules; ``update`` and ``polish`` as in
+        :func:`abc_traj.abc.minimize`.
     seed
         Seed of every random choice.
-    mode
-        ``"penalty"`` minimises f as the paper does; ``"feasibility"`` applies Deb's rules with
-        the problem's constraint violation (torque, joint limits, obstacles).
     progress
-        Called after every ABC cycle with (evaluations so far, best f so far).
+        Called after every ABC cycle and every refinement with (evaluations so far, best f).
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    func = problem.evaluate if mode == "feasibility" else problem.fitness
-
-    def callback(intermediate: OptimizeResult) -> None:
-        if progress is not None:
-            progress(int(intermediate.nfev), float(intermediate.fun))
-
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if method == "hybrid" and (mode not in (None, "feasibility") or update != "batch" or polish):
+        raise ValueError("mode, update and polish choose variants of the paper's ABC: use them with method='paper'")
     started = time.perf_counter()
-    result = abc.minimize(
-        func,
-        problem.bounds,
-        colony_size=colony_size,
-        max_evals=max_evals,
-        limit=limit,
-        rng=seed,
-        vectorized=True,
-        update=update,
-        callback=callback,
-        polish=polish,
-    )
+    if method == "hybrid":
+        optimizer, x, scale, repair_nfev = _hybrid(problem, colony_size or default_colony_size(method), max_evals, seed,
+                                                   limit, progress)
+        mode = "feasibility"
+    else:
+        mode = mode or "penalty"
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        optimizer = abc.minimize(
+            problem.evaluate if mode == "feasibility" else problem.fitness,
+            problem.bounds,
+            colony_size=colony_size or default_colony_size(method),
+            max_evals=max_evals,
+            limit=limit,
+            rng=seed,
+            vectorized=True,
+            update=update,
+            callback=_reporter(progress),
+            polish=polish,
+        )
+        x, scale, repair_nfev = optimizer.x, 1.0, 0
     wall_time = time.perf_counter() - started
-    solver_limit = limit if limit is not None else (colony_size // 2) * problem.dim
     return PlanResult(
         problem=problem,
-        solution=problem.decode(result.x),
-        optimizer=result,
+        solution=problem.decode(x),
+        optimizer=optimizer,
         mode=mode,
         update=update,
         polish=polish,
         seed=seed,
-        colony_size=colony_size,
+        colony_size=colony_size or default_colony_size(method),
         max_evals=max_evals,
-        limit=solver_limit,
+        limit=optimizer.limit,
         wall_time_s=wall_time,
+        method=method,
+        time_scale=scale,
+        repair_nfev=repair_nfev,
     )
+
+
+def default_colony_size(method: str) -> int:
+    """Bees of the colony when none is given: the paper's 10, or the hybrid's 20."""
+    return HYBRID_COLONY if method == "hybrid" else 10
+
+
+def _reporter(progress: Callable[[int, float], object] | None) -> Callable[[OptimizeResult], None] | None:
+    if progress is None:
+        return None
+    return lambda intermediate: progress(int(intermediate.nfev), float(intermediate.fun))
+
+
+class _Recorder:
+    """Counts every evaluation of a vectorised (f, violation) function and keeps them in order."""
+
+    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
+        self.func = func
+        self.values: list[np.ndarray] = []
+        self.violations: list[np.ndarray] = []
+        self.nfev = 0
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, v = self.func(X)
+        self.values.append(f)
+        self.violations.append(v)
+        self.nfev += len(f)
+        return f, v
+
+    def history(self) -> tuple[np.ndarray, np.ndarray]:
+        """Best value and its violation after each evaluation, in Deb's order."""
+        f, v = np.concatenate(self.values), np.concatenate(self.violations)
+        best_f, best_v = np.empty_like(f), np.empty_like(v)
+        bf, bv = np.inf, np.inf
+        for i, (fi, vi) in enumerate(zip(f.tolist(), v.tolist())):
+            if vi < bv or (vi == 0.0 and bv == 0.0 and fi < bf):
+                bf, bv = fi, vi
+            best_f[i], best_v[i] = bf, bv
+        return best_f, best_v
+
+
+def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: int | None, limit: int | None,
+            progress: Callable[[int, float], object] | None) -> tuple[OptimizeResult, np.ndarray, float, int]:
+    """The default method: explore with the bee colony, refine with CMA-ES, repair the timing."""
+    seeds = np.random.SeedSequence(seed).spawn(2)
+    record = _Recorder(problem.evaluate)
+    repair_evals = int(REPAIR_SHARE * max_evals)
+    search_evals = max_evals - repair_evals
+    colony = abc.minimize(
+        record, problem.bounds, colony_size=colony_size, max_evals=max(int(HYBRID_GLOBAL_SHARE * search_evals), colony_size // 2),
+        limit=limit, rng=seeds[0], vectorized=True, guidance=HYBRID_GUIDANCE, callback=_reporter(progress),
+    )
+    rng = np.random.default_rng(seeds[1])
+    best = (colony.x, colony.fun, colony.violation)
+    starts = refine.distinct_best(colony.population, colony.population_values, colony.population_violations,
+                                  problem.bounds, HYBRID_STARTS)
+    per_start = int(HYBRID_START_SHARE * search_evals)
+    for x0 in [*starts, None]:  # each distinct source, then the best point found, to the end
+        left = search_evals - record.nfev
+        budget = min(per_start, left) if x0 is not None else left
+        try:
+            local = refine.cmaes(record, best[0] if x0 is None else x0, problem.bounds, max_evals=budget,
+                                 sigma0=HYBRID_SIGMA, restarts=x0 is None, rng=rng)
+        except ValueError:  # too few evaluations left for one generation
+            break
+        if abc.deb_better(local.fun, local.violation, best[1], best[2]):
+            best = (local.x, local.fun, local.violation)
+        if progress is not None:
+            progress(record.nfev, best[1])
+    x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
+    history_f, history_v = record.history()
+    optimizer = OptimizeResult(
+        x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
+        nit=colony.nit, nscout=colony.nscout, limit=colony.limit, polish_nfev=record.nfev - colony.nfev,
+        success=best[2] <= 0, message=f"bee colony {colony.nfev} evaluations, CMA-ES refinement "
+        f"{record.nfev - colony.nfev}, timing repair {repair_nfev}",
+        history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
+    )
+    return optimizer, x, scale, repair_nfev
+
+
+def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> tuple[np.ndarray, float, int]:
+    """Slow the plan ``x`` down just enough that the dense re-check keeps every torque limit.
+
+    Torques from velocities and accelerations shrink as the timing stretches (the path stays
+    the same, see :meth:`PlanningProblem.time_scaled`); gravity's share does not. Scales are
+    tried in batches of 8 at the dense check, each candidate counted as ``DENSE_FACTOR``
+    evaluations, within ``max_evals``: first spread from 1.0001 to the slowest timing the
+    bounds allow, then between the last scale that failed and the first that held. Returns
+    (x, scale, evaluations): the smallest scale found that holds, or the input with scale 1
+    where none is needed or none holds.
+    """
+    if max_evals < DENSE_FACTOR or problem.dense_excess(x)[0] == 0:
+        return x, 1.0, min(DENSE_FACTOR, max_evals)
+    nfev, batch = DENSE_FACTOR, 8
+    times = problem.split(problem._as_batch(x))[2][0]
+    slowest = SEGMENT_TIME_BOUNDS_S[1] / times.max()
+    if slowest <= 1.0:
+        return x, 1.0, nfev
+    failed, held = 1.0, None
+    scales = 1.0 + np.geomspace(1e-4, max(slowest - 1.0, 1e-4), batch)
+    while nfev + DENSE_FACTOR * batch <= max_evals:
+        holds = problem.dense_excess(problem.time_scaled(x, scales)) == 0
+        nfev += DENSE_FACTOR * batch
+        if not holds.any() and held is None:
+            break  # not even the slowest timing within the bounds holds
+        first = int(np.argmax(holds)) if holds.any() else batch
+        if first < batch:
+            held = scales[first]
+        if first > 0:
+            failed = scales[first - 1]
+        scales = np.linspace(failed, held, batch + 2)[1:-1]
+    if held is None:
+        return x, 1.0, nfev
+    return problem.time_scaled(x, [held])[0], float(held), nfev
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -159,6 +304,9 @@ def result_dict(result: PlanResult) -> dict:
         },
         "optimizer": {
             "name": "abc",
+            "method": result.method,
+            "time_scale": result.time_scale,
+            "repair_nfev": result.repair_nfev,
             "update": result.update,
             "polish": result.polish,
             "polish_nfev": int(result.optimizer.polish_nfev),
@@ -190,8 +338,10 @@ def result_dict(result: PlanResult) -> dict:
             "f_ob": terms.f_ob,
             "penetration": terms.penetration_m,
             "min_clearance": _finite_or_none(solution.min_clearance_m),
+            "swept_clearance": _finite_or_none(solution.swept_clearance_m),
             "peak_torque": solution.peak_torque_Nm.tolist(),
             "feasible": solution.feasible,
+            "infeasibility": [dict(item) for item in solution.infeasibility],
         },
         "samples": {
             "t": dense.samples.t[0].tolist(),

@@ -39,7 +39,7 @@ class Evaluation:
     limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
     gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link to each circle inflated by the margin
     swept_gaps_m: np.ndarray  # (B, M) lower bound on each circle's gap over the whole motion
-    violation: np.ndarray  # (B,) ≥ 0: limit_excess plus swept obstacle depths relative to the inflated radii
+    violation: np.ndarray  # (B,) ≥ 0: limit_excess, sampled depths in the inflated circles, swept depths in the true ones
 
 
 @dataclass(frozen=True)
@@ -147,7 +147,8 @@ class PlanningProblem:
             raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
         self.penetration_gain_per_m = float(penetration_gain_per_m)
         self.obstacles = circles_from(obstacles)
-        self._inflated_radii_m = np.array([c.radius for c in self.obstacles]) + self.margin_m
+        self._radii_m = np.array([c.radius for c in self.obstacles])
+        self._inflated_radii_m = self._radii_m + self.margin_m
         limits = arm.torque_limits_Nm if torque_limits_Nm is None else np.asarray(torque_limits_Nm, float).ravel()
         if limits.size != n or np.any(limits <= 0) or np.any(np.isinf(limits)):
             raise ValueError(f"torque limits need {n} positive numbers (N·m)")
@@ -292,7 +293,9 @@ class PlanningProblem:
             swept = swept_gaps(gaps, self._inflated_radii_m, *self.arm.link_motion_bounds(bounds), bounds.step_s)
         else:
             swept = np.zeros((X.shape[0], 0))
-        violation = limit_excess + (np.maximum(0.0, -swept) / self._inflated_radii_m).sum(axis=1)
+        # The margin is kept at the samples; between them the swept bound keeps the true circle.
+        between = np.maximum(0.0, -(swept + self.margin_m)) / self._radii_m
+        violation = limit_excess + (depth / self._inflated_radii_m + between).sum(axis=1)
         return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
 
     def _limit_excess(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -343,6 +346,25 @@ class PlanningProblem:
             infeasibility=problems,
             swept_clearance_m=float(dense.swept_gaps_m[0].min(initial=np.inf)) + self.margin_m,
         )
+
+    def time_scaled(self, x: np.ndarray, scales: np.ndarray) -> np.ndarray:
+        """The same path at other speeds: (S, D) decision vectors for (S,) time scales s.
+
+        Segment times are multiplied by s and via velocities divided by s; the polynomial through
+        the same boundary conditions is then q(t / s), so angles and the tip path are unchanged
+        while velocities scale by 1/s and accelerations by 1/s².
+        """
+        x = self._as_batch(x)[0]
+        scales = np.asarray(scales, float)[:, None]
+        n, mp = self.arm.n, self.via_points
+        X = np.repeat(x[None], len(scales), axis=0)
+        X[:, mp * n : 2 * mp * n] /= scales
+        X[:, 2 * mp * n : 2 * mp * n + mp + 1] *= scales
+        return X
+
+    def dense_excess(self, X: np.ndarray) -> np.ndarray:
+        """(B,) torque and joint-limit excess at the dense re-check (0 where both hold)."""
+        return self.evaluate_batch(X, self.dense_samples_per_segment).limit_excess
 
     @property
     def dense_samples_per_segment(self) -> int:

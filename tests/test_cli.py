@@ -80,7 +80,9 @@ def test_2r_small_budget_end_to_end(tmp_path):
     assert proc.returncode == 0, proc.stderr
     document = load_result(out)
     check_samples(document, PLANAR_2R)
-    assert document["optimizer"]["nfev"] == 500
+    # The hybrid never exceeds the budget; what the timing repair did not need is left unspent.
+    assert document["optimizer"]["method"] == "hybrid"
+    assert 0.97 * 500 <= document["optimizer"]["nfev"] <= 500
     assert document["scenario"]["start"] == [0.0, -0.6096]
     assert "straight down at full reach" in proc.stdout
     for term in ("f_ot", "f_q", "f_c", "t_T", "feasible", "min clearance", "peak torque", "evaluations"):
@@ -114,7 +116,7 @@ def test_free_2r_with_the_papers_budget_reaches_the_known_optimum(tmp_path, arm2
     proc = run_plan(PLANAR_2R, "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     document = load_result(tmp_path / "out")
-    assert document["optimizer"]["nfev"] == 20_000
+    assert 0.97 * 20_000 <= document["optimizer"]["nfev"] <= 20_000
     assert document["fitness"]["f"] == pytest.approx(known, rel=1e-3)
     assert document["fitness"]["feasible"]
 
@@ -206,7 +208,7 @@ def test_broken_xml_is_one_line(tmp_path):
 
 
 def test_polish_spends_its_share_inside_the_budget(tmp_path):
-    proc = run_plan(PLANAR_2R, "--evals", 600, "--polish", "--out", tmp_path / "out")
+    proc = run_plan(PLANAR_2R, "--method", "paper", "--evals", 600, "--polish", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     optimizer = load_result(tmp_path / "out")["optimizer"]
     assert optimizer["nfev"] <= 600 and optimizer["polish"] is True

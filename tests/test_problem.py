@@ -73,10 +73,11 @@ def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
     nearest = 0.3 * np.sqrt(2) * np.abs(np.sin(evaluation.samples.q[0, :, 0] + np.pi / 4)).min()
     assert depth == pytest.approx(0.05 + 0.01 - nearest, abs=1e-12)
     assert evaluation.terms.f[0] == pytest.approx(evaluation.terms.f_f[0] * (1 + 100 * depth))
-    # The violation takes the swept depth, between the samples too: never less than at them.
+    # The violation adds, to the depth in the inflated circle at the samples, the swept depth in
+    # the true circle between them (never less than at the samples).
     swept_depth = -evaluation.swept_gaps_m[0, 0]
     assert swept_depth >= depth
-    assert evaluation.violation[0] == pytest.approx(swept_depth / 0.06)
+    assert evaluation.violation[0] == pytest.approx(depth / 0.06 + (swept_depth - 0.01) / 0.05)
     solution = obstacle_2r.decode(WAIT_THEN_TURN)
     assert not solution.feasible
     assert solution.min_clearance_m == pytest.approx(-0.05, abs=2e-3)
@@ -141,3 +142,57 @@ def test_bad_decision_vectors_raise(obstacle_2r):
         obstacle_2r.evaluate(np.array([np.nan, 0, 0, 0, 1, 1]))
     with pytest.raises(ValueError, match="positive"):
         obstacle_2r.evaluate(np.array([0, 0, 0, 0, 0.0, 1]))
+
+
+def test_a_link_that_jumps_over_an_obstacle_between_samples_is_caught(arm2):
+    # Five samples per segment: in the quarter turn of 0.1 s the stretched arm turns about 0.5 rad
+    # between two samples. A small circle half-way between two sampled arm directions is missed by
+    # every sample, but the arm sweeps right through it.
+    coarse = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=5)
+    angles = coarse.evaluate_batch(WAIT_THEN_TURN).samples.q[0, :, 0]
+    k = int(np.argmax(np.diff(angles)))
+    between = 0.5 * (angles[k] + angles[k + 1])
+    center = 0.45 * np.array([np.cos(between), np.sin(between)])
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=5,
+                              obstacles=[(*center, 0.02)], margin_m=0.0)
+    evaluation = problem.evaluate_batch(WAIT_THEN_TURN)
+    assert evaluation.gaps_m.min() > 0.05  # every sample is well clear
+    assert evaluation.terms.penetration_m[0] == 0.0  # so the paper's sampled term sees nothing
+    assert evaluation.swept_gaps_m[0, 0] < -0.01  # the swept bound does
+    assert evaluation.violation[0] > 0
+    solution = problem.decode(WAIT_THEN_TURN)
+    assert not solution.feasible and solution.min_clearance_m < 0
+    (broken,) = solution.infeasibility
+    assert broken["constraint"] == "obstacle" and broken["unit"] == "m"
+    assert broken["amount"] >= 0.02 - 1e-9  # the arm passes through the centre: depth = radius
+    assert 0.1 < broken["time_s"] < 0.2
+
+
+def test_swept_gaps_never_exceed_the_gaps_between_samples(arm3):
+    # Random motions and circles: the bound from K samples per segment must lie below every gap
+    # seen at 100 times the sampling density.
+    rng = np.random.default_rng(7)
+    circles = [(*rng.uniform(-0.6, 0.6, 2), r) for r in rng.uniform(0.02, 0.08, 4)]
+    circles = [c for c in circles if np.hypot(c[0], c[1] + 0.5) > c[2] + 0.3]  # clear of the start
+    problem = PlanningProblem(arm3, (0, -0.5), (0.4, 0.2), obstacles=circles, via_points=2)
+    X = rng.uniform(*problem.bounds.T, (40, problem.dim))
+    seen = problem.evaluate_batch(X, 100 * 9 + 1).gaps_m.min(axis=(1, 2))
+    for k in (4, 10, 50):
+        bound = problem.evaluate_batch(X, k).swept_gaps_m
+        assert np.all(bound <= seen + 1e-12)
+    # At the default sampling the bound is close to the truth where the links stay clear.
+    clear = seen > 0
+    assert clear.sum() >= 20
+    assert np.median((seen - bound)[clear]) < 0.005
+
+
+def test_infeasibility_names_the_torque_joint_time_and_excess(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(5.0, 20.0))
+    solution = problem.decode(WAIT_THEN_TURN)
+    assert not solution.feasible
+    (broken,) = solution.infeasibility
+    tau = np.abs(solution.dense.tau_Nm[0, :, 0])
+    assert broken["constraint"] == "torque" and broken["where"] == "joint shoulder"
+    assert broken["amount"] == pytest.approx(tau.max() - 5.0)
+    assert broken["time_s"] == pytest.approx(solution.dense.samples.t[0, tau.argmax()])
+    assert broken["limit"] == 5.0 and broken["unit"] == "N·m"

@@ -1,0 +1,168 @@
+"""Local refinement after a global search: a compact CMA-ES that ranks by Deb's rules.
+
+Generic like :mod:`abc_traj.abc` (numpy and scipy's ``OptimizeResult`` only; nothing of robots):
+the default planner hands it the best food sources of the bee colony. It is the (μ/μ_w, λ)
+CMA-ES of Hansen's tutorial ("The CMA Evolution Strategy: A Tutorial", 2016), run in the unit
+box of the bounds, with two changes for this use:
+
+* candidates are ranked by Deb's feasibility rules (feasible by value, then infeasible by
+  violation), so no penalty weight is needed and a feasible start stays feasible;
+* candidates outside the box are projected onto it, and the projected steps update the
+  distribution (the search stays local, so the bias this brings is small).
+
+A run stops when the step size has shrunk below ``tol_step`` or grown past the box; with
+``restarts`` it begins again at the best point with the initial step size, until the budget is
+spent. Every candidate batch is one vectorised call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.optimize import OptimizeResult
+
+from .abc import deb_better
+
+__all__ = ["cmaes", "distinct_best"]
+
+
+class _Record:
+    """Calls ``func`` on batches, counts rows and keeps the best point in Deb's order."""
+
+    def __init__(self, func: Callable[[np.ndarray], Any]):
+        self.func = func
+        self.nfev = 0
+        self.best_x: np.ndarray | None = None
+        self.best_f, self.best_v = np.inf, np.inf
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out = self.func(X)
+        f, v = out if isinstance(out, tuple) else (out, np.zeros(len(X)))
+        f = np.where(np.isnan(f), np.inf, np.asarray(f, float))
+        v = np.where(np.isnan(v), np.inf, np.maximum(np.asarray(v, float), 0.0))
+        self.nfev += len(X)
+        b = _deb_order(f, v)[0]
+        if self.best_x is None or deb_better(f[b], v[b], self.best_f, self.best_v):
+            self.best_x, self.best_f, self.best_v = X[b].copy(), float(f[b]), float(v[b])
+        return f, v
+
+
+def _deb_order(f: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Indices from best to worst by Deb's rules (violation first, then value among feasible)."""
+    return np.lexsort((np.where(v > 0, 0.0, f), v))
+
+
+def cmaes(
+    func: Callable[[np.ndarray], Any],
+    x0: Sequence[float],
+    bounds: Any,
+    *,
+    max_evals: int,
+    sigma0: float = 0.05,
+    restarts: bool = True,
+    tol_step: float = 1e-9,
+    rng: Any = None,
+) -> OptimizeResult:
+    """Refine ``x0`` with CMA-ES inside ``bounds``, ranking by Deb's rules.
+
+    Parameters
+    ----------
+    func
+        Vectorised: ``func(X)`` with ``X`` of shape (B, D) returns values (B,), or a tuple
+        (values, violations) of two (B,) arrays (``<= 0`` feasible).
+    x0
+        Start point (D,), inside the bounds.
+    bounds
+        (D, 2) finite (low, high) pairs.
+    max_evals
+        Evaluations allowed (never exceeded; the last generation is dropped if it does not fit).
+    sigma0
+        Initial step size as a share of each bound's width.
+    restarts
+        Begin again at the best point when a run has converged, until the budget is spent.
+    tol_step
+        A run has converged when its largest step (share of the width) is below this.
+    rng
+        Seed or generator of every random draw.
+
+    Returns
+    -------
+    scipy.optimize.OptimizeResult
+        ``x``, ``fun``, ``violation``, ``feasible``, ``nfev``, ``nit`` (generations), ``nrestart``.
+    """
+    bounds = np.asarray(bounds, float)
+    low, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
+    dim = len(low)
+    rng = np.random.default_rng(rng)
+    record = _Record(func)
+    lam = 4 + int(3 * np.log(dim))
+    mu = lam // 2
+    weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+    weights /= weights.sum()
+    mueff = 1.0 / (weights**2).sum()
+    cc = (4 + mueff / dim) / (dim + 4 + 2 * mueff / dim)
+    cs = (mueff + 2) / (dim + mueff + 5)
+    c1 = 2 / ((dim + 1.3) ** 2 + mueff)
+    cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((dim + 2) ** 2 + mueff))
+    damps = 1 + 2 * max(0.0, np.sqrt((mueff - 1) / (dim + 1)) - 1) + cs
+    chi_n = np.sqrt(dim) * (1 - 1 / (4 * dim) + 1 / (21 * dim * dim))
+
+    start = (np.clip(np.asarray(x0, float), low, low + span) - low) / span
+    generations = runs = 0
+    while record.nfev + lam <= max_evals:
+        runs += 1
+        if record.best_x is not None:
+            start = (record.best_x - low) / span
+        mean, sigma = start.copy(), float(sigma0)
+        cov, axes, scales = np.eye(dim), np.eye(dim), np.ones(dim)
+        path_c, path_s = np.zeros(dim), np.zeros(dim)
+        age = 0
+        while record.nfev + lam <= max_evals:
+            age += 1
+            generations += 1
+            steps = rng.standard_normal((lam, dim)) @ (axes * scales).T
+            Z = np.clip(mean + sigma * steps, 0.0, 1.0)
+            f, v = record(low + span * Z)
+            chosen = (Z[_deb_order(f, v)[:mu]] - mean) / sigma  # projected steps
+            step = weights @ chosen
+            mean = mean + sigma * step
+            whitened = axes @ ((axes.T @ step) / scales)
+            path_s = (1 - cs) * path_s + np.sqrt(cs * (2 - cs) * mueff) * whitened
+            norm_s = np.linalg.norm(path_s) / np.sqrt(1 - (1 - cs) ** (2 * age))
+            h_sig = float(norm_s / chi_n < 1.4 + 2 / (dim + 1))
+            path_c = (1 - cc) * path_c + h_sig * np.sqrt(cc * (2 - cc) * mueff) * step
+            cov = ((1 - c1 - cmu) * cov + c1 * (np.outer(path_c, path_c) + (1 - h_sig) * cc * (2 - cc) * cov)
+                   + cmu * (chosen.T * weights) @ chosen)
+            sigma *= np.exp((cs / damps) * (np.linalg.norm(path_s) / chi_n - 1))
+            eigenvalues, axes = np.linalg.eigh(0.5 * (cov + cov.T))
+            scales = np.sqrt(np.maximum(eigenvalues, 1e-30))
+            widest = sigma * scales.max()
+            if widest < tol_step or widest > 2.0:
+                break
+        if not restarts:
+            break
+    if record.best_x is None:
+        raise ValueError(f"max_evals = {max_evals} is below one generation of {lam} candidates")
+    return OptimizeResult(
+        x=record.best_x, fun=record.best_f, violation=record.best_v, feasible=record.best_v <= 0,
+        nfev=record.nfev, nit=generations, nrestart=runs - 1,
+    )
+
+
+def distinct_best(
+    points: np.ndarray, values: np.ndarray, violations: np.ndarray, bounds: Any, count: int,
+    min_distance: float = 0.1,
+) -> np.ndarray:
+    """Up to ``count`` of ``points`` (B, D), best first by Deb's rules, each at least
+    ``min_distance`` (a share of the bounds' widths, Euclidean) from those chosen before it."""
+    bounds = np.asarray(bounds, float)
+    span = bounds[:, 1] - bounds[:, 0]
+    chosen: list[np.ndarray] = []
+    for i in _deb_order(np.asarray(values, float), np.asarray(violations, float)):
+        if all(np.linalg.norm((points[i] - c) / span) >= min_distance for c in chosen):
+            chosen.append(points[i])
+        if len(chosen) == count:
+            break
+    return np.array(chosen)
