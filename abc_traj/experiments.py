@@ -42,12 +42,12 @@ __all__ = [
 ]
 
 ROBOTS = Path(__file__).resolve().parents[1] / "robots"
-OBSTACLE = (0.30, -0.30, 0.05)  # SPEC §6: the paper gives no position; ours for both arms
+OBSTACLE = (0.30, -0.30, 0.05)  # docs/METHOD.md §7: the paper gives no position; ours for both arms
 
 
 @dataclass(frozen=True)
 class Case:
-    """One planning case of SPEC §6."""
+    """One planning case of docs/METHOD.md §7."""
 
     name: str
     urdf: str  # file name in robots/
@@ -72,7 +72,7 @@ CASES = {
     "3R obstacle": Case("3R human arm", "planar_3r_human_arm.urdf", (0.0, -0.76), (0.76, 0.0), (OBSTACLE,)),
 }
 
-# The paper's Table 1 (its 2-link arm; see SPEC §6 for why it cannot be matched exactly).
+# The paper's Table 1 (its 2-link arm; see docs/METHOD.md §7 for why it cannot be matched exactly).
 PAPER_TABLE_1 = {
     "free": {"t_T": 2.0106, "f_q": 1.5776, "f_c": 3.1403, "f": 11.2367},
     "obstacle": {"t_T": 2.1078, "f_q": 6.6167, "f_c": 3.2623, "f": 16.4495},

@@ -277,7 +277,7 @@ def endpoints(result: PlanResult) -> tuple[list[float], list[float]]:
 
 
 def result_dict(result: PlanResult) -> dict:
-    """The JSON document of SPEC §5 for a plan result (dense samples included)."""
+    """The result.json document for a plan result (dense samples included)."""
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     dense = solution.dense
     terms = solution.terms

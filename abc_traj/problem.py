@@ -1,6 +1,6 @@
 """A motion-planning problem: robot, start, goal, obstacles and weights behind a decision vector.
 
-The decision vector (SPEC §2) is ``x = [via angles (mp·n), via velocities (mp·n), segment times
+The decision vector (docs/METHOD.md §2) is ``x = [via angles (mp·n), via velocities (mp·n), segment times
 (mp + 1), goal posture z (r)]``, with r = n − 2 when the goal is a point and the arm has three or
 more joints, else 0. :meth:`PlanningProblem.evaluate` turns a (B, D) batch of such vectors into
 fitness values and constraint violations in one vectorised pass: trajectory coefficients,

@@ -13,6 +13,7 @@ from . import plots
 from .experiments import (
     CASES,
     CHECKPOINTS,
+    DEFAULT_OPTIMISER,
     OPTIMISERS,
     PAPER_OPTIMISER,
     PAPER_TABLE_1,
@@ -27,7 +28,8 @@ from .experiments import (
 
 __all__ = ["write_results"]
 
-CONVERGENCE_PLOTTED = (PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
+HEAD_TO_HEAD = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, POLISHED_OPTIMISER, "scipy DE", "CMA-ES")
+CONVERGENCE_PLOTTED = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
                        "random search", "niapy ABC")
 KNOWN_2R_FREE_OPTIMUM = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
@@ -111,7 +113,7 @@ def write_results(
     add("Settings as in the paper: colony 10, "
         f"{budget} evaluations per run, weights (1, 2, 2, 1), one via point, K = 50 samples per "
         "segment, penalty formulation f = f_f / f_ob. Obstacle cases: the circle at (0.30, −0.30) m, "
-        "radius 0.05 m (SPEC §6; the paper gives no position), inflated by the 0.01 m safety margin "
+        "radius 0.05 m (docs/METHOD.md §7; the paper gives no position), inflated by the 0.01 m safety margin "
         "while optimising. Feasibility is that of the dense re-check at 10× the samples (torques "
         "within limits, joints within limits, no link touching a true circle).\n")
 
@@ -156,6 +158,32 @@ def write_results(
         f"trajectory tests, which waits 0.1 s at the start and then turns stretched in 0.1 s "
         f"(x = [−π/2, 0, 0, 0, 0.1, 0.1], f = {known_f:.5f} at K = 50; difference "
         f"{known.f - known_f:+.1e}).\n")
+
+    # ---- the default planner against its peers, every case
+    add("## The default planner against the paper's ABC, scipy DE and CMA-ES: all four cases\n")
+    add(f"Median f over {seeds} seeds at {budget} evaluations, its gap to the best-known feasible "
+        "optimum (the lower of the search above, where it is feasible at the dense check, and the "
+        "best feasible run on this page), the runs feasible at the dense check, and the median "
+        "wall time per run (two runs sharing two cores). *hybrid (default)* is `plan.py`'s default "
+        "(docs/METHOD.md §6); scipy DE and CMA-ES minimise the paper's penalty objective f "
+        "(CMA-ES: pycma on the unit box, σ0 = 0.3, restarted with a doubled population until the "
+        "budget is spent).\n")
+    head = [o for o in HEAD_TO_HEAD if any(_select(records, c, o) for c in CASES)]
+    add("| case | best-known feasible f | " + " | ".join(head) + " |")
+    add("|---|---|" + "---|" * len(head))
+    for c in CASES:
+        reference_f = feasible_reference(records, best, c)
+        cells = []
+        for o in head:
+            runs = _select(records, c, o)
+            if not runs:
+                cells.append("–")
+                continue
+            m = float(np.median([r.f for r in runs]))
+            wall = np.median([r.wall_time_s for r in runs])
+            cells.append(f"{m:.4f} ({_gap(m, reference_f)}), {_share(runs)} feasible, {wall:.1f} s")
+        add(f"| {c} | {reference_f:.5f} | " + " | ".join(cells) + " |")
+    add("")
 
     # ---- comparison
     comparison_case = "2R obstacle"
@@ -217,6 +245,15 @@ def write_results(
     return path
 
 
+def feasible_reference(records: Sequence[RunRecord], best: dict[str, BestKnown], case: str) -> float:
+    """The best-known feasible f of a case: the search's point where it is feasible at the dense
+    check, or any run's feasible end if lower."""
+    feasible = [r.f for r in records if r.case == case and r.feasible]
+    if best[case].feasible:
+        feasible.append(best[case].f)
+    return min(feasible) if feasible else float("nan")
+
+
 def _median(records, case: str, optimiser: str, key: str = "f") -> float:
     runs = _select(records, case, optimiser)
     return float(np.median([r.terms[key] if key in r.terms else getattr(r, key) for r in runs]))
@@ -269,7 +306,7 @@ joint 1 sweeps π/2 while joint 2 stays at 0, so the joint travel is f_q = {free
 unfolds again, and the joint travel jumps to {obstacle['f_q']:.4f} rad against the paper's
 {paper_obstacle['f_q']:.4f}; the obstacle case {costs}.
 
-**What cannot match, and why** (SPEC §6):
+**What cannot match, and why** (docs/METHOD.md §7):
 
 - *Reach.* Two links of 0.3048 m reach 0.6096 m, so the paper's points at 0.76 m are out of reach
   for its own arm. We run the 2R at the paper's directions at full reach and the paper's own

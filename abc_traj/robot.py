@@ -5,7 +5,7 @@ pass them around), a ``ModelPool`` for batched inverse dynamics, and what the pl
 top of them: the motion plane, the joint and torque limits, the tip frame, batched kinematics in
 plane coordinates and inverse kinematics for start and goal points.
 
-Plane coordinates (SPEC §1): the normal ``n`` is the first joint's axis in the world at q = 0 and
+Plane coordinates (docs/METHOD.md §1): the normal ``n`` is the first joint's axis in the world at q = 0 and
 the origin is the first joint. ``ŷ`` is world up (+Z) when the plane contains it, otherwise world
 +Y projected onto the plane; ``x̂ = ŷ × n``. A positive plane angle is counter-clockwise in the
 (x, y) picture, and in a vertical plane gravity acts along −y.
@@ -75,7 +75,7 @@ class PlaneFrame:
 
     @classmethod
     def from_axis(cls, origin: np.ndarray, normal: np.ndarray) -> "PlaneFrame":
-        """Build the plane frame of SPEC §1 from the first joint's origin and axis (world)."""
+        """Build the plane frame of docs/METHOD.md §1 from the first joint's origin and axis (world)."""
         normal = np.asarray(normal, float) / np.linalg.norm(normal)
         up = np.array([0.0, 0.0, 1.0])
         if abs(normal @ up) < _AXIS_TOL:

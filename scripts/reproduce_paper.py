@@ -20,7 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from abc_traj.experiments import CASES, OPTIMISERS, PAPER_OPTIMISER, POLISHED_OPTIMISER, best_known, cpu_count, run_tasks
-from abc_traj.results import write_results
+from abc_traj.results import HEAD_TO_HEAD, write_results
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -31,6 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
     parser.add_argument("--out", type=Path, default=REPO / "docs", help="folder for RESULTS.md and figures/")
+    parser.add_argument("--all", action="store_true",
+                        help="also the sequential ABC variants on the 2R obstacle case (slow: one bee per call)")
     parser.add_argument("--quick", action="store_true",
                         help="smoke run: 3 seeds, 600 evaluations, a small best-known search")
     args = parser.parse_args(argv)
@@ -38,17 +40,21 @@ def main(argv: list[str] | None = None) -> int:
         args.seeds, args.evals = 3, 600
     if args.seeds < 1 or args.evals < 100:
         parser.error("--seeds must be ≥ 1 and --evals ≥ 100")
-    try:
-        import niapy  # noqa: F401
-
-        optimisers = OPTIMISERS
-    except ImportError:
-        print("niapy is not installed (pip install -e '.[bench]'); its column is left out", file=sys.stderr)
-        optimisers = tuple(o for o in OPTIMISERS if o != "niapy ABC")
+    optimisers = OPTIMISERS
+    for module, name in (("niapy", "niapy ABC"), ("cma", "CMA-ES")):
+        try:
+            __import__(module)
+        except ImportError:
+            print(f"{module} is not installed (pip install -e '.[bench]'); {name} is left out", file=sys.stderr)
+            optimisers = tuple(o for o in optimisers if o != name)
 
     tasks = []
     for case in CASES:
-        chosen = optimisers if case == "2R obstacle" else (PAPER_OPTIMISER, POLISHED_OPTIMISER)
+        # Every case: the default, the paper's ABC (with and without polish), DE and CMA-ES; the
+        # 2R obstacle case also every other optimiser (the one-bee-at-a-time ones with --all).
+        chosen = [o for o in HEAD_TO_HEAD if o in optimisers]
+        if case == "2R obstacle":
+            chosen += [o for o in optimisers if o not in chosen and (args.all or "sequential" not in o)]
         tasks += [(case, o, seed, args.evals) for o in chosen for seed in range(args.seeds)]
     started = time.perf_counter()
     with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
@@ -56,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
 
     starts = {}
     for case in CASES:
-        ordered = sorted((r for r in records if r.case == case), key=lambda r: r.f)
+        ordered = sorted((r for r in records if r.case == case and r.feasible), key=lambda r: r.f)
         starts[case] = [r.x for r in ordered[:5]]
     generations, restarts, local_evals = (50, 1, 1_000) if args.quick else (1500, 3, 4_000)
     print("best-known optima: large-effort search ...", file=sys.stderr)

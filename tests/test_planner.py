@@ -1,0 +1,87 @@
+"""The planner: the default method's feasibility repair, its budget, and the paper's method kept."""
+
+import numpy as np
+import pytest
+
+from abc_traj.planner import plan, stretch_timing
+from abc_traj.problem import PlanningProblem
+
+REACH_2R = 0.6096
+WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
+
+
+@pytest.fixture(scope="module")
+def horizontal_2r():
+    from abc_traj.robot import PlanarArm
+    from conftest import PLANAR_2R
+
+    # Gravity along the joint axes: the arm moves in a horizontal plane, only inertia costs torque.
+    return PlanarArm(PLANAR_2R, gravity=np.array([0.0, -9.81, 0.0]))
+
+
+def test_stretching_the_timing_keeps_the_path_and_brings_the_torques_within_the_limits(arm2):
+    free = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    peak = free.decode(WAIT_THEN_TURN).peak_torque_Nm
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=0.8 * peak)
+    assert problem.dense_excess(WAIT_THEN_TURN)[0] > 0
+    x, scale, nfev = stretch_timing(problem, WAIT_THEN_TURN, 400)
+    assert 1.0 < scale < 1.5 and nfev <= 400
+    assert problem.dense_excess(x)[0] == 0  # within every limit at the dense check
+    np.testing.assert_allclose(x[4:], WAIT_THEN_TURN[4:] * scale)
+    # The same path: the stretched motion at time s·t is the original at t.
+    original = problem.decode(WAIT_THEN_TURN).trajectory
+    stretched = problem.decode(x).trajectory
+    t = np.linspace(0.0, 0.2, 41)
+    np.testing.assert_allclose(stretched.evaluate(scale * t)[0], original.evaluate(t)[0], atol=1e-9)
+    # and nearly the smallest such stretch: 0.1 % less fails
+    slower = problem.time_scaled(WAIT_THEN_TURN, [1 + 0.999 * (scale - 1)])
+    assert problem.dense_excess(slower)[0] > 0
+
+
+def test_stretching_is_not_done_when_nothing_is_broken_or_nothing_helps(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    assert stretch_timing(problem, WAIT_THEN_TURN, 400)[1:] == (1.0, 10)
+    # A limit below what gravity alone needs at the start: no timing can keep it.
+    held = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(1e-3, 1e-3))
+    x, scale, _ = stretch_timing(held, WAIT_THEN_TURN, 400)
+    assert scale == 1.0 and np.array_equal(x, WAIT_THEN_TURN)
+
+
+def test_default_plan_rides_a_torque_limit_and_stays_feasible(horizontal_2r):
+    # Tight limits on a horizontal arm: the fastest motion is limited by torque alone, so the
+    # optimum rides a limit; the dense check must still find every torque within it.
+    problem = PlanningProblem(horizontal_2r, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(3.0, 1.0))
+    result = plan(problem, max_evals=4000, seed=3)
+    solution = result.solution
+    assert result.method == "hybrid" and result.optimizer.nfev <= 4000
+    assert solution.feasible, solution.infeasibility
+    ratio = solution.peak_torque_Nm / problem.torque_limits_Nm
+    assert ratio.max() <= 1.0 and ratio.max() > 0.9  # on the limit, not far below it
+
+
+def test_the_papers_method_is_the_plain_abc_and_spends_the_budget_exactly(arm2):
+    from abc_traj import abc
+
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
+    result = plan(problem, method="paper", max_evals=600, seed=5)
+    direct = abc.minimize(problem.fitness, problem.bounds, colony_size=10, max_evals=600, rng=5, vectorized=True)
+    np.testing.assert_array_equal(result.solution.x, direct.x)
+    assert result.optimizer.nfev == 600 and result.time_scale == 1.0
+
+
+def test_default_plan_is_reproducible_and_reports_its_phases(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
+    first, again = (plan(problem, max_evals=2000, seed=11) for _ in range(2))
+    np.testing.assert_array_equal(first.solution.x, again.solution.x)
+    history = first.optimizer.history_fun
+    assert len(history) == first.optimizer.nfev - first.repair_nfev
+    assert first.optimizer.polish_nfev > 0  # the CMA-ES refinement ran
+    assert first.solution.feasible
+
+
+@pytest.mark.parametrize("kwargs", [dict(mode="penalty"), dict(update="sequential"), dict(polish=True),
+                                    dict(method="greedy")])
+def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    with pytest.raises(ValueError, match="method"):
+        plan(problem, max_evals=200, **kwargs)
