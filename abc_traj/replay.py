@@ -26,8 +26,10 @@ import atexit
 import base64
 import contextlib
 import html
+import json
 import os
 import queue
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -57,14 +59,21 @@ from .robot import PlanarArm, example_robot_data_dir
 
 __all__ = [
     "ReplayError",
+    "Motion",
     "ReplayScene",
     "SceneRecorder",
     "ReplayServer",
     "build_scene",
+    "build_motions_scene",
+    "default_speed",
     "replay_html",
     "write_replay_html",
+    "write_motions_html",
     "serve_replay",
+    "serve_motions",
     "serve_until_interrupted",
+    "wait_until_interrupted",
+    "motions_html",
     "LOCALHOST",
 ]
 
@@ -87,6 +96,14 @@ _TIP_PATH_RGB = (0.15, 0.15, 0.15)
 _SKELETON_RGB = ((0.90, 0.45, 0.10), (0.15, 0.45, 0.85), (0.30, 0.65, 0.35), (0.60, 0.35, 0.70))
 _BACKGROUND_TOP = [0.97, 0.97, 0.97]
 _BACKGROUND_BOTTOM = [0.80, 0.82, 0.85]
+
+MOTION_RGB = ((0.85, 0.15, 0.55), (0.10, 0.55, 0.85), (0.95, 0.60, 0.05), (0.20, 0.65, 0.25),
+              (0.55, 0.30, 0.80), (0.45, 0.45, 0.45))
+"""Colours of the arms, in order, when several motions are replayed together."""
+SHORT_MOTION_WALL_S = 2.0
+"""A motion shorter than this (s) plays slowed by default, so that it lasts about this long."""
+MIN_SPEED, MAX_SPEED = 0.1, 2.0  # playback speeds the page offers (× real time)
+_HOLD_ON_SCREEN_S = 0.5  # default rest on the first and the last pose, s on screen
 
 
 class ReplayError(RuntimeError):
@@ -116,6 +133,9 @@ class ReplayScene:
         Key frames per second.
     num_frames : int
         Number of key frames of the motion (holds not counted).
+    hold_s : float
+        Rest (s of animation time) on the first and on the last pose; the motion's time t is
+        the animation's time minus this.
     node_paths : list[str]
         meshcat paths of the animated nodes.
     skeleton : bool
@@ -124,6 +144,8 @@ class ReplayScene:
         Point in the robot's world coordinates (m) at the centre of the view.
     camera_distance_m : float
         Distance (m) of the camera from that point, along the plane normal.
+    view_center_plane : (2,) array
+        Plane point (m) at the centre of the view.
     """
 
     animation: Animation
@@ -131,10 +153,12 @@ class ReplayScene:
     motion_duration_s: float
     fps: float
     num_frames: int
+    hold_s: float = 0.0
     node_paths: list[str] = field(default_factory=list)
     skeleton: bool = False
     camera_target: np.ndarray = field(default_factory=lambda: np.zeros(3))
     camera_distance_m: float = 1.0
+    view_center_plane: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
 def _check_motion(
@@ -196,20 +220,27 @@ def _load_visual_model(arm: PlanarArm) -> pin.GeometryModel | None:
         return None
 
 
-def _resample(times: np.ndarray, q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Key-frame numbers (F,) and joint angles (F, n) sampled at ``fps`` by linear interpolation.
+def _frame_numbers(duration_s: float, fps: float) -> np.ndarray:
+    """Key-frame numbers of a motion lasting ``duration_s``: 0, 1, … and the end exactly.
 
-    Frame f is at ``times[0] + f / fps``; the last frame is the end of the motion exactly (so its
-    number may be fractional).
+    Frame f is at f / fps after the start; the last frame is the end of the motion, so its
+    number may be fractional.
     """
-    duration = float(times[-1] - times[0])
-    whole = int(np.floor(duration * fps + 1e-9))
+    whole = int(np.floor(duration_s * fps + 1e-9))
     frames = np.arange(whole + 1, dtype=float)
-    if duration * fps - whole > 1e-6:
-        frames = np.append(frames, duration * fps)
-    t = times[0] + frames / fps
-    q_frames = np.column_stack([np.interp(t, times, q[:, j]) for j in range(q.shape[1])])
-    return frames, q_frames
+    if duration_s * fps - whole > 1e-6:
+        frames = np.append(frames, duration_s * fps)
+    return frames
+
+
+def _angles_at(times: np.ndarray, q: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """Joint angles (F, n) at times ``t_s`` after the motion's start, linearly interpolated.
+
+    After its end a motion rests on its last pose, so motions of different lengths share one
+    time axis.
+    """
+    since_start = times - times[0]
+    return np.column_stack([np.interp(t_s, since_start, q[:, j]) for j in range(q.shape[1])])
 
 
 def _local_box_corners(geometry_object: pin.GeometryObject) -> np.ndarray:
@@ -240,6 +271,110 @@ def _homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class Motion:
+    """One arm's motion to replay, with what is drawn around it.
+
+    ``times_s`` (N,) in s, strictly increasing; ``q`` (N, n) in rad. ``obstacles``, ``start``,
+    ``goal`` and ``tip_path`` are plane coordinates in m (see :func:`build_scene`); ``label``
+    names the motion in the legend and ``panel`` holds the lines of its numbers shown on the page.
+    """
+
+    arm: PlanarArm
+    times_s: np.ndarray
+    q: np.ndarray
+    label: str = ""
+    obstacles: tuple = ()
+    start: np.ndarray | None = None
+    goal: np.ndarray | None = None
+    tip_path: np.ndarray | None = None
+    panel: tuple[str, ...] = ()
+
+
+@dataclass
+class _ArmTracks:
+    """The animated nodes of one arm: poses per frame, scales, and the extent they cover."""
+
+    tracks: dict[str, np.ndarray]  # path → (F, 4, 4) rigid poses
+    scales: dict[str, np.ndarray]  # path → (3,) intrinsic scale
+    extent_points: list[np.ndarray]  # plane points (m) the camera must see
+    normal_offsets: list[np.ndarray]  # offsets (m) of the geometry along the plane normal
+    skeleton: bool
+
+
+def _draw_arm(
+    visualizer: meshcat.Visualizer, arm: PlanarArm, q_frames: np.ndarray, node: str,
+    colour: Sequence[float] | None,
+) -> _ArmTracks:
+    """Draw ``arm`` below ``node`` in its first pose; return its per-frame poses.
+
+    With ``colour`` None the URDF's visual geometry is drawn (skeleton cylinders when it has
+    none); with a colour, every link is a cylinder of that colour, to tell arms apart.
+    """
+    plane = arm.plane
+    chain = arm.chain_points(q_frames)  # (F, n + 1, 2)
+    visual_model = _load_visual_model(arm) if colour is None else None
+    skeleton = visual_model is None or visual_model.ngeoms == 0
+    out = _ArmTracks({}, {}, [chain.reshape(-1, 2)], [np.zeros(1)], skeleton)
+    if not skeleton:
+        configs = arm.configuration(q_frames)  # (F, nq)
+        viz = MeshcatVisualizer(arm.model, None, visual_model)
+        viz.initViewer(viewer=visualizer)
+        viz.loadViewerModel(rootNodeName=f"{node}/robot")
+        data, visual_data = arm.model.createData(), visual_model.createData()
+        poses = np.empty((visual_model.ngeoms, len(q_frames), 4, 4))
+        for f, config in enumerate(configs):
+            pin.updateGeometryPlacements(arm.model, data, visual_model, visual_data, config)
+            for g in range(visual_model.ngeoms):
+                poses[g, f] = visual_data.oMg[g].homogeneous
+        for g, obj in enumerate(visual_model.geometryObjects):
+            path = viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+            out.tracks[path] = poses[g]
+            out.scales[path] = np.asarray(obj.meshScale, float)
+            corners = _local_box_corners(obj)
+            rotations, origins = poses[g, :, :3, :3], poses[g, :, None, :3, 3]
+            world = np.einsum("fij,kj->fki", rotations, corners) + origins  # (F, 8, 3)
+            out.extent_points.append(plane.to_plane(world).reshape(-1, 2))
+            out.normal_offsets.append(((world - plane.origin) @ plane.normal).ravel())
+        viz.display(configs[0])
+        return out
+    radius = max(0.01, 0.02 * float(np.max(arm.link_lengths_m)))
+    for k in range(arm.n):
+        length = float(arm.link_lengths_m[k])
+        if length <= 0:
+            continue
+        path = f"{node}/robot/skeleton/link{k + 1}"
+        rgb = colour if colour is not None else _SKELETON_RGB[k % len(_SKELETON_RGB)]
+        material = mg.MeshPhongMaterial(color=_rgb_int(rgb))
+        visualizer[path].set_object(mg.Cylinder(length, radius), material)
+        a, b = plane.to_world(chain[:, k]), plane.to_world(chain[:, k + 1])
+        poses = np.array(
+            [_homogeneous(_rotation_y_to(d, plane.normal), m) for d, m in zip((b - a) / length, (a + b) / 2)]
+        )
+        out.tracks[path] = poses
+        out.scales[path] = np.ones(3)
+        visualizer[path].set_transform(poses[0])
+    out.normal_offsets.append(np.array([-radius, radius]))
+    return out
+
+
+def _checked_motion(motion: Motion) -> Motion:
+    """The motion with its arrays checked and its plane points as (M, 2) / (2,) arrays."""
+    times, angles = _check_motion(motion.arm, motion.times_s, motion.q)
+    start = None if motion.start is None else _plane_points(motion.start, "start").reshape(2)
+    goal = None if motion.goal is None else _plane_points(motion.goal, "goal").reshape(2)
+    tip = motion.arm.tip_position(angles) if motion.tip_path is None else _plane_points(motion.tip_path, "tip_path")
+    return Motion(motion.arm, times, angles, motion.label, circles_from(motion.obstacles), start, goal, tip,
+                  tuple(motion.panel))
+
+
+def default_speed(motion_duration_s: float) -> float:
+    """Playback speed (0.1× to 1×, in steps of 0.1) at which a motion lasts at least
+    :data:`SHORT_MOTION_WALL_S` seconds on screen; 1× for motions that long already."""
+    speed = np.floor(10 * motion_duration_s / SHORT_MOTION_WALL_S + 1e-9) / 10
+    return float(np.clip(speed, MIN_SPEED, 1.0))
+
+
 def build_scene(
     visualizer: meshcat.Visualizer,
     arm: PlanarArm,
@@ -250,10 +385,7 @@ def build_scene(
     start: ArrayLike | None = None,
     goal: ArrayLike | None = None,
     tip_path: ArrayLike | None = None,
-    fps: float = 30.0,
-    hold_s: float = 0.5,
-    loop: bool = True,
-    play: bool = True,
+    **options,
 ) -> ReplayScene:
     """Draw an arm, its surroundings and its motion into a meshcat viewer and animate it.
 
@@ -283,95 +415,92 @@ def build_scene(
     tip_path : (M, 2) array, optional
         Plane points (m) drawn as a line. Default: the tip of the arm along the motion ``q``.
         An empty array draws no line.
-    fps : float
-        Key frames per second; ``q`` is linearly interpolated over ``times_s`` at these frames.
-    hold_s : float
-        The animation rests this long (s) on the first and on the last pose.
-    loop : bool
-        Repeat the animation forever (else it plays once).
-    play : bool
-        Start playing as soon as the viewer has the scene.
+    **options
+        ``fps``, ``hold_s``, ``loop``, ``play`` as for :func:`build_motions_scene`.
 
     Returns
     -------
     ReplayScene
     """
-    times, angles = _check_motion(arm, times_s, q)
+    motion = Motion(arm, times_s, q, obstacles=tuple(obstacles), start=start, goal=goal, tip_path=tip_path)
+    return build_motions_scene(visualizer, [motion], **options)
+
+
+def build_motions_scene(
+    visualizer: meshcat.Visualizer,
+    motions: Sequence[Motion],
+    *,
+    fps: float = 30.0,
+    hold_s: float | None = None,
+    loop: bool = True,
+    play: bool = True,
+) -> ReplayScene:
+    """Draw one or several motions into a meshcat viewer, animated on one time axis.
+
+    One motion is drawn as :func:`build_scene` describes. Several are drawn together, each arm
+    as cylinders of its own colour (:data:`MOTION_RGB`, in order) with its tip path in that
+    colour; every motion starts at time 0 and rests on its last pose until the longest ends.
+    The camera is set from the first motion's plane.
+
+    Parameters
+    ----------
+    motions : sequence of Motion
+        At least one.
+    fps : float
+        Key frames per second; each ``q`` is linearly interpolated over its times at these frames.
+    hold_s : float, optional
+        The animation rests this long (s of motion time) on the first and on the last pose.
+        Default: half a second on screen at :func:`default_speed`.
+    loop : bool
+        Repeat the animation forever (else it plays once).
+    play : bool
+        Start playing as soon as the viewer has the scene.
+    """
+    if not motions:
+        raise ValueError("there is no motion to replay")
+    motions = [_checked_motion(m) for m in motions]
+    duration = max(float(m.times_s[-1] - m.times_s[0]) for m in motions)
+    if hold_s is None:
+        hold_s = _HOLD_ON_SCREEN_S * default_speed(duration)
     if not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be positive, got {fps}")
     if not (np.isfinite(hold_s) and hold_s >= 0):
         raise ValueError(f"hold_s must be non-negative, got {hold_s}")
-    circles = circles_from(obstacles)
-    start = None if start is None else _plane_points(start, "start").reshape(2)
-    goal = None if goal is None else _plane_points(goal, "goal").reshape(2)
-    if tip_path is None:
-        tip_plane = arm.tip_position(angles)
-    else:
-        tip_plane = _plane_points(tip_path, "tip_path")
-    plane = arm.plane
-    frames, q_frames = _resample(times, angles, fps)
-    configs = arm.configuration(q_frames)  # (F, nq)
-    chain = arm.chain_points(q_frames)  # (F, n + 1, 2)
+    frames = _frame_numbers(duration, fps)
+    plane = motions[0].arm.plane
+    compare = len(motions) > 1
 
     root = visualizer[ROOT]
     root.delete()
 
-    # ---------------------------------------------------------------- robot: poses of each frame
-    visual_model = _load_visual_model(arm)
-    skeleton = visual_model is None or visual_model.ngeoms == 0
-    # tracks[path] = (F, 4, 4) rigid poses; scales[path] = (3,) intrinsic scale
+    # ---------------------------------------------------------------- robots: poses of each frame
     tracks: dict[str, np.ndarray] = {}
     scales: dict[str, np.ndarray] = {}
-    extent_points = [chain.reshape(-1, 2)]  # plane points the camera must see
-    normal_offsets = [np.zeros(1)]  # offsets (m) of the arm's geometry along the plane normal
-    if not skeleton:
-        viz = MeshcatVisualizer(arm.model, None, visual_model)
-        viz.initViewer(viewer=visualizer)
-        viz.loadViewerModel(rootNodeName=f"{ROOT}/robot")
-        data, visual_data = arm.model.createData(), visual_model.createData()
-        poses = np.empty((visual_model.ngeoms, len(frames), 4, 4))
-        for f, config in enumerate(configs):
-            pin.updateGeometryPlacements(arm.model, data, visual_model, visual_data, config)
-            for g in range(visual_model.ngeoms):
-                poses[g, f] = visual_data.oMg[g].homogeneous
-        for g, obj in enumerate(visual_model.geometryObjects):
-            path = viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
-            tracks[path] = poses[g]
-            scales[path] = np.asarray(obj.meshScale, float)
-            corners = _local_box_corners(obj)
-            rotations, origins = poses[g, :, :3, :3], poses[g, :, None, :3, 3]
-            world = np.einsum("fij,kj->fki", rotations, corners) + origins  # (F, 8, 3)
-            extent_points.append(plane.to_plane(world).reshape(-1, 2))
-            normal_offsets.append(((world - plane.origin) @ plane.normal).ravel())
-        viz.display(configs[0])
-    else:
-        radius = max(0.01, 0.02 * float(np.max(arm.link_lengths_m)))
-        for k in range(arm.n):
-            length = float(arm.link_lengths_m[k])
-            if length <= 0:
-                continue
-            path = f"{ROOT}/robot/skeleton/link{k + 1}"
-            rgb = _SKELETON_RGB[k % len(_SKELETON_RGB)]
-            material = mg.MeshPhongMaterial(color=_rgb_int(rgb))
-            visualizer[path].set_object(mg.Cylinder(length, radius), material)
-            a, b = plane.to_world(chain[:, k]), plane.to_world(chain[:, k + 1])
-            poses = np.array(
-                [
-                    _homogeneous(_rotation_y_to(d, plane.normal), m)
-                    for d, m in zip((b - a) / length, (a + b) / 2)
-                ]
-            )
-            tracks[path] = poses
-            scales[path] = np.ones(3)
-            visualizer[path].set_transform(poses[0])
-        normal_offsets.append(np.array([-radius, radius]))
+    extent_points: list[np.ndarray] = []
+    normal_offsets: list[np.ndarray] = []
+    skeleton = True
+    for i, motion in enumerate(motions):
+        q_frames = _angles_at(motion.times_s, motion.q, frames / fps)
+        node = f"{ROOT}/motion{i}" if compare else ROOT
+        drawn = _draw_arm(visualizer, motion.arm, q_frames, node, MOTION_RGB[i % len(MOTION_RGB)] if compare else None)
+        tracks.update(drawn.tracks)
+        scales.update(drawn.scales)
+        extent_points += drawn.extent_points + [motion.tip_path]
+        normal_offsets += drawn.normal_offsets
+        skeleton = skeleton and drawn.skeleton
 
     # ------------------------------------------------------------------------ static scenery
-    extent_points += [p.reshape(1, 2) for p in (start, goal) if p is not None]
+    distinct = {(tuple(map(float, c.center)), float(c.radius)): c for m in motions for c in m.obstacles}
+    circles = list(distinct.values())  # a circle that several scenes share is drawn once
+    markers = {}
+    for motion in motions:
+        for name, point in (("start", motion.start), ("goal", motion.goal)):
+            if point is not None:
+                markers.setdefault((name, tuple(np.round(point, 9))), point)
+    extent_points += list(markers.values())
     corners = np.array([[-1.0, -1.0], [1.0, 1.0]])
     extent_points += [np.add(c.center, c.radius * corners) for c in circles]
-    extent_points.append(tip_plane)
-    pts = np.vstack(extent_points)
+    pts = np.vstack([np.reshape(p, (-1, 2)) for p in extent_points])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     half = max(_MIN_HALF_EXTENT_M, 0.5 * float(np.max(hi - lo))) * _VIEW_MARGIN
     center_plane = 0.5 * (lo + hi)
@@ -379,10 +508,11 @@ def build_scene(
     n_lo, n_hi = float(offsets.min()), float(offsets.max())
 
     marker_radius = float(np.clip(0.03 * half, 0.005, 0.05))
-    for point, name, rgb in ((start, "start", _START_RGB), (goal, "goal", _GOAL_RGB)):
-        if point is None:
-            continue
-        node = visualizer[f"{ROOT}/{name}"]
+    seen: dict[str, int] = {}
+    for (name, _), point in markers.items():
+        k = seen[name] = seen.get(name, -1) + 1
+        node = visualizer[f"{ROOT}/{name}" + (f"{k}" if k else "")]
+        rgb = _START_RGB if name == "start" else _GOAL_RGB
         node.set_object(mg.Sphere(marker_radius), mg.MeshPhongMaterial(color=_rgb_int(rgb)))
         node.set_transform(_homogeneous(np.eye(3), plane.to_world(point)))
 
@@ -398,11 +528,13 @@ def build_scene(
         centre = plane.to_world(np.asarray(circle.center, float)) + pillar_mid * plane.normal
         node.set_transform(_homogeneous(pillar_rotation, centre))
 
-    if len(tip_plane) >= 2:
-        line = plane.to_world(tip_plane).T.astype(np.float32)  # (3, M)
-        visualizer[f"{ROOT}/tip_path"].set_object(
-            mg.Line(mg.PointsGeometry(line), mg.LineBasicMaterial(color=_rgb_int(_TIP_PATH_RGB)))
-        )
+    for i, motion in enumerate(motions):
+        if len(motion.tip_path) >= 2:
+            line = motion.arm.plane.to_world(motion.tip_path).T.astype(np.float32)  # (3, M)
+            rgb = MOTION_RGB[i % len(MOTION_RGB)] if compare else _TIP_PATH_RGB
+            visualizer[f"{ROOT}/tip_path" + (f"{i}" if compare else "")].set_object(
+                mg.Line(mg.PointsGeometry(line), mg.LineBasicMaterial(color=_rgb_int(rgb)))
+            )
 
     # -------------------------------------------------------------- viewer: camera, background
     # meshcat's orbit controls always aim the camera at the world origin with world +z up. So
@@ -444,13 +576,15 @@ def build_scene(
     return ReplayScene(
         animation=animation,
         duration_s=end_frame / fps,
-        motion_duration_s=float(times[-1] - times[0]),
+        motion_duration_s=duration,
         fps=float(fps),
         num_frames=len(frames),
+        hold_s=float(hold_s),
         node_paths=[visualizer[p].path.lower() for p in tracks],
         skeleton=skeleton,
         camera_target=target,
         camera_distance_m=float(distance),
+        view_center_plane=center_plane,
     )
 
 
@@ -462,14 +596,17 @@ class SceneRecorder:
     meshcat's server does (one object, its properties and a transform per node; the latest
     animation), except that setting a property again replaces its earlier value.
     :meth:`get_scene` — what ``Visualizer.static_html()`` calls — returns a self-contained HTML
-    page that replays those commands in order, the animation last.
+    page that replays those commands in order, the animation last, with the page's controls.
     """
 
-    def __init__(self, title: str = "MeshCat", caption: str = "") -> None:
+    def __init__(self, title: str = "MeshCat", caption: str = "", config: dict | None = None) -> None:
         self.tree = SceneTree()
         self.animation: bytes | None = None
         self.title = title
         self.caption = caption
+        # what the page's controls need (see _page_config); by default a still scene
+        self.config = config or {"hold_s": 0.0, "motion_s": 0.0, "speed": 1.0, "min_speed": MIN_SPEED,
+                                 "max_speed": MAX_SPEED, "speed_note": "", "panels": []}
         self.web_url = ""
         self.zmq_url = ""
 
@@ -518,7 +655,7 @@ class SceneRecorder:
 
     def get_scene(self) -> str:
         """The self-contained HTML page of the stored scene."""
-        return _static_page(self.commands(), self.title, self.caption)
+        return _static_page(self.commands(), self.title, self.caption, self.config)
 
     def open(self) -> "SceneRecorder":  # meshcat.Visualizer.open() calls this
         raise ReplayError("a recorded scene has no server to open; write it with write_replay_html")
@@ -529,22 +666,57 @@ class SceneRecorder:
 
 _VIEWER_JS = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
 
+# The page around the viewer: on-page controls (play / pause, time slider and readout, speed),
+# the caption, and a panel of each motion's numbers. {viewer} is the viewer's script: inline
+# with the scene commands for a page on disk, loaded from the server and connected live else.
 _PAGE = """<!DOCTYPE html>
 <html>
 <head>
 <meta charset="utf-8">
 <title>{title}</title>
 <style>
-body {{ margin: 0; }}
+body {{ margin: 0; font: 13px sans-serif; color: #222; }}
 #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-#replay-caption {{ position: absolute; left: 10px; bottom: 8px; font: 13px sans-serif;
-  color: #333; pointer-events: none; }}
+#replay-caption {{ position: absolute; left: 10px; bottom: 44px; color: #333; pointer-events: none; }}
+#replay-controls {{ position: absolute; left: 0; right: 0; bottom: 0; display: flex; gap: 10px;
+  align-items: center; padding: 6px 10px; background: rgba(255, 255, 255, 0.88);
+  border-top: 1px solid #bbb; }}
+#replay-controls button {{ width: 64px; }}
+#replay-slider {{ flex: 1; }}
+#replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
+#replay-speed {{ width: 110px; }}
+#replay-speed-note {{ color: #555; white-space: nowrap; }}
+#replay-panel {{ position: absolute; left: 10px; top: 10px; max-width: 46vw; padding: 6px 9px;
+  background: rgba(255, 255, 255, 0.88); border: 1px solid #bbb; border-radius: 4px;
+  font: 12px monospace; white-space: pre; }}
+#replay-panel .replay-label {{ font: bold 12px sans-serif; }}
+#replay-panel .replay-swatch {{ display: inline-block; width: 12px; height: 12px;
+  margin-right: 5px; vertical-align: -1px; border: 1px solid #444; }}
 </style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
 <div id="replay-caption">{caption}</div>
+<div id="replay-panel"></div>
+<div id="replay-controls">
+<button id="replay-play" type="button">Pause</button>
+<input id="replay-slider" type="range" min="0" value="0" aria-label="time (s)">
+<span id="replay-time"></span>
+<label for="replay-speed">speed</label>
+<input id="replay-speed" type="range" aria-label="speed (× real time)">
+<span id="replay-speed-value"></span>
+<span id="replay-speed-note"></span>
+</div>
+<script type="application/json" id="replay-config">{config}</script>
+{viewer}
 <script>
+{controls}
+</script>
+</body>
+</html>
+"""
+
+_STATIC_VIEWER = """<script>
 {viewer_js}
 </script>
 <script>
@@ -561,56 +733,192 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
     viewer.handle_command_bytearray(bytes);
   }}
 }})();
-</script>
-</body>
-</html>
+</script>"""
+
+_LIVE_VIEWER = """<script src="main.min.js"></script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+viewer.connect();
+</script>"""
+
+# Drives meshcat's animator (viewer.animator: play(), pause(), seek(s), mixer.timeScale). The
+# animation rests hold_s on the first pose, so the motion's time is the animator's minus hold_s.
+_CONTROLS_JS = r"""
+(function () {
+  var config = JSON.parse(document.getElementById("replay-config").textContent);
+  function $(id) { return document.getElementById(id); }
+  var button = $("replay-play"), slider = $("replay-slider"), readout = $("replay-time");
+  var speed = $("replay-speed"), speedValue = $("replay-speed-value");
+  slider.max = config.motion_s;
+  slider.step = "any";
+  speed.min = config.min_speed;
+  speed.max = config.max_speed;
+  speed.step = 0.1;
+  speed.value = config.speed;
+  $("replay-speed-note").textContent = config.speed_note;
+  var panel = $("replay-panel");
+  config.panels.forEach(function (p, i) {
+    var head = document.createElement("div");
+    head.className = "replay-label";
+    if (p.colour) {
+      var swatch = document.createElement("span");
+      swatch.className = "replay-swatch";
+      swatch.style.background = p.colour;
+      head.appendChild(swatch);
+    }
+    head.appendChild(document.createTextNode(p.label));
+    if (i > 0) { head.style.marginTop = "6px"; }
+    panel.appendChild(head);
+    panel.appendChild(document.createTextNode(p.lines.join("\n")));
+  });
+  var mixer = null, dragging = false;
+  function animator() {
+    var a = window.viewer && viewer.animator;
+    return a && a.actions.length ? a : null;
+  }
+  function motionTime(a) {
+    var t = a.actions.reduce(function (m, x) { return Math.max(m, x.time); }, 0) - config.hold_s;
+    return Math.min(Math.max(t, 0), config.motion_s);
+  }
+  function show() {
+    speedValue.textContent = Number(speed.value).toFixed(1) + "\u00d7";
+    var a = animator();
+    if (!a) { return; }
+    if (a.mixer !== mixer) { mixer = a.mixer; mixer.timeScale = Number(speed.value); }
+    var t = motionTime(a);
+    if (!dragging) { slider.value = t; }
+    readout.textContent = "t = " + t.toFixed(3) + " s / " + config.motion_s.toFixed(3) + " s";
+    button.textContent = a.playing ? "Pause" : "Play";
+  }
+  function tick() { show(); requestAnimationFrame(tick); }
+  button.addEventListener("click", function () {
+    var a = animator();
+    if (!a) { return; }
+    if (a.playing) { a.pause(); } else { a.play(); }
+    show();
+  });
+  slider.addEventListener("pointerdown", function () { dragging = true; });
+  slider.addEventListener("pointerup", function () { dragging = false; });
+  slider.addEventListener("input", function () {
+    var a = animator();
+    if (!a) { return; }
+    if (a.playing) { a.pause(); }
+    a.seek(Number(slider.value) + config.hold_s);
+    show();
+  });
+  speed.addEventListener("input", function () {
+    if (mixer) { mixer.timeScale = Number(speed.value); }
+    show();
+  });
+  show();
+  requestAnimationFrame(tick);
+})();
 """
 
 
-def _static_page(commands: list[bytes], title: str, caption: str) -> str:
+def _hex(rgb: Sequence[float]) -> str:
+    return f"#{_rgb_int(rgb):06x}"
+
+
+def _page_config(motions: Sequence[Motion], scene: ReplayScene) -> dict:
+    """What the page's controls and panel need: times, speeds and each motion's numbers."""
+    speed = default_speed(scene.motion_duration_s)
+    if speed < 1.0:
+        note = (f"default {speed:.1f}\u00d7, slowed so that the {scene.motion_duration_s:.2f} s motion "
+                f"lasts {scene.motion_duration_s / speed:.1f} s")
+    else:
+        note = "default 1.0\u00d7 (real time)"
+    compare = len(motions) > 1
+    panels = [
+        {"label": m.label or _robot_name(m.arm), "lines": list(m.panel),
+         "colour": _hex(MOTION_RGB[i % len(MOTION_RGB)]) if compare else None}
+        for i, m in enumerate(motions)
+    ]
+    return {"hold_s": scene.hold_s, "motion_s": scene.motion_duration_s, "speed": speed,
+            "min_speed": MIN_SPEED, "max_speed": MAX_SPEED, "speed_note": note, "panels": panels}
+
+
+def _controls_page(title: str, caption: str, config: dict, viewer: str) -> str:
+    text = json.dumps(config).replace("</", "<\\/")  # never ends the script element early
+    return _PAGE.format(title=html.escape(title), caption=html.escape(caption), config=text,
+                        viewer=viewer, controls=_CONTROLS_JS)
+
+
+def _static_page(commands: list[bytes], title: str, caption: str, config: dict) -> str:
     viewer_js = _VIEWER_JS.read_text(encoding="utf-8")
     if "</script" in viewer_js.lower():  # would end the inline script early
         raise ReplayError("the meshcat viewer script cannot be embedded inline")
     encoded = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in commands)
-    return _PAGE.format(
-        title=html.escape(title),
-        caption=html.escape(caption),
-        viewer_js=viewer_js,
-        commands=encoded,
-    )
+    viewer = _STATIC_VIEWER.format(viewer_js=viewer_js, commands=encoded)
+    return _controls_page(title, caption, config, viewer)
 
 
-def _describe(arm: PlanarArm, times_s: ArrayLike) -> tuple[str, str]:
-    times = np.asarray(times_s, float)
-    duration = float(times[-1] - times[0]) if times.size else 0.0
-    name = arm.model.name or arm.urdf_path.stem
-    return f"abc-traj replay: {name}", f"{name}: {duration:.2f} s motion (loops; drag to orbit)"
+def _robot_name(arm: PlanarArm) -> str:
+    return arm.model.name or arm.urdf_path.stem
+
+
+def _describe(motions: Sequence[Motion], scene: ReplayScene) -> tuple[str, str]:
+    names = ", ".join(dict.fromkeys(_robot_name(m.arm) for m in motions))
+    if len(motions) == 1:
+        what = f"{names}: {scene.motion_duration_s:.2f} s motion"
+    else:
+        what = f"{len(motions)} motions of {names} on one time axis, the longest {scene.motion_duration_s:.2f} s"
+    return f"abc-traj replay: {names}", f"{what} (loops; drag to orbit)"
+
+
+def motions_html(motions: Sequence[Motion], **options) -> str:
+    """The self-contained replay page of one or several motions as a string.
+
+    ``options`` are those of :func:`build_motions_scene`. The page embeds the meshcat viewer's
+    JavaScript and all scene commands, needs neither a server nor a network connection, and
+    carries its own controls: play / pause, a time slider with the motion's time, the speed.
+    """
+    recorder = SceneRecorder()
+    scene = build_motions_scene(meshcat.Visualizer(window=recorder), motions, **options)
+    recorder.title, recorder.caption = _describe(motions, scene)
+    recorder.config = _page_config(motions, scene)
+    return recorder.get_scene()
 
 
 def replay_html(
     arm: PlanarArm,
     times_s: ArrayLike,
     q: ArrayLike,
+    *,
+    label: str = "",
+    panel: Sequence[str] = (),
     **scene_options,
 ) -> str:
-    """The self-contained replay page as a string.
+    """The self-contained replay page of one motion as a string (see :func:`motions_html`).
 
     Parameters
     ----------
     arm, times_s, q, **scene_options
         As for :func:`build_scene` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
-
-    Returns
-    -------
-    str
-        An HTML page with the meshcat viewer's JavaScript and all scene commands embedded; it
-        needs neither a server nor a network connection.
+    label, panel
+        The motion's name and the lines of numbers shown in the page's panel.
     """
-    title, caption = _describe(arm, times_s)
-    recorder = SceneRecorder(title=title, caption=caption)
-    visualizer = meshcat.Visualizer(window=recorder)
-    build_scene(visualizer, arm, times_s, q, **scene_options)
-    return visualizer.static_html()
+    scene = {k: scene_options.pop(k) for k in ("obstacles", "start", "goal", "tip_path") if k in scene_options}
+    motion = Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene)
+    return motions_html([motion], **scene_options)
+
+
+def _write_atomically(target: Path, page: str) -> Path:
+    """Write ``page`` to a temporary file next to ``target`` and rename it over ``target``."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temp = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
+    try:
+        fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(page)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            temp.unlink()
+        raise
+    return target
 
 
 def write_replay_html(
@@ -630,44 +938,52 @@ def write_replay_html(
     path : str or path-like
         Where to write the page (e.g. ``out/replay.html``).
     arm, times_s, q, **scene_options
-        As for :func:`build_scene` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
+        As for :func:`replay_html` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
 
     Returns
     -------
     Path
         ``path``.
     """
-    target = Path(path)
-    page = replay_html(arm, times_s, q, **scene_options)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    temp = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(page)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            temp.unlink()
-        raise
-    return target
+    return _write_atomically(Path(path), replay_html(arm, times_s, q, **scene_options))
+
+
+def write_motions_html(path: str | os.PathLike, motions: Sequence[Motion], **options) -> Path:
+    """Write the self-contained page of several motions (see :func:`motions_html`) to ``path``,
+    as :func:`write_replay_html` does."""
+    return _write_atomically(Path(path), motions_html(motions, **options))
 
 
 # ----------------------------------------------------------------------------- live server
 # Runs in the server subprocess: meshcat's own server (zmq ↔ websocket bridge and static file
 # server), with its web server listening on 127.0.0.1 only. meshcat binds zmq to 127.0.0.1
-# already, but its tornado app.listen(port) would listen on every interface.
+# already, but its tornado app.listen(port) would listen on every interface. Its start page is
+# the replay page with our controls once the client has written PAGE_FILE, meshcat's own before.
 _SERVER_SCRIPT = """
+import os
 import sys
-from meshcat.servers.zmqserver import ZMQWebSocketBridge
+import tornado.web
+from meshcat.servers.zmqserver import (
+    VIEWER_HTML, VIEWER_ROOT, StaticFileHandlerNoCache, WebSocketHandler, ZMQWebSocketBridge,
+)
 
-HOST = sys.argv[1]
+HOST, PAGE_FILE = sys.argv[1], sys.argv[2]
+
+class StartPage(tornado.web.RequestHandler):
+    def get(self):
+        page = PAGE_FILE if os.path.exists(PAGE_FILE) else os.path.join(VIEWER_ROOT, VIEWER_HTML)
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+        with open(page, "rb") as handle:
+            self.write(handle.read())
 
 class LoopbackBridge(ZMQWebSocketBridge):
     def make_app(self):
-        app = super().make_app()
+        app = tornado.web.Application([
+            (r"/static/(?:" + VIEWER_HTML.replace(".", "[.]") + ")?", StartPage),
+            (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
+            (r"/", WebSocketHandler, {"bridge": self}),
+        ])
         listen = app.listen
         def listen_on_loopback(port, address=None, **kwargs):
             return listen(port, address=HOST, **kwargs)
@@ -705,14 +1021,17 @@ class _LoopbackWindow(ViewerWindow):
         self.zmq_socket.close(linger=0)
 
 
-def _start_server(timeout_s: float) -> tuple[subprocess.Popen, str, str, IO[bytes]]:
-    """Start the loopback meshcat server; return (process, zmq_url, web_url, stderr file)."""
+def _start_server(timeout_s: float, page_file: Path) -> tuple[subprocess.Popen, str, str, IO[bytes]]:
+    """Start the loopback meshcat server; return (process, zmq_url, web_url, stderr file).
+
+    The server's start page is ``page_file`` once it exists (meshcat's own page before).
+    """
     env = dict(os.environ)
     meshcat_parent = str(Path(meshcat.__file__).resolve().parents[1])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (meshcat_parent, env.get("PYTHONPATH")) if p)
     stderr = tempfile.TemporaryFile()
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_SCRIPT, LOCALHOST],
+        [sys.executable, "-u", "-c", _SERVER_SCRIPT, LOCALHOST, str(page_file)],
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=stderr,
@@ -784,7 +1103,14 @@ class ReplayServer:
     """
 
     def __init__(self, *, startup_timeout_s: float = 20.0, command_timeout_s: float = 30.0) -> None:
-        self.process, self.zmq_url, self.url, self._stderr = _start_server(startup_timeout_s)
+        self._page_dir = Path(tempfile.mkdtemp(prefix="abc-traj-replay-"))
+        try:
+            self.process, self.zmq_url, self.url, self._stderr = _start_server(
+                startup_timeout_s, self._page_dir / "index.html"
+            )
+        except BaseException:
+            shutil.rmtree(self._page_dir, ignore_errors=True)
+            raise
         self._closed = False
         atexit.register(self.close)
         try:
@@ -799,6 +1125,16 @@ class ReplayServer:
     def closed(self) -> bool:
         """True once :meth:`close` has run."""
         return self._closed
+
+    def show(self, motions: Sequence[Motion], **options) -> ReplayScene:
+        """Draw ``motions`` (see :func:`build_motions_scene`) and make the start page the replay
+        page with its controls and panel, connected to this server."""
+        scene = build_motions_scene(self.visualizer, motions, **options)
+        title, caption = _describe(motions, scene)
+        page = _controls_page(title, caption, _page_config(motions, scene), _LIVE_VIEWER)
+        _write_atomically(self._page_dir / "index.html", page)
+        self.scene = scene
+        return scene
 
     def open(self) -> None:
         """Open the replay in the default web browser."""
@@ -816,6 +1152,7 @@ class ReplayServer:
                 window.close()
         _stop_process(self.process)
         self._stderr.close()
+        shutil.rmtree(self._page_dir, ignore_errors=True)
 
     def __enter__(self) -> "ReplayServer":
         return self
@@ -828,21 +1165,19 @@ class ReplayServer:
         return f"<ReplayServer {state} at {self.url}>"
 
 
-def serve_replay(
-    arm: PlanarArm,
-    times_s: ArrayLike,
-    q: ArrayLike,
+def serve_motions(
+    motions: Sequence[Motion],
     *,
     open_browser: bool = False,
     startup_timeout_s: float = 20.0,
-    **scene_options,
+    **options,
 ) -> ReplayServer:
-    """Serve the replay live from a meshcat server listening on 127.0.0.1 only.
+    """Serve the replay of one or several motions live from a meshcat server on 127.0.0.1 only.
 
     Parameters
     ----------
-    arm, times_s, q, **scene_options
-        As for :func:`build_scene` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
+    motions, **options
+        As for :func:`build_motions_scene`.
     open_browser : bool
         Also open the page in the default web browser.
     startup_timeout_s : float
@@ -851,19 +1186,56 @@ def serve_replay(
     Returns
     -------
     ReplayServer
-        Its ``url`` is the page (``http://127.0.0.1:<port>/static/``); the animation starts when
-        a browser opens it. Call ``close()`` (or use it in a ``with`` block) to stop the server.
+        Its ``url`` is the page (``http://127.0.0.1:<port>/static/``), with the same controls as
+        the page on disk; the animation starts when a browser opens it. Call ``close()`` (or use
+        it in a ``with`` block) to stop the server.
     """
-    _check_motion(arm, times_s, q)  # fail before starting a process
+    motions = [_checked_motion(m) for m in motions]  # fail before starting a process
     server = ReplayServer(startup_timeout_s=startup_timeout_s)
     try:
-        server.scene = build_scene(server.visualizer, arm, times_s, q, **scene_options)
+        server.show(motions, **options)
     except BaseException:
         server.close()
         raise
     if open_browser:
         server.open()
     return server
+
+
+def serve_replay(
+    arm: PlanarArm,
+    times_s: ArrayLike,
+    q: ArrayLike,
+    *,
+    open_browser: bool = False,
+    startup_timeout_s: float = 20.0,
+    label: str = "",
+    panel: Sequence[str] = (),
+    **scene_options,
+) -> ReplayServer:
+    """Serve the replay of one motion live (see :func:`serve_motions`).
+
+    ``arm``, ``times_s`` (N,) in s, ``q`` (N, n) in rad and ``scene_options`` are as for
+    :func:`build_scene`; ``label`` and ``panel`` as for :func:`replay_html`.
+    """
+    scene = {k: scene_options.pop(k) for k in ("obstacles", "start", "goal", "tip_path") if k in scene_options}
+    motion = Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene)
+    return serve_motions([motion], open_browser=open_browser, startup_timeout_s=startup_timeout_s,
+                         **scene_options)
+
+
+def wait_until_interrupted(server: ReplayServer, *, stream: IO[str] | None = None, poll_s: float = 0.2) -> None:
+    """Print the server's URL and wait for Ctrl-C (or the server's end); then close it."""
+    out = sys.stdout if stream is None else stream
+    try:
+        print(f"Replay served at {server.url} (press Ctrl-C to stop)", file=out, flush=True)
+        while server.process.poll() is None:
+            time.sleep(poll_s)
+        print("The replay server stopped.", file=out, flush=True)
+    except KeyboardInterrupt:
+        print("\nStopping the replay server.", file=out, flush=True)
+    finally:
+        server.close()
 
 
 def serve_until_interrupted(
@@ -884,7 +1256,7 @@ def serve_until_interrupted(
     Parameters
     ----------
     arm, times_s, q, **scene_options
-        As for :func:`build_scene` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
+        As for :func:`serve_replay` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
     open_browser : bool
         Also open the page in the default web browser.
     stream : text file, optional
@@ -897,15 +1269,6 @@ def serve_until_interrupted(
     ReplayServer
         The closed server (its ``process`` has exited).
     """
-    out = sys.stdout if stream is None else stream
     server = serve_replay(arm, times_s, q, open_browser=open_browser, **scene_options)
-    try:
-        print(f"Replay served at {server.url} (press Ctrl-C to stop)", file=out, flush=True)
-        while server.process.poll() is None:
-            time.sleep(poll_s)
-        print("The replay server stopped.", file=out, flush=True)
-    except KeyboardInterrupt:
-        print("\nStopping the replay server.", file=out, flush=True)
-    finally:
-        server.close()
+    wait_until_interrupted(server, stream=stream, poll_s=poll_s)
     return server
