@@ -682,13 +682,15 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
   align-items: center; padding: 6px 10px; background: rgba(255, 255, 255, 0.88);
   border-top: 1px solid #bbb; }}
 #replay-controls button {{ width: 64px; }}
+#replay-controls input {{ accent-color: #666; }}  /* grey: no colour of the scene's */
 #replay-slider {{ flex: 1; }}
 #replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
 #replay-speed {{ width: 110px; }}
 #replay-speed-note {{ color: #555; white-space: nowrap; }}
-#replay-panel {{ position: absolute; left: 10px; top: 10px; max-width: 46vw; padding: 6px 9px;
-  background: rgba(255, 255, 255, 0.88); border: 1px solid #bbb; border-radius: 4px;
-  font: 12px monospace; white-space: pre; }}
+#replay-panel {{ position: absolute; left: 10px; top: 10px; max-width: 46vw; padding: 4px 8px;
+  background: rgba(255, 255, 255, 0.75); border: 1px solid #bbb; border-radius: 4px;
+  font: 11px monospace; white-space: pre; }}
+#replay-panel summary {{ font: 12px sans-serif; cursor: pointer; }}
 #replay-panel .replay-label {{ font: bold 12px sans-serif; }}
 #replay-panel .replay-swatch {{ display: inline-block; width: 12px; height: 12px;
   margin-right: 5px; vertical-align: -1px; border: 1px solid #444; }}
@@ -697,7 +699,7 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
 <body>
 <div id="meshcat-pane"></div>
 <div id="replay-caption">{caption}</div>
-<div id="replay-panel"></div>
+<details id="replay-panel" open><summary>numbers</summary></details>
 <div id="replay-controls">
 <button id="replay-play" type="button">Pause</button>
 <input id="replay-slider" type="range" min="0" value="0" aria-label="time (s)">
@@ -757,6 +759,8 @@ _CONTROLS_JS = r"""
   speed.value = config.speed;
   $("replay-speed-note").textContent = config.speed_note;
   var panel = $("replay-panel");
+  var numbers = config.panels.some(function (p) { return p.lines.length > 0; });
+  if (!numbers && config.panels.length < 2) { panel.style.display = "none"; }
   config.panels.forEach(function (p, i) {
     var head = document.createElement("div");
     head.className = "replay-label";

@@ -25,10 +25,14 @@ from PIL import Image
 
 from abc_traj.replay import (
     LOCALHOST,
+    Motion,
     SceneRecorder,
+    build_motions_scene,
     build_scene,
+    default_speed,
     serve_replay,
     serve_until_interrupted,
+    write_motions_html,
     write_replay_html,
 )
 from abc_traj.robot import PlanarArm
@@ -104,7 +108,7 @@ def yellow(image):  # double pendulum base: rgba 0.96 1 0 → hue 58°
 
 
 def screenshot(page) -> np.ndarray:
-    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+    return np.array(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
 
 
 def wait_until_rendered(page) -> None:
@@ -366,7 +370,7 @@ def test_links_without_visuals_are_drawn_as_cylinders(tmp_path):
 # ---------------------------------------------------------------------------- live server
 def test_served_replay_listens_on_localhost_only_and_stops(browser, arm2):
     times, q = motion_2r()
-    server = serve_replay(arm2, times, q, obstacles=[(0.30, -0.30, 0.05)])
+    server = serve_replay(arm2, times, q, obstacles=[(0.30, -0.30, 0.05)], panel=["f 9.87"])
     try:
         assert server.url.startswith(f"http://{LOCALHOST}:")
         assert server.zmq_url.startswith(f"tcp://{LOCALHOST}:")
@@ -380,10 +384,16 @@ def test_served_replay_listens_on_localhost_only_and_stops(browser, arm2):
         page = open_page(browser, server.url)
         try:
             shot = screenshot(page)
+            page.click("#replay-play")  # the live page has the same controls as the one on disk
+            page.fill("#replay-slider", "1.25")
+            live_time = motion_time(page)
+            live_panel = page.inner_text("#replay-panel")
         finally:
             page.close()
         assert page.errors == []
         assert orange(shot).sum() > 400 and blue(shot).sum() > 400
+        assert live_time == pytest.approx(1.25, abs=1e-3)
+        assert "f 9.87" in live_panel
         origin = server.url.split("/static/")[0]
         foreign = [u for u in page.requests if not u.startswith((origin,) + LOCAL_SCHEMES)]
         assert foreign == [], f"the live page made requests elsewhere: {foreign}"
@@ -422,3 +432,138 @@ def test_context_manager_stops_the_server(arm2):
         assert server.process.poll() is None
         assert can_connect(LOCALHOST, port_of(server.url))
     assert server.process.poll() is not None
+
+
+# ------------------------------------------------------------------------ on-page controls
+def screen_point(scene, point, viewport=VIEWPORT) -> np.ndarray:
+    """Pixel (x, y) where a plane point (m) appears: the camera looks at the plane face-on."""
+    focal = (viewport["height"] / 2) / np.tan(np.radians(30.0) / 2)
+    dx, dy = (np.asarray(point) - scene.view_center_plane) * focal / scene.camera_distance_m
+    return np.array([viewport["width"] / 2 + dx, viewport["height"] / 2 - dy])
+
+
+def lies_along(mask: np.ndarray, a: np.ndarray, b: np.ndarray, width_px: float = 12.0) -> tuple[float, float]:
+    """For the pixels of ``mask``: the share within ``width_px`` of the segment a–b (pixels), and
+    the share of the segment's length they cover."""
+    ys, xs = np.nonzero(mask)
+    points = np.column_stack([xs, ys]).astype(float)
+    direction = b - a
+    s = np.clip((points - a) @ direction / (direction @ direction), 0.0, 1.0)
+    near = np.linalg.norm(points - (a + s[:, None] * direction), axis=1) < width_px
+    covered = np.unique(np.minimum(np.floor(s[near] * 20), 19)).size / 20 if near.any() else 0.0
+    return float(near.mean()), float(covered)
+
+
+def motion_time(page) -> float:
+    text = page.inner_text("#replay-time")
+    match = re.match(r"t = ([\d.]+) s / ([\d.]+) s", text)
+    assert match, text
+    return float(match.group(1))
+
+
+def test_default_speed_slows_short_motions_only():
+    assert default_speed(0.2) == pytest.approx(0.1)  # the free 2R optimum lasts 2 s on screen
+    assert default_speed(0.05) == pytest.approx(0.1)  # never below the slowest speed offered
+    assert default_speed(0.89) == pytest.approx(0.4)
+    assert default_speed(2.0) == 1.0 and default_speed(7.0) == 1.0
+
+
+def test_controls_pause_at_a_set_time_and_show_the_arm_there(browser, tmp_path, arm2):
+    times, q = motion_2r()
+    options = dict(obstacles=[(0.30, -0.30, 0.05)], start=arm2.tip_position(q[0]), goal=arm2.tip_position(q[-1]))
+    path = write_replay_html(tmp_path / "replay.html", arm2, times, q, panel=["f 1.234", "feasible yes"], **options)
+    scene = build_scene(meshcat.Visualizer(window=SceneRecorder()), arm2, times, q, **options)
+    page = open_page(browser, path.as_uri())
+    try:
+        assert page.inner_text("#replay-play") == "Pause"  # plays on opening
+        page.click("#replay-play")
+        assert page.inner_text("#replay-play") == "Play"
+        assert page.evaluate("viewer.animator.playing") is False
+        for t_set in (0.5, 1.5):
+            page.fill("#replay-slider", str(t_set))
+            assert motion_time(page) == pytest.approx(t_set, abs=1e-3)
+            page.evaluate("() => new Promise(r => setTimeout(r, 300))")  # paused: time stays put
+            page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            assert motion_time(page) == pytest.approx(t_set, abs=1e-3)
+            shot = screenshot(page)
+            pose = np.array([np.interp(t_set, times, q[:, j]) for j in range(2)])
+            chain = arm2.chain_points(pose)
+            for mask, (a, b) in ((orange(shot), chain[:2]), (blue(shot), chain[1:])):
+                assert mask.sum() > 300, f"a link is not on screen at t = {t_set} s"
+                near, covered = lies_along(mask, screen_point(scene, a), screen_point(scene, b))
+                assert near > 0.95 and covered > 0.6, f"a link is not where q({t_set} s) puts it"
+        assert "f 1.234" in page.inner_text("#replay-panel") and "feasible yes" in page.inner_text("#replay-panel")
+    finally:
+        page.close()
+    assert page.errors == []
+
+
+def test_controls_change_the_speed_and_play_on(browser, replay_page):
+    page = open_page(browser, replay_page.as_uri())
+    try:
+        assert page.input_value("#replay-speed") == "1"  # a 2 s motion plays in real time by default
+        page.fill("#replay-speed", "0.5")
+        assert page.inner_text("#replay-speed-value") == "0.5×"
+        assert page.evaluate("viewer.animator.mixer.timeScale") == pytest.approx(0.5)
+        page.click("#replay-play")  # pause
+        page.fill("#replay-slider", "0.1")
+        page.click("#replay-play")  # play on from t = 0.1 s
+        # motion time gained per time of the page's clock, over about half a second of playing
+        rate = page.evaluate("""() => new Promise(resolve => {
+            const t0 = performance.now(), a0 = viewer.animator.actions[0].time;
+            setTimeout(() => requestAnimationFrame(() => resolve(
+                (viewer.animator.actions[0].time - a0) / ((performance.now() - t0) / 1000))), 500);
+        })""")
+        assert 0.25 < rate < 0.75, f"motion time advanced {rate:.2f}× the page's clock at speed 0.5×"
+        assert motion_time(page) > 0.1
+    finally:
+        page.close()
+    assert page.errors == []
+
+
+def test_a_short_motion_plays_slowed_by_default(browser, tmp_path, arm2):
+    times = np.linspace(0.0, 0.2, 21)
+    q = np.column_stack([np.linspace(-np.pi / 2, 0.0, 21), np.zeros(21)])
+    path = write_replay_html(tmp_path / "short.html", arm2, times, q)
+    page = open_page(browser, path.as_uri())
+    try:
+        assert float(page.input_value("#replay-speed")) == pytest.approx(0.1)
+        assert page.evaluate("viewer.animator.mixer.timeScale") == pytest.approx(0.1)
+        note = page.inner_text("#replay-speed-note")
+        assert "0.1×" in note and "0.20 s motion lasts 2.0 s" in note
+        assert page.inner_text("#replay-time").endswith("/ 0.200 s")
+    finally:
+        page.close()
+    assert page.errors == []
+
+
+def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2, arm3):
+    times, q = motion_2r()
+    t3 = np.linspace(0.0, 1.0, 30)
+    q3 = np.column_stack([np.linspace(-np.pi / 2, 0.3, 30), np.linspace(0.0, 0.4, 30), np.zeros(30)])
+    motions = [Motion(arm2, times, q, label="two links", panel=("f 1",)),
+               Motion(arm3, t3, q3, label="three links", panel=("f 2",), obstacles=((0.3, -0.3, 0.05),))]
+    scene = build_motions_scene(meshcat.Visualizer(window=SceneRecorder()), motions)
+    assert scene.motion_duration_s == pytest.approx(2.0)  # the longer motion sets the time axis
+    path = write_motions_html(tmp_path / "compare.html", motions)
+    page = open_page(browser, path.as_uri())
+    try:
+        page.click("#replay-play")
+        page.fill("#replay-slider", "1.5")  # the shorter motion rests on its last pose by now
+        page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        shot = screenshot(page)
+        box = page.locator("#replay-panel").bounding_box()
+        shot[: int(box["y"] + box["height"]) + 1, : int(box["x"] + box["width"]) + 1] = 255  # not the legend's swatches
+        legend = page.inner_text("#replay-panel")
+        swatches = page.eval_on_selector_all(".replay-swatch", "els => els.map(e => getComputedStyle(e).backgroundColor)")
+    finally:
+        page.close()
+    assert page.errors == []
+    assert "two links" in legend and "three links" in legend
+    assert len(set(swatches)) == 2
+    magenta = colour_mask(shot, 315, 335)  # MOTION_RGB[0]: 0.85 0.15 0.55
+    sky = colour_mask(shot, 196, 210)  # MOTION_RGB[1]: 0.10 0.55 0.85
+    assert magenta.sum() > 300 and sky.sum() > 300
+    rest = [screen_point(scene, p) for p in arm3.chain_points(q3[-1])]  # the 3-link arm's last pose
+    near = [lies_along(sky, rest[k], rest[k + 1])[0] for k in range(3)]
+    assert sum(near) > 0.95, "the second (sky-blue) arm is not resting on its last pose"
