@@ -1,4 +1,5 @@
-"""The command line: ``abc-traj-plan URDF [options]`` (also ``python scripts/plan.py``).
+"""The command line: ``abc-traj plan|replay|plot ...``; ``abc-traj-plan URDF [options]`` (also
+``python scripts/plan.py``) is ``abc-traj plan``, ``python scripts/replay.py`` is ``abc-traj replay``.
 
 Bad input ends with exit code 2 and one line on stderr, before anything is written.
 """
@@ -16,9 +17,14 @@ from typing import Sequence
 import numpy as np
 
 from .cost import PAPER_WEIGHTS
-from .planner import METHODS, MODES, PlanResult, default_colony_size, endpoints, plan, result_dict, write_trajectory_csv
+from .planner import (
+    METHODS, MODES, PlanResult, default_colony_size, endpoints, plan, result_dict, write_samples_csv,
+    write_trajectory_csv,
+)
 from .problem import PlanningProblem
+from .retime import RetimeError, TimeOptimal, time_optimal
 from .robot import PlanarArm, RobotModelError, UnreachableError
+from .saved import SavedResultError, load_result, panel_lines
 
 PROG = "abc-traj-plan"
 EXIT_BAD_INPUT = 2
@@ -28,8 +34,8 @@ Plan an optimal point-to-point motion for a planar arm with the Artificial Bee C
 
 All points are in the arm's plane (metres): origin at the first joint, y world up when the
 plane is vertical (else world +Y projected onto the plane), x = y x normal. With no start or
-goal it runs the paper's free-workspace case for the robot: from straight down at full reach,
-(0, -R), to straight out along +x at full reach, (R, 0), R the arm's reach.
+goal it runs the paper's free-workspace case for the robot: from (0, -R) to (R, 0), R the arm's
+reach (in a vertical plane: from straight down to straight out along +x, at full reach).
 """
 
 EPILOG = """\
@@ -110,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--polish", action="store_true",
                      help="with --method paper: spend the last 10%% of --evals on a bounded "
                           "Nelder-Mead search from the best point")
+    opt.add_argument("--retime", action="store_true",
+                     help="replace the plan's timing by the fastest one of its path under the same torque "
+                          "limits (toppra), re-checked at the dense check; the outputs show that motion")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default out/)")
     out.add_argument("--no-replay", action="store_true",
@@ -151,12 +160,15 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
         raise _BadInput(f"--elbow applies to 2-link arms; '{args.urdf}' has {n} joints")
     reach = arm.reach_m[1]
     start, goal = args.start, args.goal
+    vertical = _plane_is_vertical(arm)
     if start is None and args.start_q is None:
         start = (0.0, -reach)
-        notes.append(f"start: (0, {-reach:.4g}) m, straight down at full reach (the paper's start direction)")
+        where = "straight down" if vertical else "along -y (the plane is not vertical: -y is not down)"
+        notes.append(f"start: (0, {-reach:.4g}) m, {where} at full reach (the paper's start direction)")
     if goal is None and args.goal_q is None:
         goal = (reach, 0.0)
-        notes.append(f"goal: ({reach:.4g}, 0) m, straight out along +x at full reach (the paper's goal direction)")
+        where = "straight out along +x" if vertical else "along +x"
+        notes.append(f"goal: ({reach:.4g}, 0) m, {where} at full reach (the paper's goal direction)")
     limits = args.torque_limits
     if limits is None:
         missing = [name for name, t in zip(arm.joint_names, arm.torque_limits_Nm) if np.isnan(t)]
@@ -188,6 +200,45 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
     except (UnreachableError, ValueError) as exc:
         raise _BadInput(str(exc)) from None
     return arm, problem, notes
+
+
+def _plane_is_vertical(arm: PlanarArm) -> bool:
+    """True when the motion plane contains world up, so that its ŷ is up and gravity acts in it."""
+    return abs(float(arm.plane.y_axis[2])) > 1 - 1e-9
+
+
+def _angles(names: Sequence[str], q: np.ndarray) -> str:
+    return ", ".join(f"{name} {value:.4f}" for name, value in zip(names, q)) + " rad"
+
+
+def format_joint_angles(result: PlanResult) -> str:
+    """The start and goal joint angles the plan used, also when points were given."""
+    problem, arm = result.problem, result.problem.arm
+    start_from = "as given" if problem.start_point is None else "from the start point"
+    if problem.goal_point is None:
+        goal_from = "as given"
+    elif problem.num_posture_params:
+        goal_from = "from the goal point, posture optimised"
+    else:
+        goal_from = "from the goal point"
+    return "\n".join([
+        f"  start q        {_angles(arm.joint_names, result.solution.q_start)}  ({start_from})",
+        f"  goal q         {_angles(arm.joint_names, result.solution.q_goal)}  ({goal_from})",
+    ])
+
+
+def format_time_optimal(reference: TimeOptimal | RetimeError, plan_duration_s: float) -> str:
+    """What the time-optimal timing of the plan's path leaves on the table, or why there is none."""
+    if isinstance(reference, RetimeError):
+        return f"  time-optimal   - ({reference})"
+    check = "feasible" if reference.feasible else "NOT feasible"
+    if not reference.within_torque_limits:
+        check += ", torques over the limits"
+    if reference.speed_bound_reached:
+        check += f", joint speed at its {reference.speed_bound_rad_s:g} rad/s bound"
+    return (f"  time-optimal   {reference.duration_s:.4g} s on the same path and torque limits (toppra): "
+            f"{reference.saved_s:.4g} s, {100 * reference.saved_fraction:.0f} % of the plan's "
+            f"{plan_duration_s:.4g} s, left on the table  (dense check: {check})")
 
 
 def _prepare_out_dir(out: Path) -> None:
@@ -247,8 +298,12 @@ def _replay_scene(result: PlanResult) -> dict:
             "tip_path": result.solution.dense.chain_m[0, :, -1]}
 
 
-def _write_outputs(result: PlanResult, out: Path) -> list[Path]:
-    """Write every output into a temporary folder, then move the files into ``out``."""
+def _write_outputs(result: PlanResult, out: Path, reference: TimeOptimal | RetimeError, retime: bool) -> list[Path]:
+    """Write every output into a temporary folder, then move the files into ``out``.
+
+    With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and
+    ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples``.
+    """
     from . import plots, replay
 
     problem, solution, arm = result.problem, result.solution, result.problem.arm
@@ -256,32 +311,44 @@ def _write_outputs(result: PlanResult, out: Path) -> list[Path]:
     staging = Path(tempfile.mkdtemp(prefix=".abc-traj-", dir=out))
     try:
         document = result_dict(result)
-        (staging / "result.json").write_text(json.dumps(document, indent=1))
-        write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
+        if isinstance(reference, TimeOptimal):
+            document["time_optimal"] = {**reference.as_dict(), "applied": retime}
+        else:
+            document["time_optimal"] = {"error": str(reference), "applied": False}
         dense = solution.dense
-        run = plots.Run(
-            label=Path(arm.urdf_path).stem,
-            t_s=dense.samples.t[0],
-            q_rad=dense.samples.q[0],
-            tau_Nm=dense.tau_Nm[0],
-            chain_m=dense.chain_m[0],
-        )
+        run = plots.Run(label=Path(arm.urdf_path).stem, t_s=dense.samples.t[0], q_rad=dense.samples.q[0],
+                        tau_Nm=dense.tau_Nm[0], chain_m=dense.chain_m[0])
+        segment_times = solution.segment_times_s
+        if retime:
+            r = reference
+            run = plots.Run(label=f"{run.label}, time-optimal", t_s=r.t_s, q_rad=r.q_rad, tau_Nm=r.tau_Nm,
+                            chain_m=r.chain_m)
+            document["retimed_samples"] = {"t": r.t_s.tolist(), "q": r.q_rad.tolist(), "qd": r.qd_rad_s.tolist(),
+                                           "qdd": r.qdd_rad_s2.tolist(), "tau": r.tau_Nm.tolist(),
+                                           "tip": r.chain_m[:, -1].tolist()}
+            write_samples_csv(r.t_s, r.q_rad, r.qd_rad_s, r.qdd_rad_s2, r.tau_Nm, r.chain_m[:, -1],
+                              arm.joint_names, staging / "trajectory.csv")
+            segment_times = []  # the segments' times are those of the plan's timing, not this one's
+        else:
+            write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
+        (staging / "result.json").write_text(json.dumps(document, indent=1))
         scene = _replay_scene(result)
-        plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png")
-        plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png")
-        plots.plot_convergence(
-            [(run.label, np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"]))],
-            staging / "convergence.png",
+        scene["tip_path"] = run.chain_m[:, -1]
+        plots.plot_plan(
+            run, staging, joint_names=arm.joint_names, torque_limits_Nm=problem.torque_limits_Nm,
+            limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_times_s=segment_times,
+            history=(np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"])),
+            obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
+            robot=Path(arm.urdf_path).stem,
         )
-        plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
-                          margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"])
-        replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene)
+        replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, label=run.label,
+                                 panel=panel_lines(document), **scene)
         written = []
         for item in sorted(staging.iterdir()):
             target = out / item.name
             item.replace(target)
             written.append(target)
-        return written
+        return written, run, document
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -329,15 +396,129 @@ def main(argv: Sequence[str] | None = None) -> int:
             bar.close()
 
     print(format_report(result))
-    written = _write_outputs(result, args.out)
+    print(format_joint_angles(result))
+    try:
+        reference: TimeOptimal | RetimeError = time_optimal(problem, result.solution)
+    except RetimeError as exc:
+        reference = exc
+    print(format_time_optimal(reference, float(result.solution.terms.t_T)))
+    if args.retime and isinstance(reference, RetimeError):
+        print(f"{PROG}: --retime: {reference}; the outputs keep the plan's timing", file=sys.stderr)
+    retime = args.retime and isinstance(reference, TimeOptimal)
+    if retime:
+        print(f"retimed: the outputs show the time-optimal motion ({reference.duration_s:.4g} s), "
+              f"{'feasible' if reference.feasible else 'NOT feasible'} at the dense check")
+    written, run, document = _write_outputs(result, args.out, reference, retime)
     print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
     print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)")
     if not args.no_replay:
         from . import replay
 
-        samples = result.solution.dense.samples
-        replay.serve_until_interrupted(arm, samples.t[0], samples.q[0], **_replay_scene(result))
+        scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+        replay.serve_until_interrupted(arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document),
+                                       **scene)
     return 0
+
+
+
+# ------------------------------------------------------------------ saved results: replay, plot
+def _saved_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, description=description)
+    p.add_argument("--urdf", type=Path, metavar="URDF",
+                   help="the robot's URDF, when the path recorded in a result does not lead to it")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder")
+    return p
+
+
+def _load_all(paths: Sequence[Path], urdf: Path | None):
+    try:
+        return [load_result(path, urdf) for path in paths]
+    except SavedResultError as exc:
+        raise _BadInput(str(exc)) from None
+
+
+def replay_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj replay RESULT.json [MORE.json ...]``: replay saved results without planning."""
+    from . import replay
+
+    prog = "abc-traj replay"
+    parser = _saved_parser(prog, "Replay saved results (result.json) in the browser; several play together "
+                                 "on one time axis, each arm in its own colour, to compare them.")
+    parser.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
+    parser.add_argument("--no-serve", action="store_true", help="write the page and exit (no live server)")
+    try:
+        args = parser.parse_args(argv)
+        out = args.out or Path("replay")
+        _prepare_out_dir(out)
+        saved = _load_all(args.results, args.urdf)
+    except _BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    motions = [
+        replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start, goal=r.goal,
+                      tip_path=r.chain_m[:, -1], panel=tuple(panel_lines(r.document, r.arm.joint_names)))
+        for r in saved
+    ]
+    for r in saved:
+        print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s")
+    page = replay.write_motions_html(out / "replay.html", motions)
+    print(f"wrote {page} (open it in a browser; works from disk, no server)")
+    if not args.no_serve:
+        replay.wait_until_interrupted(replay.serve_motions(motions))
+    return 0
+
+
+def plot_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj plot RESULT.json``: redraw the figures of a saved result."""
+    from . import plots
+
+    prog = "abc-traj plot"
+    parser = _saved_parser(prog, "Redraw the figures of a saved result (joint_angles.png, torques.png, "
+                                 "convergence.png, motion.png); by default next to the result.")
+    parser.add_argument("result", type=Path, metavar="RESULT.json")
+    try:
+        args = parser.parse_args(argv)
+        (r,) = _load_all([args.result], args.urdf)
+        out = args.out or r.path.parent
+        _prepare_out_dir(out)
+    except _BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    out.mkdir(parents=True, exist_ok=True)
+    history = r.document.get("history", {})
+    arm = r.arm
+    written = plots.plot_plan(
+        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), out, joint_names=arm.joint_names,
+        torque_limits_Nm=r.torque_limits_Nm, limits_rad=(arm.position_lower_rad, arm.position_upper_rad),
+        segment_times_s=[] if r.retimed else r.segment_times_s,
+        history=(np.asarray(history.get("nfev", []), float), np.asarray(history.get("best_f", []), float)),
+        obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
+    )
+    print(f"wrote {', '.join(p.name for p in written)} to {out}/")
+    return 0
+
+
+_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main}
+_TOOL_USAGE = """usage: abc-traj {plan,replay,plot} ...
+
+  plan URDF [options]            plan a motion (the same as abc-traj-plan)
+  replay RESULT.json [MORE ...]  replay saved results in the browser, several on one time axis
+  plot RESULT.json               redraw the figures of a saved result
+
+abc-traj COMMAND --help describes each."""
+
+
+def tool_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj COMMAND ...``: plan, replay or plot."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("-h", "--help"):
+        print(_TOOL_USAGE)
+        return 0
+    if not argv or argv[0] not in _COMMANDS:
+        given = f"unknown command '{argv[0]}'" if argv else "a command is needed"
+        print(f"abc-traj: error: {given}; choose plan, replay or plot (see --help)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return _COMMANDS[argv[0]](argv[1:])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -23,7 +23,8 @@ from scipy.optimize import OptimizeResult
 from . import abc, refine
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
-__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv", "MODES", "METHODS", "default_colony_size"]
+__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
+           "write_samples_csv", "MODES", "METHODS", "default_colony_size"]
 
 MODES = ("penalty", "feasibility")
 METHODS = ("hybrid", "paper")
@@ -358,17 +359,26 @@ def result_dict(result: PlanResult) -> dict:
 def write_trajectory_csv(solution: Solution, joint_names: list[str], path: Path) -> Path:
     """Dense samples as CSV: t, q, q̇, q̈, τ per joint, tip x y (SI units in the header)."""
     dense = solution.dense
-    columns = [dense.samples.t[0][:, None]]
+    return write_samples_csv(dense.samples.t[0], dense.samples.q[0], dense.samples.qd[0], dense.samples.qdd[0],
+                             dense.tau_Nm[0], dense.chain_m[0, :, -1], joint_names, path)
+
+
+def write_samples_csv(
+    t_s: np.ndarray, q_rad: np.ndarray, qd_rad_s: np.ndarray, qdd_rad_s2: np.ndarray, tau_Nm: np.ndarray,
+    tip_m: np.ndarray, joint_names: list[str], path: Path,
+) -> Path:
+    """Samples as CSV: t (N,) s; q, q̇, q̈, τ (N, n) per joint; tip (N, 2) x y in m."""
+    columns = [np.asarray(t_s)[:, None]]
     header = ["t_s"]
     for label, unit, values in (
-        ("q", "rad", dense.samples.q[0]),
-        ("qd", "rad_s", dense.samples.qd[0]),
-        ("qdd", "rad_s2", dense.samples.qdd[0]),
-        ("tau", "Nm", dense.tau_Nm[0]),
+        ("q", "rad", q_rad),
+        ("qd", "rad_s", qd_rad_s),
+        ("qdd", "rad_s2", qdd_rad_s2),
+        ("tau", "Nm", tau_Nm),
     ):
         columns.append(values)
         header += [f"{label}_{name}_{unit}" for name in joint_names]
-    columns.append(dense.chain_m[0, :, -1])
+    columns.append(tip_m)
     header += ["tip_x_m", "tip_y_m"]
     table = np.hstack(columns)
     with open(path, "w", newline="") as handle:

@@ -17,7 +17,7 @@ from matplotlib.patches import Circle as CirclePatch
 
 from .obstacles import Circle
 
-__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion"]
+__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion", "plot_plan"]
 
 _LINE_STYLES = ("-", "--", ":", "-.")
 
@@ -59,15 +59,54 @@ def _time_series(runs: Sequence[Run], joint_names: Sequence[str], field: str, yl
     return fig, ax, colours
 
 
-def plot_joint_angles(runs: Sequence[Run], joint_names: Sequence[str], path: Path) -> Path:
-    """Joint angles against time (paper's figure 3)."""
-    fig, ax, _ = _time_series(runs, joint_names, "q_rad", "joint angle (rad)")
-    ax.set_title("Joint angles" if len(runs) != 1 else f"Joint angles: {runs[0].label}")
+def _titled(what: str, robot: str | None, runs: Sequence[Run]) -> str:
+    """``what``, then the robot's name and, for one run, the run's label if it says more."""
+    label = runs[0].label if len(runs) == 1 else ""
+    if robot and not label.startswith(robot):
+        label = f"{robot}, {label}" if label else robot
+    return f"{what}: {label}" if label else what
+
+
+def plot_joint_angles(
+    runs: Sequence[Run],
+    joint_names: Sequence[str],
+    path: Path,
+    *,
+    limits_rad: tuple[np.ndarray, np.ndarray] | None = None,
+    segment_boundaries_s: Sequence[Sequence[float]] = (),
+    robot: str | None = None,
+) -> Path:
+    """Joint angles against time (paper's figure 3).
+
+    ``limits_rad`` (lower (n,), upper (n,)) draws each joint's limits as dotted lines in its
+    colour (infinite ones are left out); ``segment_boundaries_s`` holds, per run, the times (s)
+    where one trajectory segment ends and the next begins (at the via points), drawn as grey
+    vertical lines in the run's line style.
+    """
+    fig, ax, colours = _time_series(runs, joint_names, "q_rad", "joint angle (rad)")
+    if limits_rad is not None:
+        labelled = False
+        for j, bounds in enumerate(zip(*limits_rad)):
+            for bound in bounds:
+                if np.isfinite(bound):
+                    ax.axhline(bound, color=colours[j], lw=0.9, ls=":", alpha=0.8,
+                               label=None if labelled else "joint limits")
+                    labelled = True
+    labelled = False
+    for r, boundaries in enumerate(segment_boundaries_s):
+        for boundary in boundaries:
+            ax.axvline(boundary, color="0.45", lw=0.8, ls=_LINE_STYLES[r % 4],
+                       label=None if labelled else "segment boundaries")
+            labelled = True
+    if limits_rad is not None or labelled:
+        ax.legend(fontsize=8)
+    ax.set_title(_titled("Joint angles", robot, runs))
     return _save(fig, path)
 
 
 def plot_torques(
-    runs: Sequence[Run], joint_names: Sequence[str], torque_limits_Nm: np.ndarray, path: Path
+    runs: Sequence[Run], joint_names: Sequence[str], torque_limits_Nm: np.ndarray, path: Path,
+    *, robot: str | None = None,
 ) -> Path:
     """Joint torques against time with ± the torque limits (paper's figure 4)."""
     fig, ax, colours = _time_series(runs, joint_names, "tau_Nm", "torque (N·m)")
@@ -77,7 +116,7 @@ def plot_torques(
             ax.axhline(-limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
             ax.annotate(f"±{limit:g} N·m", (0.0, limit), xycoords=("axes fraction", "data"),
                         fontsize=7, color=colours[j], va="bottom")
-    ax.set_title("Joint torques (dashed: limits)")
+    ax.set_title(_titled("Joint torques", robot, runs) + " (dashed: limits)")
     return _save(fig, path)
 
 
@@ -94,12 +133,16 @@ def plot_convergence(
 
     ``histories`` holds (label, evaluations, best f). ``band`` optionally holds, per history,
     (lower, upper) arrays on the same evaluations, drawn as a shaded band. ``ylim`` zooms the
-    value axis, logarithmic unless ``log=False``.
+    value axis, logarithmic unless ``log=False``. Each history's final value is marked and
+    written next to its end, so that it can be read off whatever the ticks.
     """
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
     for h, (label, evals, best) in enumerate(histories):
         line = ax.plot(evals, best, label=label)[0]
+        ax.plot(evals[-1], best[-1], "o", color=line.get_color(), ms=4)
+        ax.annotate(f"{best[-1]:.6g}", (evals[-1], best[-1]), xytext=(-4, 5 + 11 * h),
+                    textcoords="offset points", ha="right", fontsize=8, color=line.get_color())
         if band is not None and band[h] is not None:
             ax.fill_between(evals, band[h][0], band[h][1], color=line.get_color(), alpha=0.2)
     ax.set_xlabel("function evaluations")
@@ -123,6 +166,7 @@ def plot_motion(
     start: np.ndarray | None = None,
     goal: np.ndarray | None = None,
     snapshots: int = 9,
+    robot: str | None = None,
 ) -> Path:
     """The arm in its plane: link snapshots over time, the tip path, obstacles, start and goal."""
     fig = Figure(figsize=(6, 6))
@@ -133,10 +177,12 @@ def plot_motion(
     for k, shade in zip(picks, shades):
         ax.plot(chain[k, :, 0], chain[k, :, 1], "-o", color=str(shade), lw=2, ms=3, zorder=2)
     ax.plot(chain[:, -1, 0], chain[:, -1, 1], color="C3", lw=1.5, label="tip path", zorder=3)
-    for c in obstacles:
-        ax.add_patch(CirclePatch(c.center, c.radius, color="C1", alpha=0.5, zorder=1))
+    for k, c in enumerate(obstacles):
+        ax.add_patch(CirclePatch(c.center, c.radius, color="C1", alpha=0.5, zorder=1,
+                                 label=None if k else "obstacle"))
         if margin_m > 0:
-            ax.add_patch(CirclePatch(c.center, c.radius + margin_m, fill=False, ls="--", color="C1", zorder=1))
+            ax.add_patch(CirclePatch(c.center, c.radius + margin_m, fill=False, ls="--", color="C1", zorder=1,
+                                     label=None if k else f"safety margin (+{margin_m * 1000:g} mm)"))
     if start is not None:
         ax.plot(*start, "s", color="C2", ms=8, label="start", zorder=4)
     if goal is not None:
@@ -145,7 +191,38 @@ def plot_motion(
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"Motion in the plane: {run.label} (light → dark = early → late)")
+    ax.set_title(_titled("Motion in the plane", robot, [run]) + " (light → dark = early → late)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     return _save(fig, path)
+
+
+def plot_plan(
+    run: Run,
+    out_dir: Path,
+    *,
+    joint_names: Sequence[str],
+    torque_limits_Nm: np.ndarray,
+    limits_rad: tuple[np.ndarray, np.ndarray],
+    segment_times_s: Sequence[float],
+    history: tuple[np.ndarray, np.ndarray],
+    obstacles: Sequence[Circle] = (),
+    margin_m: float = 0.0,
+    start: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    robot: str | None = None,
+) -> list[Path]:
+    """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
+    segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f)) and
+    motion.png."""
+    out_dir = Path(out_dir)
+    boundaries = [np.cumsum(segment_times_s)[:-1]]
+    label = robot or run.label
+    return [
+        plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
+                          segment_boundaries_s=boundaries, robot=robot),
+        plot_torques([run], joint_names, torque_limits_Nm, out_dir / "torques.png", robot=robot),
+        plot_convergence([(label, *history)], out_dir / "convergence.png", title=f"Convergence: {label}"),
+        plot_motion(run, out_dir / "motion.png", obstacles=obstacles, margin_m=margin_m, start=start, goal=goal,
+                    robot=robot),
+    ]

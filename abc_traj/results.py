@@ -25,10 +25,11 @@ from .experiments import (
     solution_of,
 )
 
-__all__ = ["write_results"]
+__all__ = ["write_results", "figures_of", "FIGURE_TITLES"]
 
 CONVERGENCE_PLOTTED = (PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
                        "random search", "niapy ABC")
+FIGURE_TITLES = {"2R": "2-link arm", "3R": "3-link human arm"}
 KNOWN_2R_FREE_OPTIMUM = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
          ("f_c", "Total Cartesian length (m)"), ("f", "Fitness f"))
@@ -62,27 +63,33 @@ def _run_of(record: RunRecord, label: str) -> plots.Run:
     return plots.Run(label, s.samples.t[0], s.samples.q[0], s.tau_Nm[0], s.chain_m[0])
 
 
-def _figures(records, robot_key: str, figures: Path, arm_names, limits, budget: int) -> dict[str, str]:
+def figures_of(records, robot_key: str, title: str, figures: Path, budget: int) -> dict[str, str]:
     """Paper-style figures 3–5 for the median runs of one robot, and motion pictures."""
     free = median_run(_select(records, f"{robot_key} free", PAPER_OPTIMISER))
     obstacle = median_run(_select(records, f"{robot_key} obstacle", PAPER_OPTIMISER))
     runs = [_run_of(obstacle, "obstacle"), _run_of(free, "free")]  # obstacle solid, free dashed
+    arm = problem_of(free.case).arm
+    boundaries = [np.cumsum(solution_of(r).segment_times_s)[:-1] for r in (obstacle, free)]
     stem = robot_key.lower()
     paths = {
-        "angles": plots.plot_joint_angles(runs, arm_names, figures / f"{stem}_joint_angles.png"),
-        "torques": plots.plot_torques(runs, arm_names, limits, figures / f"{stem}_torques.png"),
+        "angles": plots.plot_joint_angles(
+            runs, arm.joint_names, figures / f"{stem}_joint_angles.png", robot=title,
+            limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_boundaries_s=boundaries,
+        ),
+        "torques": plots.plot_torques(runs, arm.joint_names, problem_of(free.case).torque_limits_Nm,
+                                      figures / f"{stem}_torques.png", robot=title),
     }
     evals = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS)
     paths["convergence"] = plots.plot_convergence(
         [("obstacle", evals, obstacle.history_f), ("free", evals, free.history_f)],
-        figures / f"{stem}_convergence.png",
+        figures / f"{stem}_convergence.png", title=f"Convergence: {title}",
     )
     for record, run in ((free, runs[1]), (obstacle, runs[0])):
         case = CASES[record.case]
         problem = problem_of(record.case)
         paths[f"motion {run.label}"] = plots.plot_motion(
             run, figures / f"{stem}_motion_{run.label}.png", obstacles=problem.obstacles,
-            margin_m=problem.margin_m, start=case.start, goal=case.goal,
+            margin_m=problem.margin_m, start=case.start, goal=case.goal, robot=title,
         )
     return {k: p.name for k, p in paths.items()}
 
@@ -200,9 +207,8 @@ def write_results(
         "percentile](figures/comparison_convergence.png)\n")
 
     # ---- figures
-    for robot_key, title in (("2R", "2-link arm"), ("3R", "3-link human arm")):
-        arm = problem_of(f"{robot_key} free").arm
-        names = _figures(records, robot_key, figures, arm.joint_names, arm.torque_limits_Nm, budget)
+    for robot_key, title in FIGURE_TITLES.items():
+        names = figures_of(records, robot_key, title, figures, budget)
         add(f"## Figures for the median runs: {title}\n")
         add("In the manner of the paper's figures 3 (joint angles), 4 (torques, limits dashed) and 5 "
             "(best fitness against evaluations); solid lines are the obstacle case, dashed the free "

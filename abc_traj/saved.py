@@ -34,7 +34,7 @@ class SavedResult:
     """A plan read back from its ``result.json``.
 
     ``t_s`` (N,) s, ``q_rad`` (N, n) rad and ``tau_Nm`` (N, n) N·m are the dense samples of the
-    file; ``chain_m`` (N, n + 1, 2) are the joint origins and tip in plane coordinates (m),
+    file — of the time-optimal motion when the plan was retimed (``retimed``); ``chain_m`` (N, n + 1, 2) are the joint origins and tip in plane coordinates (m),
     recomputed from the robot. ``document`` is the whole file as read.
     """
 
@@ -50,6 +50,7 @@ class SavedResult:
     start: np.ndarray | None
     goal: np.ndarray | None
     torque_limits_Nm: np.ndarray
+    retimed: bool = False
 
     @property
     def label(self) -> str:
@@ -57,7 +58,8 @@ class SavedResult:
         opt = self.document.get("optimizer", {})
         seed = opt.get("seed")
         what = f"{opt.get('name', '?')}" + (f" seed {seed}" if seed is not None else "")
-        return f"{self.arm.urdf_path.stem}, {what} ({self.path.parent.name or self.path.name})"
+        timing = ", time-optimal" if self.retimed else ""
+        return f"{self.arm.urdf_path.stem}, {what}{timing} ({self.path.parent.name or self.path.name})"
 
     @property
     def segment_times_s(self) -> np.ndarray:
@@ -161,9 +163,10 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         raise SavedResultError(f"cannot replay '{path}': {exc.strerror}") from None
     if not isinstance(document, dict):
         raise SavedResultError(f"cannot replay '{path}': it is JSON but not a result.json written by abc-traj")
-    t = _array(document, path, "samples", "t", ndim=1)
-    q = _array(document, path, "samples", "q", ndim=2)
-    tau = _array(document, path, "samples", "tau", ndim=2)
+    samples = "retimed_samples" if "retimed_samples" in document else "samples"
+    t = _array(document, path, samples, "t", ndim=1)
+    q = _array(document, path, samples, "q", ndim=2)
+    tau = _array(document, path, samples, "tau", ndim=2)
     if q.shape[0] != t.size or tau.shape != q.shape:
         raise SavedResultError(
             f"cannot replay '{path}': its samples disagree in length (t {t.size}, q {q.shape[0]}, tau {tau.shape[0]})"
@@ -196,6 +199,7 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         start=None if scenario.get("start") is None else np.asarray(scenario["start"], float),
         goal=None if scenario.get("goal") is None else np.asarray(scenario["goal"], float),
         torque_limits_Nm=np.array([np.nan if v is None else float(v) for v in limits]),
+        retimed=samples == "retimed_samples",
     )
 
 
@@ -245,8 +249,10 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
             limit = limits[j] if j < len(limits) else None
             parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
         lines.append("peak torque " + ", ".join(parts) + " N·m")
-    reference = document.get("time_optimal")
-    if reference and reference.get("duration_s") is not None:
+    reference = document.get("time_optimal") or {}
+    if reference.get("duration_s") is not None:
+        applied = "shown, " if reference.get("applied") else ""
+        check = "feasible" if reference.get("feasible") else "NOT feasible"
         lines.append(f"time-optimal (toppra) {reference['duration_s']:.4g} s of the plan's "
-                     f"{_number(fitness.get('t_T'), 's')}")
+                     f"{_number(fitness.get('t_T'), 's')} ({applied}{check})")
     return lines
