@@ -80,8 +80,9 @@ def _get(document: dict, path: Path, *keys: str):
 
 
 def _array(document: dict, path: Path, *keys: str, ndim: int) -> np.ndarray:
+    value = _get(document, path, *keys)
     try:
-        array = np.asarray(_get(document, path, *keys), float)
+        array = np.asarray(value, float)
     except (TypeError, ValueError):
         array = np.empty(0)
     if array.ndim != ndim or array.size == 0 or not np.all(np.isfinite(array)):

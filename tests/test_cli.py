@@ -1,6 +1,7 @@
 """The command line end to end, through a subprocess, as a user runs it."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -267,3 +268,87 @@ def test_ctrl_c_during_the_optimisation_writes_nothing(tmp_path):
     assert proc.returncode == 130
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert not out.exists()
+
+
+# ------------------------------------------------------------------------- abc-traj command
+FIRST_FORMAT = REPO / "tests" / "data" / "result_format_0_1_0.json"  # result.json of version 0.1.0
+
+
+def abc_traj(*args, cwd=None):
+    """The installed ``abc-traj`` console script."""
+    return subprocess.run([str(Path(sys.executable).parent / "abc-traj"), *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def test_report_gives_the_resolved_joint_angles_and_the_time_optimal_reference(tmp_path):
+    proc = run_plan(PLANAR_2R, "--evals", 300, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(tmp_path / "out")
+    start_q = re.search(r"start q +shoulder (\S+), elbow (\S+) rad +\(from the start point\)", proc.stdout)
+    assert start_q and [float(v) for v in start_q.groups()] == pytest.approx(document["solution"]["q_start"], abs=1e-4)
+    assert re.search(r"goal q +shoulder \S+, elbow \S+ rad +\(from the goal point\)", proc.stdout)
+    reference = document["time_optimal"]
+    assert reference["applied"] is False and reference["duration_s"] < document["fitness"]["t_T"]
+    line = re.search(r"time-optimal +(\S+) s on the same path and torque limits \(toppra\): (\S+) s, (\d+) %", proc.stdout)
+    assert line and float(line.group(1)) == pytest.approx(reference["duration_s"], rel=1e-3)
+    assert int(line.group(3)) == round(100 * reference["saved_fraction"])
+
+
+def test_a_horizontal_plane_is_not_called_straight_down(tmp_path):
+    flat = tmp_path / "flat_2r.urdf"
+    flat.write_text(PLANAR_2R.read_text().replace('rpy="1.5707963267948966 0 0"', 'rpy="0 0 0"'))  # joint axes up
+    assert PlanarArm(flat).plane.normal @ [0, 0, 1] == pytest.approx(1.0)
+    proc = run_plan(flat, "--evals", 100, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert "straight down" not in proc.stdout and "straight out" not in proc.stdout
+    assert "start: (0, -0.6096) m, along -y (the plane is not vertical" in proc.stdout
+    vertical = run_plan(PLANAR_2R, "--evals", 100, "--out", tmp_path / "vertical")
+    assert "straight down at full reach" in vertical.stdout
+
+
+def test_replay_of_an_earlier_format_and_a_new_result_writes_one_page(tmp_path):
+    new = tmp_path / "new"
+    assert run_plan(PLANAR_2R, "--evals", 200, "--out", new).returncode == 0
+    proc = abc_traj("replay", FIRST_FORMAT, new / "result.json", "--no-serve", "--out", tmp_path / "page", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (tmp_path / "page").iterdir()) == ["replay.html"]
+    text = (tmp_path / "page" / "replay.html").read_text()
+    config = json.loads(re.search(r'<script type="application/json" id="replay-config">(.*?)</script>', text, re.S).group(1))
+    assert [p["label"].split(" (")[0] for p in config["panels"]] == ["planar_2r, abc seed 0"] * 2
+    assert len({p["colour"] for p in config["panels"]}) == 2
+    assert "feasible NO (dense check)" in config["panels"][0]["lines"]
+    durations = [json.loads(f.read_text())["fitness"]["t_T"] for f in (FIRST_FORMAT, new / "result.json")]
+    assert config["motion_s"] == pytest.approx(max(durations))  # one time axis, as long as the longest
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["replay", "missing.json", "--no-serve"], "cannot replay 'missing.json': no such file"),
+        (["replay", "broken.json", "--no-serve"], "cannot replay 'broken.json': it is not valid JSON"),
+        (["plot", "broken.json"], "cannot replay 'broken.json': it is not valid JSON"),
+        (["replay", "--no-serve"], "the following arguments are required: RESULT.json"),
+        (["draw"], "unknown command 'draw'"),
+        ([], "a command is needed"),
+    ],
+)
+def test_saved_results_that_cannot_be_read_are_one_line_exit_2(tmp_path, args, message):
+    (tmp_path / "broken.json").write_text('{"robot": ')
+    proc = abc_traj(*args, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.json"]
+
+
+def test_plot_redraws_the_figures_of_a_saved_result(tmp_path):
+    proc = abc_traj("plot", FIRST_FORMAT, "--out", tmp_path / "figures")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == [
+        "convergence.png", "joint_angles.png", "motion.png", "torques.png"]
+
+
+def test_abc_traj_plan_is_abc_traj_plan(tmp_path):
+    proc = abc_traj("plan", PLANAR_2R, "--evals", 100, "--no-replay", "--quiet", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert {p.name for p in (tmp_path / "out").iterdir()} == OUTPUTS

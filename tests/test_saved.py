@@ -1,0 +1,88 @@
+"""Reading saved results back, including the first result.json format (tests/data)."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import PLANAR_2R, REPO
+
+from abc_traj.saved import SavedResultError, describe_infeasibility, load_result, panel_lines
+
+# result.json as version 0.1.0 wrote it (2R, obstacle case, 400 evaluations, 6 samples per segment)
+FIRST_FORMAT = REPO / "tests" / "data" / "result_format_0_1_0.json"
+
+
+def test_the_first_format_is_read_with_its_robot_and_scene(arm2):
+    saved = load_result(FIRST_FORMAT)
+    assert saved.arm.joint_names == ["shoulder", "elbow"] and saved.arm.urdf_path.name == "planar_2r.urdf"
+    document = json.loads(FIRST_FORMAT.read_text())
+    assert "infeasibility" not in document["fitness"] and "time_optimal" not in document
+    np.testing.assert_array_equal(saved.t_s, document["samples"]["t"])
+    assert saved.q_rad.shape == (len(saved.t_s), 2) and saved.tau_Nm.shape == saved.q_rad.shape
+    # the recomputed tip is the tip the file recorded
+    np.testing.assert_allclose(saved.chain_m[:, -1], document["samples"]["tip"], atol=1e-12)
+    assert [(c.center, c.radius) for c in saved.obstacles] == [((0.3, -0.3), 0.05)]
+    assert saved.margin_m == 0.01 and not saved.retimed
+    np.testing.assert_array_equal(saved.torque_limits_Nm, [45.0, 20.0])
+    np.testing.assert_allclose(saved.segment_times_s.sum(), saved.t_s[-1])
+    lines = panel_lines(saved.document)
+    assert lines[0].startswith("f 9.766")
+    assert "feasible NO (dense check)" in lines
+    assert "min clearance -47.48 mm" in lines
+
+
+def test_reasons_for_infeasibility_are_shown_when_the_file_has_them():
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["fitness"]["infeasibility"] = [
+        {"constraint": "obstacle", "where": "obstacle 1", "time_s": 1.2345, "amount": 0.0475, "limit": 0.0, "unit": "m"},
+        {"constraint": "torque", "where": "elbow", "time_s": 0.1, "amount": 1.5, "limit": 20.0, "unit": "N·m"},
+    ]
+    lines = panel_lines(document)
+    at = lines.index("feasible NO (dense check)")
+    assert lines[at + 1] == "  obstacle on obstacle 1 at t = 1.234 s: by 0.0475 m (limit 0 m)"
+    assert lines[at + 2] == "  torque on elbow at t = 0.100 s: by 1.5 N·m (limit 20 N·m)"
+    assert describe_infeasibility({"constraint": "joint_limit", "where": "shoulder", "amount": 0.1, "unit": "rad"}) \
+        == "joint_limit on shoulder: by 0.1 rad"
+
+
+def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["robot"]["urdf"] = "/somewhere/else/robots/planar_2r.urdf"
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    assert load_result(path).arm.n == 2
+    assert load_result(path, urdf=PLANAR_2R).arm.urdf_path == PLANAR_2R
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d.pop("samples"), "it has no 'samples'"),
+        (lambda d: d["samples"].pop("q"), "it has no 'samples' → 'q'"),
+        (lambda d: d["samples"].update(t=d["samples"]["t"][:-1]), "disagree in length"),
+        (lambda d: d["samples"].update(t=d["samples"]["t"][::-1]), "do not increase"),
+        (lambda d: d["robot"].update(urdf="robots/unknown_arm.urdf"), "its robot 'robots/unknown_arm.urdf' is not found"),
+        (lambda d: d["robot"].update(joints=["a", "b"]), "moves the joints a, b"),
+        (lambda d: d["scenario"].update(obstacles=[{"centre": [0, 0]}]), "not circles"),
+    ],
+)
+def test_files_that_cannot_be_replayed_say_why_in_one_sentence(tmp_path, change, message):
+    document = json.loads(FIRST_FORMAT.read_text())
+    change(document)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    with pytest.raises(SavedResultError) as info:
+        load_result(path)
+    assert message in str(info.value) and str(path) in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "content, message", [(None, "no such file"), ("{not json", "not valid JSON"), ("[1, 2]", "not a result.json")]
+)
+def test_unreadable_files_say_why(tmp_path, content, message):
+    path = tmp_path / "result.json"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(SavedResultError, match=message):
+        load_result(path)
