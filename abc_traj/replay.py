@@ -7,14 +7,20 @@ obstacles as pillars along the plane normal, start and goal markers, the tip pat
 a looping animation made with :class:`meshcat.animation.Animation`. The camera looks at the
 motion plane face-on, with the plane's x axis to the right and its y axis up.
 
-Two ways to show it:
+Several motions (:class:`Motion`, e.g. saved results of different optimisers, seeds or scenes)
+can play together on one time axis, each arm in its own colour (:func:`build_motions_scene`).
 
-* :func:`write_replay_html` writes one self-contained HTML page (the meshcat viewer's JavaScript
-  and every scene command are embedded) that plays the motion when opened from disk, without a
-  server or a network connection.
-* :func:`serve_replay` starts a meshcat server listening on 127.0.0.1 only and returns a
-  :class:`ReplayServer` (a context manager; :meth:`ReplayServer.close` stops the server process).
-  :func:`serve_until_interrupted` serves until Ctrl-C.
+Two ways to show it, both with the same on-page controls (no need to open meshcat's own panel):
+play / pause, a time slider with the motion's time, the speed (0.1× to 2×; motions shorter than
+:data:`SHORT_MOTION_WALL_S` start slowed, see :func:`default_speed`), and a panel of each
+motion's numbers (its ``panel`` lines) that is also the legend.
+
+* :func:`write_replay_html` (one motion) and :func:`write_motions_html` write one self-contained
+  HTML page (the meshcat viewer's JavaScript and every scene command are embedded) that plays the
+  motion when opened from disk, without a server or a network connection.
+* :func:`serve_replay` and :func:`serve_motions` start a meshcat server listening on 127.0.0.1
+  only and return a :class:`ReplayServer` (a context manager; :meth:`ReplayServer.close` stops
+  the server process). :func:`serve_until_interrupted` serves until Ctrl-C.
 
 All points given by the user (obstacle centres, start, goal, tip path) are plane coordinates in
 m (see :mod:`abc_traj.robot`); the scene itself is in world coordinates.

@@ -10,6 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from . import plots
+from .retime import RetimeError, time_optimal
 from .experiments import (
     CASES,
     CHECKPOINTS,
@@ -25,7 +26,8 @@ from .experiments import (
     solution_of,
 )
 
-__all__ = ["write_results", "figures_of", "FIGURE_TITLES"]
+__all__ = ["write_results", "figures_of", "FIGURE_TITLES", "time_optimal_rows", "time_optimal_section",
+           "replace_section"]
 
 CONVERGENCE_PLOTTED = (PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
                        "random search", "niapy ABC")
@@ -218,6 +220,7 @@ def write_results(
         add("")
 
     add(_explanation(records, best))
+    lines += ["", time_optimal_section(time_optimal_rows(records), command)]
     path = out_dir / "RESULTS.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -359,3 +362,76 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+# ------------------------------------------------------------ time-optimal reference (toppra)
+TIME_OPTIMAL_BEGIN = "<!-- time-optimal reference: begin -->"
+TIME_OPTIMAL_END = "<!-- time-optimal reference: end -->"
+
+
+def time_optimal_rows(records: Sequence[RunRecord]) -> dict[str, list[dict]]:
+    """Per case, for every run of the paper's ABC: its duration and the time-optimal one of its path."""
+    rows: dict[str, list[dict]] = {}
+    for record in records:
+        if record.optimiser != PAPER_OPTIMISER:
+            continue
+        problem, solution = problem_of(record.case), solution_of(record)
+        row = {"seed": record.seed, "plan_s": float(solution.terms.t_T), "feasible": record.feasible}
+        try:
+            reference = time_optimal(problem, solution)
+            row.update(optimal_s=reference.duration_s, saved=reference.saved_fraction,
+                       optimal_feasible=reference.feasible, speed_bound=reference.speed_bound_reached)
+        except RetimeError as exc:
+            row.update(error=str(exc))
+        rows.setdefault(record.case, []).append(row)
+    return rows
+
+
+def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
+    """The page's section on how much of each plan's duration the time-optimal timing leaves."""
+    lines = [
+        TIME_OPTIMAL_BEGIN,
+        "## A time-optimal reference (toppra)\n",
+        f"`{command}`. For the path of every run of the paper's ABC above, toppra (time-optimal path "
+        "parameterisation) finds the fastest rest-to-rest timing under the same torque limits: its "
+        "`JointTorqueConstraint` gets Pinocchio's RNEA as the inverse dynamics, on the path parameterised by "
+        "its joint-space length; the result is re-checked at the plan's dense check (torques, joint limits, "
+        "obstacles), the limits tightened until it holds (`abc_traj/retime.py`). `abc-traj plan --retime` "
+        "applies it. Median (best – worst) over the seeds:\n",
+        "| case | runs | plan's t_T (s) | time-optimal (s) | left on the table | time-optimal feasible (dense check) "
+        "| joint-speed bound reached |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for case, case_rows in rows.items():
+        done = [r for r in case_rows if "error" not in r]
+        if not done:
+            lines.append(f"| {case} | {len(case_rows)} | {_stats([r['plan_s'] for r in case_rows])} | – | – | – | – |")
+            continue
+        saved = np.array([100 * r["saved"] for r in done])
+        lines.append(
+            f"| {case} | {len(done)} of {len(case_rows)} | {_stats([r['plan_s'] for r in done])} "
+            f"| {_stats([r['optimal_s'] for r in done])} "
+            f"| {np.median(saved):.0f} % ({saved.max():.0f} – {saved.min():.0f} %) "
+            f"| {sum(r['optimal_feasible'] for r in done)}/{len(done)} | {sum(r['speed_bound'] for r in done)}/{len(done)} |"
+        )
+    errors = sorted({r["error"] for case_rows in rows.values() for r in case_rows if "error" in r})
+    if errors:
+        lines.append("\nRuns without a reference: " + "; ".join(errors) + ".")
+    lines += [
+        "",
+        "*Left on the table* is the share of the plan's duration that the time-optimal timing of the same "
+        "path saves. The plans' time is bounded below by the 0.1 s minimum of each segment, not by "
+        "the torques: with 175 g links the limits allow far faster motions than the segment bounds "
+        "(the paper's 2 s are slower still). Only the time term t_T of f changes with the timing; the "
+        "path, and so f_q and f_c, stay the same, while f_ot stays 0 where the reference keeps the limits.",
+        TIME_OPTIMAL_END,
+    ]
+    return "\n".join(lines)
+
+
+def replace_section(page: str, section: str) -> str:
+    """``page`` with its time-optimal section replaced by ``section`` (appended if it has none)."""
+    if TIME_OPTIMAL_BEGIN in page and TIME_OPTIMAL_END in page:
+        head, rest = page.split(TIME_OPTIMAL_BEGIN, 1)
+        return head + section + rest.split(TIME_OPTIMAL_END, 1)[1]
+    return page.rstrip("\n") + "\n\n" + section + "\n"

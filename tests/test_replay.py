@@ -567,3 +567,36 @@ def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2,
     rest = [screen_point(scene, p) for p in arm3.chain_points(q3[-1])]  # the 3-link arm's last pose
     near = [lies_along(sky, rest[k], rest[k + 1])[0] for k in range(3)]
     assert sum(near) > 0.95, "the second (sky-blue) arm is not resting on its last pose"
+
+
+def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):
+    """`abc-traj replay` on a result.json of version 0.1.0: the arm is where the file's q(t) puts it."""
+    from abc_traj.cli import replay_main
+    from abc_traj.saved import load_result
+
+    first_format = REPO / "tests" / "data" / "result_format_0_1_0.json"
+    assert replay_main([str(first_format), "--no-serve", "--out", str(tmp_path)]) == 0
+    saved = load_result(first_format)
+    motion = Motion(saved.arm, saved.t_s, saved.q_rad, obstacles=saved.obstacles, start=saved.start,
+                    goal=saved.goal, tip_path=saved.chain_m[:, -1])
+    scene = build_motions_scene(meshcat.Visualizer(window=SceneRecorder()), [motion])
+    page = open_page(browser, (tmp_path / "replay.html").as_uri())
+    try:
+        page.click("#replay-play")
+        page.fill("#replay-slider", "2.0")
+        page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        assert motion_time(page) == pytest.approx(2.0, abs=1e-3)
+        page.click("#replay-panel summary")  # fold the numbers away to see the whole arm
+        shot = screenshot(page)
+        page.click("#replay-panel summary")
+        panel = page.inner_text("#replay-panel")
+    finally:
+        page.close()
+    assert page.errors == []
+    assert "feasible NO (dense check)" in panel and "min clearance -47.48 mm" in panel
+    pose = np.array([np.interp(2.0, saved.t_s, saved.q_rad[:, j]) for j in range(2)])
+    chain = saved.arm.chain_points(pose)
+    for mask, (a, b) in ((orange(shot), chain[:2]), (blue(shot), chain[1:])):
+        assert mask.sum() > 300
+        near, covered = lies_along(mask, screen_point(scene, a), screen_point(scene, b))
+        assert near > 0.95 and covered > 0.6, "the arm is not where the saved q(2 s) puts it"
