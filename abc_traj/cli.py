@@ -298,8 +298,11 @@ def _replay_scene(result: PlanResult) -> dict:
             "tip_path": result.solution.dense.chain_m[0, :, -1]}
 
 
-def _write_outputs(result: PlanResult, out: Path, reference: TimeOptimal | RetimeError, retime: bool) -> list[Path]:
-    """Write every output into a temporary folder, then move the files into ``out``.
+def _write_outputs(
+    result: PlanResult, out: Path, reference: TimeOptimal | RetimeError, retime: bool
+) -> tuple[list[Path], "plots.Run", dict]:
+    """Write every output into a temporary folder, then move the files into ``out``; return the
+    files, the motion they show and the result document.
 
     With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and
     ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples``.
@@ -316,8 +319,13 @@ def _write_outputs(result: PlanResult, out: Path, reference: TimeOptimal | Retim
         else:
             document["time_optimal"] = {"error": str(reference), "applied": False}
         dense = solution.dense
-        run = plots.Run(label=Path(arm.urdf_path).stem, t_s=dense.samples.t[0], q_rad=dense.samples.q[0],
-                        tau_Nm=dense.tau_Nm[0], chain_m=dense.chain_m[0])
+        run = plots.Run(
+            label=Path(arm.urdf_path).stem,
+            t_s=dense.samples.t[0],
+            q_rad=dense.samples.q[0],
+            tau_Nm=dense.tau_Nm[0],
+            chain_m=dense.chain_m[0],
+        )
         segment_times = solution.segment_times_s
         if retime:
             r = reference
