@@ -314,6 +314,8 @@ def _write_outputs(
     staging = Path(tempfile.mkdtemp(prefix=".abc-traj-", dir=out))
     try:
         document = result_dict(result)
+        # the dense check's reasons for infeasibility, for the page's panel
+        document["fitness"].setdefault("infeasibility", list(getattr(solution, "infeasibility", ())))
         if isinstance(reference, TimeOptimal):
             document["time_optimal"] = {**reference.as_dict(), "applied": retime}
         else:

@@ -32,6 +32,7 @@ TIGHTENING = (1.0, 0.998, 0.995, 0.99, 0.98, 0.95, 0.9)
 SPEED_BOUNDS_RAD_S = (200.0, 100.0, 50.0)
 """Joint-speed bounds tried in turn (the first with which toppra succeeds is kept)."""
 _MIN_STEP_RAD = 1e-9  # path samples closer than this (joint-space length) are one point
+_PATH_SAMPLES = 4000  # samples of the plan's trajectory that measure its path's length
 
 
 class RetimeError(RuntimeError):
@@ -140,7 +141,9 @@ def time_optimal(
         missing = [name for name, t in zip(arm.joint_names, limits) if not np.isfinite(t)]
         raise RetimeError(f"joint(s) {', '.join(missing)} have no torque limit, so no timing is fastest")
     dense = solution.dense
-    path = _path_by_length(dense.samples.q[0], knots)
+    plan_duration = float(dense.samples.t[0, -1] - dense.samples.t[0, 0])
+    q_path = solution.trajectory.evaluate(np.linspace(0.0, plan_duration, _PATH_SAMPLES))[0][0]
+    path = _path_by_length(q_path, knots)
     model, data = arm.model, arm.model.createData()
 
     def rnea(q, qd, qdd):  # toppra's inverse dynamics, on joint angles (continuous joints too)
@@ -148,7 +151,6 @@ def time_optimal(
 
     grid = np.linspace(*path.path_interval, gridpoints + 1)
     samples = dense.samples.t.shape[1]
-    plan_duration = float(dense.samples.t[0, -1] - dense.samples.t[0, 0])
     result = None
     for speed_bound in SPEED_BOUNDS_RAD_S:
         speed = constraint.JointVelocityConstraint(np.tile([-speed_bound, speed_bound], (arm.n, 1)))

@@ -214,10 +214,10 @@ def describe_infeasibility(item: dict) -> str:
     """One line for one entry of ``fitness`` → ``infeasibility``: which constraint, where,
     when and by how much."""
     unit = item.get("unit", "")
-    text = f"{item.get('constraint', '?')} on {item.get('where', '?')}"
+    text = f"{item.get('constraint', '?')}: {item.get('where', '?')}"
     if item.get("time_s") is not None:
         text += f" at t = {item['time_s']:.3f} s"
-    text += f": by {_number(item.get('amount'), unit)}"
+    text += f", by {_number(item.get('amount'), unit)}"
     if item.get("limit") is not None:
         text += f" (limit {_number(item['limit'], unit)})"
     return text

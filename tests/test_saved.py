@@ -34,15 +34,16 @@ def test_the_first_format_is_read_with_its_robot_and_scene(arm2):
 def test_reasons_for_infeasibility_are_shown_when_the_file_has_them():
     document = json.loads(FIRST_FORMAT.read_text())
     document["fitness"]["infeasibility"] = [
-        {"constraint": "obstacle", "where": "obstacle 1", "time_s": 1.2345, "amount": 0.0475, "limit": 0.0, "unit": "m"},
-        {"constraint": "torque", "where": "elbow", "time_s": 0.1, "amount": 1.5, "limit": 20.0, "unit": "N·m"},
+        {"constraint": "obstacle", "where": "obstacle 1, link 2", "time_s": 1.2345, "amount": 0.0475, "limit": 0.05,
+         "unit": "m"},
+        {"constraint": "torque", "where": "joint elbow", "time_s": 0.1, "amount": 1.5, "limit": 20.0, "unit": "N·m"},
     ]
     lines = panel_lines(document)
     at = lines.index("feasible NO (dense check)")
-    assert lines[at + 1] == "  obstacle on obstacle 1 at t = 1.234 s: by 0.0475 m (limit 0 m)"
-    assert lines[at + 2] == "  torque on elbow at t = 0.100 s: by 1.5 N·m (limit 20 N·m)"
-    assert describe_infeasibility({"constraint": "joint_limit", "where": "shoulder", "amount": 0.1, "unit": "rad"}) \
-        == "joint_limit on shoulder: by 0.1 rad"
+    assert lines[at + 1] == "  obstacle: obstacle 1, link 2 at t = 1.234 s, by 0.0475 m (limit 0.05 m)"
+    assert lines[at + 2] == "  torque: joint elbow at t = 0.100 s, by 1.5 N·m (limit 20 N·m)"
+    assert describe_infeasibility({"constraint": "joint_limit", "where": "joint shoulder", "amount": 0.1, "unit": "rad"}) \
+        == "joint_limit: joint shoulder, by 0.1 rad"
 
 
 def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
