@@ -10,7 +10,6 @@ from typing import Sequence
 import numpy as np
 
 from . import plots
-from .retime import RetimeError, time_optimal
 from .experiments import (
     CASES,
     CHECKPOINTS,
@@ -25,6 +24,7 @@ from .experiments import (
     problem_of,
     solution_of,
 )
+from .retime import RetimeError, time_optimal
 
 __all__ = ["write_results", "figures_of", "FIGURE_TITLES", "time_optimal_rows", "time_optimal_section",
            "replace_section"]
