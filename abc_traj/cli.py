@@ -464,13 +464,13 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     except _BadInput as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    motions = [
-        replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start, goal=r.goal,
-                      tip_path=r.chain_m[:, -1], panel=tuple(panel_lines(r.document, r.arm.joint_names)))
-        for r in saved
-    ]
+    motions = []
     for r in saved:
-        print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s")
+        panel = tuple(panel_lines(r.document, r.arm.joint_names))
+        motions.append(replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start,
+                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel))
+        print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
+        print("\n".join("  " + line for line in panel))
     page = replay.write_motions_html(out / "replay.html", motions)
     print(f"wrote {page} (open it in a browser; works from disk, no server)")
     if not args.no_serve:

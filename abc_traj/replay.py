@@ -876,6 +876,14 @@ def _describe(motions: Sequence[Motion], scene: ReplayScene) -> tuple[str, str]:
     return f"abc-traj replay: {names}", f"{what} (loops; drag to orbit)"
 
 
+def _one_motion(arm, times_s, q, label: str, panel: Sequence[str], scene_options: dict) -> tuple[Motion, dict]:
+    """A :class:`Motion` from :func:`build_scene`'s arguments, and the animation options left over."""
+    drawn = ("obstacles", "start", "goal", "tip_path")
+    scene = {k: v for k, v in scene_options.items() if k in drawn}
+    options = {k: v for k, v in scene_options.items() if k not in drawn}
+    return Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene), options
+
+
 def motions_html(motions: Sequence[Motion], **options) -> str:
     """The self-contained replay page of one or several motions as a string.
 
@@ -908,9 +916,8 @@ def replay_html(
     label, panel
         The motion's name and the lines of numbers shown in the page's panel.
     """
-    scene = {k: scene_options.pop(k) for k in ("obstacles", "start", "goal", "tip_path") if k in scene_options}
-    motion = Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene)
-    return motions_html([motion], **scene_options)
+    motion, options = _one_motion(arm, times_s, q, label, panel, scene_options)
+    return motions_html([motion], **options)
 
 
 def _write_atomically(target: Path, page: str) -> Path:
@@ -1228,10 +1235,8 @@ def serve_replay(
     ``arm``, ``times_s`` (N,) in s, ``q`` (N, n) in rad and ``scene_options`` are as for
     :func:`build_scene`; ``label`` and ``panel`` as for :func:`replay_html`.
     """
-    scene = {k: scene_options.pop(k) for k in ("obstacles", "start", "goal", "tip_path") if k in scene_options}
-    motion = Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene)
-    return serve_motions([motion], open_browser=open_browser, startup_timeout_s=startup_timeout_s,
-                         **scene_options)
+    motion, options = _one_motion(arm, times_s, q, label, panel, scene_options)
+    return serve_motions([motion], open_browser=open_browser, startup_timeout_s=startup_timeout_s, **options)
 
 
 def wait_until_interrupted(server: ReplayServer, *, stream: IO[str] | None = None, poll_s: float = 0.2) -> None:
