@@ -454,6 +454,17 @@ def lies_along(mask: np.ndarray, a: np.ndarray, b: np.ndarray, width_px: float =
     return float(near.mean()), float(covered)
 
 
+def near_chain(mask: np.ndarray, chain_px: list[np.ndarray], width_px: float = 12.0) -> float:
+    """Share of the pixels of ``mask`` within ``width_px`` of any link of a chain (pixels)."""
+    ys, xs = np.nonzero(mask)
+    points = np.column_stack([xs, ys]).astype(float)
+    distance = np.full(len(points), np.inf)
+    for a, b in zip(chain_px[:-1], chain_px[1:]):
+        s = np.clip((points - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+        distance = np.minimum(distance, np.linalg.norm(points - (a + s[:, None] * (b - a)), axis=1))
+    return float((distance < width_px).mean())
+
+
 def motion_time(page) -> float:
     text = page.inner_text("#replay-time")
     match = re.match(r"t = ([\d.]+) s / ([\d.]+) s", text)
@@ -565,8 +576,8 @@ def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2,
     sky = colour_mask(shot, 196, 210)  # MOTION_RGB[1]: 0.10 0.55 0.85
     assert magenta.sum() > 300 and sky.sum() > 300
     rest = [screen_point(scene, p) for p in arm3.chain_points(q3[-1])]  # the 3-link arm's last pose
-    near = [lies_along(sky, rest[k], rest[k + 1])[0] for k in range(3)]
-    assert sum(near) > 0.95, "the second (sky-blue) arm is not resting on its last pose"
+    thick = sky & np.roll(sky, 3, 0) & np.roll(sky, -3, 0) & np.roll(sky, 3, 1) & np.roll(sky, -3, 1)  # not the tip path
+    assert thick.sum() > 200 and near_chain(thick, rest) > 0.95, "the second (sky-blue) arm is not resting on its last pose"
 
 
 def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):
