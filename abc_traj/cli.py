@@ -12,7 +12,7 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from .problem import PlanningProblem
 from .retime import RetimeError, TimeOptimal, time_optimal
 from .robot import PlanarArm, RobotModelError, UnreachableError
 from .saved import SavedResultError, load_result, panel_lines
+
+if TYPE_CHECKING:  # matplotlib is imported only when figures are drawn
+    from .plots import Run
 
 PROG = "abc-traj-plan"
 EXIT_BAD_INPUT = 2
@@ -300,7 +303,7 @@ def _replay_scene(result: PlanResult) -> dict:
 
 def _write_outputs(
     result: PlanResult, out: Path, reference: TimeOptimal | RetimeError, retime: bool
-) -> tuple[list[Path], "plots.Run", dict]:
+) -> tuple[list[Path], "Run", dict]:
     """Write every output into a temporary folder, then move the files into ``out``; return the
     files, the motion they show and the result document.
 

@@ -519,11 +519,11 @@ def test_controls_change_the_speed_and_play_on(browser, replay_page):
         page.click("#replay-play")  # pause
         page.fill("#replay-slider", "0.1")
         page.click("#replay-play")  # play on from t = 0.1 s
-        # motion time gained per time of the page's clock, over about half a second of playing
+        # motion time gained per time of the page's clock, over about a second of playing
         rate = page.evaluate("""() => new Promise(resolve => {
             const t0 = performance.now(), a0 = viewer.animator.actions[0].time;
             setTimeout(() => requestAnimationFrame(() => resolve(
-                (viewer.animator.actions[0].time - a0) / ((performance.now() - t0) / 1000))), 500);
+                (viewer.animator.actions[0].time - a0) / ((performance.now() - t0) / 1000))), 1000);
         })""")
         assert 0.25 < rate < 0.75, f"motion time advanced {rate:.2f}× the page's clock at speed 0.5×"
         assert motion_time(page) > 0.1
