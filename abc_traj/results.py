@@ -398,19 +398,20 @@ def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
         "its joint-space length; the result is re-checked at the plan's dense check (torques, joint limits, "
         "obstacles), the limits tightened until it holds (`abc_traj/retime.py`). `abc-traj plan --retime` "
         "applies it. Median (best – worst) over the seeds:\n",
-        "| case | runs | plan's t_T (s) | time-optimal (s) | left on the table | time-optimal feasible (dense check) "
-        "| joint-speed bound reached |",
-        "|---|---|---|---|---|---|---|",
+        "| case | runs | plan's t_T (s) | plan feasible | time-optimal (s) | left on the table "
+        "| time-optimal feasible (dense check) | joint-speed bound reached |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for case, case_rows in rows.items():
         done = [r for r in case_rows if "error" not in r]
         if not done:
-            lines.append(f"| {case} | {len(case_rows)} | {_stats([r['plan_s'] for r in case_rows])} | – | – | – | – |")
+            lines.append(f"| {case} | {len(case_rows)} | {_stats([r['plan_s'] for r in case_rows])} "
+                         f"| {_share(case_rows)} | – | – | – | – |")
             continue
         saved = np.array([100 * r["saved"] for r in done])
         lines.append(
             f"| {case} | {len(done)} of {len(case_rows)} | {_stats([r['plan_s'] for r in done])} "
-            f"| {_stats([r['optimal_s'] for r in done])} "
+            f"| {sum(r['feasible'] for r in done)}/{len(done)} | {_stats([r['optimal_s'] for r in done])} "
             f"| {np.median(saved):.0f} % ({saved.max():.0f} – {saved.min():.0f} %) "
             f"| {sum(r['optimal_feasible'] for r in done)}/{len(done)} | {sum(r['speed_bound'] for r in done)}/{len(done)} |"
         )
@@ -420,10 +421,13 @@ def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
     lines += [
         "",
         "*Left on the table* is the share of the plan's duration that the time-optimal timing of the same "
-        "path saves. The plans' time is bounded below by the 0.1 s minimum of each segment, not by "
-        "the torques: with 175 g links the limits allow far faster motions than the segment bounds "
-        "(the paper's 2 s are slower still). Only the time term t_T of f changes with the timing; the "
-        "path, and so f_q and f_c, stay the same, while f_ot stays 0 where the reference keeps the limits.",
+        "path saves. In the free cases the plans sit at the 0.1 s minimum of each segment, and still the "
+        "torque limits allow a timing about twice as fast: with 175 g links the bound on the segment times, "
+        "not the torques, sets the plans' pace (the paper's 2 s are slower still). Around the obstacle the "
+        "plans take longer again, as ABC leaves their timing far from the optimum. Only the time term t_T "
+        "of f changes with the timing; the path, and so f_q and f_c, stay the same. A run whose plan is "
+        "infeasible (a torque over its limit, a collision) can have a feasible reference when only its "
+        "timing was at fault, and not when its path collides.",
         TIME_OPTIMAL_END,
     ]
     return "\n".join(lines)

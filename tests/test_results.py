@@ -16,10 +16,10 @@ def test_the_section_gives_medians_and_the_command():
     assert "`python scripts/time_optimal.py`" in section
     (row,) = [line for line in section.splitlines() if line.startswith("| 2R free")]
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[1] == "3 of 4"
-    assert cells[3] == "0.0800 (0.0500 – 0.1000)"
-    assert cells[4] == "60 % (75 – 50 %)"  # saved share: median, then best – worst
-    assert cells[5] == "3/3" and cells[6] == "0/3"
+    assert cells[1] == "3 of 4" and cells[3] == "3/3"
+    assert cells[4] == "0.0800 (0.0500 – 0.1000)"
+    assert cells[5] == "60 % (75 – 50 %)"  # saved share: median, then best – worst
+    assert cells[6] == "3/3" and cells[7] == "0/3"
     assert "Runs without a reference: toppra finds no timing." in section
 
 
