@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     if not results.is_file():
         parser.error(f"{results} does not exist (write it with scripts/reproduce_paper.py first)")
 
-    tasks = [(case, PAPER_OPTIMISER, seed, args.evals) for case in CASES for seed in range(args.seeds)]
-    with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
-        records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())
+    runs = [(case, PAPER_OPTIMISER, seed, args.evals) for case in CASES for seed in range(args.seeds)]
+    with tqdm(total=len(runs), unit="run", desc="runs") as bar:
+        records = run_tasks(runs, args.processes, progress=lambda r: bar.update())
     for case in CASES:
         median = np.median([r.f for r in records if r.case == case])
         print(f"{case:12s} median f {median:.4f} over {args.seeds} seeds", file=sys.stderr)
