@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The time-optimal reference (toppra) for the paper's cases, and the median-run figures.
 
-    python scripts/time_optimal.py            # 30 seeds of the paper's ABC per case (≈ 4 min on 2 cores)
+    python scripts/time_optimal.py    # 30 seeds of the paper's ABC per case (≈ 5 min on 2 idle cores)
 
 Runs the paper's ABC on the four cases of ``docs/RESULTS.md`` (the same seeded runs as its Table 1),
 computes for each run's path the fastest timing under the same torque limits, writes that section of
