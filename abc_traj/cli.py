@@ -433,7 +433,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-
 # ------------------------------------------------------------------ saved results: replay, plot
 def _saved_parser(prog: str, description: str) -> argparse.ArgumentParser:
     p = _Parser(prog=prog, description=description)

@@ -26,7 +26,7 @@ from .experiments import (
 )
 from .retime import RetimeError, time_optimal
 
-__all__ = ["write_results", "figures_of", "FIGURE_TITLES", "time_optimal_rows", "time_optimal_section",
+__all__ = ["write_results", "write_study", "figures_of", "FIGURE_TITLES", "time_optimal_rows", "time_optimal_section",
            "replace_section"]
 
 CONVERGENCE_PLOTTED = (PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
