@@ -25,12 +25,15 @@ from .experiments import (
     problem_of,
     solution_of,
 )
+from .retime import RetimeError, time_optimal
 
-__all__ = ["write_results"]
+__all__ = ["write_results", "write_study", "figures_of", "FIGURE_TITLES", "time_optimal_rows", "time_optimal_section",
+           "replace_section"]
 
 HEAD_TO_HEAD = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, POLISHED_OPTIMISER, "scipy DE", "CMA-ES")
 CONVERGENCE_PLOTTED = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
                        "random search", "niapy ABC")
+FIGURE_TITLES = {"2R": "2-link arm", "3R": "3-link human arm"}
 KNOWN_2R_FREE_OPTIMUM = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
          ("f_c", "Total Cartesian length (m)"), ("f", "Fitness f"))
@@ -64,27 +67,33 @@ def _run_of(record: RunRecord, label: str) -> plots.Run:
     return plots.Run(label, s.samples.t[0], s.samples.q[0], s.tau_Nm[0], s.chain_m[0])
 
 
-def _figures(records, robot_key: str, figures: Path, arm_names, limits, budget: int) -> dict[str, str]:
+def figures_of(records, robot_key: str, title: str, figures: Path, budget: int) -> dict[str, str]:
     """Paper-style figures 3–5 for the median runs of one robot, and motion pictures."""
     free = median_run(_select(records, f"{robot_key} free", PAPER_OPTIMISER))
     obstacle = median_run(_select(records, f"{robot_key} obstacle", PAPER_OPTIMISER))
     runs = [_run_of(obstacle, "obstacle"), _run_of(free, "free")]  # obstacle solid, free dashed
+    arm = problem_of(free.case).arm
+    boundaries = [np.cumsum(solution_of(r).segment_times_s)[:-1] for r in (obstacle, free)]
     stem = robot_key.lower()
     paths = {
-        "angles": plots.plot_joint_angles(runs, arm_names, figures / f"{stem}_joint_angles.png"),
-        "torques": plots.plot_torques(runs, arm_names, limits, figures / f"{stem}_torques.png"),
+        "angles": plots.plot_joint_angles(
+            runs, arm.joint_names, figures / f"{stem}_joint_angles.png", robot=title,
+            limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_boundaries_s=boundaries,
+        ),
+        "torques": plots.plot_torques(runs, arm.joint_names, problem_of(free.case).torque_limits_Nm,
+                                      figures / f"{stem}_torques.png", robot=title),
     }
     evals = np.linspace(budget / CHECKPOINTS, budget, CHECKPOINTS)
     paths["convergence"] = plots.plot_convergence(
         [("obstacle", evals, obstacle.history_f), ("free", evals, free.history_f)],
-        figures / f"{stem}_convergence.png",
+        figures / f"{stem}_convergence.png", title=f"Convergence: {title}",
     )
     for record, run in ((free, runs[1]), (obstacle, runs[0])):
         case = CASES[record.case]
         problem = problem_of(record.case)
         paths[f"motion {run.label}"] = plots.plot_motion(
             run, figures / f"{stem}_motion_{run.label}.png", obstacles=problem.obstacles,
-            margin_m=problem.margin_m, start=case.start, goal=case.goal,
+            margin_m=problem.margin_m, start=case.start, goal=case.goal, robot=title,
         )
     return {k: p.name for k, p in paths.items()}
 
@@ -228,9 +237,8 @@ def write_results(
         "percentile](figures/comparison_convergence.png)\n")
 
     # ---- figures
-    for robot_key, title in (("2R", "2-link arm"), ("3R", "3-link human arm")):
-        arm = problem_of(f"{robot_key} free").arm
-        names = _figures(records, robot_key, figures, arm.joint_names, arm.torque_limits_Nm, budget)
+    for robot_key, title in FIGURE_TITLES.items():
+        names = figures_of(records, robot_key, title, figures, budget)
         add(f"## Figures for the median runs: {title}\n")
         add("In the manner of the paper's figures 3 (joint angles), 4 (torques, limits dashed) and 5 "
             "(best fitness against evaluations); solid lines are the obstacle case, dashed the free "
@@ -240,6 +248,7 @@ def write_results(
         add("")
 
     add(_explanation(records, best))
+    lines += ["", time_optimal_section(time_optimal_rows(records), command)]
     path = out_dir / "RESULTS.md"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -390,3 +399,80 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+# ------------------------------------------------------------ time-optimal reference (toppra)
+TIME_OPTIMAL_BEGIN = "<!-- time-optimal reference: begin -->"
+TIME_OPTIMAL_END = "<!-- time-optimal reference: end -->"
+
+
+def time_optimal_rows(records: Sequence[RunRecord]) -> dict[str, list[dict]]:
+    """Per case, for every run of the paper's ABC: its duration and the time-optimal one of its path."""
+    rows: dict[str, list[dict]] = {}
+    for record in records:
+        if record.optimiser != PAPER_OPTIMISER:
+            continue
+        problem, solution = problem_of(record.case), solution_of(record)
+        row = {"seed": record.seed, "plan_s": float(solution.terms.t_T), "feasible": record.feasible}
+        try:
+            reference = time_optimal(problem, solution)
+            row.update(optimal_s=reference.duration_s, saved=reference.saved_fraction,
+                       optimal_feasible=reference.feasible, speed_bound=reference.speed_bound_reached)
+        except RetimeError as exc:
+            row.update(error=str(exc))
+        rows.setdefault(record.case, []).append(row)
+    return rows
+
+
+def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
+    """The page's section on how much of each plan's duration the time-optimal timing leaves."""
+    lines = [
+        TIME_OPTIMAL_BEGIN,
+        "## A time-optimal reference (toppra)\n",
+        f"`{command}`. For the path of every run of the paper's ABC above, toppra (time-optimal path "
+        "parameterisation) finds the fastest rest-to-rest timing under the same torque limits: its "
+        "`JointTorqueConstraint` gets Pinocchio's RNEA as the inverse dynamics, on the path parameterised by "
+        "its joint-space length; the result is re-checked at the plan's dense check (torques, joint limits, "
+        "obstacles), the limits tightened until it holds (`abc_traj/retime.py`). `abc-traj plan --retime` "
+        "applies it. Median (best – worst) over the seeds:\n",
+        "| case | runs | plan's t_T (s) | plan feasible | time-optimal (s) | left on the table "
+        "| time-optimal feasible (dense check) | joint-speed bound reached |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for case, case_rows in rows.items():
+        done = [r for r in case_rows if "error" not in r]
+        if not done:
+            lines.append(f"| {case} | {len(case_rows)} | {_stats([r['plan_s'] for r in case_rows])} "
+                         f"| {_share(case_rows)} | – | – | – | – |")
+            continue
+        saved = np.array([100 * r["saved"] for r in done])
+        lines.append(
+            f"| {case} | {len(done)} of {len(case_rows)} | {_stats([r['plan_s'] for r in done])} "
+            f"| {sum(r['feasible'] for r in done)}/{len(done)} | {_stats([r['optimal_s'] for r in done])} "
+            f"| {np.median(saved):.0f} % ({saved.max():.0f} – {saved.min():.0f} %) "
+            f"| {sum(r['optimal_feasible'] for r in done)}/{len(done)} | {sum(r['speed_bound'] for r in done)}/{len(done)} |"
+        )
+    errors = sorted({r["error"] for case_rows in rows.values() for r in case_rows if "error" in r})
+    if errors:
+        lines.append("\nRuns without a reference: " + "; ".join(errors) + ".")
+    lines += [
+        "",
+        "*Left on the table* is the share of the plan's duration that the time-optimal timing of the same "
+        "path saves. In the free cases the plans sit at the 0.1 s minimum of each segment, and still the "
+        "torque limits allow a timing about twice as fast: with 175 g links the bound on the segment times, "
+        "not the torques, sets the plans' pace (the paper's 2 s are slower still). Around the obstacle the "
+        "plans take longer again, as ABC leaves their timing far from the optimum. Only the time term t_T "
+        "of f changes with the timing; the path, and so f_q and f_c, stay the same. A run whose plan is "
+        "infeasible (a torque over its limit, a collision) can have a feasible reference when only its "
+        "timing was at fault, and not when its path collides.",
+        TIME_OPTIMAL_END,
+    ]
+    return "\n".join(lines)
+
+
+def replace_section(page: str, section: str) -> str:
+    """``page`` with its time-optimal section replaced by ``section`` (appended if it has none)."""
+    if TIME_OPTIMAL_BEGIN in page and TIME_OPTIMAL_END in page:
+        head, rest = page.split(TIME_OPTIMAL_BEGIN, 1)
+        return head + section + rest.split(TIME_OPTIMAL_END, 1)[1]
+    return page.rstrip("\n") + "\n\n" + section + "\n"
