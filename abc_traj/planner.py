@@ -33,9 +33,10 @@ METHODS = ("hybrid", "paper")
 # scripts/study_planner.py on random arms and scenes.
 HYBRID_COLONY = 20  # bees in the global phase
 HYBRID_GUIDANCE = 1.5  # C of the gbest-guided move
-HYBRID_GLOBAL_SHARE = 0.4  # share of the budget for the bee colony
-HYBRID_STARTS = 4  # distinct food sources refined one by one
-HYBRID_START_SHARE = 0.075  # share of the budget for each of them
+HYBRID_GLOBAL_SHARE = 0.3  # share of the budget for the bee colony
+HYBRID_STARTS = 6  # distinct food sources refined one by one
+HYBRID_START_DISTANCE = 0.25  # how far apart they lie at least, share of the bounds' widths
+HYBRID_START_SHARE = 0.06  # share of the budget for each of them
 HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
 
@@ -196,7 +197,7 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
     rng = np.random.default_rng(seeds[1])
     best = (colony.x, colony.fun, colony.violation)
     starts = refine.distinct_best(colony.population, colony.population_values, colony.population_violations,
-                                  problem.bounds, HYBRID_STARTS)
+                                  problem.bounds, HYBRID_STARTS, HYBRID_START_DISTANCE)
     per_start = int(HYBRID_START_SHARE * search_evals)
     for x0 in [*starts, None]:  # each distinct source, then the best point found, to the end
         left = search_evals - record.nfev

@@ -11,6 +11,7 @@ The logic lives in ``abc_traj.experiments`` and ``abc_traj.results``.
 from __future__ import annotations
 
 import argparse
+import re
 import shlex
 import sys
 import time
@@ -23,6 +24,7 @@ from abc_traj.experiments import CASES, OPTIMISERS, PAPER_OPTIMISER, POLISHED_OP
 from abc_traj.results import HEAD_TO_HEAD, write_results
 
 REPO = Path(__file__).resolve().parents[1]
+SLOW = re.compile("sequential|niapy")  # one candidate per call: run with --all
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,7 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
     parser.add_argument("--out", type=Path, default=REPO / "docs", help="folder for RESULTS.md and figures/")
     parser.add_argument("--all", action="store_true",
-                        help="also the sequential ABC variants on the 2R obstacle case (slow: one bee per call)")
+                        help="also the sequential ABC variants and niapy's ABC on the 2R obstacle case (slow: one "
+                             "candidate per call)")
     parser.add_argument("--quick", action="store_true",
                         help="smoke run: 3 seeds, 600 evaluations, a small best-known search")
     args = parser.parse_args(argv)
@@ -54,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         # 2R obstacle case also every other optimiser (the one-bee-at-a-time ones with --all).
         chosen = [o for o in HEAD_TO_HEAD if o in optimisers]
         if case == "2R obstacle":
-            chosen += [o for o in optimisers if o not in chosen and (args.all or "sequential" not in o)]
+            chosen += [o for o in optimisers if o not in chosen and (args.all or not SLOW.search(o))]
         tasks += [(case, o, seed, args.evals) for o in chosen for seed in range(args.seeds)]
     started = time.perf_counter()
     with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
