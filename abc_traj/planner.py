@@ -39,6 +39,7 @@ HYBRID_START_DISTANCE = 0.25  # how far apart they lie at least, share of the bo
 HYBRID_START_SHARE = 0.06  # share of the budget for each of them
 HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
+REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
 
 
 @dataclass(frozen=True)
@@ -188,7 +189,7 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
     """The default method: explore with the bee colony, refine with CMA-ES, repair the timing."""
     seeds = np.random.SeedSequence(seed).spawn(2)
     record = _Recorder(problem.evaluate)
-    repair_evals = int(REPAIR_SHARE * max_evals)
+    repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
     search_evals = max_evals - repair_evals
     colony = abc.minimize(
         record, problem.bounds, colony_size=colony_size, max_evals=max(int(HYBRID_GLOBAL_SHARE * search_evals), colony_size // 2),
