@@ -510,25 +510,32 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main}
-_TOOL_USAGE = """usage: abc-traj {plan,replay,plot} ...
+def _batch_main(argv: Sequence[str]) -> int:
+    from .batch import main as batch_main
+
+    return batch_main(argv)
+
+
+_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main, "batch": _batch_main}
+_TOOL_USAGE = """usage: abc-traj {plan,replay,plot,batch} ...
 
   plan URDF [options]            plan a motion (the same as abc-traj-plan)
   replay RESULT.json [MORE ...]  replay saved results in the browser, several on one time axis
   plot RESULT.json               redraw the figures of a saved result
+  batch TASKS.csv [options]      plan many motions on Dask, one table row and result.json each
 
 abc-traj COMMAND --help describes each."""
 
 
 def tool_main(argv: Sequence[str] | None = None) -> int:
-    """``abc-traj COMMAND ...``: plan, replay or plot."""
+    """``abc-traj COMMAND ...``: plan, replay, plot or batch."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("-h", "--help"):
         print(_TOOL_USAGE)
         return 0
     if not argv or argv[0] not in _COMMANDS:
         given = f"unknown command '{argv[0]}'" if argv else "a command is needed"
-        print(f"abc-traj: error: {given}; choose plan, replay or plot (see --help)", file=sys.stderr)
+        print(f"abc-traj: error: {given}; choose plan, replay, plot or batch (see --help)", file=sys.stderr)
         return EXIT_BAD_INPUT
     return _COMMANDS[argv[0]](argv[1:])
 

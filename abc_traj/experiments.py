@@ -1,14 +1,14 @@
 """The paper's experiments over many seeds, optimisers side by side, and best-known optima.
 
 Everything here is deterministic given the seeds: each run is an independent task
-(case, optimiser, seed, budget) whose result does not depend on which worker runs it or when.
+(case, optimiser, seed, budget) whose result does not depend on which worker runs it or when,
+so the runs go through the Dask engine of :mod:`abc_traj.batch`, on this machine or a cluster.
 ``scripts/reproduce_paper.py`` drives it and writes ``docs/RESULTS.md``.
 """
 
 from __future__ import annotations
 
 import functools
-import multiprocessing
 import os
 import tempfile
 import time
@@ -21,6 +21,7 @@ from scipy.optimize import differential_evolution
 from scipy.optimize import minimize as local_minimize
 
 from .abc import minimize as abc_minimize
+from .batch import map_tasks
 from .planner import plan
 from .problem import PlanningProblem, Solution
 from .random_scenes import random_scene
@@ -279,25 +280,18 @@ def run_tasks(
     tasks: Sequence[tuple[str, str, int, int]],
     processes: int,
     progress: Callable[[RunRecord], object] | None = None,
+    scheduler: str | None = None,
 ) -> list[RunRecord]:
-    """Run tasks on ``processes`` worker processes; results come back in task order."""
+    """Run tasks on Dask (an embedded cluster of ``processes`` workers, or the cluster at
+    ``scheduler``); results come back in task order."""
     records: list[RunRecord | None] = [None] * len(tasks)
-    if processes <= 1:
-        for i, task in enumerate(tasks):
-            records[i] = run_task(task)
-            if progress:
-                progress(records[i])
-        return records
-    with multiprocessing.get_context("spawn").Pool(processes) as pool:
-        for i, record in pool.imap_unordered(_indexed, list(enumerate(tasks)), chunksize=1):
-            records[i] = record
-            if progress:
-                progress(record)
+    for i, record, error in map_tasks(run_task, tasks, scheduler=scheduler, workers=processes):
+        if error is not None:
+            raise error
+        records[i] = record
+        if progress:
+            progress(record)
     return records
-
-
-def _indexed(item: tuple[int, tuple]) -> tuple[int, RunRecord]:
-    return item[0], run_task(item[1])
 
 
 # --------------------------------------------------------------------------- best known
@@ -365,14 +359,15 @@ def best_known(
     restarts: int,
     processes: int,
     local_evals: int = 4_000,
+    scheduler: str | None = None,
 ) -> dict[str, BestKnown]:
-    """:func:`best_known_task` for several cases, in parallel."""
+    """:func:`best_known_task` for several cases, in parallel on Dask (as :func:`run_tasks`)."""
     tasks = [(c, generations, restarts, local_evals, tuple(starts.get(c, ()))) for c in cases]
-    if processes <= 1:
-        found = [best_known_task(t) for t in tasks]
-    else:
-        with multiprocessing.get_context("spawn").Pool(min(processes, len(tasks))) as pool:
-            found = pool.map(best_known_task, tasks, chunksize=1)
+    found = []
+    for _, best, error in map_tasks(best_known_task, tasks, scheduler=scheduler, workers=processes):
+        if error is not None:
+            raise error
+        found.append(best)
     return {b.case: b for b in found}
 
 

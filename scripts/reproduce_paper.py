@@ -31,7 +31,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=30, help="seeds per case and optimiser (default 30)")
     parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
-    parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
+    parser.add_argument("--processes", type=int, default=cpu_count(),
+                        help="worker processes of the embedded Dask cluster (default: cores)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run on the Dask cluster of this scheduler instead (workers need abc_traj installed)")
     parser.add_argument("--out", type=Path, default=REPO / "docs", help="folder for RESULTS.md and figures/")
     parser.add_argument("--all", action="store_true",
                         help="also the sequential ABC variants and niapy's ABC on the 2R obstacle case (slow: one "
@@ -61,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         tasks += [(case, o, seed, args.evals) for o in chosen for seed in range(args.seeds)]
     started = time.perf_counter()
     with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
-        records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())
+        records = run_tasks(tasks, args.processes, progress=lambda r: bar.update(), scheduler=args.scheduler)
 
     starts = {}
     for case in CASES:
@@ -69,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         starts[case] = [r.x for r in ordered[:5]]
     generations, restarts, local_evals = (50, 1, 1_000) if args.quick else (1500, 3, 4_000)
     print("best-known optima: large-effort search ...", file=sys.stderr)
-    best = best_known(CASES, starts, generations, restarts, args.processes, local_evals)
+    best = best_known(CASES, starts, generations, restarts, args.processes, local_evals, scheduler=args.scheduler)
 
     command = "python scripts/reproduce_paper.py" + ("" if argv is None else " " + shlex.join(argv))
     path = write_results(records, best, args.out, seeds=args.seeds, budget=args.evals, command=command,

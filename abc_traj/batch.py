@@ -1,0 +1,513 @@
+"""Many plans on Dask: a task list, the engine that runs it, and ``abc-traj batch``.
+
+The engine (:func:`map_tasks`) sends independent tasks to ``dask.distributed``: an embedded
+``LocalCluster`` of single-threaded worker processes by default, or an existing cluster given by
+its scheduler address. It yields each task's outcome once, as it finishes; a worker that dies
+takes no result with it, because the scheduler runs its unfinished tasks again elsewhere. The
+paper's experiments (:mod:`abc_traj.experiments`) and :func:`run_batch` both run on it.
+
+:func:`run_batch` plans a list of :class:`PlanTask` (robot, start, goal, obstacles, seed, method,
+budget) and writes, under its output folder::
+
+    plans/<key>/result.json   the plan's result document (as ``abc-traj-plan`` writes it)
+    plans/<key>/row.json      its row of the table, written last: the plan is finished
+    plans.csv                 (or .parquet) one row per task, in task order
+
+``<key>`` is a hash of the task's fields, so a re-run finds the plans it already has and skips
+them (resumable); a plan that failed is recorded with its error, does not stop the others, and is
+tried again on a re-run. Every file is written by the client, whole and then renamed into place,
+so workers need no shared file system and an interrupted run leaves no half-written file.
+
+Tasks come from a CSV (:func:`tasks_from_csv`, one row per start/goal/obstacle set, times seeds,
+times methods) or are built in Python. A task is plain data: a new field needs a default, a
+parser in :data:`CSV_COLUMNS`, and a use in :func:`plan_task`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import functools
+import hashlib
+import json
+import logging
+import math
+import os
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Sequence
+
+__all__ = [
+    "METHODS",
+    "PlanTask",
+    "BatchSummary",
+    "BadBatchInput",
+    "map_tasks",
+    "plan_task",
+    "expand",
+    "tasks_from_csv",
+    "run_batch",
+    "read_table",
+    "main",
+]
+
+PROG = "abc-traj batch"
+EXIT_BAD_INPUT = 2
+
+# Named optimiser settings a task can ask for: keyword arguments of abc_traj.planner.plan.
+METHODS: dict[str, dict[str, Any]] = {
+    "paper": {},  # the paper's ABC: penalty fitness, batch update, no polish
+    "feasibility": {"mode": "feasibility"},  # Deb's rules on the constraint violation
+    "polish": {"polish": True},  # the last 10 % of the budget on a bounded Nelder-Mead
+    "sequential": {"update": "sequential"},
+}
+
+
+class BadBatchInput(ValueError):
+    """A task list or option that cannot be run (the message is one sentence)."""
+
+
+# --------------------------------------------------------------------------- the engine
+@contextlib.contextmanager
+def _client(scheduler: str | None, workers: int):
+    """A dask client: on the cluster at ``scheduler``, or on an embedded LocalCluster."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s", set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise BadBatchInput(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
+        with client:
+            yield client
+        return
+    # One thread per worker process: a plan is single-threaded numpy and Pinocchio work, and the
+    # GIL would serialise threads of one process.
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
+    with cluster, Client(cluster, set_as_default=False) as client:
+        yield client
+
+
+def map_tasks(
+    function: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    on_start: Callable[[Any], object] | None = None,
+) -> Iterator[tuple[int, Any, BaseException | None]]:
+    """Run ``function(task)`` for every task on Dask; yield (index, result, error) as each ends.
+
+    Each index is yielded exactly once: with its result and ``None``, or with ``None`` and the
+    exception (raised by the function, or the scheduler's ``KilledWorker`` when workers running
+    it died too often). ``scheduler`` is the address of a running scheduler (``tcp://HOST:PORT``);
+    without it an embedded LocalCluster with ``workers`` processes (default: the cores) is started
+    and stopped. ``on_start`` receives the client once the work is submitted. ``function`` and the
+    tasks must be importable and picklable where the workers run.
+    """
+    if not tasks:
+        return
+    from distributed import as_completed
+
+    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
+    with _client(scheduler, workers) as client:
+        # pure=False: two equal tasks are two plans, each with its own key.
+        futures = client.map(function, list(tasks), pure=False)
+        index_of = {future.key: i for i, future in enumerate(futures)}
+        if on_start is not None:
+            on_start(client)
+        for future in as_completed(futures, loop=client.loop):
+            i = index_of[future.key]
+            if future.status == "finished":
+                yield i, future.result(), None
+            else:
+                yield i, None, future.exception()
+            future.release()
+
+
+# --------------------------------------------------------------------------- plan tasks
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlanTask:
+    """One motion to plan: robot, endpoints, obstacles, optimiser method, seed and budget.
+
+    Give the start as a tip point (m, plane coordinates) or as joint angles (rad), and likewise
+    the goal; obstacles are (cx, cy, r) circles in m. ``robot`` is a URDF path that the workers
+    can read. ``method`` is a key of :data:`METHODS`.
+    """
+
+    robot: str
+    start: Point | None = None
+    goal: Point | None = None
+    start_q: tuple[float, ...] | None = None
+    goal_q: tuple[float, ...] | None = None
+    obstacles: tuple[tuple[float, float, float], ...] = ()
+    seed: int = 0
+    method: str = "paper"
+    evals: int = 20_000
+    colony: int = 10
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(METHODS)}")
+        if self.colony < 4 or self.colony % 2:
+            raise BadBatchInput(f"the colony must be an even number of at least 4, got {self.colony}")
+        if self.evals < self.colony // 2:
+            raise BadBatchInput(f"the budget must be at least colony/2 = {self.colony // 2} evaluations, got {self.evals}")
+        if (self.start is None) == (self.start_q is None) or (self.goal is None) == (self.goal_q is None):
+            raise BadBatchInput(f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles")
+
+    @property
+    def key(self) -> str:
+        """A stable name of the task, from all its fields: its folder under ``plans/``."""
+        text = json.dumps(asdict(self), sort_keys=True)
+        digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+        label = "".join(c if c.isalnum() or c in "-_" else "-" for c in self.name)[:40]
+        return f"{label}-{digest}" if label else digest
+
+
+@functools.lru_cache(maxsize=8)
+def _arm(urdf: str):
+    from .robot import PlanarArm
+
+    return PlanarArm(urdf, num_threads=1)  # one RNEA thread: each worker process has one core
+
+
+def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
+    """Plan one task (in a worker) → (its table row, its result document or None on failure).
+
+    Any error of the plan itself (an unreadable robot, an unreachable goal, ...) is caught and
+    becomes the row's ``error``, so it never stops the other plans.
+    """
+    row = _task_columns(task)
+    started = time.perf_counter()
+    try:
+        from .planner import plan, result_dict
+        from .problem import PlanningProblem
+
+        problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
+                                  goal_q=task.goal_q, obstacles=task.obstacles)
+        result = plan(problem, colony_size=task.colony, max_evals=task.evals, seed=task.seed,
+                      **METHODS[task.method])
+    except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
+        row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
+        return row, None
+    document = result_dict(result)
+    fitness, solution = document["fitness"], result.solution
+    row.update(
+        status="ok", error="",
+        **{k: fitness[k] for k in ("f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
+        feasible=bool(solution.feasible),
+        min_clearance_m=float(solution.min_clearance_m),
+        peak_torque_Nm=_numbers(solution.peak_torque_Nm),
+        x=_numbers(solution.x),
+        nfev=int(result.optimizer.nfev),
+        wall_time_s=time.perf_counter() - started,
+    )
+    return row, document
+
+
+RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible",
+                  "min_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
+TIMING_COLUMNS = ("wall_time_s",)  # the only columns that differ between two runs of a plan
+
+
+def _numbers(values: Iterable[float] | None) -> str:
+    return "" if values is None else " ".join(repr(float(v)) for v in values)
+
+
+def _task_columns(task: PlanTask) -> dict:
+    return {
+        "key": task.key, "name": task.name, "robot": task.robot,
+        "start": _numbers(task.start), "goal": _numbers(task.goal),
+        "start_q": _numbers(task.start_q), "goal_q": _numbers(task.goal_q),
+        "obstacles": "; ".join(_numbers(c) for c in task.obstacles),
+        "method": task.method, "seed": task.seed, "evals": task.evals, "colony": task.colony,
+    }
+
+
+def _failure(error: str) -> dict:
+    empty = dict.fromkeys(RESULT_COLUMNS)
+    return {**empty, "status": "error", "error": error}
+
+
+# --------------------------------------------------------------------------- task lists
+def _floats(text: str, count: int | None, what: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.replace(",", " ").split())
+    except ValueError:
+        raise BadBatchInput(f"{what} must be numbers separated by spaces, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values) or (count is not None and len(values) != count):
+        raise BadBatchInput(f"{what} must be {count or 'some'} finite numbers, got {text!r}")
+    return values
+
+
+def _obstacles(text: str, what: str) -> tuple[tuple[float, float, float], ...]:
+    return tuple(_floats(part, 3, f"{what} (cx cy r; ...)") for part in text.split(";") if part.strip())
+
+
+# CSV column → (task field, parser of the cell). Empty cells keep the field's default.
+CSV_COLUMNS: dict[str, Callable[[str, str], Any]] = {
+    "name": lambda text, what: text,
+    "robot": lambda text, what: text,
+    "start": lambda text, what: _floats(text, 2, what),
+    "goal": lambda text, what: _floats(text, 2, what),
+    "start_q": lambda text, what: _floats(text, None, what),
+    "goal_q": lambda text, what: _floats(text, None, what),
+    "obstacles": _obstacles,
+}
+
+
+def expand(scenes: Iterable[dict], seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
+    """Every scene (a dict of :class:`PlanTask` fields) × seed × method, as tasks in that order."""
+    return [PlanTask(**scene, seed=seed, method=method, **settings)
+            for scene in scenes for seed in seeds for method in methods]
+
+
+def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
+    """Tasks from a CSV with a header row: ``robot`` and ``start``/``start_q``, ``goal``/``goal_q``
+    ("x y" in m, or one angle per joint in rad), optional ``obstacles`` ("cx cy r; cx cy r") and
+    ``name``; each row × seeds × methods. A relative robot path is relative to the CSV's folder."""
+    path = Path(path)
+    try:
+        with open(path, newline="") as handle:
+            reader = csv.DictReader(handle)
+            header = reader.fieldnames or []
+            rows = list(reader)
+    except OSError as exc:
+        raise BadBatchInput(f"cannot read the task list {path}: {exc.strerror or exc}") from None
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise BadBatchInput(f"the task list {path} is not a readable CSV: {exc}") from None
+    unknown = [c for c in header if c not in CSV_COLUMNS]
+    if unknown or "robot" not in header:
+        raise BadBatchInput(f"the task list {path} needs a 'robot' column and knows only the columns "
+                            f"{', '.join(CSV_COLUMNS)}; got {', '.join(header) or 'none'}")
+    if not rows:
+        raise BadBatchInput(f"the task list {path} has no rows")
+    scenes = []
+    for line, row in enumerate(rows, start=2):
+        if None in row:
+            raise BadBatchInput(f"{path} line {line} has more cells than the header")
+        scene = {c: CSV_COLUMNS[c](text.strip(), f"{path} line {line}, column {c}")
+                 for c, text in row.items() if text and text.strip()}
+        robot = Path(scene.get("robot", ""))
+        robot = robot if robot.is_absolute() else path.parent / robot
+        if not robot.is_file():
+            raise BadBatchInput(f"{path} line {line}: the robot file {robot} does not exist")
+        scene["robot"] = str(robot.resolve())
+        scenes.append(scene)
+    return expand(scenes, seeds, methods, **settings)
+
+
+# --------------------------------------------------------------------------- the batch
+@dataclass(frozen=True)
+class BatchSummary:
+    """What a :func:`run_batch` call did."""
+
+    table: Path
+    planned: int  # plans computed by this call
+    skipped: int  # plans already finished by an earlier call
+    failed: int  # plans that ended with an error in this call
+    wall_time_s: float  # from submitting the first plan to the last result
+
+
+def _write_whole(path: Path, text: str) -> None:
+    """Write a file completely under a temporary name, then rename it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(handle, "w") as stream:
+        stream.write(text)
+    os.replace(temporary, path)
+
+
+def _finished_row(out: Path, task: PlanTask) -> dict | None:
+    try:
+        row = json.loads((out / "plans" / task.key / "row.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return row if row.get("status") == "ok" else None
+
+
+def _record(out: Path, row: dict, document: dict | None) -> None:
+    folder = out / "plans" / row["key"]
+    if document is not None:
+        _write_whole(folder / "result.json", json.dumps(document, indent=1))
+        row["result"] = str(Path("plans") / row["key"] / "result.json")
+    _write_whole(folder / "row.json", json.dumps(row))  # last: marks the plan finished
+
+
+def _write_table(path: Path, rows: list[dict]) -> None:
+    columns = list(rows[0])
+    if path.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist(rows)
+        with tempfile.NamedTemporaryFile(prefix=f".{path.name}.", dir=path.parent, delete=False) as handle:
+            pq.write_table(table, handle.name)
+        os.replace(handle.name, path)
+        return
+    with tempfile.NamedTemporaryFile("w", newline="", prefix=f".{path.name}.", dir=path.parent, delete=False) as handle:
+        writer = csv.DictWriter(handle, columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(handle.name, path)
+
+
+def read_table(path: Path) -> list[dict]:
+    """The rows of a batch table (CSV or Parquet) as dicts; CSV cells are strings."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        return pq.read_table(path).to_pylist()
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def run_batch(
+    tasks: Sequence[PlanTask],
+    out: Path,
+    *,
+    table: str = "plans.csv",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: Callable[[dict], object] | None = None,
+    on_start: Callable[[Any], object] | None = None,
+) -> BatchSummary:
+    """Plan every task not yet finished in ``out`` on Dask and write the table (see the module).
+
+    ``progress`` is called in this process with every row: first those finished earlier, then
+    each new one as its plan ends; ``on_start`` with the dask client once the plans are submitted.
+    """
+    out = Path(out)
+    keys = [t.key for t in tasks]
+    if len(set(keys)) != len(keys):
+        raise BadBatchInput("the task list holds the same task more than once")
+    if Path(table).suffix not in (".csv", ".parquet"):
+        raise BadBatchInput(f"the table must be a .csv or .parquet file name, got {table!r}")
+    if out.exists() and not out.is_dir():
+        raise BadBatchInput(f"the output folder {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict | None] = [_finished_row(out, t) for t in tasks]
+    todo = [i for i, row in enumerate(rows) if row is None]
+    if progress is not None:
+        for row in rows:
+            if row is not None:
+                progress(row)
+    failed = 0
+    started = time.perf_counter()
+    for j, row_and_document, error in map_tasks(plan_task, [tasks[i] for i in todo], scheduler=scheduler,
+                                                 workers=workers, on_start=on_start):
+        if error is None:
+            row, document = row_and_document
+        else:  # the plan never returned: its workers died, or it could not be sent
+            row, document = {**_task_columns(tasks[todo[j]]), **_failure(f"{type(error).__name__}: {error}")}, None
+        _record(out, row, document)
+        failed += row["status"] != "ok"
+        rows[todo[j]] = row
+        if progress is not None:
+            progress(row)
+    wall = time.perf_counter() - started
+    path = out / table
+    if rows:
+        _write_table(path, rows)
+    return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall)
+
+
+# --------------------------------------------------------------------------- command line
+def _seeds(text: str) -> list[int]:
+    """``"0-2"`` → 0, 1, 2; ``"5,7-8"`` → 5, 7, 8."""
+    try:
+        seeds = []
+        for part in text.split(","):
+            low, _, high = part.strip().partition("-")
+            seeds += list(range(int(low), int(high or low) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds are whole numbers and ranges like 0-29,40, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"the seeds {text!r} must name at least one seed, each once")
+    return seeds
+
+
+def _methods(text: str) -> list[str]:
+    methods = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown or not methods:
+        raise argparse.ArgumentTypeError(f"unknown method(s) {', '.join(unknown) or text!r}; choose from {', '.join(METHODS)}")
+    return methods
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # noqa: D401 - argparse API
+        raise BadBatchInput(f"{message} (see --help)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Plan many motions on Dask: every row of a task list, times seeds, "
+                                       "times methods; one table row and one result.json per plan.")
+    p.add_argument("tasks", type=Path, help="CSV task list: columns robot, start or start_q, goal or goal_q, "
+                                            "and optionally obstacles ('cx cy r; ...') and name")
+    p.add_argument("--seeds", type=_seeds, default=[0], metavar="S",
+                   help="seeds, as numbers and ranges: 0-29 or 0,5,7-9 (default 0)")
+    p.add_argument("--methods", type=_methods, default=["paper"], metavar="M",
+                   help=f"comma list of methods from {', '.join(METHODS)} (default paper)")
+    p.add_argument("--evals", type=int, default=20_000, metavar="N", help="evaluations per plan (default 20000)")
+    p.add_argument("--colony", type=int, default=10, metavar="N", help="ABC colony size, even (default 10)")
+    p.add_argument("--out", type=Path, default=Path("batch"), metavar="DIR", help="output folder (default batch/)")
+    p.add_argument("--table", default="plans.csv", metavar="FILE",
+                   help="table file name in --out, .csv or .parquet (default plans.csv)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this dask scheduler's cluster")
+    where.add_argument("--workers", type=int, metavar="N",
+                       help="worker processes of the embedded cluster (default: the cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj batch``; returns the exit code (2 for bad input, 1 if a plan failed)."""
+    try:
+        args = build_parser().parse_args(argv)
+        if args.workers is not None and args.workers < 1:
+            raise BadBatchInput(f"--workers must be at least 1, got {args.workers}")
+        tasks = tasks_from_csv(args.tasks, args.seeds, args.methods, evals=args.evals, colony=args.colony)
+        bar = None
+        if not args.quiet:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(tasks), unit="plan", desc="plans", file=sys.stderr, dynamic_ncols=True)
+        def progress(row: dict) -> None:
+            bar.update()
+            if row["status"] != "ok":
+                bar.write(f"failed: {row['name'] or row['key']} seed {row['seed']} {row['method']}: {row['error']}",
+                          file=sys.stderr)
+
+        try:
+            summary = run_batch(tasks, args.out, table=args.table, scheduler=args.scheduler, workers=args.workers,
+                                progress=progress if bar else None)
+        finally:
+            if bar is not None:
+                bar.close()
+    except BadBatchInput as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; finished plans are kept in {args.out}/plans and a re-run goes on from there",
+              file=sys.stderr)
+        return 130
+    print(f"{summary.planned} planned ({summary.failed} failed), {summary.skipped} already finished; "
+          f"wrote {summary.table}")
+    return 1 if summary.failed else 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,245 @@
+"""Many plans on Dask: task lists, the embedded cluster, resuming, failures, and a real cluster
+of a ``dask scheduler`` and two ``dask worker`` processes of which one is killed mid-batch."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from abc_traj import batch
+from abc_traj.batch import PlanTask, TIMING_COLUMNS, read_table, run_batch, tasks_from_csv
+from abc_traj.planner import plan
+from abc_traj.problem import PlanningProblem
+from abc_traj.robot import PlanarArm
+
+from conftest import PLANAR_2R, REPO
+
+EVALS = 300
+SEEDS = [0, 1, 2, 3]
+
+
+def _write_tasks(folder: Path) -> Path:
+    """Three scenes: free, obstacle, and a goal out of reach (every plan of it fails)."""
+    path = folder / "tasks.csv"
+    robot = os.path.relpath(PLANAR_2R, folder)
+    path.write_text(
+        "name,robot,start,goal,obstacles\n"
+        f"free,{robot},0 -0.6096,0.6096 0,\n"
+        f"obstacle,{robot},0 -0.6096,0.6096 0,0.30 -0.30 0.05\n"
+        f"out of reach,{robot},0 -0.6096,1.0 0,\n"
+    )
+    return path
+
+
+@pytest.fixture(scope="module")
+def task_list(tmp_path_factory) -> list[PlanTask]:
+    return tasks_from_csv(_write_tasks(tmp_path_factory.mktemp("tasks")), SEEDS, ["paper"], evals=EVALS)
+
+
+@pytest.fixture(scope="module")
+def embedded(task_list, tmp_path_factory):
+    """The task list on the embedded LocalCluster with two workers."""
+    out = tmp_path_factory.mktemp("embedded")
+    summary = run_batch(task_list, out, workers=2)
+    return out, summary
+
+
+def _results(rows: list[dict]) -> list[dict]:
+    """Rows without the columns that time the run."""
+    return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
+
+
+# --------------------------------------------------------------------------- task lists
+def test_csv_rows_times_seeds_times_methods(tmp_path):
+    tasks = tasks_from_csv(_write_tasks(tmp_path), [3, 5], ["paper", "polish"], evals=1000, colony=20)
+    assert len(tasks) == 3 * 2 * 2
+    assert [(t.name, t.seed, t.method) for t in tasks[:4]] == [
+        ("free", 3, "paper"), ("free", 3, "polish"), ("free", 5, "paper"), ("free", 5, "polish")]
+    obstacle = tasks[4]
+    assert obstacle.obstacles == ((0.30, -0.30, 0.05),) and obstacle.goal == (0.6096, 0.0)
+    assert Path(obstacle.robot) == PLANAR_2R.resolve()  # relative to the CSV's folder
+    assert all(t.evals == 1000 and t.colony == 20 for t in tasks)
+    assert len({t.key for t in tasks}) == len(tasks)  # each plan its own folder
+    again = tasks_from_csv(tmp_path / "tasks.csv", [3, 5], ["paper", "polish"], evals=1000, colony=20)
+    assert [t.key for t in again] == [t.key for t in tasks]  # stable: a re-run finds its plans
+
+
+def test_tasks_in_python_accept_joint_angles():
+    task = PlanTask(str(PLANAR_2R), start_q=(0.0, 0.0), goal_q=(1.0, 0.5), evals=EVALS)
+    row, document = batch.plan_task(task)
+    assert row["status"] == "ok", row["error"]
+    assert document["solution"]["q_goal"] == pytest.approx([1.0, 0.5])
+    assert row["f"] == document["fitness"]["f"]
+
+
+@pytest.mark.parametrize(
+    "csv_text, argv, message",
+    [
+        (None, [], "cannot read the task list"),
+        ("robot,start,goal,colour\n{robot},0 -0.6,0.6 0,red\n", [], "knows only the columns"),
+        ("robot,start,goal\n{robot},0 -0.6 1,0.6 0\n", [], "must be 2 finite numbers"),
+        ("robot,start,goal\n{robot},0 x,0.6 0\n", [], "must be numbers"),
+        ("robot,start,goal\nmissing.urdf,0 -0.6,0.6 0\n", [], "does not exist"),
+        ("robot,start\n{robot},0 -0.6\n", [], "needs its start and its goal"),
+        ("robot,start,goal\n", [], "has no rows"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--methods", "paper,fastest"], "unknown method"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--seeds", "2-x"], "seeds are whole numbers"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--colony", "7"], "colony must be an even"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--table", "plans.xlsx"], ".csv or .parquet"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:9"], "cannot reach"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys, csv_text, argv, message):
+    tasks = tmp_path / "tasks.csv"
+    if csv_text is not None:
+        tasks.write_text(csv_text.format(robot=PLANAR_2R))
+    out = tmp_path / "out"
+    code = batch.main([str(tasks), "--out", str(out), "--quiet", *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("abc-traj batch: error: ") and message in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists() or not any(out.iterdir())
+
+
+# --------------------------------------------------------------------------- the embedded cluster
+def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
+    out, summary = embedded
+    assert (summary.planned, summary.skipped, summary.failed) == (12, 0, 4)
+    rows = read_table(out / "plans.csv")
+    assert [r["key"] for r in rows] == [t.key for t in task_list]
+    for row, task in zip(rows, task_list):
+        if task.name == "out of reach":  # recorded with its error; the others went on
+            assert row["status"] == "error" and "UnreachableError" in row["error"] and "1 m" in row["error"]
+            assert not (out / "plans" / task.key / "result.json").exists()
+            continue
+        assert row["status"] == "ok"
+        document = json.loads((out / row["result"]).read_text())
+        assert float(row["f"]) == document["fitness"]["f"]
+        assert row["feasible"] == str(document["fitness"]["feasible"])
+        assert int(row["nfev"]) == document["optimizer"]["nfev"] <= EVALS
+        assert document["optimizer"]["seed"] == task.seed
+
+
+def test_a_worker_plans_as_this_process_does(embedded, task_list):
+    out, _ = embedded
+    task = next(t for t in task_list if t.name == "obstacle" and t.seed == 2)
+    problem = PlanningProblem(PlanarArm(task.robot, num_threads=1), task.start, task.goal, obstacles=task.obstacles)
+    here = plan(problem, max_evals=task.evals, seed=task.seed)
+    document = json.loads((out / "plans" / task.key / "result.json").read_text())
+    assert document["fitness"]["f"] == here.solution.terms.f
+    np.testing.assert_array_equal(document["solution"]["x"], here.solution.x)
+
+
+def test_a_rerun_skips_finished_plans_and_tries_failed_ones_again(embedded, task_list, tmp_path):
+    out, _ = embedded
+    finished = {t.key: (out / "plans" / t.key / "result.json").stat().st_mtime_ns
+                for t in task_list if t.name != "out of reach"}
+    before = read_table(out / "plans.csv")
+    seen = []
+    summary = run_batch(task_list, out, workers=1, table="plans.parquet", progress=seen.append)
+    assert (summary.planned, summary.skipped, summary.failed) == (4, 8, 4)
+    assert len(seen) == 12  # the progress counts finished plans too
+    for key, mtime in finished.items():
+        assert (out / "plans" / key / "result.json").stat().st_mtime_ns == mtime
+    parquet = read_table(out / "plans.parquet")
+    assert [r["key"] for r in parquet] == [r["key"] for r in before]
+    ok = [(p, c) for p, c in zip(parquet, before) if c["status"] == "ok"]
+    assert all(p["f"] == float(c["f"]) and p["x"] == c["x"] for p, c in ok)
+
+
+def test_command_line_plans_and_exits_1_when_a_plan_failed(tmp_path, capsys):
+    tasks = _write_tasks(tmp_path)
+    code = batch.main([str(tasks), "--seeds", "0", "--evals", "100", "--workers", "1", "--out", str(tmp_path / "o")])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "3 planned (1 failed), 0 already finished" in captured.out
+    assert "failed: out of reach seed 0 paper: UnreachableError" in captured.err
+    assert "plans: 100%" in captured.err and "3/3" in captured.err  # the progress bar
+    assert len(read_table(tmp_path / "o" / "plans.csv")) == 3
+    script = subprocess.run([sys.executable, str(REPO / "scripts" / "batch.py"), str(tasks), "--seeds", "0",
+                             "--evals", "100", "--out", str(tmp_path / "o"), "--quiet"],
+                            capture_output=True, text=True, timeout=300)
+    assert script.returncode == 1 and "1 planned (1 failed), 2 already finished" in script.stdout
+
+
+# --------------------------------------------------------------------------- a real cluster
+def _dask(*args: str, log: Path) -> subprocess.Popen:
+    command = [str(Path(sys.executable).with_name("dask")), *args]
+    # A session of its own, so that killing it kills the worker and nothing else.
+    return subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGTERM)
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+
+
+def test_real_cluster_survives_a_killed_worker_with_every_plan_once(embedded, task_list, tmp_path):
+    scheduler_file = tmp_path / "scheduler.json"
+    processes = [_dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                       "--scheduler-file", str(scheduler_file), log=tmp_path / "scheduler.log")]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        workers = {}
+        for name in ("worker-a", "worker-b"):
+            workers[name] = _dask("worker", address, "--name", name, "--nthreads", "1", "--no-nanny",
+                                  "--host", "127.0.0.1", "--no-dashboard", log=tmp_path / f"{name}.log")
+        processes += workers.values()
+        from distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+
+        killed = {}
+        state = {}
+
+        def kill_a_busy_worker(row: dict) -> None:
+            """After the first plan, kill a worker while it is planning (SIGKILL, no goodbye)."""
+            if killed:
+                return
+            client = state["client"]
+            info = client.scheduler_info()["workers"]
+            for address_, keys in client.processing().items():
+                name = info[address_]["name"]
+                if keys and name in workers:
+                    os.killpg(workers[name].pid, signal.SIGKILL)
+                    workers[name].wait()
+                    killed[name] = keys
+                    return
+
+        out = tmp_path / "cluster"
+        summary = run_batch(task_list, out, scheduler=address, progress=kill_a_busy_worker,
+                            on_start=lambda client: state.update(client=client))
+        assert killed, "no worker was busy after the first plan"
+        (name, keys), = killed.items()
+        assert workers[name].returncode == -signal.SIGKILL and len(keys) >= 1
+        assert (summary.planned, summary.failed) == (12, 4)
+        rows = read_table(out / "plans.csv")
+        assert [r["key"] for r in rows] == [t.key for t in task_list]  # every plan exactly once
+        assert len({r["key"] for r in rows}) == len(rows)
+        assert _results(rows) == _results(read_table(embedded[0] / "plans.csv"))
+        for row in rows:
+            if row["status"] == "ok":
+                document = json.loads((out / row["result"]).read_text())
+                reference = json.loads((embedded[0] / row["result"]).read_text())
+                assert document["solution"] == reference["solution"]
+                assert document["samples"] == reference["samples"]
+    finally:
+        for process in reversed(processes):
+            _stop(process)
