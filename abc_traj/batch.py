@@ -107,7 +107,7 @@ def map_tasks(
     exception (raised by the function, or the scheduler's ``KilledWorker`` when workers running
     it died too often). ``scheduler`` is the address of a running scheduler (``tcp://HOST:PORT``);
     without it an embedded LocalCluster with ``workers`` processes (default: the cores) is started
-    and stopped. ``on_start`` receives the client once the work is submitted. ``function`` and the
+    and stopped. ``on_start`` receives the client just before the tasks are submitted. ``function`` and the
     tasks must be importable and picklable where the workers run.
     """
     if not tasks:
@@ -116,11 +116,11 @@ def map_tasks(
 
     workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
     with _client(scheduler, workers) as client:
+        if on_start is not None:
+            on_start(client)
         # pure=False: two equal tasks are two plans, each with its own key.
         futures = client.map(function, list(tasks), pure=False)
         index_of = {future.key: i for i, future in enumerate(futures)}
-        if on_start is not None:
-            on_start(client)
         for future in as_completed(futures, loop=client.loop):
             i = index_of[future.key]
             if future.status == "finished":
@@ -316,7 +316,7 @@ class BatchSummary:
     planned: int  # plans computed by this call
     skipped: int  # plans already finished by an earlier call
     failed: int  # plans that ended with an error in this call
-    wall_time_s: float  # from submitting the first plan to the last result
+    wall_time_s: float  # from submitting the plans to the last result (cluster start-up excluded)
 
 
 def _write_whole(path: Path, text: str) -> None:
@@ -386,7 +386,8 @@ def run_batch(
     """Plan every task not yet finished in ``out`` on Dask and write the table (see the module).
 
     ``progress`` is called in this process with every row: first those finished earlier, then
-    each new one as its plan ends; ``on_start`` with the dask client once the plans are submitted.
+    each new one as its plan ends; ``on_start`` with the dask client just before the plans are
+    submitted (the reported wall time starts after it).
     """
     out = Path(out)
     keys = [t.key for t in tasks]
@@ -404,9 +405,15 @@ def run_batch(
             if row is not None:
                 progress(row)
     failed = 0
-    started = time.perf_counter()
+    started = []
+
+    def start(client) -> None:
+        if on_start is not None:
+            on_start(client)
+        started.append(time.perf_counter())
+
     for j, row_and_document, error in map_tasks(plan_task, [tasks[i] for i in todo], scheduler=scheduler,
-                                                 workers=workers, on_start=on_start):
+                                                 workers=workers, on_start=start):
         if error is None:
             row, document = row_and_document
         else:  # the plan never returned: its workers died, or it could not be sent
@@ -416,7 +423,7 @@ def run_batch(
         rows[todo[j]] = row
         if progress is not None:
             progress(row)
-    wall = time.perf_counter() - started
+    wall = time.perf_counter() - started[0] if started else 0.0
     path = out / table
     if rows:
         _write_table(path, rows)

@@ -18,6 +18,9 @@ time ``rneaInParallel`` alone takes for the same samples.
 Section ``run``: wall time of whole 20 000-evaluation runs of the 2R default (free and obstacle
 case), the RNEA floor for the same samples, and the same run with the one-at-a-time baseline.
 
+Section ``batch``: plans per second of ``abc-traj batch`` (the Dask engine, embedded cluster) on
+1 and 2 worker processes, for eight 2R plans at the paper's budget.
+
 Section ``abc``: our ABC (batch and sequential updates) against niapy's
 ``ArtificialBeeColonyAlgorithm`` and scipy's ``differential_evolution`` on the
 standard functions at D = 10 with the same budget (colony / population 20,
@@ -382,9 +385,46 @@ def section_run(args: argparse.Namespace) -> None:
     print()
 
 
+# ---------------------------------------------------------------------------
+# section "batch": many plans on the Dask engine
+# ---------------------------------------------------------------------------
+def _warm_up() -> None:
+    """Import the planner and load the robot in a worker, so that timing starts warm."""
+    from abc_traj.batch import _arm
+
+    _arm(os.path.abspath(PLANAR_2R))
+
+
+def section_batch(args: argparse.Namespace) -> None:
+    import tempfile
+
+    from abc_traj.batch import expand, run_batch
+
+    _header("Section batch: plans per second of abc-traj batch on 1 and 2 workers")
+    budget = 4_000 if args.quick else 20_000
+    scenes = [dict(robot=os.path.abspath(PLANAR_2R), start=(0.0, -REACH_2R), goal=(REACH_2R, 0.0), obstacles=o)
+              for o in ((), (OBSTACLE_2R,))]
+    tasks = expand(scenes, range(4), ["paper"], evals=budget)
+    rows, rates = [], []
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as out:
+            summary = run_batch(tasks, out, workers=workers, on_start=lambda client: client.run(_warm_up))
+        if summary.failed:
+            raise SystemExit(f"{summary.failed} plans failed in the batch benchmark")
+        rates.append(summary.planned / summary.wall_time_s)
+        rows.append([str(workers), str(summary.planned), f"{summary.wall_time_s:.2f} s", f"{rates[-1]:.2f}",
+                     f"{rates[-1] / rates[0]:.2f}x"])
+    print(f"{len(tasks)} plans (2R free and obstacle, seeds 0-3, {budget} evaluations each, paper method) on the "
+          "embedded LocalCluster, one thread per worker; timed from submitting the plans to the last result, "
+          "after the workers imported the planner:\n")
+    print(_table(["workers", "plans", "wall time", "plans/s", "against 1 worker"], rows))
+    print()
+
+
 SECTIONS: dict[str, Callable[[argparse.Namespace], None]] = {
     "eval": section_eval,
     "run": section_run,
+    "batch": section_batch,
     "abc": section_abc,
 }
 
