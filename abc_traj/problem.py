@@ -172,6 +172,7 @@ class PlanningProblem:
         else:
             self._q_goal_fixed = None
         self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
+        self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
 
@@ -310,13 +311,20 @@ class PlanningProblem:
         return np.maximum(torque, 0.0).sum(axis=1) + np.maximum(joints, 0.0).sum(axis=1)
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors."""
-        evaluation = self.evaluate_batch(X)
-        return evaluation.terms.f, evaluation.violation
+        """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors.
+
+        The same numbers as :meth:`evaluate_batch` (to rounding), from the fused kernels of
+        :mod:`abc_traj.fused`: the optimiser's hot path.
+        """
+        if self._fused is None:
+            from .fused import FusedEvaluator
+
+            self._fused = FusedEvaluator(self)
+        return self._fused(X)
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """Fitness f (B,) alone: the paper's penalty formulation."""
-        return self.evaluate_batch(X).terms.f
+        return self.evaluate(X)[0]
 
     def decode(self, x: np.ndarray) -> Solution:
         """One decision vector (D,) → its trajectory, cost terms and dense re-check.

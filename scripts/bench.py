@@ -11,12 +11,15 @@ Sections are registered in ``SECTIONS`` (name -> function taking the parsed
 arguments); add a new one by writing a function and adding it there.
 
 Section ``eval``: evaluations per second of the 2R default problem (batch of 5 candidates, as
-one ABC phase with colony 10) next to a plain baseline measured in the same run (one candidate
+one ABC phase with colony 10), fused (``PlanningProblem.fitness``) and numpy
+(``PlanningProblem.evaluate_batch``), next to a plain baseline measured in the same run (one candidate
 at a time, ``pinocchio.rnea`` and ``forwardKinematics`` called per sample), and the floor: the
 time ``rneaInParallel`` alone takes for the same samples.
 
 Section ``run``: wall time of whole 20 000-evaluation runs of the 2R default (free and obstacle
-case), the RNEA floor for the same samples, and the same run with the one-at-a-time baseline.
+case), the RNEA floor for the same samples measured in the same process, the time of the first
+evaluation (numba compiles the fused kernels, or loads them from its cache; not in the run), and
+the same run with the one-at-a-time baseline.
 
 Section ``batch``: plans per second of ``abc-traj batch`` (the Dask engine, embedded cluster) on
 1 and 2 worker processes, for eight 2R plans at the paper's budget.
@@ -343,17 +346,18 @@ def section_eval(args: argparse.Namespace) -> None:
                 raise SystemExit(f"batched and baseline fitness disagree: {batched} vs {plain}")
             samples = problem.evaluate_batch(X).samples.q.shape[1] * len(X)
             t_batch = _best_time(lambda: problem.fitness(X), repeats)
+            t_numpy = _best_time(lambda: problem.evaluate_batch(X), repeats)
             t_plain = _best_time(lambda: [_baseline_fitness(problem, x) for x in X], repeats // 10)
             t_floor = _rnea_floor(arm, samples, threads, repeats)
             rows.append([
                 "obstacle" if obstacle else "free", str(threads),
-                f"{len(X) / t_batch:,.0f}", f"{len(X) / t_plain:,.0f}", f"{t_plain / t_batch:.1f}x",
-                f"{t_floor * 1e6:.0f} us", f"{t_batch / t_floor:.1f}x",
+                f"{len(X) / t_batch:,.0f}", f"{len(X) / t_numpy:,.0f}", f"{len(X) / t_plain:,.0f}",
+                f"{t_plain / t_batch:.1f}x", f"{t_floor * 1e6:.0f} us", f"{t_batch / t_floor:.2f}x",
             ])
     print("Batch of 5 candidates (one ABC phase at colony 10), K = 50 samples per segment, "
           "99 samples per candidate:\n")
-    print(_table(["case", "RNEA threads", "batched evals/s", "baseline evals/s", "speed-up",
-                  "rneaInParallel alone (495 samples)", "batched / floor"], rows))
+    print(_table(["case", "RNEA threads", "fused evals/s", "numpy evals/s", "baseline evals/s", "fused / baseline",
+                  "rneaInParallel alone (495 samples)", "fused / floor"], rows))
     print()
 
 
@@ -364,6 +368,9 @@ def section_run(args: argparse.Namespace) -> None:
     for obstacle in (False, True):
         arm = PlanarArm(PLANAR_2R, num_threads=1)
         problem = _default_problem(arm, obstacle)
+        t0 = time.perf_counter()
+        problem.fitness(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
+        t_first = time.perf_counter() - t0
         result = plan(problem, max_evals=budget, seed=0)
         per_candidate = problem.evaluate_batch(result.solution.x).samples.q.shape[1]
         # The floor: rneaInParallel on the same samples, in the same batches of 5 candidates.
@@ -375,12 +382,12 @@ def section_run(args: argparse.Namespace) -> None:
         t_baseline = time.perf_counter() - t0
         rows.append([
             "obstacle" if obstacle else "free", f"{result.wall_time_s:.2f} s", f"{t_floor:.2f} s",
-            f"{result.wall_time_s / t_floor:.1f}x", f"{t_baseline:.2f} s",
+            f"{result.wall_time_s / t_floor:.2f}x", f"{t_first:.2f} s", f"{t_baseline:.2f} s",
             f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
         ])
     print(f"One run: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread; the baseline "
           "runs the sequential ABC on the one-at-a-time evaluation:\n")
-    print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "baseline run",
+    print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "first call", "baseline run",
                   "baseline / ours", "best f (ours / baseline)"], rows))
     print()
 

@@ -1,0 +1,213 @@
+"""The fused evaluation: compiled (numba) kernels around one Pinocchio RNEA call per batch.
+
+:meth:`PlanningProblem.evaluate_batch <abc_traj.problem.PlanningProblem.evaluate_batch>` builds
+every intermediate (trajectory coefficients, samples, chain points, distances) with a few dozen
+numpy calls, which for a batch of 5 candidates cost several times the RNEA itself. The optimiser
+only needs f and the violation, so :class:`FusedEvaluator` computes them in three calls:
+
+1. :func:`sample_motions`: the via-point polynomial coefficients (paper eqs. 4–17, the formulas of
+   :class:`abc_traj.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
+   into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
+2. ``pinocchio.rneaInParallel``: every torque;
+3. :func:`cost_terms`: plane kinematics, link–circle distances, the fitness terms, f and the
+   violation, one pass over the samples with nothing stored.
+
+The arithmetic follows the numpy evaluation term by term; a test checks that f and the violation
+agree with it to 1e-12 on random candidates.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from .problem import PlanningProblem
+
+__all__ = ["FusedEvaluator", "sample_motions", "cost_terms"]
+
+_jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+@_jit
+def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
+    """Fill q, qd, qdd (B·N, n) with the samples of B via-point motions; False if X is not finite.
+
+    X (B, D) holds via angles (mp·n), via velocities (mp·n), then mp + 1 segment times in s;
+    q_start (n,) and q_goal (B, n) in rad (or (1, n): one goal for all); fractions (K,) the sample positions in [0, 1] of each
+    segment. Segment s's first sample is segment s − 1's last and is written once, so
+    N = (mp + 1)·(K − 1) + 1 rows per candidate.
+    """
+    batch, n, k_count = X.shape[0], q_start.shape[0], fractions.shape[0]
+    per = (mp + 1) * (k_count - 1) + 1
+    times0 = 2 * mp * n
+    for b in range(batch):
+        for d in range(X.shape[1]):
+            if not math.isfinite(X[b, d]):
+                return False
+    for b in range(batch):
+        row = b * per
+        goal = q_goal[b] if q_goal.shape[0] > 1 else q_goal[0]
+        for j in range(n):
+            position, velocity, acceleration = q_start[j], 0.0, 0.0
+            for i in range(mp + 1):
+                h = X[b, times0 + i]
+                c0, c1, c2 = position, velocity, acceleration / 2
+                if i < mp:  # quartic: meets the via point's angle and velocity
+                    via, via_v = X[b, i * n + j], X[b, mp * n + i * n + j]
+                    gap = via - c0 - c1 * h - c2 * h**2
+                    gap_v = via_v - c1 - 2 * c2 * h
+                    c3 = (4 * gap - h * gap_v) / h**3
+                    c4 = (h * gap_v - 3 * gap) / h**4
+                    c5 = 0.0
+                    position, velocity = via, via_v
+                    acceleration = 2 * c2 + 6 * c3 * h + 12 * c4 * h**2
+                else:  # quintic: ends at the goal at rest
+                    gap = goal[j] - c0 - c1 * h - c2 * h**2
+                    gap_v = -c1 - 2 * c2 * h
+                    gap_a = -2 * c2
+                    c3 = (20 * gap - 8 * h * gap_v + h**2 * gap_a) / (2 * h**3)
+                    c4 = (-30 * gap + 14 * h * gap_v - 2 * h**2 * gap_a) / (2 * h**4)
+                    c5 = (12 * gap - 6 * h * gap_v + h**2 * gap_a) / (2 * h**5)
+                first = 0 if i == 0 else 1
+                # Power sums in rising order, as the numpy evaluation's matrix product adds them.
+                d1, d2, d3, d4, d5 = c1, 2 * c2, 3 * c3, 4 * c4, 5 * c5
+                e2, e3, e4, e5 = d2, 2 * d3, 3 * d4, 4 * d5
+                for k in range(first, k_count):
+                    s = h * fractions[k]
+                    s2, s3 = s**2, s**3
+                    s4, s5 = s**4, s**5
+                    r = row + i * (k_count - 1) + k
+                    q[r, j] = c0 + c1 * s + c2 * s2 + c3 * s3 + c4 * s4 + c5 * s5
+                    qd[r, j] = d1 + d2 * s + d3 * s2 + d4 * s3 + d5 * s4
+                    qdd[r, j] = e2 + e3 * s + e4 * s2 + e5 * s3
+    return True
+
+
+@_jit
+def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f, violation):
+    """f (B,) and the constraint violation (B,) from the samples q (B·N, n) and torques tau (n, B·N).
+
+    arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
+    are given; limits (3, n): torque limits in N·m (NaN: none), lower and upper joint limits in
+    rad; centers (M, 2), radii (M,) inflated by the safety margin, m; weights β1..β4; gain κ.
+    """
+    batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
+    times0 = 2 * mp * arm.shape[1]
+    px = np.empty(n + 1)
+    py = np.empty(n + 1)
+    gaps = np.empty(circles)
+    for b in range(batch):
+        first = b * per
+        # f_ot and the torque part of the limit excess
+        f_ot, excess = 0.0, 0.0
+        for j in range(n):
+            peak = 0.0
+            for r in range(first, first + per):
+                peak = max(peak, abs(tau[j, r]))
+            limit = limits[0, j]
+            if not math.isnan(limit):
+                f_ot += max(0.0, peak - limit)
+                excess += max((peak - limit) / limit, 0.0)
+        # f_q and the joint-limit part
+        f_q = 0.0
+        for j in range(n):
+            low, high = q[first, j], q[first, j]
+            for r in range(first + 1, first + per):
+                f_q += abs(q[r, j] - q[r - 1, j])
+                low, high = min(low, q[r, j]), max(high, q[r, j])
+            if arm[3, j]:
+                span = limits[2, j] - limits[1, j]
+                excess += max(max(high - limits[2, j], limits[1, j] - low) / span, 0.0)
+        # chain points, f_c and the smallest gap to each inflated circle
+        for m in range(circles):
+            gaps[m] = np.inf
+        f_c, tip_x, tip_y = 0.0, 0.0, 0.0
+        for r in range(first, first + per):
+            angle, x, y = 0.0, 0.0, 0.0
+            px[0], py[0] = 0.0, 0.0
+            for j in range(n):
+                angle += arm[0, j] * q[r, j]
+                link = angle + arm[1, j]
+                x += math.cos(link) * arm[2, j]
+                y += math.sin(link) * arm[2, j]
+                px[j + 1], py[j + 1] = x, y
+            if r > first:
+                f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
+            tip_x, tip_y = x, y
+            for m in range(circles):
+                for j in range(n):
+                    ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
+                    tx, ty = centers[m, 0] - px[j], centers[m, 1] - py[j]
+                    length_sq = ax * ax + ay * ay
+                    fraction = (tx * ax + ty * ay) / length_sq if length_sq > 0 else 0.0
+                    fraction = min(max(fraction, 0.0), 1.0)
+                    dx = centers[m, 0] - (px[j] + fraction * ax)
+                    dy = centers[m, 1] - (py[j] + fraction * ay)
+                    gaps[m] = min(gaps[m], math.sqrt(dx * dx + dy * dy))
+        penetration, obstacle_excess = 0.0, 0.0
+        for m in range(circles):
+            depth = max(0.0, -(gaps[m] - radii[m]))
+            penetration = max(penetration, depth)
+            obstacle_excess += depth / radii[m]
+        t_total = 0.0
+        for i in range(mp + 1):
+            t_total += X[b, times0 + i]
+        f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
+        f[b] = f_f / (1.0 / (1.0 + gain * penetration))
+        violation[b] = excess + obstacle_excess
+
+
+class FusedEvaluator:
+    """f and the violation of a problem's candidates in three calls (see the module)."""
+
+    def __init__(self, problem: "PlanningProblem") -> None:
+        arm = problem.arm
+        self.problem = problem
+        self.mp = problem.via_points
+        k = problem.samples_per_segment
+        self.per_candidate = (self.mp + 1) * (k - 1) + 1
+        self.fractions = np.linspace(0.0, 1.0, k)
+        self.q_start = np.ascontiguousarray(problem.q_start, float)
+        self.arm_table = np.array([arm.axis_signs, arm._link_angles_rad, arm.link_lengths_m,
+                                   arm.position_limits_given], float)
+        self.limits = np.array([problem.torque_limits_Nm, arm.position_lower_rad, arm.position_upper_rad], float)
+        self.centers = np.array([c.center for c in problem.obstacles], float).reshape(-1, 2)
+        self.radii = np.array([c.radius for c in problem.obstacles], float) + problem.margin_m
+        self.weights = np.array(problem.weights, float)
+        self.gain = float(problem.penetration_gain_per_m)
+        self.continuous = bool(arm._is_continuous.any())
+        self.fixed_goal = None if problem.num_posture_params else np.array(problem.q_goal(np.zeros((1, 0))), float)
+        self._sample_buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(B, D) decision vectors → f (B,), violation (B,); ValueError if X is not finite."""
+        problem, arm = self.problem, self.problem.arm
+        if type(X) is not np.ndarray or X.dtype != np.float64 or X.ndim != 2 or X.shape[1] != problem.dim:
+            X = problem._as_batch(X)
+        batch = X.shape[0]
+        if problem.num_posture_params:
+            q_goal = np.ascontiguousarray(problem.q_goal(problem.split(X)[3]))
+        else:
+            q_goal = self.fixed_goal
+        q, qd, qdd = self._buffers(batch)
+        if not sample_motions(X, self.q_start, q_goal, self.mp, self.fractions, q, qd, qdd):
+            problem._as_batch(X)  # raises its error for the non-finite entries
+        config = arm.configuration(q) if self.continuous else q
+        # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
+        tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
+        f, violation = np.empty(batch), np.empty(batch)
+        cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
+                   self.radii, self.weights, self.gain, f, violation)
+        return f, violation
+
+    def _buffers(self, batch: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sample arrays for a batch size, kept between calls (the ABC's batches repeat)."""
+        if batch not in self._sample_buffers:
+            shape = (batch * self.per_candidate, self.problem.arm.n)
+            self._sample_buffers[batch] = (np.empty(shape), np.empty(shape), np.empty(shape))
+        return self._sample_buffers[batch]

@@ -1,0 +1,128 @@
+"""The fused evaluation gives the numpy evaluation's f and violation, with Pinocchio's torques."""
+
+import numpy as np
+import pytest
+
+from abc_traj import fused
+from abc_traj.problem import PlanningProblem
+from abc_traj.robot import PlanarArm
+
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
+
+OBSTACLE = (0.30, -0.30, 0.05)
+CANDIDATES = 2000
+
+
+def _reference(problem: PlanningProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The numpy evaluation that the fused one replaces in the optimiser."""
+    evaluation = problem.evaluate_batch(X)
+    return evaluation.terms.f, evaluation.violation
+
+
+def _random(problem: PlanningProblem, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(*problem.bounds.T, (CANDIDATES, problem.dim))
+
+
+def _one_ulp_sensitivity(problem: PlanningProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How far the reference itself moves when every entry of X moves by one ulp, either way."""
+    f, v = _reference(problem, X)
+    moves = []
+    for direction in (np.inf, -np.inf):
+        moved = np.clip(np.nextafter(X, direction), *problem.bounds.T)
+        fm, vm = _reference(problem, moved)
+        moves.append((np.abs(fm - f), np.abs(vm - v)))
+    return np.maximum(moves[0][0], moves[1][0]), np.maximum(moves[0][1], moves[1][1])
+
+
+@pytest.fixture(scope="module")
+def arms():
+    return {"2R": PlanarArm(PLANAR_2R, num_threads=1), "3R": PlanarArm(HUMAN_ARM, num_threads=1)}
+
+
+def _problem(arms, name, obstacles):
+    reach = arms[name].reach_m[1]
+    return PlanningProblem(arms[name], (0, -reach), (reach, 0), obstacles=obstacles)
+
+
+@pytest.mark.parametrize("name", ["2R", "3R"])
+def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
+    problem = _problem(arms, name, ())
+    X = _random(problem)
+    f, violation = problem.evaluate(X)
+    f_ref, violation_ref = _reference(problem, X)
+    np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(violation, violation_ref, rtol=1e-12, atol=1e-12)
+    assert (violation_ref > 0).sum() > 10  # torque and joint limits are exercised
+    np.testing.assert_array_equal(problem.fitness(X), f)
+
+
+@pytest.mark.parametrize("name, obstacles", [("2R", [OBSTACLE]), ("3R", [OBSTACLE, (0.2, 0.2, 0.1)])])
+def test_obstacle_case_unchanged_to_1e12_or_within_the_references_own_rounding(arms, name, obstacles):
+    problem = _problem(arms, name, obstacles)
+    X = _random(problem, seed=1)
+    f, violation = problem.evaluate(X)
+    f_ref, violation_ref = _reference(problem, X)
+    assert (f_ref > problem.evaluate_batch(X).terms.f_f).sum() > CANDIDATES / 2  # most penetrate
+    strict = np.abs(f - f_ref) <= 1e-12 * np.abs(f_ref)
+    assert strict.mean() >= 0.98
+    # The rest are candidates whose polynomials sum terms of 1e4..1e5 to angles of order 1, where
+    # the numpy matrix product and the compiled sum round differently; there the reference itself
+    # moves by about as much when its input moves by one ulp.
+    f_noise, violation_noise = _one_ulp_sensitivity(problem, X[~strict])
+    assert np.all(np.abs(f - f_ref)[~strict] <= 1e-12 * np.abs(f_ref[~strict]) + 20 * f_noise)
+    close = np.abs(violation - violation_ref) <= 1e-12 * np.maximum(1, violation_ref)
+    assert close.mean() >= 0.98
+    assert np.all(np.abs(violation - violation_ref)[~strict] <= 1e-12 * np.maximum(1, violation_ref[~strict])
+                  + 20 * violation_noise)
+
+
+def test_continuous_joints_without_limits(tmp_path):
+    urdf = tmp_path / "continuous_2r.urdf"
+    urdf.write_text(PLANAR_2R.read_text().replace('type="revolute"', 'type="continuous"'))
+    arm = PlanarArm(urdf, num_threads=1)
+    assert arm._is_continuous.all()
+    problem = PlanningProblem(arm, (0, -0.6), (0.6, 0), obstacles=[OBSTACLE])
+    X = _random(problem)[:200]
+    f, violation = problem.evaluate(X)
+    f_ref, violation_ref = _reference(problem, X)
+    assert np.mean(np.abs(f - f_ref) <= 1e-12 * f_ref) >= 0.98
+    np.testing.assert_allclose(f, f_ref, rtol=1e-9)
+    np.testing.assert_allclose(violation, violation_ref, rtol=1e-9, atol=1e-12)
+
+
+def test_double_pendulum_has_no_torque_limits():
+    arm = PlanarArm(ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf", num_threads=1)
+    problem = PlanningProblem(arm, start_q=(0.0, 0.0), goal_q=(1.0, 0.5))
+    assert np.isnan(problem.torque_limits_Nm).all()
+    X = _random(problem)[:200]
+    np.testing.assert_allclose(problem.evaluate(X)[0], _reference(problem, X)[0], rtol=1e-12)
+
+
+def test_pinocchio_computes_every_torque(arms, monkeypatch):
+    problem = _problem(arms, "2R", [OBSTACLE])
+    X = _random(problem)[:5]
+    samples = problem.evaluate_batch(X).samples.q.shape[1]
+    calls = []
+    rnea = fused.pin.rneaInParallel
+
+    def counted(threads, pool, q, v, a):
+        calls.append(q.shape)
+        return rnea(threads, pool, q, v, a)
+
+    monkeypatch.setattr(fused.pin, "rneaInParallel", counted)
+    f, _ = problem.evaluate(X)
+    assert calls == [(2, 5 * samples)]  # one call, every sample of every candidate
+    # Torques scaled by Pinocchio change f: they are not computed anywhere else.
+    monkeypatch.setattr(fused.pin, "rneaInParallel", lambda *a: 10 * rnea(*a))
+    assert not np.allclose(problem.evaluate(X)[0], f)
+
+
+def test_bad_candidates_are_refused_as_before(arms):
+    problem = _problem(arms, "2R", ())
+    X = _random(problem)[:3]
+    X[1, 2] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        problem.evaluate(X)
+    with pytest.raises(ValueError, match="shape"):
+        problem.evaluate(np.zeros((2, problem.dim + 1)))
+    assert problem.evaluate(X[0].tolist())[0].shape == (1,)  # one vector, as a list
