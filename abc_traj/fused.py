@@ -30,12 +30,14 @@ if TYPE_CHECKING:
 
 __all__ = ["FusedEvaluator", "sample_motions", "cost_terms"]
 
+SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 @_jit
 def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
-    """Fill q, qd, qdd (B·N, n) with the samples of B via-point motions; False if X is not finite.
+    """Fill q, qd, qdd (B·N, n) with the samples of B via-point motions; returns SAMPLED, or
+    NOT_FINITE / NOT_POSITIVE_TIME (and fills nothing) for a bad X.
 
     X (B, D) holds via angles (mp·n), via velocities (mp·n), then mp + 1 segment times in s;
     q_start (n,) and q_goal (B, n) in rad (or (1, n): one goal for all); fractions (K,) the sample positions in [0, 1] of each
@@ -48,7 +50,10 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
     for b in range(batch):
         for d in range(X.shape[1]):
             if not math.isfinite(X[b, d]):
-                return False
+                return NOT_FINITE
+        for i in range(mp + 1):
+            if not X[b, times0 + i] > 0:
+                return NOT_POSITIVE_TIME
     for b in range(batch):
         row = b * per
         goal = q_goal[b] if q_goal.shape[0] > 1 else q_goal[0]
@@ -85,7 +90,7 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
                     q[r, j] = c0 + c1 * s + c2 * s2 + c3 * s3 + c4 * s4 + c5 * s5
                     qd[r, j] = d1 + d2 * s + d3 * s2 + d4 * s3 + d5 * s4
                     qdd[r, j] = e2 + e3 * s + e4 * s2 + e5 * s3
-    return True
+    return SAMPLED
 
 
 @_jit
@@ -195,8 +200,11 @@ class FusedEvaluator:
         else:
             q_goal = self.fixed_goal
         q, qd, qdd = self._buffers(batch)
-        if not sample_motions(X, self.q_start, q_goal, self.mp, self.fractions, q, qd, qdd):
+        status = sample_motions(X, self.q_start, q_goal, self.mp, self.fractions, q, qd, qdd)
+        if status == NOT_FINITE:
             problem._as_batch(X)  # raises its error for the non-finite entries
+        elif status == NOT_POSITIVE_TIME:
+            raise ValueError("segment times must be positive")
         config = arm.configuration(q) if self.continuous else q
         # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
         tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
