@@ -3,17 +3,19 @@
 :meth:`PlanningProblem.evaluate_batch <abc_traj.problem.PlanningProblem.evaluate_batch>` builds
 every intermediate (trajectory coefficients, samples, chain points, distances) with a few dozen
 numpy calls, which for a batch of 5 candidates cost several times the RNEA itself. The optimiser
-only needs f and the violation, so :class:`FusedEvaluator` computes them in three calls:
+only needs f (and, without obstacles, the violation: the torque and joint-limit excess), so
+:class:`FusedEvaluator` computes them in three calls:
 
 1. :func:`sample_motions`: the via-point polynomial coefficients (paper eqs. 4–17, the formulas of
    :class:`abc_traj.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
 2. ``pinocchio.rneaInParallel``: every torque;
-3. :func:`cost_terms`: plane kinematics, link–circle distances, the fitness terms, f and the
-   violation, one pass over the samples with nothing stored.
+3. :func:`cost_terms`: plane kinematics, link–circle distances at the samples, the fitness terms,
+   f and the limit excess, one pass over the samples with nothing stored.
 
-The arithmetic follows the numpy evaluation term by term; a test checks that f and the violation
-agree with it to 1e-12 on random candidates.
+The obstacle part of the violation (the swept bound between samples) is left to the numpy
+evaluation. The arithmetic follows the numpy evaluation term by term; a test checks that f and
+the limit excess agree with it to 1e-12 on random candidates.
 """
 
 from __future__ import annotations
@@ -94,8 +96,9 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
 
 
 @_jit
-def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f, violation):
-    """f (B,) and the constraint violation (B,) from the samples q (B·N, n) and torques tau (n, B·N).
+def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f, limit_excess):
+    """f (B,) and the torque and joint-limit excess (B,) from the samples q (B·N, n) and the
+    torques tau (n, B·N).
 
     arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
     are given; limits (3, n): torque limits in N·m (NaN: none), lower and upper joint limits in
@@ -154,21 +157,19 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
                     dx = centers[m, 0] - (px[j] + fraction * ax)
                     dy = centers[m, 1] - (py[j] + fraction * ay)
                     gaps[m] = min(gaps[m], math.sqrt(dx * dx + dy * dy))
-        penetration, obstacle_excess = 0.0, 0.0
+        penetration = 0.0
         for m in range(circles):
-            depth = max(0.0, -(gaps[m] - radii[m]))
-            penetration = max(penetration, depth)
-            obstacle_excess += depth / radii[m]
+            penetration = max(penetration, max(0.0, -(gaps[m] - radii[m])))
         t_total = 0.0
         for i in range(mp + 1):
             t_total += X[b, times0 + i]
         f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
         f[b] = f_f / (1.0 / (1.0 + gain * penetration))
-        violation[b] = excess + obstacle_excess
+        limit_excess[b] = excess
 
 
 class FusedEvaluator:
-    """f and the violation of a problem's candidates in three calls (see the module)."""
+    """f and the limit excess of a problem's candidates in three calls (see the module)."""
 
     def __init__(self, problem: "PlanningProblem") -> None:
         arm = problem.arm
@@ -190,7 +191,8 @@ class FusedEvaluator:
         self._sample_buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(B, D) decision vectors → f (B,), violation (B,); ValueError if X is not finite."""
+        """(B, D) decision vectors → f (B,) and the torque/joint-limit excess (B,) (the whole
+        violation when there are no obstacles); ValueError if X is not finite."""
         problem, arm = self.problem, self.problem.arm
         if type(X) is not np.ndarray or X.dtype != np.float64 or X.ndim != 2 or X.shape[1] != problem.dim:
             X = problem._as_batch(X)
@@ -208,10 +210,10 @@ class FusedEvaluator:
         config = arm.configuration(q) if self.continuous else q
         # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
         tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
-        f, violation = np.empty(batch), np.empty(batch)
+        f, limit_excess = np.empty(batch), np.empty(batch)
         cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
-                   self.radii, self.weights, self.gain, f, violation)
-        return f, violation
+                   self.radii, self.weights, self.gain, f, limit_excess)
+        return f, limit_excess
 
     def _buffers(self, batch: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sample arrays for a batch size, kept between calls (the ABC's batches repeat)."""

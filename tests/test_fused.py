@@ -1,4 +1,4 @@
-"""The fused evaluation gives the numpy evaluation's f and violation, with Pinocchio's torques."""
+"""The fused evaluation gives the numpy evaluation's f and limit excess, with Pinocchio's torques."""
 
 import numpy as np
 import pytest
@@ -14,9 +14,14 @@ CANDIDATES = 2000
 
 
 def _reference(problem: PlanningProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The numpy evaluation that the fused one replaces in the optimiser."""
+    """f and the torque/joint-limit excess of the numpy evaluation that the fused one replaces."""
     evaluation = problem.evaluate_batch(X)
-    return evaluation.terms.f, evaluation.violation
+    return evaluation.terms.f, evaluation.limit_excess
+
+
+def _fused(problem: PlanningProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    problem.fitness(X[:1])  # builds the evaluator
+    return problem._fused(X)
 
 
 def _random(problem: PlanningProblem, seed: int = 0) -> np.ndarray:
@@ -52,6 +57,7 @@ def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
     f_ref, violation_ref = _reference(problem, X)
     np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=0)
     np.testing.assert_allclose(violation, violation_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(violation_ref, problem.evaluate_batch(X).violation, rtol=0, atol=0)
     assert (violation_ref > 0).sum() > 10  # torque and joint limits are exercised
     np.testing.assert_array_equal(problem.fitness(X), f)
 
@@ -60,8 +66,11 @@ def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
 def test_obstacle_case_unchanged_to_1e12_or_within_the_references_own_rounding(arms, name, obstacles):
     problem = _problem(arms, name, obstacles)
     X = _random(problem, seed=1)
-    f, violation = problem.evaluate(X)
+    f, violation = _fused(problem, X)
     f_ref, violation_ref = _reference(problem, X)
+    np.testing.assert_array_equal(problem.fitness(X), f)
+    # With obstacles the optimiser's violation (the swept bound) is the numpy one, unchanged.
+    np.testing.assert_array_equal(problem.evaluate(X)[1], problem.evaluate_batch(X).violation)
     assert (f_ref > problem.evaluate_batch(X).terms.f_f).sum() > CANDIDATES / 2  # most penetrate
     strict = np.abs(f - f_ref) <= 1e-12 * np.abs(f_ref)
     assert strict.mean() >= 0.98
@@ -83,7 +92,7 @@ def test_continuous_joints_without_limits(tmp_path):
     assert arm._is_continuous.all()
     problem = PlanningProblem(arm, (0, -0.6), (0.6, 0), obstacles=[OBSTACLE])
     X = _random(problem)[:200]
-    f, violation = problem.evaluate(X)
+    f, violation = _fused(problem, X)
     f_ref, violation_ref = _reference(problem, X)
     assert np.mean(np.abs(f - f_ref) <= 1e-12 * f_ref) >= 0.98
     np.testing.assert_allclose(f, f_ref, rtol=1e-9)
@@ -110,11 +119,11 @@ def test_pinocchio_computes_every_torque(arms, monkeypatch):
         return rnea(threads, pool, q, v, a)
 
     monkeypatch.setattr(fused.pin, "rneaInParallel", counted)
-    f, _ = problem.evaluate(X)
+    f = problem.fitness(X)
     assert calls == [(2, 5 * samples)]  # one call, every sample of every candidate
     # Torques scaled by Pinocchio change f: they are not computed anywhere else.
     monkeypatch.setattr(fused.pin, "rneaInParallel", lambda *a: 10 * rnea(*a))
-    assert not np.allclose(problem.evaluate(X)[0], f)
+    assert not np.allclose(problem.fitness(X), f)
 
 
 def test_bad_candidates_are_refused_as_before(arms):
@@ -122,7 +131,11 @@ def test_bad_candidates_are_refused_as_before(arms):
     X = _random(problem)[:3]
     X[1, 2] = np.nan
     with pytest.raises(ValueError, match="finite"):
-        problem.evaluate(X)
+        problem.fitness(X)
     with pytest.raises(ValueError, match="shape"):
-        problem.evaluate(np.zeros((2, problem.dim + 1)))
-    assert problem.evaluate(X[0].tolist())[0].shape == (1,)  # one vector, as a list
+        problem.fitness(np.zeros((2, problem.dim + 1)))
+    X[1, 2] = 0.0
+    X[1, 4] = 0.0
+    with pytest.raises(ValueError, match="positive"):
+        problem.fitness(X)
+    assert problem.fitness(X[0].tolist()).shape == (1,)  # one vector, as a list
