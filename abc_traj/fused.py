@@ -152,14 +152,20 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
                     ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
                     tx, ty = centers[m, 0] - px[j], centers[m, 1] - py[j]
                     length_sq = ax * ax + ay * ay
-                    fraction = (tx * ax + ty * ay) / length_sq if length_sq > 0 else 0.0
-                    fraction = min(max(fraction, 0.0), 1.0)
+                    along = tx * ax + ty * ay
+                    # The clipped fraction along the link, dividing only when it is inside (0, 1).
+                    if along <= 0 or not length_sq > 0:
+                        fraction = 0.0
+                    elif along >= length_sq:
+                        fraction = 1.0
+                    else:
+                        fraction = along / length_sq
                     dx = centers[m, 0] - (px[j] + fraction * ax)
                     dy = centers[m, 1] - (py[j] + fraction * ay)
-                    gaps[m] = min(gaps[m], math.sqrt(dx * dx + dy * dy))
+                    gaps[m] = min(gaps[m], dx * dx + dy * dy)  # squared: one root per circle below
         penetration = 0.0
         for m in range(circles):
-            penetration = max(penetration, max(0.0, -(gaps[m] - radii[m])))
+            penetration = max(penetration, max(0.0, -(math.sqrt(gaps[m]) - radii[m])))
         t_total = 0.0
         for i in range(mp + 1):
             t_total += X[b, times0 + i]
