@@ -207,6 +207,7 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         **{k: fitness[k] for k in ("f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
         feasible=bool(solution.feasible),
         min_clearance_m=float(solution.min_clearance_m),
+        swept_clearance_m=float(solution.swept_clearance_m),
         peak_torque_Nm=_numbers(solution.peak_torque_Nm),
         x=_numbers(solution.x),
         nfev=int(result.optimizer.nfev),
@@ -215,8 +216,8 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
     return row, document
 
 
-RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible",
-                  "min_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
+RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible", "min_clearance_m",
+                  "swept_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
 TIMING_COLUMNS = ("wall_time_s",)  # the only columns that differ between two runs of a plan
 
 

@@ -363,11 +363,11 @@ def best_known(
 ) -> dict[str, BestKnown]:
     """:func:`best_known_task` for several cases, in parallel on Dask (as :func:`run_tasks`)."""
     tasks = [(c, generations, restarts, local_evals, tuple(starts.get(c, ()))) for c in cases]
-    found = []
-    for _, best, error in map_tasks(best_known_task, tasks, scheduler=scheduler, workers=processes):
+    found: list[BestKnown | None] = [None] * len(tasks)
+    for i, best, error in map_tasks(best_known_task, tasks, scheduler=scheduler, workers=processes):
         if error is not None:
             raise error
-        found.append(best)
+        found[i] = best
     return {b.case: b for b in found}
 
 
