@@ -30,16 +30,17 @@ import pinocchio as pin
 if TYPE_CHECKING:
     from .problem import PlanningProblem
 
-__all__ = ["FusedEvaluator", "sample_motions", "cost_terms"]
+__all__ = ["FusedEvaluator", "sample_motions", "cost_terms", "swept_excess"]
 
 SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 @_jit
-def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
-    """Fill q, qd, qdd (B·N, n) with the samples of B via-point motions; returns SAMPLED, or
-    NOT_FINITE / NOT_POSITIVE_TIME (and fills nothing) for a bad X.
+def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd, coefficients):
+    """Fill q, qd, qdd (B·N, n) with the samples of B via-point motions, and coefficients
+    (B, mp + 1, n, 6) with each segment's a0..a5; returns SAMPLED, or NOT_FINITE /
+    NOT_POSITIVE_TIME (and fills nothing) for a bad X.
 
     X (B, D) holds via angles (mp·n), via velocities (mp·n), then mp + 1 segment times in s;
     q_start (n,) and q_goal (B, n) in rad (or (1, n): one goal for all); fractions (K,) the sample positions in [0, 1] of each
@@ -80,6 +81,8 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd):
                     c3 = (20 * gap - 8 * h * gap_v + h**2 * gap_a) / (2 * h**3)
                     c4 = (-30 * gap + 14 * h * gap_v - 2 * h**2 * gap_a) / (2 * h**4)
                     c5 = (12 * gap - 6 * h * gap_v + h**2 * gap_a) / (2 * h**5)
+                coefficients[b, i, j, 0], coefficients[b, i, j, 1], coefficients[b, i, j, 2] = c0, c1, c2
+                coefficients[b, i, j, 3], coefficients[b, i, j, 4], coefficients[b, i, j, 5] = c3, c4, c5
                 first = 0 if i == 0 else 1
                 # Power sums in rising order, as the numpy evaluation's matrix product adds them.
                 d1, d2, d3, d4, d5 = c1, 2 * c2, 3 * c3, 4 * c4, 5 * c5
@@ -174,6 +177,116 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
         limit_excess[b] = excess
 
 
+@_jit
+def _chain(q, r, arm, px, py):
+    """Joint origins and tip (plane, m) of sample r into px, py (n + 1,)."""
+    angle, x, y = 0.0, 0.0, 0.0
+    px[0], py[0] = 0.0, 0.0
+    for j in range(q.shape[1]):
+        angle += arm[0, j] * q[r, j]
+        link = angle + arm[1, j]
+        x += math.cos(link) * arm[2, j]
+        y += math.sin(link) * arm[2, j]
+        px[j + 1], py[j + 1] = x, y
+
+
+@_jit
+def _link_gap(px, py, j, cx, cy, radius):
+    """Distance (m) from (cx, cy) to link j minus ``radius``."""
+    ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
+    length_sq = ax * ax + ay * ay
+    fraction = ((cx - px[j]) * ax + (cy - py[j]) * ay) / length_sq if length_sq > 0 else 0.0
+    fraction = min(max(fraction, 0.0), 1.0)
+    dx, dy = cx - (px[j] + fraction * ax), cy - (py[j] + fraction * ay)
+    return math.sqrt(dx * dx + dy * dy) - radius
+
+
+_FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
+
+
+@_jit
+def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, excess):
+    """Σ over circles of max(0, −swept gap) / inflated radius (B,) into ``excess``.
+
+    The swept gap is :func:`abc_traj.obstacles.swept_gaps` of the samples: over each interval
+    between two samples, bounds on every link's movement, speed and acceleration from the Taylor
+    terms of the plane angles (:meth:`ViaPointTrajectory.interval_bounds` and
+    :meth:`PlanarArm.link_motion_bounds`), and the larger of the first- and second-order lower
+    bounds on each gap, never above the sampled gaps.
+    """
+    batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
+    times0 = 2 * mp * n
+    px, py = np.empty(n + 1), np.empty(n + 1)
+    gaps_before, gaps_now = np.empty((n, circles)), np.empty((n, circles))
+    swept = np.empty(circles)
+    theta = np.empty(6)  # one plane angle's coefficients
+    taylor = np.empty((n, 6))
+    movement, speed, acceleration = np.empty(n), np.empty(n), np.empty(n)
+    for b in range(batch):
+        first = b * per
+        for m in range(circles):
+            swept[m] = np.inf
+        for r in range(first, first + per):
+            _chain(q, r, arm, px, py)
+            for j in range(n):
+                for m in range(circles):
+                    gap = _link_gap(px, py, j, centers[m, 0], centers[m, 1], radii[m])
+                    gaps_now[j, m] = gap
+                    swept[m] = min(swept[m], gap)
+            if r > first:
+                interval = r - 1 - first
+                i, kk = interval // (k_count - 1), interval % (k_count - 1)
+                h = X[b, times0 + i] / (k_count - 1)
+                start = h * kk
+                for link in range(n):  # Taylor terms of the plane angle of this link at the start
+                    for p in range(6):
+                        theta[p] = 0.0
+                        for j in range(link + 1):
+                            theta[p] += arm[0, j] * coefficients[b, i, j, p]
+                    for order in range(1, 6):
+                        value, factor = 0.0, 1.0
+                        for p in range(order, 6):
+                            # order-th derivative coefficient of s^(p − order), rising powers
+                            scale = 1.0
+                            for e in range(p - order + 1, p + 1):
+                                scale *= e
+                            value += theta[p] * scale * start ** (p - order)
+                        taylor[link, order] = abs(value) / _FACTORIALS[order]
+                total_movement, total_speed, total_acceleration = 0.0, 0.0, 0.0
+                for link in range(n):
+                    variation, rate, bend = 0.0, 0.0, 0.0
+                    for order in range(1, 6):
+                        variation += taylor[link, order] * h**order
+                        rate += taylor[link, order] * order * h ** (order - 1)
+                        if order >= 2:
+                            bend += taylor[link, order] * order * (order - 1) * h ** (order - 2)
+                    total_movement += arm[2, link] * variation
+                    total_speed += arm[2, link] * rate
+                    total_acceleration += arm[2, link] * (bend + rate**2)
+                    movement[link], speed[link], acceleration[link] = total_movement, total_speed, total_acceleration
+                for j in range(n):
+                    for m in range(circles):
+                        g0, g1 = gaps_before[j, m], gaps_now[j, m]
+                        first_order = 0.5 * (g0 + g1 - movement[j])
+                        nearest = radii[m] + first_order
+                        curvature = acceleration[j] + speed[j] ** 2 / nearest if nearest > 0 else np.inf
+                        chord_low = min(g0, g1)
+                        if not math.isfinite(curvature):
+                            second_order = -np.inf
+                        elif curvature > 0:
+                            lowest_at = min(max(0.5 * h - (g1 - g0) / (curvature * h), 0.0), h)
+                            second_order = (g0 + (g1 - g0) * lowest_at / h
+                                            - 0.5 * curvature * lowest_at * (h - lowest_at))
+                        else:
+                            second_order = chord_low
+                        swept[m] = min(swept[m], max(first_order, min(second_order, chord_low)))
+            gaps_before, gaps_now = gaps_now, gaps_before
+        total = 0.0
+        for m in range(circles):
+            total += max(0.0, -swept[m]) / radii[m]
+        excess[b] = total
+
+
 class FusedEvaluator:
     """f and the limit excess of a problem's candidates in three calls (see the module)."""
 
@@ -194,11 +307,12 @@ class FusedEvaluator:
         self.gain = float(problem.penetration_gain_per_m)
         self.continuous = bool(arm._is_continuous.any())
         self.fixed_goal = None if problem.num_posture_params else np.array(problem.q_goal(np.zeros((1, 0))), float)
-        self._sample_buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._sample_buffers: dict[int, tuple[np.ndarray, ...]] = {}
 
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(B, D) decision vectors → f (B,) and the torque/joint-limit excess (B,) (the whole
-        violation when there are no obstacles); ValueError if X is not finite."""
+    def __call__(self, X: np.ndarray, violation: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(B, D) decision vectors → f (B,) and the torque/joint-limit excess (B,), or with
+        ``violation`` the whole constraint violation (the excess plus the swept obstacle depths,
+        as :meth:`PlanningProblem.evaluate_batch` has it); ValueError if X is not finite."""
         problem, arm = self.problem, self.problem.arm
         if type(X) is not np.ndarray or X.dtype != np.float64 or X.ndim != 2 or X.shape[1] != problem.dim:
             X = problem._as_batch(X)
@@ -207,8 +321,8 @@ class FusedEvaluator:
             q_goal = np.ascontiguousarray(problem.q_goal(problem.split(X)[3]))
         else:
             q_goal = self.fixed_goal
-        q, qd, qdd = self._buffers(batch)
-        status = sample_motions(X, self.q_start, q_goal, self.mp, self.fractions, q, qd, qdd)
+        q, qd, qdd, coefficients = self._buffers(batch)
+        status = sample_motions(X, self.q_start, q_goal, self.mp, self.fractions, q, qd, qdd, coefficients)
         if status == NOT_FINITE:
             problem._as_batch(X)  # raises its error for the non-finite entries
         elif status == NOT_POSITIVE_TIME:
@@ -216,14 +330,22 @@ class FusedEvaluator:
         config = arm.configuration(q) if self.continuous else q
         # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
         tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
-        f, limit_excess = np.empty(batch), np.empty(batch)
+        f, excess = np.empty(batch), np.empty(batch)
         cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
-                   self.radii, self.weights, self.gain, f, limit_excess)
-        return f, limit_excess
+                   self.radii, self.weights, self.gain, f, excess)
+        if violation and len(self.radii):
+            swept = np.empty(batch)
+            swept_excess(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
+                         self.centers, self.radii, swept)
+            excess += swept
+        return f, excess
 
-    def _buffers(self, batch: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Sample arrays for a batch size, kept between calls (the ABC's batches repeat)."""
+    def _buffers(self, batch: int) -> tuple[np.ndarray, ...]:
+        """Sample and coefficient arrays for a batch size, kept between calls (the ABC's batch
+        sizes repeat)."""
         if batch not in self._sample_buffers:
-            shape = (batch * self.per_candidate, self.problem.arm.n)
-            self._sample_buffers[batch] = (np.empty(shape), np.empty(shape), np.empty(shape))
+            n = self.problem.arm.n
+            shape = (batch * self.per_candidate, n)
+            self._sample_buffers[batch] = (np.empty(shape), np.empty(shape), np.empty(shape),
+                                           np.empty((batch, self.mp + 1, n, 6)))
         return self._sample_buffers[batch]

@@ -313,26 +313,21 @@ class PlanningProblem:
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors.
 
-        Without obstacles both come from the fused kernels of :mod:`abc_traj.fused` (the same
-        numbers as :meth:`evaluate_batch`, to rounding); with obstacles the violation needs the
-        swept bound between samples, which only :meth:`evaluate_batch` computes.
+        The same numbers as :meth:`evaluate_batch` (to rounding), from the fused kernels of
+        :mod:`abc_traj.fused`: the optimiser's hot path.
         """
-        if self.obstacles:
-            evaluation = self.evaluate_batch(X)
-            return evaluation.terms.f, evaluation.violation
-        return self._fused_evaluation(X)
+        return self._fused_evaluator()(X, violation=True)
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
-        """Fitness f (B,) alone: the paper's penalty formulation, from the fused kernels."""
-        return self._fused_evaluation(X)[0]
+        """Fitness f (B,) alone: the paper's penalty formulation."""
+        return self._fused_evaluator()(X)[0]
 
-    def _fused_evaluation(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """f and the torque/joint-limit excess (B,) each, from :class:`abc_traj.fused.FusedEvaluator`."""
+    def _fused_evaluator(self):
         if self._fused is None:
             from .fused import FusedEvaluator
 
             self._fused = FusedEvaluator(self)
-        return self._fused(X)
+        return self._fused
 
     def decode(self, x: np.ndarray) -> Solution:
         """One decision vector (D,) → its trajectory, cost terms and dense re-check.

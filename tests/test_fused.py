@@ -1,9 +1,10 @@
-"""The fused evaluation gives the numpy evaluation's f and limit excess, with Pinocchio's torques."""
+"""The fused evaluation gives the numpy evaluation's f and violation, with Pinocchio's torques."""
 
 import numpy as np
 import pytest
 
 from abc_traj import fused
+from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
 
@@ -14,14 +15,9 @@ CANDIDATES = 2000
 
 
 def _reference(problem: PlanningProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """f and the torque/joint-limit excess of the numpy evaluation that the fused one replaces."""
+    """f and the violation of the numpy evaluation that the fused one replaces."""
     evaluation = problem.evaluate_batch(X)
-    return evaluation.terms.f, evaluation.limit_excess
-
-
-def _fused(problem: PlanningProblem, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    problem.fitness(X[:1])  # builds the evaluator
-    return problem._fused(X)
+    return evaluation.terms.f, evaluation.violation
 
 
 def _random(problem: PlanningProblem, seed: int = 0) -> np.ndarray:
@@ -57,7 +53,6 @@ def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
     f_ref, violation_ref = _reference(problem, X)
     np.testing.assert_allclose(f, f_ref, rtol=1e-12, atol=0)
     np.testing.assert_allclose(violation, violation_ref, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(violation_ref, problem.evaluate_batch(X).violation, rtol=0, atol=0)
     assert (violation_ref > 0).sum() > 10  # torque and joint limits are exercised
     np.testing.assert_array_equal(problem.fitness(X), f)
 
@@ -66,11 +61,9 @@ def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
 def test_obstacle_case_unchanged_to_1e12_or_within_the_references_own_rounding(arms, name, obstacles):
     problem = _problem(arms, name, obstacles)
     X = _random(problem, seed=1)
-    f, violation = _fused(problem, X)
+    f, violation = problem.evaluate(X)
     f_ref, violation_ref = _reference(problem, X)
     np.testing.assert_array_equal(problem.fitness(X), f)
-    # With obstacles the optimiser's violation (the swept bound) is the numpy one, unchanged.
-    np.testing.assert_array_equal(problem.evaluate(X)[1], problem.evaluate_batch(X).violation)
     assert (f_ref > problem.evaluate_batch(X).terms.f_f).sum() > CANDIDATES / 2  # most penetrate
     strict = np.abs(f - f_ref) <= 1e-12 * np.abs(f_ref)
     assert strict.mean() >= 0.98
@@ -85,6 +78,24 @@ def test_obstacle_case_unchanged_to_1e12_or_within_the_references_own_rounding(a
                   + 20 * violation_noise)
 
 
+@pytest.mark.parametrize("name, obstacles", [("2R", [OBSTACLE]), ("3R", [OBSTACLE])])
+def test_swept_violation_near_feasible_motions(arms, name, obstacles):
+    """Slow motions around a planned one: the swept bound between samples decides feasibility."""
+    problem = _problem(arms, name, obstacles)
+    planned = plan(problem, max_evals=2000, seed=0, mode="feasibility").solution.x
+    rng = np.random.default_rng(2)
+    spread = 0.02 * (problem.bounds[:, 1] - problem.bounds[:, 0])
+    X = np.clip(planned + rng.normal(size=(CANDIDATES, problem.dim)) * spread, *problem.bounds.T)
+    f, violation = problem.evaluate(X)
+    f_ref, violation_ref = _reference(problem, X)
+    np.testing.assert_allclose(f, f_ref, rtol=1e-12)
+    np.testing.assert_allclose(violation, violation_ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(violation == 0, violation_ref == 0)  # Deb's rules see the same
+    assert 0 < (violation_ref == 0).sum() < CANDIDATES  # both sides of the boundary are tested
+    swept_only = problem.evaluate_batch(X)
+    assert np.any((swept_only.limit_excess == 0) & (violation_ref > 0))  # the obstacle part matters
+
+
 def test_continuous_joints_without_limits(tmp_path):
     urdf = tmp_path / "continuous_2r.urdf"
     urdf.write_text(PLANAR_2R.read_text().replace('type="revolute"', 'type="continuous"'))
@@ -92,7 +103,7 @@ def test_continuous_joints_without_limits(tmp_path):
     assert arm._is_continuous.all()
     problem = PlanningProblem(arm, (0, -0.6), (0.6, 0), obstacles=[OBSTACLE])
     X = _random(problem)[:200]
-    f, violation = _fused(problem, X)
+    f, violation = problem.evaluate(X)
     f_ref, violation_ref = _reference(problem, X)
     assert np.mean(np.abs(f - f_ref) <= 1e-12 * f_ref) >= 0.98
     np.testing.assert_allclose(f, f_ref, rtol=1e-9)
