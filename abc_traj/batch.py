@@ -87,10 +87,17 @@ def _client(scheduler: str | None, workers: int):
         return
     # One thread per worker process: a plan is single-threaded numpy and Pinocchio work, and the
     # GIL would serialise threads of one process.
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
-    with cluster, Client(cluster, set_as_default=False) as client:
-        yield client
+    # The embedded scheduler logs into this process; its start and stop are not news here.
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
+        with cluster, Client(cluster, set_as_default=False) as client:
+            yield client
+    finally:
+        logger.setLevel(level)
 
 
 def map_tasks(

@@ -172,8 +172,8 @@ def test_command_line_plans_and_exits_1_when_a_plan_failed(tmp_path, capsys):
 # --------------------------------------------------------------------------- a real cluster
 def _dask(*args: str, log: Path) -> subprocess.Popen:
     command = [str(Path(sys.executable).with_name("dask")), *args]
-    # A session of its own, so that killing it kills the worker and nothing else.
-    return subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True)
+    # A process group of its own, so that killing it kills the worker and nothing else.
+    return subprocess.Popen(command, stdout=log.open("w"), stderr=subprocess.STDOUT, process_group=0)
 
 
 def _stop(process: subprocess.Popen) -> None:
