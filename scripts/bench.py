@@ -371,11 +371,12 @@ def section_run(args: argparse.Namespace) -> None:
         t0 = time.perf_counter()
         problem.fitness(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
         t_first = time.perf_counter() - t0
-        result = plan(problem, max_evals=budget, seed=0)
+        # Best of 3 runs (each the same seeded run) against the best of 3 rounds of the floor.
+        result = min((plan(problem, max_evals=budget, seed=0) for _ in range(3)), key=lambda r: r.wall_time_s)
         per_candidate = problem.evaluate_batch(result.solution.x).samples.q.shape[1]
         # The floor: rneaInParallel on the same samples, in the same batches of 5 candidates.
         batches = budget // 5
-        t_floor = _rnea_floor(arm, 5 * per_candidate, 1, batches, rounds=1) * batches
+        t_floor = _rnea_floor(arm, 5 * per_candidate, 1, batches, rounds=3) * batches
         t0 = time.perf_counter()
         baseline = abc_minimize(lambda x: _baseline_fitness(problem, x), problem.bounds, colony_size=10,
                                 max_evals=budget, rng=0, update="sequential")
@@ -385,8 +386,9 @@ def section_run(args: argparse.Namespace) -> None:
             f"{result.wall_time_s / t_floor:.2f}x", f"{t_first:.2f} s", f"{t_baseline:.2f} s",
             f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
         ])
-    print(f"One run: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread; the baseline "
-          "runs the sequential ABC on the one-at-a-time evaluation:\n")
+    print(f"One run: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread, best of 3 runs "
+          "against the best of 3 rounds of the floor; the baseline runs the sequential ABC on the "
+          "one-at-a-time evaluation (once):\n")
     print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "first call", "baseline run",
                   "baseline / ours", "best f (ours / baseline)"], rows))
     print()
@@ -396,10 +398,13 @@ def section_run(args: argparse.Namespace) -> None:
 # section "batch": many plans on the Dask engine
 # ---------------------------------------------------------------------------
 def _warm_up() -> None:
-    """Import the planner and load the robot in a worker, so that timing starts warm."""
+    """Import the planner, load the robot and the compiled kernels in a worker, so that timing
+    starts warm."""
     from abc_traj.batch import _arm
 
-    _arm(os.path.abspath(PLANAR_2R))
+    for obstacle in (False, True):
+        problem = _default_problem(_arm(os.path.abspath(PLANAR_2R)), obstacle)
+        problem.evaluate(problem.bounds.mean(axis=1))
 
 
 def section_batch(args: argparse.Namespace) -> None:
