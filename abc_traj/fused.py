@@ -1,21 +1,22 @@
 """The fused evaluation: compiled (numba) kernels around one Pinocchio RNEA call per batch.
 
 :meth:`PlanningProblem.evaluate_batch <abc_traj.problem.PlanningProblem.evaluate_batch>` builds
-every intermediate (trajectory coefficients, samples, chain points, distances) with a few dozen
-numpy calls, which for a batch of 5 candidates cost several times the RNEA itself. The optimiser
-only needs f (and, without obstacles, the violation: the torque and joint-limit excess), so
-:class:`FusedEvaluator` computes them in three calls:
+every intermediate (trajectory coefficients, samples, chain points, distances, interval bounds)
+with a few dozen numpy calls, which for a batch of 5 candidates cost several times the RNEA
+itself. The optimiser only needs f and the constraint violation, so :class:`FusedEvaluator`
+computes them in three or four calls:
 
 1. :func:`sample_motions`: the via-point polynomial coefficients (paper eqs. 4–17, the formulas of
    :class:`abc_traj.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
 2. ``pinocchio.rneaInParallel``: every torque;
 3. :func:`cost_terms`: plane kinematics, link–circle distances at the samples, the fitness terms,
-   f and the limit excess, one pass over the samples with nothing stored.
+   f and the torque/joint-limit excess, one pass over the samples with nothing stored;
+4. only for the violation with obstacles, :func:`swept_excess`: the swept lower bound on every
+   link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
 
-The obstacle part of the violation (the swept bound between samples) is left to the numpy
-evaluation. The arithmetic follows the numpy evaluation term by term; a test checks that f and
-the limit excess agree with it to 1e-12 on random candidates.
+The arithmetic follows the numpy evaluation term by term; ``tests/test_fused.py`` checks f and
+the violation against it on random and on near-feasible candidates.
 """
 
 from __future__ import annotations
@@ -99,6 +100,36 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd, coefficients):
 
 
 @_jit
+def _chain(q, r, arm, px, py):
+    """Joint origins and tip (plane, m) of sample r into px, py (n + 1,)."""
+    angle, x, y = 0.0, 0.0, 0.0
+    px[0], py[0] = 0.0, 0.0
+    for j in range(q.shape[1]):
+        angle += arm[0, j] * q[r, j]
+        link = angle + arm[1, j]
+        x += math.cos(link) * arm[2, j]
+        y += math.sin(link) * arm[2, j]
+        px[j + 1], py[j + 1] = x, y
+
+
+@_jit
+def _squared_distance(px, py, j, cx, cy):
+    """Squared distance (m²) from (cx, cy) to link j, from px[j], py[j] to px[j + 1], py[j + 1]."""
+    ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
+    length_sq = ax * ax + ay * ay
+    along = (cx - px[j]) * ax + (cy - py[j]) * ay
+    # The clipped fraction along the link, dividing only when it is inside (0, 1).
+    if along <= 0 or not length_sq > 0:
+        fraction = 0.0
+    elif along >= length_sq:
+        fraction = 1.0
+    else:
+        fraction = along / length_sq
+    dx, dy = cx - (px[j] + fraction * ax), cy - (py[j] + fraction * ay)
+    return dx * dx + dy * dy
+
+
+@_jit
 def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f, limit_excess):
     """f (B,) and the torque and joint-limit excess (B,) from the samples q (B·N, n) and the
     torques tau (n, B·N).
@@ -139,33 +170,14 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
             gaps[m] = np.inf
         f_c, tip_x, tip_y = 0.0, 0.0, 0.0
         for r in range(first, first + per):
-            angle, x, y = 0.0, 0.0, 0.0
-            px[0], py[0] = 0.0, 0.0
-            for j in range(n):
-                angle += arm[0, j] * q[r, j]
-                link = angle + arm[1, j]
-                x += math.cos(link) * arm[2, j]
-                y += math.sin(link) * arm[2, j]
-                px[j + 1], py[j + 1] = x, y
+            _chain(q, r, arm, px, py)
+            x, y = px[n], py[n]
             if r > first:
                 f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
             tip_x, tip_y = x, y
             for m in range(circles):
-                for j in range(n):
-                    ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
-                    tx, ty = centers[m, 0] - px[j], centers[m, 1] - py[j]
-                    length_sq = ax * ax + ay * ay
-                    along = tx * ax + ty * ay
-                    # The clipped fraction along the link, dividing only when it is inside (0, 1).
-                    if along <= 0 or not length_sq > 0:
-                        fraction = 0.0
-                    elif along >= length_sq:
-                        fraction = 1.0
-                    else:
-                        fraction = along / length_sq
-                    dx = centers[m, 0] - (px[j] + fraction * ax)
-                    dy = centers[m, 1] - (py[j] + fraction * ay)
-                    gaps[m] = min(gaps[m], dx * dx + dy * dy)  # squared: one root per circle below
+                for j in range(n):  # squared distances: one root per circle below
+                    gaps[m] = min(gaps[m], _squared_distance(px, py, j, centers[m, 0], centers[m, 1]))
         penetration = 0.0
         for m in range(circles):
             penetration = max(penetration, max(0.0, -(math.sqrt(gaps[m]) - radii[m])))
@@ -175,30 +187,6 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
         f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
         f[b] = f_f / (1.0 / (1.0 + gain * penetration))
         limit_excess[b] = excess
-
-
-@_jit
-def _chain(q, r, arm, px, py):
-    """Joint origins and tip (plane, m) of sample r into px, py (n + 1,)."""
-    angle, x, y = 0.0, 0.0, 0.0
-    px[0], py[0] = 0.0, 0.0
-    for j in range(q.shape[1]):
-        angle += arm[0, j] * q[r, j]
-        link = angle + arm[1, j]
-        x += math.cos(link) * arm[2, j]
-        y += math.sin(link) * arm[2, j]
-        px[j + 1], py[j + 1] = x, y
-
-
-@_jit
-def _link_gap(px, py, j, cx, cy, radius):
-    """Distance (m) from (cx, cy) to link j minus ``radius``."""
-    ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
-    length_sq = ax * ax + ay * ay
-    fraction = ((cx - px[j]) * ax + (cy - py[j]) * ay) / length_sq if length_sq > 0 else 0.0
-    fraction = min(max(fraction, 0.0), 1.0)
-    dx, dy = cx - (px[j] + fraction * ax), cy - (py[j] + fraction * ay)
-    return math.sqrt(dx * dx + dy * dy) - radius
 
 
 _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
@@ -230,7 +218,7 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, exce
             _chain(q, r, arm, px, py)
             for j in range(n):
                 for m in range(circles):
-                    gap = _link_gap(px, py, j, centers[m, 0], centers[m, 1], radii[m])
+                    gap = math.sqrt(_squared_distance(px, py, j, centers[m, 0], centers[m, 1])) - radii[m]
                     gaps_now[j, m] = gap
                     swept[m] = min(swept[m], gap)
             if r > first:
