@@ -276,7 +276,8 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, exce
 
 
 class FusedEvaluator:
-    """f and the limit excess of a problem's candidates in three calls (see the module)."""
+    """f and the violation (or the limit excess) of a problem's candidates in three or four calls
+    (see the module)."""
 
     def __init__(self, problem: "PlanningProblem") -> None:
         arm = problem.arm
@@ -295,7 +296,6 @@ class FusedEvaluator:
         self.gain = float(problem.penetration_gain_per_m)
         self.continuous = bool(arm._is_continuous.any())
         self.fixed_goal = None if problem.num_posture_params else np.array(problem.q_goal(np.zeros((1, 0))), float)
-        self._sample_buffers: dict[int, tuple[np.ndarray, ...]] = {}
 
     def __call__(self, X: np.ndarray, violation: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(B, D) decision vectors → f (B,) and the torque/joint-limit excess (B,), or with
@@ -329,11 +329,8 @@ class FusedEvaluator:
         return f, excess
 
     def _buffers(self, batch: int) -> tuple[np.ndarray, ...]:
-        """Sample and coefficient arrays for a batch size, kept between calls (the ABC's batch
-        sizes repeat)."""
-        if batch not in self._sample_buffers:
-            n = self.problem.arm.n
-            shape = (batch * self.per_candidate, n)
-            self._sample_buffers[batch] = (np.empty(shape), np.empty(shape), np.empty(shape),
-                                           np.empty((batch, self.mp + 1, n, 6)))
-        return self._sample_buffers[batch]
+        """Fresh sample and coefficient arrays for a batch (fresh, so that threads sharing a
+        problem never share them)."""
+        n = self.problem.arm.n
+        shape = (batch * self.per_candidate, n)
+        return np.empty(shape), np.empty(shape), np.empty(shape), np.empty((batch, self.mp + 1, n, 6))
