@@ -60,10 +60,11 @@ EXIT_BAD_INPUT = 2
 
 # Named optimiser settings a task can ask for: keyword arguments of abc_traj.planner.plan.
 METHODS: dict[str, dict[str, Any]] = {
-    "paper": {},  # the paper's ABC: penalty fitness, batch update, no polish
-    "feasibility": {"mode": "feasibility"},  # Deb's rules on the constraint violation
-    "polish": {"polish": True},  # the last 10 % of the budget on a bounded Nelder-Mead
-    "sequential": {"update": "sequential"},
+    "hybrid": {"method": "hybrid"},  # the planner's default
+    "paper": {"method": "paper"},  # the paper's ABC: penalty fitness, batch update, no polish
+    "feasibility": {"method": "paper", "mode": "feasibility"},  # the paper's ABC under Deb's rules
+    "polish": {"method": "paper", "polish": True},  # its last 10 % of the budget on a Nelder-Mead
+    "sequential": {"method": "paper", "update": "sequential"},
 }
 
 
@@ -128,12 +129,20 @@ def map_tasks(
         # pure=False: two equal tasks are two plans, each with its own key.
         futures = client.map(function, list(tasks), pure=False)
         index_of = {future.key: i for i, future in enumerate(futures)}
-        for future in as_completed(futures, loop=client.loop):
+        done: set[int] = set()
+        # with_results: as_completed itself waits for each result, also when the worker holding
+        # it died first and the scheduler computes it again (the future passes through "lost").
+        for future, result in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
             i = index_of[future.key]
-            if future.status == "finished":
-                yield i, future.result(), None
-            else:
+            if i in done:
+                continue
+            done.add(i)
+            if future.status == "error":
                 yield i, None, future.exception()
+            elif future.cancelled():
+                yield i, None, RuntimeError("the scheduler cancelled the task")
+            else:
+                yield i, result, None
             future.release()
 
 
@@ -157,18 +166,18 @@ class PlanTask:
     goal_q: tuple[float, ...] | None = None
     obstacles: tuple[tuple[float, float, float], ...] = ()
     seed: int = 0
-    method: str = "paper"
+    method: str = "hybrid"
     evals: int = 20_000
-    colony: int = 10
+    colony: int | None = None  # None: the method's default
     name: str = ""
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(METHODS)}")
-        if self.colony < 4 or self.colony % 2:
+        if self.colony is not None and (self.colony < 4 or self.colony % 2):
             raise BadBatchInput(f"the colony must be an even number of at least 4, got {self.colony}")
-        if self.evals < self.colony // 2:
-            raise BadBatchInput(f"the budget must be at least colony/2 = {self.colony // 2} evaluations, got {self.evals}")
+        if self.evals < (self.colony or 20) // 2:
+            raise BadBatchInput(f"the budget must be at least half the colony in evaluations, got {self.evals}")
         if (self.start is None) == (self.start_q is None) or (self.goal is None) == (self.goal_q is None):
             raise BadBatchInput(f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles")
 
@@ -473,10 +482,11 @@ def build_parser() -> argparse.ArgumentParser:
                                             "and optionally obstacles ('cx cy r; ...') and name")
     p.add_argument("--seeds", type=_seeds, default=[0], metavar="S",
                    help="seeds, as numbers and ranges: 0-29 or 0,5,7-9 (default 0)")
-    p.add_argument("--methods", type=_methods, default=["paper"], metavar="M",
-                   help=f"comma list of methods from {', '.join(METHODS)} (default paper)")
+    p.add_argument("--methods", type=_methods, default=["hybrid"], metavar="M",
+                   help=f"comma list of methods from {', '.join(METHODS)} (default hybrid, the planner's default)")
     p.add_argument("--evals", type=int, default=20_000, metavar="N", help="evaluations per plan (default 20000)")
-    p.add_argument("--colony", type=int, default=10, metavar="N", help="ABC colony size, even (default 10)")
+    p.add_argument("--colony", type=int, metavar="N",
+                   help="colony size, even (default: the method's, 20 for hybrid and 10 for the paper's ABC)")
     p.add_argument("--out", type=Path, default=Path("batch"), metavar="DIR", help="output folder (default batch/)")
     p.add_argument("--table", default="plans.csv", metavar="FILE",
                    help="table file name in --out, .csv or .parquet (default plans.csv)")

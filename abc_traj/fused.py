@@ -12,8 +12,8 @@ computes them in three or four calls:
 2. ``pinocchio.rneaInParallel``: every torque;
 3. :func:`cost_terms`: plane kinematics, link–circle distances at the samples, the fitness terms,
    f and the torque/joint-limit excess, one pass over the samples with nothing stored;
-4. only for the violation with obstacles, :func:`swept_excess`: the swept lower bound on every
-   link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
+4. only for the violation with obstacles, :func:`swept_excess`: the sampled depths and the swept
+   lower bound on every link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
 
 The arithmetic follows the numpy evaluation term by term; ``tests/test_fused.py`` checks f and
 the violation against it on random and on near-feasible candidates.
@@ -193,8 +193,10 @@ _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
 
 
 @_jit
-def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, excess):
-    """Σ over circles of max(0, −swept gap) / inflated radius (B,) into ``excess``.
+def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true_radii, margin, excess):
+    """The obstacle part of the violation (B,) into ``excess``: for each circle, the deepest
+    sampled depth in the inflated circle over its inflated radius, plus the swept depth in the
+    true circle over its true radius (``radii`` inflated by ``margin``, ``true_radii`` not).
 
     The swept gap is :func:`abc_traj.obstacles.swept_gaps` of the samples: over each interval
     between two samples, bounds on every link's movement, speed and acceleration from the Taylor
@@ -206,21 +208,21 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, exce
     times0 = 2 * mp * n
     px, py = np.empty(n + 1), np.empty(n + 1)
     gaps_before, gaps_now = np.empty((n, circles)), np.empty((n, circles))
-    swept = np.empty(circles)
+    swept, sampled = np.empty(circles), np.empty(circles)
     theta = np.empty(6)  # one plane angle's coefficients
     taylor = np.empty((n, 6))
     movement, speed, acceleration = np.empty(n), np.empty(n), np.empty(n)
     for b in range(batch):
         first = b * per
         for m in range(circles):
-            swept[m] = np.inf
+            swept[m], sampled[m] = np.inf, np.inf
         for r in range(first, first + per):
             _chain(q, r, arm, px, py)
             for j in range(n):
                 for m in range(circles):
                     gap = math.sqrt(_squared_distance(px, py, j, centers[m, 0], centers[m, 1])) - radii[m]
                     gaps_now[j, m] = gap
-                    swept[m] = min(swept[m], gap)
+                    sampled[m] = min(sampled[m], gap)
             if r > first:
                 interval = r - 1 - first
                 i, kk = interval // (k_count - 1), interval % (k_count - 1)
@@ -271,7 +273,8 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, exce
             gaps_before, gaps_now = gaps_now, gaps_before
         total = 0.0
         for m in range(circles):
-            total += max(0.0, -swept[m]) / radii[m]
+            swept[m] = min(swept[m], sampled[m])  # never above the sampled gaps
+            total += max(0.0, -sampled[m]) / radii[m] + max(0.0, -(swept[m] + margin)) / true_radii[m]
         excess[b] = total
 
 
@@ -291,7 +294,9 @@ class FusedEvaluator:
                                    arm.position_limits_given], float)
         self.limits = np.array([problem.torque_limits_Nm, arm.position_lower_rad, arm.position_upper_rad], float)
         self.centers = np.array([c.center for c in problem.obstacles], float).reshape(-1, 2)
-        self.radii = np.array([c.radius for c in problem.obstacles], float) + problem.margin_m
+        self.true_radii = np.array([c.radius for c in problem.obstacles], float)
+        self.margin = float(problem.margin_m)
+        self.radii = self.true_radii + self.margin
         self.weights = np.array(problem.weights, float)
         self.gain = float(problem.penetration_gain_per_m)
         self.continuous = bool(arm._is_continuous.any())
@@ -324,7 +329,7 @@ class FusedEvaluator:
         if violation and len(self.radii):
             swept = np.empty(batch)
             swept_excess(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
-                         self.centers, self.radii, swept)
+                         self.centers, self.radii, self.true_radii, self.margin, swept)
             excess += swept
         return f, excess
 

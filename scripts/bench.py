@@ -372,7 +372,8 @@ def section_run(args: argparse.Namespace) -> None:
         problem.fitness(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
         t_first = time.perf_counter() - t0
         # Best of 3 runs (each the same seeded run) against the best of 3 rounds of the floor.
-        result = min((plan(problem, max_evals=budget, seed=0) for _ in range(3)), key=lambda r: r.wall_time_s)
+        result = min((plan(problem, method="paper", max_evals=budget, seed=0) for _ in range(3)),
+                     key=lambda r: r.wall_time_s)
         per_candidate = problem.evaluate_batch(result.solution.x).samples.q.shape[1]
         # The floor: rneaInParallel on the same samples, in the same batches of 5 candidates.
         batches = budget // 5
@@ -386,7 +387,7 @@ def section_run(args: argparse.Namespace) -> None:
             f"{result.wall_time_s / t_floor:.2f}x", f"{t_first:.2f} s", f"{t_baseline:.2f} s",
             f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
         ])
-    print(f"One run: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread, best of 3 runs "
+    print(f"One run of the paper's ABC: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread, best of 3 runs "
           "against the best of 3 rounds of the floor; the baseline runs the sequential ABC on the "
           "one-at-a-time evaluation (once):\n")
     print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "first call", "baseline run",

@@ -72,6 +72,7 @@ def test_csv_rows_times_seeds_times_methods(tmp_path):
 
 def test_tasks_in_python_accept_joint_angles():
     task = PlanTask(str(PLANAR_2R), start_q=(0.0, 0.0), goal_q=(1.0, 0.5), evals=EVALS)
+    assert task.method == "hybrid" and task.colony is None  # the planner's defaults
     row, document = batch.plan_task(task)
     assert row["status"] == "ok", row["error"]
     assert document["solution"]["q_goal"] == pytest.approx([1.0, 0.5])
@@ -109,6 +110,15 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
 
 
 # --------------------------------------------------------------------------- the embedded cluster
+def test_engine_yields_every_task_once_with_its_result_or_error():
+    import math
+
+    outcomes = sorted(batch.map_tasks(math.sqrt, [4.0, -1.0, 9.0], workers=2), key=lambda o: o[0])
+    assert [(i, r) for i, r, e in outcomes] == [(0, 2.0), (1, None), (2, 3.0)]
+    assert isinstance(outcomes[1][2], ValueError) and outcomes[0][2] is None
+    assert list(batch.map_tasks(math.sqrt, [])) == []
+
+
 def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
     out, summary = embedded
     assert (summary.planned, summary.skipped, summary.failed) == (12, 0, 4)
@@ -131,7 +141,7 @@ def test_a_worker_plans_as_this_process_does(embedded, task_list):
     out, _ = embedded
     task = next(t for t in task_list if t.name == "obstacle" and t.seed == 2)
     problem = PlanningProblem(PlanarArm(task.robot, num_threads=1), task.start, task.goal, obstacles=task.obstacles)
-    here = plan(problem, max_evals=task.evals, seed=task.seed)
+    here = plan(problem, method="paper", max_evals=task.evals, seed=task.seed)
     document = json.loads((out / "plans" / task.key / "result.json").read_text())
     assert document["fitness"]["f"] == here.solution.terms.f
     np.testing.assert_array_equal(document["solution"]["x"], here.solution.x)
@@ -156,15 +166,15 @@ def test_a_rerun_skips_finished_plans_and_tries_failed_ones_again(embedded, task
 
 def test_command_line_plans_and_exits_1_when_a_plan_failed(tmp_path, capsys):
     tasks = _write_tasks(tmp_path)
-    code = batch.main([str(tasks), "--seeds", "0", "--evals", "100", "--workers", "1", "--out", str(tmp_path / "o")])
+    code = batch.main([str(tasks), "--seeds", "0", "--evals", "200", "--workers", "1", "--out", str(tmp_path / "o")])
     captured = capsys.readouterr()
     assert code == 1
     assert "3 planned (1 failed), 0 already finished" in captured.out
-    assert "failed: out of reach seed 0 paper: UnreachableError" in captured.err
+    assert "failed: out of reach seed 0 hybrid: UnreachableError" in captured.err  # the default method
     assert "plans: 100%" in captured.err and "3/3" in captured.err  # the progress bar
     assert len(read_table(tmp_path / "o" / "plans.csv")) == 3
     script = subprocess.run([sys.executable, str(REPO / "scripts" / "batch.py"), str(tasks), "--seeds", "0",
-                             "--evals", "100", "--out", str(tmp_path / "o"), "--quiet"],
+                             "--evals", "200", "--out", str(tmp_path / "o"), "--quiet"],
                             capture_output=True, text=True, timeout=300)
     assert script.returncode == 1 and "1 planned (1 failed), 2 already finished" in script.stdout
 
