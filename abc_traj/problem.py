@@ -104,6 +104,11 @@ class PlanningProblem:
         None: the start takes +1 and the goal the branch nearer the start in joint distance.
     penetration_gain_per_m
         κ in f_ob = 1 / (1 + κ·P).
+    fused
+        Evaluate :meth:`evaluate` and :meth:`fitness` with the compiled kernels of
+        :mod:`abc_traj.fused` (about 5× faster; equal to the numpy evaluation to 1e-12 on most
+        candidates, to rounding on the rest). Off by default, so that every published result is
+        reproduced exactly.
     """
 
     def __init__(
@@ -122,6 +127,7 @@ class PlanningProblem:
         margin_m: float = 0.01,
         elbow: int | None = None,
         penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
+        fused: bool = False,
     ) -> None:
         self.arm = arm
         n = arm.n
@@ -172,6 +178,7 @@ class PlanningProblem:
         else:
             self._q_goal_fixed = None
         self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
+        self.fused = bool(fused)
         self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
@@ -313,14 +320,19 @@ class PlanningProblem:
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors.
 
-        The same numbers as :meth:`evaluate_batch` (to rounding), from the fused kernels of
-        :mod:`abc_traj.fused`: the optimiser's hot path.
+        With ``fused=True`` the same numbers (to rounding, see :mod:`abc_traj.fused`) come from
+        compiled kernels; by default from :meth:`evaluate_batch`, exactly.
         """
-        return self._fused_evaluator()(X, violation=True)
+        if self.fused:
+            return self._fused_evaluator()(X, violation=True)
+        evaluation = self.evaluate_batch(X)
+        return evaluation.terms.f, evaluation.violation
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """Fitness f (B,) alone: the paper's penalty formulation."""
-        return self._fused_evaluator()(X)[0]
+        if self.fused:
+            return self._fused_evaluator()(X)[0]
+        return self.evaluate_batch(X).terms.f
 
     def _fused_evaluator(self):
         if self._fused is None:

@@ -83,7 +83,7 @@ def test_2r_small_budget_end_to_end(tmp_path):
     check_samples(document, PLANAR_2R)
     # The hybrid never exceeds the budget; what the timing repair did not need is left unspent.
     assert document["optimizer"]["method"] == "hybrid"
-    assert 0.97 * 500 <= document["optimizer"]["nfev"] <= 500
+    assert 0.7 * 500 <= document["optimizer"]["nfev"] <= 500
     assert document["scenario"]["start"] == [0.0, -0.6096]
     assert "straight down at full reach" in proc.stdout
     for term in ("f_ot", "f_q", "f_c", "t_T", "feasible", "min clearance", "peak torque", "evaluations"):

@@ -42,7 +42,7 @@ def arms():
 
 def _problem(arms, name, obstacles):
     reach = arms[name].reach_m[1]
-    return PlanningProblem(arms[name], (0, -reach), (reach, 0), obstacles=obstacles)
+    return PlanningProblem(arms[name], (0, -reach), (reach, 0), obstacles=obstacles, fused=True)
 
 
 @pytest.mark.parametrize("name", ["2R", "3R"])
@@ -101,7 +101,7 @@ def test_continuous_joints_without_limits(tmp_path):
     urdf.write_text(PLANAR_2R.read_text().replace('type="revolute"', 'type="continuous"'))
     arm = PlanarArm(urdf, num_threads=1)
     assert arm._is_continuous.all()
-    problem = PlanningProblem(arm, (0, -0.6), (0.6, 0), obstacles=[OBSTACLE])
+    problem = PlanningProblem(arm, (0, -0.6), (0.6, 0), obstacles=[OBSTACLE], fused=True)
     X = _random(problem)[:200]
     f, violation = problem.evaluate(X)
     f_ref, violation_ref = _reference(problem, X)
@@ -112,7 +112,7 @@ def test_continuous_joints_without_limits(tmp_path):
 
 def test_double_pendulum_has_no_torque_limits():
     arm = PlanarArm(ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf", num_threads=1)
-    problem = PlanningProblem(arm, start_q=(0.0, 0.0), goal_q=(1.0, 0.5))
+    problem = PlanningProblem(arm, start_q=(0.0, 0.0), goal_q=(1.0, 0.5), fused=True)
     assert np.isnan(problem.torque_limits_Nm).all()
     X = _random(problem)[:200]
     np.testing.assert_allclose(problem.evaluate(X)[0], _reference(problem, X)[0], rtol=1e-12)
