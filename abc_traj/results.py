@@ -357,16 +357,19 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
     """
     scenes = sorted({r.case for r in records}, key=lambda c: [r.case for r in records].index(c))
     methods = sorted({r.optimiser for r in records}, key=lambda o: [r.optimiser for r in records].index(o))
+    paper = all(c in CASES for c in scenes)
+    about = ("The paper's four cases (docs/METHOD.md §7)." if paper else
+             "Each scene comes from `abc_traj.random_scenes` (2 to 4 uniform rods in a vertical or "
+             "horizontal plane, random lengths, masses and torque limits, start and goal in reach, 0 to 3 "
+             "circles); none of them was used to choose the planner's settings.")
     lines = [
-        "# The planner on random arms and scenes\n",
+        f"# The planner on {'the paper' + chr(39) + 's cases' if paper else 'random arms and scenes'}\n",
         f"Regenerate this page with `{command}`. Last run: {datetime.date.today().isoformat()}, "
-        f"{platform.machine()}, {cpu_count()} cores, {wall_time_s / 60:.1f} min. Each scene comes from "
-        "`abc_traj.random_scenes` (2 to 4 uniform rods in a vertical or horizontal plane, random "
-        "lengths, masses and torque limits, start and goal in reach, 0 to 3 circles); none of them "
-        f"was used to choose the planner's settings. Every run has {budget} evaluations. *Gap* is "
-        "the median f over the seeds against the best f that any run of any method found feasible "
-        "on that scene; *feasible* counts the runs that pass the dense re-check (torque and joint "
-        "limits, no link in a circle, between the samples too).\n",
+        f"{platform.machine()}, {cpu_count()} cores, {wall_time_s / 60:.1f} min, on a machine shared with "
+        f"other work (wall times are only comparable within the page). {about} Every run has {budget} "
+        "evaluations. *Gap* is the median f over the seeds against the best f that any run of any "
+        "method found feasible on that scene; *feasible* counts the runs that pass the dense re-check "
+        "(torque and joint limits, no link in a circle, between the samples too).\n",
         "| scene | " + " | ".join(f"{m}: gap, feasible" for m in methods) + " |",
         "|---|" + "---|" * len(methods),
     ]

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Plan random arms and scenes with every method over several seeds; write docs/PLANNER_STUDY.md.
 
-    python scripts/study_planner.py                    # 12 scenes x 5 seeds x 4 methods, 20 000 evaluations
+    python scripts/study_planner.py                    # 12 random scenes x 5 seeds x 4 methods, 20 000 evaluations
+    python scripts/study_planner.py --paper-cases --out docs/PAPER_CASES_STUDY.md   # the paper's four cases instead
     python scripts/study_planner.py --scenes 3 --seeds 2 --evals 2000 --out /tmp/study.md   # a smoke run
 
 The scenes come from abc_traj.random_scenes; the runs from abc_traj.experiments.
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from abc_traj.experiments import DEFAULT_OPTIMISER, PAPER_OPTIMISER, cpu_count, random_cases, run_tasks
+from abc_traj.experiments import CASES, DEFAULT_OPTIMISER, PAPER_OPTIMISER, cpu_count, random_cases, run_tasks
 from abc_traj.results import write_study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -30,13 +31,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="seeds per scene and method (default 5)")
     parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
     parser.add_argument("--scene-seed", type=int, default=2026, help="seed of the scene family (default 2026)")
+    parser.add_argument("--paper-cases", action="store_true", help="the paper's four cases instead of random scenes")
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "PLANNER_STUDY.md", help="page to write")
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.seeds < 1 or args.evals < 200:
         parser.error("--scenes and --seeds must be >= 1 and --evals >= 200")
-    tasks = [(case, method, seed, args.evals) for case in random_cases(args.scenes, args.scene_seed)
-             for method in METHODS for seed in range(args.seeds)]
+    cases = list(CASES) if args.paper_cases else random_cases(args.scenes, args.scene_seed)
+    tasks = [(case, method, seed, args.evals) for case in cases for method in METHODS for seed in range(args.seeds)]
     started = time.perf_counter()
     with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
         records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())
