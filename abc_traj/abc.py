@@ -912,7 +912,7 @@ class ABCSolver:
 
             ``success`` is ``False`` if the callback stopped the run (message
             ``"callback function requested stop early"``, as in scipy) or if no
-            feasible point was found; otherwise ``True``.
+            feasible point or no finite value was found; otherwise ``True``.
         """
         feasible = self.feasible
         if self._stop_message is not None:
@@ -926,7 +926,9 @@ class ABCSolver:
                 message = "Maximum number of cycles (iterations) reached."
             else:
                 message = "Stopped before the budget was used (solver driven by step())."
-            success = feasible
+            success = feasible and bool(np.isfinite(self.best_fun))
+            if not np.isfinite(self.best_fun):  # e.g. a function that is NaN or inf everywhere
+                message += f" No finite function value was found (best {self.best_fun})."
         if self.constrained:
             if feasible:
                 message += " The best point is feasible."

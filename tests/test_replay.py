@@ -1,6 +1,6 @@
 """The meshcat replay, rendered by a real headless Chromium (no mocks).
 
-Chromium must be installed (CI installs Debian's ``chromium``); without it these tests fail.
+Chromium must be installed (``scripts/test.sh`` installs Debian's ``chromium``); without it these tests fail.
 """
 
 from __future__ import annotations
