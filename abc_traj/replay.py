@@ -657,24 +657,37 @@ def write_replay_html(
 
 # ----------------------------------------------------------------------------- live server
 # Runs in the server subprocess: meshcat's own server (zmq ↔ websocket bridge and static file
-# server), with its web server listening on 127.0.0.1 only. meshcat binds zmq to 127.0.0.1
-# already, but its tornado app.listen(port) would listen on every interface.
+# server), with both sockets on 127.0.0.1 only and on ports the system picks (port 0, zmq's
+# "*"): meshcat would try 6000/7000 upwards, which races with any other program taking the
+# port, and its tornado app.listen(port) would listen on every interface.
 _SERVER_SCRIPT = """
 import sys
+import zmq
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
+from tornado.httpserver import HTTPServer
+from tornado.netutil import bind_sockets
 
 HOST = sys.argv[1]
 
 class LoopbackBridge(ZMQWebSocketBridge):
     def make_app(self):
         app = super().make_app()
-        listen = app.listen
-        def listen_on_loopback(port, address=None, **kwargs):
-            return listen(port, address=HOST, **kwargs)
-        app.listen = listen_on_loopback
+        def listen_on_a_free_loopback_port(port, **kwargs):
+            sockets = bind_sockets(0, address=HOST)
+            server = HTTPServer(app, **kwargs)
+            server.add_sockets(sockets)
+            self.bound_port = sockets[0].getsockname()[1]
+            return server
+        app.listen = listen_on_a_free_loopback_port
         return app
 
-bridge = LoopbackBridge(host=HOST)
+    def setup_zmq(self, url):
+        socket, stream, _ = super().setup_zmq(url)
+        return socket, stream, socket.getsockopt_string(zmq.LAST_ENDPOINT)
+
+bridge = LoopbackBridge(zmq_url="tcp://" + HOST + ":*", host=HOST, port=0)
+bridge.fileserver_port = bridge.bound_port
+bridge.web_url = "http://%s:%d/static/" % (HOST, bridge.bound_port)
 print("zmq_url=" + bridge.zmq_url, flush=True)
 print("web_url=" + bridge.web_url, flush=True)
 try:
