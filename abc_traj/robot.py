@@ -13,11 +13,15 @@ the origin is the first joint. ``ŷ`` is world up (+Z) when the plane contains i
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -29,6 +33,7 @@ __all__ = [
     "UnreachableError",
     "PlaneFrame",
     "PlanarArm",
+    "check_urdf_physics",
     "example_robot_data_dir",
     "wrap_angle",
 ]
@@ -44,6 +49,7 @@ _CONTINUOUS = {
 }
 _AXIS_TOL = 1e-6  # |sin| of the angle between two joint axes still called parallel
 _REACH_TOL = 1e-9  # m; points this far outside the reach are treated as on its border
+_INERTIA_RTOL = 1e-6  # relative to the largest principal moment
 
 
 class RobotModelError(ValueError):
@@ -117,8 +123,13 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _read_urdf(path: Path) -> pin.Model:
-    """Load a URDF with Pinocchio, turning every failure into one clear sentence."""
+def _read_urdf(path: Path) -> tuple[pin.Model, list[str]]:
+    """Load a URDF with Pinocchio; return the model and notes on what the URDF leaves out.
+
+    Every failure becomes one :class:`RobotModelError` sentence. The physics is checked on the
+    XML first (see :func:`check_urdf_physics`): the URDF parser under Pinocchio drops values it
+    cannot read with a warning, so a mass of "abc" would otherwise become a massless link.
+    """
     if not path.is_file():
         raise RobotModelError(f"cannot read URDF '{path}': no such file")
     try:
@@ -135,11 +146,159 @@ def _read_urdf(path: Path) -> pin.Model:
                 f"'{path}': joint '{joint.get('name')}' mimics another joint; "
                 "only independent revolute joints are supported"
             )
+    notes = check_urdf_physics(root, path)
+    with _c_stderr_captured() as parser_lines:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio reports URDF errors as ValueError/RuntimeError
+            failure = exc
+        else:
+            failure = None
+    if failure is not None:
+        # The parser's own first error names the cause; Pinocchio's message only says "invalid".
+        errors = [line.split("Error:", 1)[1].strip() for line in parser_lines if "Error:" in line]
+        text = str(failure).strip()
+        reason = errors[0].rstrip(".") if errors else (text.splitlines()[0] if text else type(failure).__name__)
+        raise RobotModelError(f"Pinocchio cannot build a model from '{path}': {reason}")
+    return model, notes
+
+
+@contextlib.contextmanager
+def _c_stderr_captured() -> Iterator[list[str]]:
+    """Collect what C++ code writes to file descriptor 2 (the URDF parser's messages).
+
+    The parser prints several "Error: ... at line N in .../urdf_parser/..." lines straight to
+    the process's stderr; they would land on the user's terminal before our one sentence. The
+    lines are in the yielded list once the block has ended.
+    """
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
+
+
+def _urdf_numbers(element: ET.Element, attribute: str, count: int, default: str, where: str) -> np.ndarray:
+    """The ``count`` finite numbers of an attribute (space-separated), or a RobotModelError."""
+    text = element.get(attribute, default)
+    words = text.split()
     try:
-        return pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio reports URDF errors as ValueError/RuntimeError
-        first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotModelError(f"Pinocchio cannot build a model from '{path}': {first_line}") from None
+        values = np.array([float(w) for w in words])
+    except ValueError:
+        values = None
+    if values is None or values.size != count or not np.all(np.isfinite(values)):
+        kind = "a finite number" if count == 1 else f"{count} finite numbers"
+        raise RobotModelError(f"{where}: {attribute}=\"{text}\" must be {kind}")
+    return values
+
+
+def _check_origin(element: ET.Element, where: str) -> None:
+    origin = element.find("origin")
+    if origin is not None:
+        _urdf_numbers(origin, "xyz", 3, "0 0 0", f"{where}, origin")
+        _urdf_numbers(origin, "rpy", 3, "0 0 0", f"{where}, origin")
+
+
+def _check_inertial(link: ET.Element, where: str) -> float:
+    """Check a link's <inertial>; return its mass in kg (0 when it has none)."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return 0.0
+    _check_origin(inertial, f"{where}, inertial")
+    mass_element = inertial.find("mass")
+    mass = 0.0 if mass_element is None else float(
+        _urdf_numbers(mass_element, "value", 1, "", f"{where}, mass")[0]
+    )
+    if mass < 0:
+        raise RobotModelError(f"{where}: the mass {mass:g} kg is negative; a mass must be positive")
+    element = inertial.find("inertia")
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    if element is None:
+        moments = np.zeros(6)
+    else:
+        moments = np.array([_urdf_numbers(element, k, 1, "0", f"{where}, inertia")[0] for k in names])
+    ixx, ixy, ixz, iyy, iyz, izz = moments
+    principal = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+    scale = max(float(np.abs(principal).max()), np.finfo(float).tiny)
+    # Zero moments are allowed (point masses, thin rods); CAD exports round, hence the tolerance.
+    if principal[0] < -_INERTIA_RTOL * scale:
+        raise RobotModelError(
+            f"{where}: the inertia matrix has a negative principal moment ({principal[0]:.4g} kg·m²); "
+            "it must be positive semi-definite"
+        )
+    if principal[0] + principal[1] < principal[2] - _INERTIA_RTOL * scale:
+        raise RobotModelError(
+            f"{where}: the principal moments of inertia {', '.join(f'{v:.4g}' for v in principal)} kg·m² "
+            "break the triangle inequality (the two smaller must add up to at least the largest), "
+            "so no rigid body has them"
+        )
+    return mass
+
+
+def check_urdf_physics(root: ET.Element, path: str | os.PathLike) -> list[str]:
+    """Check the physical values of a parsed URDF; return notes on what it leaves out.
+
+    Refused, each with one :class:`RobotModelError` sentence naming the link or joint: masses
+    that are not finite or negative, inertias that are not finite, not positive semi-definite
+    or break the triangle inequality, origins that are not finite, joint axes that are not
+    finite or zero, limits that are not finite, negative efforts or velocities, and a lower
+    position limit above the upper one. Noted: links moved by a joint that carry no mass,
+    revolute joints without position limits, axes that are not unit vectors (Pinocchio
+    normalises them).
+    """
+    notes = []
+    masses = {}
+    for link in root.iter("link"):
+        masses[link.get("name")] = _check_inertial(link, f"'{path}': link '{link.get('name')}'")
+    unlimited, massless = [], []
+    for joint in root.iter("joint"):
+        name, kind = joint.get("name"), joint.get("type")
+        where = f"'{path}': joint '{name}'"
+        _check_origin(joint, where)
+        if kind not in ("revolute", "continuous", "prismatic"):
+            continue  # fixed joints (and the kinds refused later) have no axis or limits to use
+        axis_element = joint.find("axis")
+        if axis_element is not None:
+            axis = _urdf_numbers(axis_element, "xyz", 3, "1 0 0", f"{where}, axis")
+            length = float(np.linalg.norm(axis))
+            if length == 0:
+                raise RobotModelError(f"{where}: the axis (0, 0, 0) has no direction; give a unit vector")
+            if abs(length - 1.0) > _AXIS_TOL:
+                notes.append(f"joint '{name}': axis ({', '.join(f'{v:g}' for v in axis)}) is not a unit "
+                             "vector; it is used normalised")
+        limit = joint.find("limit")
+        if limit is not None:
+            lower, upper, effort, velocity = (
+                float(_urdf_numbers(limit, key, 1, "0", f"{where}, limit")[0])
+                for key in ("lower", "upper", "effort", "velocity")
+            )
+            if effort < 0 or velocity < 0:
+                raise RobotModelError(f"{where}: the effort and velocity limits must not be negative, "
+                                      f"got effort {effort:g} and velocity {velocity:g}")
+            if kind == "revolute" and lower > upper:
+                raise RobotModelError(f"{where}: the lower position limit {lower:g} rad is above the "
+                                      f"upper one {upper:g} rad")
+            if kind == "revolute" and lower == upper:
+                unlimited.append(name)
+        elif kind == "revolute":
+            unlimited.append(name)
+        child = joint.find("child")
+        if kind in ("revolute", "continuous") and child is not None and masses.get(child.get("link"), 0.0) == 0:
+            massless.append(child.get("link"))
+    if unlimited:
+        notes.append(f"joint(s) {', '.join(unlimited)} have no position limits in the URDF; "
+                     "they are limited to [-π, π] rad")
+    if massless:
+        notes.append(f"link(s) {', '.join(massless)} have no mass in the URDF (no inertial, or mass 0): "
+                     "they add no torque")
+    return notes
 
 
 class PlanarArm:
@@ -177,6 +336,9 @@ class PlanarArm:
         Lengths of those vectors.
     axis_signs : (n,) array of ±1
         +1 where the joint axis points along the plane normal, −1 where against it.
+    notes : list[str]
+        One sentence each on what the URDF leaves out (massless links, missing position limits,
+        zero-length links, axes that were normalised); the arm works, but the user should know.
     """
 
     def __init__(
@@ -188,7 +350,7 @@ class PlanarArm:
         num_threads: int | None = None,
     ) -> None:
         self.urdf_path = Path(urdf_path)
-        model = _read_urdf(self.urdf_path)
+        model, self.notes = _read_urdf(self.urdf_path)
         self.model = model
         self._check_serial_revolute()
         if gravity is not None:
@@ -215,6 +377,11 @@ class PlanarArm:
         self.link_offsets_m = np.diff(chain, axis=0)
         self.link_lengths_m = np.linalg.norm(self.link_offsets_m, axis=1)
         self._link_angles_rad = np.arctan2(self.link_offsets_m[:, 1], self.link_offsets_m[:, 0])
+        for k in np.flatnonzero(self.link_lengths_m[:-1] == 0.0):
+            self.notes.append(
+                f"joints '{self.joint_names[k]}' and '{self.joint_names[k + 1]}' lie on one axis, so "
+                "the link between them has zero length in the plane"
+            )
 
         self._read_limits()
         self._q_index = np.array([model.joints[i].idx_q for i in range(1, self.n + 1)])
