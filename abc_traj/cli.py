@@ -6,22 +6,23 @@ Bad input ends with exit code 2 and one line on stderr, before anything is writt
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
+import signal
 import sys
-import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
-import numpy as np
+# Only the standard library and these two at import time: the signal guard must be in place
+# before the slow imports (numpy, Pinocchio), which happen inside main().
+from .inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
+from .outputs import Interrupted, SignalGuard, check_output_folder, strict_json, write_folder
 
-from .cost import PAPER_WEIGHTS
-from .planner import METHODS, MODES, PlanResult, default_colony_size, endpoints, plan, result_dict, write_trajectory_csv
-from .problem import PlanningProblem
-from .robot import PlanarArm, RobotModelError, UnreachableError
+if TYPE_CHECKING:
+    from .planner import PlanResult
+    from .problem import PlanningProblem
+    from .robot import PlanarArm
 
 PROG = "abc-traj-plan"
-EXIT_BAD_INPUT = 2
+EXIT_WRITE_FAILED = 1
 
 DESCRIPTION = """\
 Plan an optimal point-to-point motion for a planar arm with the Artificial Bee Colony.
@@ -39,71 +40,71 @@ example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 """
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line and exit code 2."""
-
-    def error(self, message: str):  # noqa: D401 - argparse API
-        raise _BadInput(f"{message} (see --help)")
-
-
-class _BadInput(Exception):
-    """An input problem, reported as one line on stderr with exit code 2."""
+# The allowed range of every number (SI units). Wide enough for any real arm, tight enough that
+# no value overflows the cost, exhausts memory up front or runs for hours.
+COORDINATE_M = real(-1e3, 1e3, unit="m")
+ANGLE_RAD = real(-100.0, 100.0, unit="rad")
+MARGIN_M = real(0.0, 100.0, unit="m")
+WEIGHT = real(0.0, 1e6)
+TORQUE_LIMIT_NM = real(0.0, 1e6, low_open=True, unit="N·m")
+GRAVITY_M_S2 = real(-1e3, 1e3, unit="m/s²")
+VIA_POINTS = whole(1, 20)
+SAMPLES = whole(2, 1000)
+COLONY = whole(4, 1000)
+EVALS = whole(2, 10_000_000)
+SEED = whole(0, 2**32 - 1)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    from .cost import PAPER_WEIGHTS
+    from .planner import MODES
+
+    p = ArgumentParser(
         prog=PROG,
         description=DESCRIPTION,
         epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("urdf", type=Path, help="URDF of a planar serial arm (revolute/continuous joints, parallel axes)")
     where = p.add_argument_group("start and goal (plane coordinates, m; or joint angles, rad)")
     start = where.add_mutually_exclusive_group()
-    start.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
+    start.add_argument("--start", nargs=2, type=COORDINATE_M, metavar=("X", "Y"),
                        help="start tip point in m (default: (0, -reach)). On a 2-link arm the start "
                             "takes the non-negative elbow bend unless --elbow; on 3 or more links "
                             "the posture of z = 0: the last link in line with the shoulder-to-point "
                             "line, elbow bend non-negative")
-    start.add_argument("--start-q", nargs="+", type=float, metavar="Q", help="start joint angles in rad, one per joint")
+    start.add_argument("--start-q", nargs="+", type=ANGLE_RAD, metavar="Q", help="start joint angles in rad, one per joint")
     goal = where.add_mutually_exclusive_group()
-    goal.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"),
+    goal.add_argument("--goal", nargs=2, type=COORDINATE_M, metavar=("X", "Y"),
                       help="goal tip point in m (default: (reach, 0)). On 3 or more links the goal "
                            "posture is optimised (n - 2 parameters z)")
-    goal.add_argument("--goal-q", nargs="+", type=float, metavar="Q", help="goal joint angles in rad, one per joint")
+    goal.add_argument("--goal-q", nargs="+", type=ANGLE_RAD, metavar="Q", help="goal joint angles in rad, one per joint")
     where.add_argument("--elbow", choices=("up", "down"),
                        help="2-link arms: elbow branch for start and goal; up = elbow counter-clockwise "
                             "of the shoulder-to-tip line (above it when reaching right). Default: start "
                             "down (non-negative elbow angle), goal the branch nearer the start")
     where.add_argument("--tip", metavar="NAME", help="frame used as the tip (default: the last frame of the URDF)")
     scene = p.add_argument_group("scene and cost")
-    scene.add_argument("--obstacle", nargs=3, type=float, action="append", default=[],
+    scene.add_argument("--obstacle", nargs=3, type=COORDINATE_M, action="append", default=[],
                        metavar=("CX", "CY", "R"), help="circular obstacle: centre (m) and radius (m, > 0); repeatable")
-    scene.add_argument("--margin", type=float, default=0.01, metavar="M",
+    scene.add_argument("--margin", type=MARGIN_M, default=0.01, metavar="M",
                        help="safety margin in m added to every radius while optimising (default 0.01); "
                             "the reported clearance is against the true radius")
-    scene.add_argument("--weights", nargs=4, type=float, default=list(PAPER_WEIGHTS),
+    scene.add_argument("--weights", nargs=4, type=WEIGHT, default=list(PAPER_WEIGHTS),
                        metavar=("B1", "B2", "B3", "B4"),
                        help="weights of f_ot (N·m), f_q (rad), f_c (m), t_T (s); default 1 2 2 1")
-    scene.add_argument("--torque-limits", nargs="+", type=float, metavar="T",
+    scene.add_argument("--torque-limits", nargs="+", type=TORQUE_LIMIT_NM, metavar="T",
                        help="torque limits in N·m, one per joint (default: the URDF's effort limits)")
-    scene.add_argument("--gravity", nargs=3, type=float, metavar=("GX", "GY", "GZ"),
+    scene.add_argument("--gravity", nargs=3, type=GRAVITY_M_S2, metavar=("GX", "GY", "GZ"),
                        help="world gravity in m/s² (default 0 0 -9.81)")
-    scene.add_argument("--via-points", type=int, default=1, metavar="N", help="number of via points (default 1)")
-    scene.add_argument("--samples", type=int, default=50, metavar="K",
+    scene.add_argument("--via-points", type=VIA_POINTS, default=1, metavar="N", help="number of via points (default 1)")
+    scene.add_argument("--samples", type=SAMPLES, default=50, metavar="K",
                        help="samples per segment for the cost (default 50); the result is re-checked at 10x")
     opt = p.add_argument_group("optimiser")
-    opt.add_argument("--method", choices=METHODS, default="hybrid",
-                     help="hybrid (default): bee colony, then CMA-ES refinement of its best sources, then "
-                          "the timing stretched where the dense check finds a torque over its limit; "
-                          "paper: the paper's plain ABC (penalty), as it is")
-    opt.add_argument("--colony", type=int, default=None, metavar="N",
-                     help="ABC colony size, even (default 20 for hybrid, 10 for paper)")
-    opt.add_argument("--evals", type=int, default=20_000, metavar="N", help="evaluation budget (default 20000)")
-    opt.add_argument("--seed", type=int, default=0, metavar="N", help="seed of every random choice (default 0)")
-    opt.add_argument("--mode", choices=MODES, default=None,
-                     help="with --method paper: penalty (default) minimises f as the paper does; "
-                          "feasibility applies Deb's rules on the violation")
+    opt.add_argument("--colony", type=COLONY, default=10, metavar="N", help="ABC colony size, even (default 10)")
+    opt.add_argument("--evals", type=EVALS, default=20_000, metavar="N", help="evaluation budget (default 20000)")
+    opt.add_argument("--seed", type=SEED, default=0, metavar="N", help="seed of every random choice (default 0)")
+    opt.add_argument("--mode", choices=MODES, default="penalty",
+                     help="penalty: minimise f (the paper); feasibility: Deb's rules on the violation")
     opt.add_argument("--update", choices=("batch", "sequential"), default="batch",
                      help="with --method paper: ABC update, batch (one vectorised call per phase, "
                           "default) or sequential")
@@ -111,44 +112,41 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --method paper: spend the last 10%% of --evals on a bounded "
                           "Nelder-Mead search from the best point")
     out = p.add_argument_group("output")
-    out.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default out/)")
+    out.add_argument("--out", type=output_folder, default=Path("out"), metavar="DIR", help="output folder (default out/)")
     out.add_argument("--no-replay", action="store_true",
                      help="do not serve the live replay on 127.0.0.1 (replay.html is written anyway)")
     out.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
-def _finite(values, what: str) -> None:
-    if values is not None and not np.all(np.isfinite(values)):
-        raise _BadInput(f"{what} must be finite numbers, got {' '.join(str(v) for v in values)}")
-
-
 def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem, list[str]]:
-    """Load the robot and set up the problem; every failure is a _BadInput line."""
-    for name in ("start", "start_q", "goal", "goal_q", "weights", "torque_limits", "gravity"):
-        _finite(getattr(args, name), "--" + name.replace("_", "-"))
-    for obstacle in args.obstacle:
-        _finite(obstacle, "--obstacle")
-    _finite([args.margin], "--margin")
-    if args.colony is not None and (args.colony < 4 or args.colony % 2):
-        raise _BadInput(f"--colony must be an even number of at least 4, got {args.colony}")
-    colony = args.colony or default_colony_size(args.method)
-    if args.evals < colony // 2:
-        raise _BadInput(f"--evals must be at least colony/2 = {colony // 2}, got {args.evals}")
-    if args.method != "paper" and (args.mode or args.update != "batch" or args.polish):
-        raise _BadInput("--mode, --update and --polish choose variants of the paper's ABC: add --method paper")
-    notes = []
+    """Load the robot and set up the problem; every failure is a BadInput line."""
+    import numpy as np
+
+    from .abc import DEFAULT_POLISH_SHARE as POLISH_SHARE
+    from .problem import PlanningProblem
+    from .robot import PlanarArm, RobotModelError, UnreachableError
+
+    if args.colony % 2:
+        raise BadInput(f"--colony must be an even number, got {args.colony}")
+    if args.evals < args.colony // 2:
+        raise BadInput(f"--evals must be at least colony/2 = {args.colony // 2}, got {args.evals}")
+    if args.polish and args.evals - round(POLISH_SHARE * args.evals) < args.colony // 2:
+        needed = next(e for e in range(args.evals, 2 * args.colony) if e - round(POLISH_SHARE * e) >= args.colony // 2)
+        raise BadInput(f"--polish leaves {1 - POLISH_SHARE:.0%} of --evals to the ABC, which needs at least "
+                       f"colony/2 = {args.colony // 2}: give --evals {needed} or more")
     try:
         arm = PlanarArm(args.urdf, tip=args.tip, gravity=args.gravity)
     except RobotModelError as exc:
-        raise _BadInput(str(exc)) from None
+        raise BadInput(str(exc)) from None
+    notes = list(arm.notes)
     n = arm.n
     for name in ("start_q", "goal_q", "torque_limits"):
         values = getattr(args, name)
         if values is not None and len(values) != n:
-            raise _BadInput(f"--{name.replace('_', '-')} needs {n} numbers for the {n} joints, got {len(values)}")
+            raise BadInput(f"--{name.replace('_', '-')} needs {n} numbers for the {n} joints, got {len(values)}")
     if args.elbow and n != 2:
-        raise _BadInput(f"--elbow applies to 2-link arms; '{args.urdf}' has {n} joints")
+        raise BadInput(f"--elbow applies to 2-link arms; '{args.urdf}' has {n} joints")
     reach = arm.reach_m[1]
     start, goal = args.start, args.goal
     if start is None and args.start_q is None:
@@ -186,20 +184,14 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
             elbow={"up": -1, "down": 1, None: None}[args.elbow],
         )
     except (UnreachableError, ValueError) as exc:
-        raise _BadInput(str(exc)) from None
+        raise BadInput(str(exc)) from None
     return arm, problem, notes
-
-
-def _prepare_out_dir(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise _BadInput(f"--out '{out}' exists and is not a folder")
-    parent = out.resolve().parent
-    if not parent.is_dir():
-        raise _BadInput(f"--out '{out}': its parent folder '{parent}' does not exist")
 
 
 def format_report(result: PlanResult) -> str:
     """A short table of the result: f and each term, feasibility, clearance, torques, effort."""
+    import numpy as np
+
     s, problem, arm = result.solution, result.problem, result.problem.arm
     t = s.terms
     lines = [
@@ -242,68 +234,56 @@ def _reason(broken: dict) -> str:
 
 def _replay_scene(result: PlanResult) -> dict:
     """What the replay shows besides the arm: obstacles, start and goal markers, tip path."""
+    from .planner import endpoints
+
     start, goal = endpoints(result)
     return {"obstacles": result.problem.obstacles, "start": start, "goal": goal,
             "tip_path": result.solution.dense.chain_m[0, :, -1]}
 
 
-def _write_outputs(result: PlanResult, out: Path) -> list[Path]:
-    """Write every output into a temporary folder, then move the files into ``out``."""
+def _write_outputs(result: PlanResult, staging: Path) -> None:
+    """Write every output file into ``staging`` (see :func:`abc_traj.outputs.write_folder`)."""
+    import numpy as np
+
     from . import plots, replay
+    from .planner import result_dict, write_trajectory_csv
 
     problem, solution, arm = result.problem, result.solution, result.problem.arm
-    out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".abc-traj-", dir=out))
-    try:
-        document = result_dict(result)
-        (staging / "result.json").write_text(json.dumps(document, indent=1))
-        write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
-        dense = solution.dense
-        run = plots.Run(
-            label=Path(arm.urdf_path).stem,
-            t_s=dense.samples.t[0],
-            q_rad=dense.samples.q[0],
-            tau_Nm=dense.tau_Nm[0],
-            chain_m=dense.chain_m[0],
-        )
-        scene = _replay_scene(result)
-        plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png")
-        plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png")
-        plots.plot_convergence(
-            [(run.label, np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"]))],
-            staging / "convergence.png",
-        )
-        plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
-                          margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"])
-        replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene)
-        written = []
-        for item in sorted(staging.iterdir()):
-            target = out / item.name
-            item.replace(target)
-            written.append(target)
-        return written
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    document = result_dict(result)
+    (staging / "result.json").write_text(strict_json(document), encoding="utf-8")
+    write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
+    dense = solution.dense
+    run = plots.Run(
+        label=Path(arm.urdf_path).stem,
+        t_s=dense.samples.t[0],
+        q_rad=dense.samples.q[0],
+        tau_Nm=dense.tau_Nm[0],
+        chain_m=dense.chain_m[0],
+    )
+    scene = _replay_scene(result)
+    plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png")
+    plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png")
+    plots.plot_convergence(
+        [(run.label, np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"]))],
+        staging / "convergence.png",
+    )
+    plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
+                      margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"])
+    replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-        arm, problem, notes = _build_problem(args)
-        _prepare_out_dir(args.out)
-    except _BadInput as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[Path]) -> PlanResult:
+    """Everything from the URDF to the files in --out; SIGINT/SIGTERM raise Interrupted throughout."""
+    arm, problem, notes = _build_problem(args)
+    check_output_folder(args.out, guard)
+    from .planner import plan
 
     print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
           f"reach {arm.reach_m[1]:.4g} m)")
     for note in notes:
         print(note)
-    colony = args.colony or default_colony_size(args.method)
-    print(f"decision vector: {problem.dim} parameters; method {args.method}, ABC colony {colony}, "
-          f"{args.evals} evaluations, seed {args.seed}")
+    print(f"decision vector: {problem.dim} parameters; ABC colony {args.colony}, {args.evals} evaluations, "
+          f"seed {args.seed}, mode {args.mode}", flush=True)
 
     bar = None
     if not args.quiet:
@@ -321,23 +301,62 @@ def main(argv: Sequence[str] | None = None) -> int:
                       progress=progress if bar else None)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted before the optimisation finished; nothing written", file=sys.stderr)
-        return 130
     finally:
         if bar is not None:
             bar.close()
-
     print(format_report(result))
-    written = _write_outputs(result, args.out)
+    write_folder(args.out, lambda staging: _write_outputs(result, staging), guard, written)
+    return result
+
+
+def _serve(result: PlanResult) -> int:
+    """Serve the replay live until Ctrl-C or SIGTERM (either stops the server cleanly)."""
+    from . import replay
+
+    samples = result.solution.dense.samples
+    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM as Ctrl-C
+    try:
+        replay.serve_until_interrupted(result.problem.arm, samples.t[0], samples.q[0], **_replay_scene(result))
+    except KeyboardInterrupt:  # while the server was starting
+        print("Stopping the replay server.")
+    except replay.ReplayError as exc:
+        print(f"{PROG}: error: the live replay could not be served: {exc}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code.
+
+    Bad input: one line on stderr, exit code 2, nothing written. SIGINT or SIGTERM before the
+    results are in place: one line, exit code 130 or 143, nothing written; an earlier result in
+    --out is left as it was.
+    """
+    tolerate_terminal_encoding()
+    written: list[Path] = []
+    with SignalGuard() as guard:
+        try:
+            args = build_parser().parse_args(argv)
+            result = _plan_and_write(args, guard, written)
+        except BadInput as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except Interrupted as exc:
+            if written:
+                print(f"{PROG}: {exc} after the results were written to {written[0].parent}/; stopping",
+                      file=sys.stderr)
+            else:
+                print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
+            return exc.exit_code
+        except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
+            print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
+                  "earlier files there are as they were", file=sys.stderr)
+            return EXIT_WRITE_FAILED
     print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
     print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)")
-    if not args.no_replay:
-        from . import replay
-
-        samples = result.solution.dense.samples
-        replay.serve_until_interrupted(arm, samples.t[0], samples.q[0], **_replay_scene(result))
-    return 0
+    return 0 if args.no_replay else _serve(result)
 
 
 if __name__ == "__main__":  # pragma: no cover

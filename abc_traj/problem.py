@@ -196,18 +196,20 @@ class PlanningProblem:
             poses.append(("goal", self._q_goal_fixed))
         for what, q in poses:
             chain = self.arm.chain_points(q)[None, None]
-            depth = penetration_depth(chain, self.obstacles, per_circle=True)[0]
+            depth = penetration_depth(chain, self.obstacles, self.margin_m, per_circle=True)[0]
             self._refuse_overlap(depth, f"the arm in its {what} pose")
         if self._q_goal_fixed is None:  # the goal pose is free: only its tip point is fixed
             tip = np.broadcast_to(self.goal_point, (1, 1, 2, 2))
-            self._refuse_overlap(penetration_depth(tip, self.obstacles, per_circle=True)[0], "the goal point")
+            depth = penetration_depth(tip, self.obstacles, self.margin_m, per_circle=True)[0]
+            self._refuse_overlap(depth, "the goal point")
 
     def _refuse_overlap(self, depth: np.ndarray, what: str) -> None:
+        # With the margin: a pose inside it can never be feasible, so the run would be hopeless.
         if np.any(depth > 0):
             c = self.obstacles[int(np.argmax(depth))]
             raise ValueError(
                 f"the obstacle at ({c.center[0]:g}, {c.center[1]:g}) m with radius {c.radius:g} m "
-                f"overlaps {what}"
+                f"and the safety margin {self.margin_m:g} m overlaps {what}"
             )
 
     def _build_bounds(self) -> None:

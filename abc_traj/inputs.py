@@ -1,0 +1,149 @@
+"""Checked command-line input: numbers with their allowed ranges, folder names, the terminal.
+
+Every subcommand builds its parser from :class:`ArgumentParser` and reads its numbers with
+:func:`real` and :func:`whole`, so bad input always ends the same way: one sentence that names
+the option and its allowed range, raised as :class:`BadInput` (exit code 2), before anything
+runs or is written. Only the standard library is imported here, so a command can set up its
+signal handling before the slow imports (numpy, Pinocchio) start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Callable
+
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "BadInput",
+    "ArgumentParser",
+    "HelpFormatter",
+    "real",
+    "whole",
+    "output_folder",
+    "tolerate_terminal_encoding",
+]
+
+EXIT_BAD_INPUT = 2
+
+# A negative number as the shell passes it, scientific notation and inf/nan included, so that
+# "--start 0.3 -5e-1" reads -5e-1 as a value and not as an unknown option.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+
+class BadInput(Exception):
+    """An input problem: its message is one sentence for stderr, the exit code is 2."""
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description as written and ends each number option's help with its range."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = super()._get_help_string(action) or ""
+        allowed = getattr(action.type, "allowed", None)
+        return f"{text} (allowed: {allowed})" if allowed and text else text
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that raises :class:`BadInput` (one line), reads negative numbers in any
+    notation and shows each number option's allowed range in ``--help``."""
+
+    def __init__(self, *args, **kwargs) -> None:  # noqa: D107
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        raise BadInput(f"{message} (see --help)")
+
+
+def _format(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else f"{value:g}"
+
+
+def _range_text(low: float, high: float, low_open: bool, high_open: bool) -> str:
+    if math.isinf(low) and math.isinf(high):
+        return "any finite number"
+    if math.isinf(high):
+        return f"{'above' if low_open else 'at least'} {_format(low)}"
+    if math.isinf(low):
+        return f"{'below' if high_open else 'at most'} {_format(high)}"
+    return f"{'(' if low_open else '['}{_format(low)}, {_format(high)}{')' if high_open else ']'}"
+
+
+def real(
+    low: float = -math.inf,
+    high: float = math.inf,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+    unit: str = "",
+) -> Callable[[str], float]:
+    """An argparse ``type`` for a finite number in a range (``low_open``: ``low`` itself excluded).
+
+    The refusal says the range, e.g. "must be a number in (0, 1000] m, got '-1'". The returned
+    function's ``allowed`` attribute holds that range text for help strings.
+    """
+    allowed = _range_text(low, high, low_open, high_open) + (f" {unit}" if unit else "")
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        inside = math.isfinite(value) and (
+            (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+        )
+        if not inside:
+            raise argparse.ArgumentTypeError(f"must be a number in {allowed}, got '{text}'")
+        return value
+
+    parse.__name__ = "number"
+    parse.allowed = allowed
+    return parse
+
+
+def whole(low: int, high: int) -> Callable[[str], int]:
+    """An argparse ``type`` for a whole number in [low, high]; "2e4" and "20_000" read as 20000."""
+    allowed = f"{_format(low)} to {_format(high)}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            try:
+                number = float(text)
+                value = int(number) if math.isfinite(number) and number.is_integer() else None
+            except ValueError:
+                value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be a whole number from {allowed}, got '{text}'")
+        return value
+
+    parse.__name__ = "whole number"
+    parse.allowed = allowed
+    return parse
+
+
+def output_folder(text: str) -> Path:
+    """An argparse ``type`` for an output folder: refuses the empty name (it would mean "here")."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a folder, got an empty name")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError("must not contain a NUL character")
+    return Path(text)
+
+
+def tolerate_terminal_encoding() -> None:
+    """Let stdout and stderr replace what the terminal's encoding cannot show (e.g. "N·m" in ASCII).
+
+    Without this a user with ``PYTHONIOENCODING=ascii`` or a C locale gets a UnicodeEncodeError
+    instead of the report.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            reconfigure(errors="replace")
