@@ -144,22 +144,19 @@ def check_output_folder(out: Path, guard: SignalGuard | None = None, option: str
     removed again, with signals held so that it cannot be left behind.
     """
     where = f"{option} '{out}'"
-    if out.is_symlink() and not out.exists():
-        raise BadInput(f"{where} is a symbolic link to '{os.readlink(out)}', which does not exist")
-    if out.exists() and not out.is_dir():
-        raise BadInput(f"{where} exists and is not a folder")
     try:
+        if out.is_symlink() and not out.exists():
+            raise BadInput(f"{where} is a symbolic link to '{os.readlink(out)}', which does not exist")
+        if out.exists() and not out.is_dir():
+            raise BadInput(f"{where} exists and is not a folder")
         parent = out.resolve().parent
-    except (OSError, RuntimeError) as exc:  # a symlink loop
-        raise BadInput(f"{where} cannot be resolved ({getattr(exc, 'strerror', None) or exc})") from None
-    if not parent.is_dir():
-        raise BadInput(f"{where}: its parent folder '{parent}' does not exist")
-    folder = out if out.is_dir() else parent
-    with guard.held() if guard else contextlib.nullcontext():
-        try:
+        if not parent.is_dir():
+            raise BadInput(f"{where}: its parent folder '{parent}' does not exist")
+        folder = out if out.is_dir() else parent
+        with guard.held() if guard else contextlib.nullcontext():
             os.rmdir(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=folder))
-        except OSError as exc:
-            raise BadInput(f"{where}: cannot write in '{folder}' ({exc.strerror or exc})") from None
+    except (OSError, RuntimeError) as exc:  # RuntimeError: a symlink loop in Python < 3.13
+        raise BadInput(f"{where}: cannot write there ({getattr(exc, 'strerror', None) or exc})") from None
 
 
 def write_folder(out: Path, fill: Callable[[Path], None], guard: SignalGuard, written: list[Path]) -> None:

@@ -377,7 +377,7 @@ class PlanarArm:
         self.link_offsets_m = np.diff(chain, axis=0)
         self.link_lengths_m = np.linalg.norm(self.link_offsets_m, axis=1)
         self._link_angles_rad = np.arctan2(self.link_offsets_m[:, 1], self.link_offsets_m[:, 0])
-        for k in np.flatnonzero(self.link_lengths_m[:-1] == 0.0):
+        for k in np.flatnonzero(self.link_lengths_m[:-1] < _REACH_TOL):
             self.notes.append(
                 f"joints '{self.joint_names[k]}' and '{self.joint_names[k + 1]}' lie on one axis, so "
                 "the link between them has zero length in the plane"

@@ -21,3 +21,25 @@ def arm2() -> PlanarArm:
 @pytest.fixture(scope="session")
 def arm3() -> PlanarArm:
     return PlanarArm(HUMAN_ARM)
+
+
+def broken_2r(tmp_path: Path, *changes: tuple[str, str | None, str | None], name: str = "broken.urdf") -> Path:
+    """The 2R URDF with some values changed. Each change is (path, attribute, value): path as
+    ElementTree's findall takes it below <robot> (e.g. "link[@name='link1']/inertial/mass");
+    attribute None removes the element; path "*" with attribute None removes every element."""
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(PLANAR_2R)
+    root = tree.getroot()
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for where, attribute, value in changes:
+        found = root.findall(where)
+        assert found, f"nothing at {where}"
+        for element in found:
+            if attribute is None:
+                parents[element].remove(element)
+            else:
+                element.set(attribute, value)
+    path = tmp_path / name
+    tree.write(path)
+    return path

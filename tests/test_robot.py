@@ -3,7 +3,8 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, broken_2r
+from hypothesis import given, settings, strategies as st
 
 from abc_traj.robot import PlanarArm, RobotModelError, UnreachableError
 
@@ -230,3 +231,96 @@ def test_prismatic_and_branching_robots_are_refused(tmp_path):
 def test_unknown_tip_frame_is_refused():
     with pytest.raises(RobotModelError, match="no frame 'hand'"):
         PlanarArm(PLANAR_2R, tip="hand")
+
+
+# ------------------------------------------------------------------ URDF physics validation
+MASS1 = "link[@name='link1']/inertial/mass"
+MASS2 = "link[@name='link2']/inertial/mass"
+INERTIA1 = "link[@name='link1']/inertial/inertia"
+INERTIA2 = "link[@name='link2']/inertial/inertia"
+SHOULDER, ELBOW = "joint[@name='shoulder']", "joint[@name='elbow']"
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ([(MASS1, "value", "-0.175")], "link 'link1': the mass -0.175 kg is negative"),
+        ([(MASS1, "value", "nan")], "link 'link1', mass: value=\"nan\" must be a finite number"),
+        ([(MASS1, "value", "abc")], 'value="abc" must be a finite number'),
+        ([(MASS2, "value", "inf")], 'value="inf" must be a finite number'),
+        ([(INERTIA1, "iyy", "-0.001354836")], "negative principal moment"),
+        ([(INERTIA1, "ixx", "0.01")], "triangle inequality"),
+        ([(INERTIA2, "ixy", "nan")], "must be a finite number"),
+        ([(f"{SHOULDER}/limit", "lower", "1"), (f"{SHOULDER}/limit", "upper", "-1")],
+         "joint 'shoulder': the lower position limit 1 rad is above the upper one -1 rad"),
+        ([(f"{ELBOW}/limit", "effort", "-20")], "must not be negative"),
+        ([(f"{ELBOW}/limit", "effort", "nan")], "must be a finite number"),
+        ([(f"{SHOULDER}/axis", "xyz", "0 0 0")], "joint 'shoulder': the axis (0, 0, 0) has no direction"),
+        ([(f"{ELBOW}/axis", "xyz", "0 nan 1")], "must be 3 finite numbers"),
+        ([(f"{ELBOW}/origin", "xyz", "0 inf 0")], "joint 'elbow', origin: xyz=\"0 inf 0\" must be 3 finite"),
+        ([("link[@name='link2']/inertial/origin", "rpy", "0 0")], "must be 3 finite numbers"),
+    ],
+)
+def test_unphysical_urdf_values_are_refused_naming_the_element(tmp_path, changes, message):
+    with pytest.raises(RobotModelError) as refused:
+        PlanarArm(broken_2r(tmp_path, *changes))
+    assert message in str(refused.value) and "\n" not in str(refused.value)
+
+
+@pytest.mark.parametrize(
+    "changes, note",
+    [
+        ([(MASS1, "value", "0")], "link(s) link1 have no mass"),
+        ([("link[@name='link2']/inertial", None, None)], "link(s) link2 have no mass"),
+        ([(f"{ELBOW}/limit", "lower", "0"), (f"{ELBOW}/limit", "upper", "0")],
+         "joint(s) elbow have no position limits"),
+        ([(f"{ELBOW}/axis", "xyz", "0 0 2")], "is not a unit vector; it is used normalised"),
+        ([(f"{ELBOW}/origin", "xyz", "0 0 0.1")], "joints 'shoulder' and 'elbow' lie on one axis"),
+    ],
+)
+def test_what_the_urdf_leaves_out_is_noted(tmp_path, changes, note):
+    arm = PlanarArm(broken_2r(tmp_path, *changes))
+    assert any(note in n for n in arm.notes), arm.notes
+    assert PlanarArm(PLANAR_2R).notes == []
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        [(ELBOW, "name", "shoulder")],  # a duplicate joint name
+        [("*", None, None)],  # no links
+        [(f"{ELBOW}/parent", "link", "base_link")],  # two links hang off the base: link1 is a second root
+        [(f"{SHOULDER}/origin", "xyz", "nan 0 0"), (MASS1, "value", "1")],
+    ],
+)
+def test_urdf_parser_errors_are_one_sentence_with_nothing_on_the_terminal(tmp_path, capfd, changes):
+    path = broken_2r(tmp_path, *changes)
+    with pytest.raises(RobotModelError) as refused:
+        PlanarArm(path)
+    captured = capfd.readouterr()
+    assert captured.err == "" and captured.out == ""
+    assert "\n" not in str(refused.value) and str(path) in str(refused.value)
+
+
+@settings(max_examples=60, derandomize=True, deadline=None)
+@given(
+    mass=st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.sampled_from(["abc", "", "1 2"])),
+    moments=st.lists(st.floats(min_value=-1e-2, max_value=1e-2), min_size=6, max_size=6),
+)
+def test_any_mass_and_inertia_are_refused_or_give_a_physical_body(tmp_path_factory, mass, moments):
+    """A generated link either refuses the URDF in one sentence or reaches Pinocchio as a physical body."""
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    changes = [(MASS2, "value", mass)] + [(INERTIA2, k, repr(v)) for k, v in zip(keys, moments)]
+    path = broken_2r(tmp_path_factory.mktemp("urdf"), *changes)
+    try:
+        arm = PlanarArm(path)
+    except RobotModelError as refused:
+        assert "\n" not in str(refused) and "link 'link2'" in str(refused)
+        return
+    body = arm.model.inertias[2]
+    assert np.isfinite(body.mass) and body.mass >= 0
+    about_centre = np.array(body.inertia) - body.mass * pin.skew(body.lever) @ pin.skew(body.lever).T
+    principal = np.linalg.eigvalsh(about_centre)
+    scale = max(np.abs(principal).max(), 1e-300)
+    assert principal[0] >= -1e-6 * scale
+    assert principal[0] + principal[1] >= principal[2] - 1e-6 * scale
