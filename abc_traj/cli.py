@@ -304,7 +304,7 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[
     finally:
         if bar is not None:
             bar.close()
-    print(format_report(result))
+    print(format_report(result), flush=True)
     write_folder(args.out, lambda staging: _write_outputs(result, staging), guard, written)
     return result
 

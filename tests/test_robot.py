@@ -289,7 +289,7 @@ def test_what_the_urdf_leaves_out_is_noted(tmp_path, changes, note):
     [
         [(ELBOW, "name", "shoulder")],  # a duplicate joint name
         [("*", None, None)],  # no links
-        [(f"{ELBOW}/parent", "link", "base_link")],  # two links hang off the base: link1 is a second root
+        [(SHOULDER, None, None)],  # base_link and link1 are both roots
         [(f"{SHOULDER}/origin", "xyz", "nan 0 0"), (MASS1, "value", "1")],
     ],
 )

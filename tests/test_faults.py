@@ -1,0 +1,266 @@
+"""Faults a hostile user can cause, against the command line's contract.
+
+The contract: bad input ends with exit code 2 and one sentence on stderr, no traceback, nothing
+written; SIGINT or SIGTERM at any instant leaves no staging folder and either the earlier
+result in --out untouched or the complete new one. Every case starts from an earlier good
+result in --out and checks that it survives.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import PLANAR_2R, REPO, broken_2r
+
+from abc_traj.cli import main
+
+PLAN = REPO / "scripts" / "plan.py"
+OUTPUTS = {"result.json", "trajectory.csv", "joint_angles.png", "torques.png", "convergence.png",
+           "motion.png", "replay.html"}
+SMALL_RUN = ["--evals", "300", "--no-replay", "--quiet"]
+
+
+def strict_load(text: str) -> dict:
+    """json.loads that refuses NaN and Infinity (they are not JSON)."""
+    def refuse(token):
+        raise ValueError(f"not JSON: {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def earlier_result(tmp_path_factory) -> dict[str, bytes]:
+    """The files of a good earlier run (seed 1), made once."""
+    out = tmp_path_factory.mktemp("earlier") / "out"
+    proc = subprocess.run([sys.executable, str(PLAN), str(PLANAR_2R), *SMALL_RUN, "--seed", "1", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    files = snapshot(out)
+    assert set(files) == OUTPUTS
+    strict_load(files["result.json"].decode())
+    return files
+
+
+@pytest.fixture
+def out(tmp_path, earlier_result) -> Path:
+    """--out holding the earlier result."""
+    folder = tmp_path / "out"
+    folder.mkdir()
+    for name, data in earlier_result.items():
+        (folder / name).write_bytes(data)
+    return folder
+
+
+def assert_refused(code: int, stderr: str, message: str) -> None:
+    lines = stderr.strip().splitlines()
+    assert code == 2, stderr
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr
+    assert message in lines[0], lines[0]
+
+
+def run_main(capfd, *args) -> tuple[int, str, str]:
+    code = main([str(a) for a in args])
+    captured = capfd.readouterr()
+    return code, captured.out, captured.err
+
+
+# ------------------------------------------------------------------------- broken URDFs
+MASS1 = "link[@name='link1']/inertial/mass"
+SHOULDER, ELBOW = "joint[@name='shoulder']", "joint[@name='elbow']"
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ([(MASS1, "value", "-0.175")], "the mass -0.175 kg is negative"),
+        ([("link[@name='link1']/inertial/inertia", "izz", "-1e-3")], "negative principal moment"),
+        ([(MASS1, "value", "nan")], 'value="nan" must be a finite number'),
+        ([(MASS1, "value", "abc")], 'value="abc" must be a finite number'),
+        ([(f"{SHOULDER}/limit", "lower", "2"), (f"{SHOULDER}/limit", "upper", "1")],
+         "the lower position limit 2 rad is above the upper one 1 rad"),
+        ([(f"{ELBOW}/axis", "xyz", "0 0 0")], "the axis (0, 0, 0) has no direction"),
+        ([(f"{ELBOW}/origin", "xyz", "0.3048 nan 0")], "must be 3 finite numbers"),
+        ([(f"{ELBOW}/limit", "effort", "inf")], "must be a finite number"),
+        ([(ELBOW, "name", "shoulder")], "joint 'shoulder' is not unique"),
+        ([(SHOULDER, None, None)], "Pinocchio cannot build a model"),  # base_link and link1: two roots
+        ([("*", None, None)], "Pinocchio cannot build a model"),
+    ],
+)
+def test_a_broken_urdf_is_one_sentence_and_the_earlier_result_survives(tmp_path, out, earlier_result,
+                                                                        capfd, changes, message):
+    urdf = broken_2r(tmp_path, *changes)
+    code, _, stderr = run_main(capfd, urdf, *SMALL_RUN, "--out", out)
+    assert_refused(code, stderr, message)
+    assert snapshot(out) == earlier_result
+
+
+def test_what_a_urdf_leaves_out_is_said_before_the_run(tmp_path, capfd):
+    urdf = broken_2r(tmp_path, ("link[@name='link2']/inertial", None, None))
+    code, stdout, stderr = run_main(capfd, urdf, *SMALL_RUN, "--out", tmp_path / "out")
+    assert code == 0, stderr
+    assert "link(s) link2 have no mass in the URDF" in stdout
+
+
+# --------------------------------------------------------------------------------- numbers
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--seed", "-1"], "--seed: must be a whole number from 0 to 4294967295, got '-1'"),
+        (["--evals", "1000000000000"], "--evals: must be a whole number from 2 to 10000000"),
+        (["--evals", "1e20"], "--evals: must be a whole number from 2 to 10000000, got '1e20'"),
+        (["--via-points", "100000"], "--via-points: must be a whole number from 1 to 20"),
+        (["--samples", "10000000"], "--samples: must be a whole number from 2 to 1000"),
+        (["--colony", "1e9"], "--colony: must be a whole number from 4 to 1000"),
+        (["--evals", "6", "--colony", "12", "--polish"], "--polish leaves 90% of --evals to the ABC"),
+        (["--weights", "1e308", "1e308", "1e308", "1e308"], "--weights: must be a number in [0, 1000000]"),
+        (["--gravity", "0", "0", "-1e300"], "--gravity: must be a number in [-1000, 1000] m/s², got '-1e300'"),
+        (["--margin", "-1e-3"], "--margin: must be a number in [0, 100] m"),
+        (["--torque-limits", "45", "-2e1"], "--torque-limits: must be a number in (0, 1000000] N·m"),
+        (["--start-q", "1e400", "0"], "--start-q: must be a number in [-100, 100] rad"),
+        (["--obstacle", "0.015", "-0.3", "0.01"], "and the safety margin 0.01 m overlaps the arm in its start pose"),
+        (["--obstacle", "0.3", "-0.3", "0.05", "--margin", "100"], "overlaps the arm in its start pose"),
+    ],
+)
+def test_a_number_out_of_range_says_the_range_and_the_earlier_result_survives(out, earlier_result, capfd,
+                                                                               args, message):
+    code, _, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, *args, "--out", out)
+    assert_refused(code, stderr, message)
+    assert snapshot(out) == earlier_result
+
+
+def test_negative_numbers_in_scientific_notation_are_read_as_numbers(tmp_path, capfd):
+    code, _, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, "--start", "0.3", "-5e-1",
+                               "--gravity", "0", "0", "-9.81e0", "--out", tmp_path / "out")
+    assert code == 0, stderr
+    document = strict_load((tmp_path / "out" / "result.json").read_text())
+    assert document["scenario"]["start"] == [0.3, -0.5]
+    assert document["scenario"]["gravity"] == [0.0, 0.0, -9.81]
+
+
+# ---------------------------------------------------------------------------------- folders
+def drop_root_file_permissions() -> None:
+    """In the child: without CAP_DAC_OVERRIDE / CAP_DAC_READ_SEARCH, root obeys permission bits."""
+    if os.geteuid() == 0:
+        libc = ctypes.CDLL(None, use_errno=True)
+        for capability in (1, 2):
+            if libc.prctl(24, capability, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+                raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
+
+
+def run_plan(*args, cwd=None, env=None, preexec_fn=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(PLAN), *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, preexec_fn=preexec_fn, timeout=300)
+
+
+def test_an_empty_out_is_refused_and_nothing_is_written_here(tmp_path, capfd, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, "--out", "")
+    assert_refused(code, stderr, "--out: must name a folder, got an empty name")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda base: (base / "file").write_text("x") and base / "file", "exists and is not a folder"),
+        (lambda base: (base / "file").write_text("x") and base / "file" / "out", "does not exist"),
+        (lambda base: base / "missing" / "out", "its parent folder"),
+        (lambda base: (base / "link").symlink_to(base / "nowhere") or base / "link", "symbolic link to"),
+        (lambda base: (base / "loop").symlink_to(base / "loop") or base / "loop" / "out", "cannot write there"),
+        (lambda base: base / ("x" * 300), "File name too long"),
+    ],
+)
+def test_a_folder_problem_is_one_sentence(tmp_path, capfd, make, message):
+    target = make(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code, _, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, "--out", target)
+    assert_refused(code, stderr, message)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("locked", ["out", "parent"])
+def test_an_unwritable_folder_is_refused_and_the_earlier_result_survives(tmp_path, out, earlier_result, locked):
+    target = out if locked == "out" else tmp_path / "new" / "out"
+    target.parent.mkdir(exist_ok=True)
+    folder = out if locked == "out" else target.parent
+    folder.chmod(0o555)
+    try:
+        proc = run_plan(PLANAR_2R, *SMALL_RUN, "--out", target, preexec_fn=drop_root_file_permissions)
+    finally:
+        folder.chmod(0o755)
+    assert_refused(proc.returncode, proc.stderr, "Permission denied")
+    assert snapshot(out) == earlier_result
+    assert not target.exists() or locked == "out"
+
+
+def test_an_ascii_terminal_gets_the_report_with_replacement_characters(tmp_path):
+    env = dict(os.environ, PYTHONIOENCODING="ascii")
+    proc = run_plan(PLANAR_2R, *SMALL_RUN, "--out", tmp_path / "out", env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "N?m" in proc.stdout and "Traceback" not in proc.stderr
+    assert set(p.name for p in (tmp_path / "out").iterdir()) == OUTPUTS
+
+
+# ---------------------------------------------------------------------------------- signals
+def staging_left(folder: Path) -> list[str]:
+    return [p.name for p in folder.rglob(".abc-traj*")]
+
+
+# Which point of the run a signal hits is drawn from this seed; "write" aims at the last phase
+# (plots, replay page, moving the files), the rest at any instant from the start.
+SIGNAL_CASES = [(signum, phase, k) for signum in (signal.SIGINT, signal.SIGTERM)
+                for phase in ("any", "write", "write") for k in range(2)]
+
+
+@pytest.mark.parametrize("signum, phase, k", SIGNAL_CASES,
+                         ids=[f"{signal.Signals(s).name}-{p}-{k}" for s, p, k in SIGNAL_CASES])
+def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_result(
+        tmp_path, out, earlier_result, signum, phase, k):
+    rng = np.random.default_rng([signum, k, len(phase)])
+    proc = subprocess.Popen(
+        [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "2000", "--seed", "2", "--no-replay",
+         "--quiet", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        if phase == "any":
+            time.sleep(rng.uniform(0.0, 4.0))
+        else:
+            for line in proc.stdout:  # the report's last line comes just before the files are written
+                if line.lstrip().startswith("evaluations"):
+                    break
+            time.sleep(rng.uniform(0.0, 1.5))
+        proc.send_signal(signum)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "Traceback" not in stderr, stderr
+    assert len(stderr.strip().splitlines()) <= 1, stderr
+    assert proc.returncode in (0, 128 + signum), (proc.returncode, stderr)
+    assert staging_left(out.parent) == []
+    now = snapshot(out)
+    assert set(now) == OUTPUTS
+    changed = {name for name in OUTPUTS if now[name] != earlier_result[name]}
+    assert changed in (set(), OUTPUTS), f"a mix of old and new files: {sorted(changed)} changed"
+    if changed:
+        assert proc.returncode == 0 or "after the results were written" in stderr
+        assert strict_load(now["result.json"].decode())["optimizer"]["seed"] == 2
+    else:
+        assert proc.returncode == 128 + signum and "nothing written" in stderr
