@@ -292,13 +292,14 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[
         bar = tqdm(total=args.evals, unit="eval", desc="ABC", file=sys.stderr, dynamic_ncols=True)
 
     def progress(nfev: int, best: float) -> None:
-        bar.update(nfev - bar.n)
-        bar.set_postfix_str(f"best f {best:.6g}", refresh=False)
+        guard.check()
+        if bar is not None:
+            bar.update(nfev - bar.n)
+            bar.set_postfix_str(f"best f {best:.6g}", refresh=False)
 
     try:
-        result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
-                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish,
-                      progress=progress if bar else None)
+        result = plan(problem, colony_size=args.colony, max_evals=args.evals, seed=args.seed,
+                      mode=args.mode, update=args.update, polish=args.polish, progress=progress)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
     finally:
@@ -314,16 +315,15 @@ def _serve(result: PlanResult) -> int:
     from . import replay
 
     samples = result.solution.dense.samples
-    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM as Ctrl-C
+    previous = {signum: signal.signal(signum, signal.default_int_handler) for signum in SignalGuard.SIGNALS}
     try:
         replay.serve_until_interrupted(result.problem.arm, samples.t[0], samples.q[0], **_replay_scene(result))
-    except KeyboardInterrupt:  # while the server was starting
-        print("Stopping the replay server.")
     except replay.ReplayError as exc:
         print(f"{PROG}: error: the live replay could not be served: {exc}", file=sys.stderr)
         return EXIT_WRITE_FAILED
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return 0
 
 
@@ -332,31 +332,38 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Bad input: one line on stderr, exit code 2, nothing written. SIGINT or SIGTERM before the
     results are in place: one line, exit code 130 or 143, nothing written; an earlier result in
-    --out is left as it was.
+    --out is left as it was. While the live replay is served, Ctrl-C or SIGTERM stops it (exit 0).
     """
     tolerate_terminal_encoding()
     written: list[Path] = []
     with SignalGuard() as guard:
         try:
-            args = build_parser().parse_args(argv)
-            result = _plan_and_write(args, guard, written)
-        except BadInput as exc:
-            print(f"{PROG}: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+            try:
+                args = build_parser().parse_args(argv)
+                result = _plan_and_write(args, guard, written)
+            except BadInput as exc:
+                guard.ignore_further()
+                print(f"{PROG}: error: {exc}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+            except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
+                guard.ignore_further()
+                print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
+                      "earlier files there are as they were", file=sys.stderr)
+                return EXIT_WRITE_FAILED
+            print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
+            print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
+            return 0 if args.no_replay else _serve(result)
         except Interrupted as exc:
+            guard.ignore_further()
             if written:
-                print(f"{PROG}: {exc} after the results were written to {written[0].parent}/; stopping",
-                      file=sys.stderr)
+                print(f"{PROG}: {exc} after the results were written to {args.out}/; stopping", file=sys.stderr)
             else:
                 print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
             return exc.exit_code
-        except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
-            print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
-                  "earlier files there are as they were", file=sys.stderr)
-            return EXIT_WRITE_FAILED
-    print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
-    print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)")
-    return 0 if args.no_replay else _serve(result)
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM while the replay server was starting
+            guard.ignore_further()
+            print("Stopping the replay server.")
+            return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -20,6 +20,7 @@ import math
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 from pathlib import Path
@@ -56,45 +57,57 @@ class SignalGuard:
     """SIGINT and SIGTERM as :class:`Interrupted` inside ``with SignalGuard() as guard:``.
 
     Inside ``with guard.held():`` a signal waits and is raised when the block ends; inside
-    ``with guard.released():`` (within a held block) it is raised at once. Once one
-    :class:`Interrupted` has been raised, further signals are ignored, so the clean-up that
-    follows cannot itself be interrupted. Outside the main thread the guard does nothing
-    (Python delivers signals to the main thread only).
+    ``with guard.released():`` (within a held block) it is raised at once. A signal that lands
+    in a finaliser (Python then only prints "Exception ignored") stays pending and is raised at
+    the next :meth:`check`, the end of a released block or the next signal; the printout is
+    suppressed. Once the command has dealt with it (:meth:`ignore_further`), further signals
+    are ignored. Signals ignored when the guard starts (a background job's SIGINT) stay ignored;
+    outside the main thread the guard does nothing (Python handles signals in the main thread).
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self) -> None:  # noqa: D107
         self._previous: dict[int, object] = {}
+        self._previous_hook = None
         self._holding = False
         self._pending: int | None = None
-        self._interrupted = False
+        self._ignoring = False
 
     def __enter__(self) -> "SignalGuard":
         if threading.current_thread() is threading.main_thread():
             for signum in self.SIGNALS:
-                self._previous[signum] = signal.signal(signum, self._on_signal)
+                if signal.getsignal(signum) is not signal.SIG_IGN:
+                    self._previous[signum] = signal.signal(signum, self._on_signal)
+            self._previous_hook, sys.unraisablehook = sys.unraisablehook, self._on_unraisable
         return self
 
     def __exit__(self, *exc_info) -> None:
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
         self._previous.clear()
+        if self._previous_hook is not None:
+            sys.unraisablehook, self._previous_hook = self._previous_hook, None
 
     def _on_signal(self, signum: int, frame) -> None:
-        if self._interrupted:
+        if self._ignoring:
             return
-        if self._holding:
-            self._pending = self._pending or signum
-            return
-        self._interrupted = True
-        raise Interrupted(signum)
+        self._pending = self._pending or signum
+        if not self._holding:
+            raise Interrupted(self._pending)
 
-    def _raise_pending(self) -> None:
-        if self._pending is not None and not self._interrupted:
-            signum, self._pending = self._pending, None
-            self._interrupted = True
-            raise Interrupted(signum)
+    def _on_unraisable(self, info) -> None:
+        if not isinstance(info.exc_value, Interrupted):  # ours stays pending; see check()
+            self._previous_hook(info)
+
+    def check(self) -> None:
+        """Raise :class:`Interrupted` if a signal is pending (call it between steps of work)."""
+        if self._pending is not None and not self._ignoring and not self._holding:
+            raise Interrupted(self._pending)
+
+    def ignore_further(self) -> None:
+        """From now on signals are ignored (the command is ending and says why on its own)."""
+        self._ignoring = True
 
     @contextlib.contextmanager
     def held(self) -> Iterator[None]:
@@ -104,16 +117,16 @@ class SignalGuard:
             yield
         finally:
             self._holding = before
-        if not before:
-            self._raise_pending()
+        self.check()
 
     @contextlib.contextmanager
     def released(self) -> Iterator[None]:
         """Signals are raised at once inside the block, also within a held block."""
         before, self._holding = self._holding, False
         try:
-            self._raise_pending()
+            self.check()
             yield
+            self.check()
         finally:
             self._holding = before
 

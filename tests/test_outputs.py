@@ -25,27 +25,48 @@ def test_strict_json_writes_null_for_values_that_are_not_finite():
     assert strict_load(text) == {"f": None, "x": [1.0, None, None], "n": 3, "ok": True}
 
 
-def test_a_held_signal_waits_for_the_block_and_later_ones_are_ignored():
+def test_a_held_signal_waits_for_the_block_and_later_ones_are_ignored_once_dealt_with():
     order = []
     with SignalGuard() as guard:
         with pytest.raises(Interrupted) as caught:
             with guard.held():
                 os.kill(os.getpid(), signal.SIGTERM)
                 order.append("block finished")
-        order.append("raised")
+        guard.ignore_further()
         os.kill(os.getpid(), signal.SIGINT)  # the clean-up after the first signal is not interrupted
         order.append("after a second signal")
     assert caught.value.signum == signal.SIGTERM and caught.value.exit_code == 143
-    assert order == ["block finished", "raised", "after a second signal"]
+    assert order == ["block finished", "after a second signal"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_released_raises_at_once_inside_a_held_block():
-    with SignalGuard() as guard, guard.held():
-        with pytest.raises(Interrupted) as caught, guard.released():
+    with SignalGuard() as guard:
+        with pytest.raises(Interrupted) as caught, guard.held(), guard.released():
             os.kill(os.getpid(), signal.SIGINT)
             pytest.fail("the signal did not interrupt the released block")
     assert caught.value.exit_code == 130
+
+
+def test_a_signal_swallowed_by_a_finaliser_is_raised_at_the_next_check(capfd):
+    import weakref
+
+    class Thing:
+        pass
+
+    with SignalGuard() as guard:
+        thing = Thing()
+        weakref.finalize(thing, os.kill, os.getpid(), signal.SIGTERM)
+        hook = weakref.ref(thing, lambda _: [os.getpid() for _ in range(10_000)])  # Python code runs in it
+        del thing  # the signal arrives while the finaliser runs; Python swallows what it raises
+        with pytest.raises(Interrupted) as caught:
+            for _ in range(10_000):
+                guard.check()
+            pytest.fail("the pending signal was lost")
+        guard.ignore_further()
+    assert caught.value.signum == signal.SIGTERM
+    assert hook() is None
+    assert "Exception ignored" not in capfd.readouterr().err
 
 
 def earlier_result(out):

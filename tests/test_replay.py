@@ -422,3 +422,15 @@ def test_context_manager_stops_the_server(arm2):
         assert server.process.poll() is None
         assert can_connect(LOCALHOST, port_of(server.url))
     assert server.process.poll() is not None
+
+
+def test_the_live_server_takes_free_ports_from_the_system(arm2):
+    """Both ports come from the kernel's ephemeral range (port 0), not from meshcat's fixed 6000
+    and 7000 upwards: another program, or another copy of these tests, taking a port then cannot
+    break the server or a check that the port is closed afterwards."""
+    low, high = map(int, Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split())
+    times, q = motion_2r(10)
+    with serve_replay(arm2, times, q) as server:
+        ports = [port_of(server.url), port_of(server.zmq_url)]
+        assert all(low <= port <= high for port in ports), ports
+        assert can_connect(LOCALHOST, ports[0])
