@@ -218,6 +218,16 @@ def test_an_ascii_terminal_gets_the_report_with_replacement_characters(tmp_path)
 
 
 # ---------------------------------------------------------------------------------- signals
+def handles_sigterm(pid: int) -> bool:
+    """True once the process has a SIGTERM handler (Linux: the SigCgt mask in /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = int(re.search(r"^SigCgt:\s*([0-9a-f]+)", status, re.MULTILINE).group(1), 16)
+    return bool(caught >> (signal.SIGTERM - 1) & 1)
+
+
 def staging_left(folder: Path) -> list[str]:
     return [p.name for p in folder.rglob(".abc-traj*")]
 
@@ -239,7 +249,9 @@ def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_res
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
-        if phase == "any":
+        if phase == "any":  # any instant once the program handles signals (before that, Python starts)
+            while not handles_sigterm(proc.pid) and proc.poll() is None:
+                time.sleep(0.001)
             time.sleep(rng.uniform(0.0, 4.0))
         else:
             for line in proc.stdout:  # the report's last line comes just before the files are written
