@@ -9,7 +9,7 @@ import argparse
 import signal
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 # Only the standard library and these two at import time: the signal guard must be in place
 # before the slow imports (numpy, Pinocchio), which happen inside main().
@@ -241,17 +241,17 @@ def _replay_scene(result: PlanResult) -> dict:
             "tip_path": result.solution.dense.chain_m[0, :, -1]}
 
 
-def _write_outputs(result: PlanResult, staging: Path) -> None:
-    """Write every output file into ``staging`` (see :func:`abc_traj.outputs.write_folder`)."""
+def _write_outputs(result: PlanResult, staging: Path, check: Callable[[], None]) -> None:
+    """Write every output file into ``staging``, calling ``check()`` before each (it raises
+    :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM)."""
     import numpy as np
 
-    from . import plots, replay
+    check()
+    from . import plots, replay  # matplotlib and meshcat: a second or more to import
     from .planner import result_dict, write_trajectory_csv
 
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     document = result_dict(result)
-    (staging / "result.json").write_text(strict_json(document), encoding="utf-8")
-    write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
     dense = solution.dense
     run = plots.Run(
         label=Path(arm.urdf_path).stem,
@@ -261,23 +261,31 @@ def _write_outputs(result: PlanResult, staging: Path) -> None:
         chain_m=dense.chain_m[0],
     )
     scene = _replay_scene(result)
-    plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png")
-    plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png")
-    plots.plot_convergence(
-        [(run.label, np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"]))],
-        staging / "convergence.png",
-    )
-    plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
-                      margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"])
-    replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene)
+    history = [(run.label, np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"]))]
+    steps = [
+        lambda: (staging / "result.json").write_text(strict_json(document), encoding="utf-8"),
+        lambda: write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv"),
+        lambda: plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png"),
+        lambda: plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png"),
+        lambda: plots.plot_convergence(history, staging / "convergence.png"),
+        lambda: plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
+                                  margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"]),
+        lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene),
+    ]
+    for step in steps:
+        check()
+        step()
 
 
 def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[Path]) -> PlanResult:
-    """Everything from the URDF to the files in --out; SIGINT/SIGTERM raise Interrupted throughout."""
+    """Everything from the URDF to the files in --out; after SIGINT or SIGTERM the next
+    ``guard.check()`` (between steps, in every optimiser cycle) raises Interrupted."""
+    guard.check()
     arm, problem, notes = _build_problem(args)
-    check_output_folder(args.out, guard)
+    check_output_folder(args.out)
     from .planner import plan
 
+    guard.check()
     print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
           f"reach {arm.reach_m[1]:.4g} m)")
     for note in notes:
@@ -306,7 +314,7 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[
         if bar is not None:
             bar.close()
     print(format_report(result), flush=True)
-    write_folder(args.out, lambda staging: _write_outputs(result, staging), guard, written)
+    write_folder(args.out, lambda staging: _write_outputs(result, staging, guard.check), guard, written)
     return result
 
 
@@ -342,11 +350,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args = build_parser().parse_args(argv)
                 result = _plan_and_write(args, guard, written)
             except BadInput as exc:
-                guard.ignore_further()
                 print(f"{PROG}: error: {exc}", file=sys.stderr)
                 return EXIT_BAD_INPUT
             except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
-                guard.ignore_further()
                 print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
                       "earlier files there are as they were", file=sys.stderr)
                 return EXIT_WRITE_FAILED
@@ -354,14 +360,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
             return 0 if args.no_replay else _serve(result)
         except Interrupted as exc:
-            guard.ignore_further()
             if written:
                 print(f"{PROG}: {exc} after the results were written to {args.out}/; stopping", file=sys.stderr)
             else:
                 print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM while the replay server was starting
-            guard.ignore_further()
             print("Stopping the replay server.")
             return 0
 

@@ -653,3 +653,13 @@ def test_the_optimiser_core_imports_nothing_from_the_robot_side():
     relative = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level > 0]
     assert not relative
     assert {name.split(".")[0] for name in imported} <= {"__future__", "numbers", "collections", "typing", "numpy", "scipy"}
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+@pytest.mark.parametrize("update", ["batch", "sequential"])
+def test_a_function_with_no_finite_value_is_not_a_success(value, update):
+    res = minimize(lambda X: np.full(len(X), value), [(-1, 1)] * 3, max_evals=200, vectorized=True,
+                   update=update, rng=0)
+    assert not res.success
+    assert "No finite function value" in res.message
+    assert res.nfev == 200

@@ -25,48 +25,28 @@ def test_strict_json_writes_null_for_values_that_are_not_finite():
     assert strict_load(text) == {"f": None, "x": [1.0, None, None], "n": 3, "ok": True}
 
 
-def test_a_held_signal_waits_for_the_block_and_later_ones_are_ignored_once_dealt_with():
+def test_a_signal_is_raised_at_the_next_check_and_never_in_between():
     order = []
     with SignalGuard() as guard:
+        os.kill(os.getpid(), signal.SIGTERM)
+        order.append("work goes on")  # e.g. moving the finished files into place
+        os.kill(os.getpid(), signal.SIGINT)
         with pytest.raises(Interrupted) as caught:
-            with guard.held():
-                os.kill(os.getpid(), signal.SIGTERM)
-                order.append("block finished")
-        guard.ignore_further()
-        os.kill(os.getpid(), signal.SIGINT)  # the clean-up after the first signal is not interrupted
-        order.append("after a second signal")
+            guard.check()
+    assert order == ["work goes on"]
     assert caught.value.signum == signal.SIGTERM and caught.value.exit_code == 143
-    assert order == ["block finished", "after a second signal"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
-def test_released_raises_at_once_inside_a_held_block():
-    with SignalGuard() as guard:
-        with pytest.raises(Interrupted) as caught, guard.held(), guard.released():
+def test_a_signal_that_was_ignored_stays_ignored(monkeypatch):
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a shell's background job
+    try:
+        with SignalGuard() as guard:
             os.kill(os.getpid(), signal.SIGINT)
-            pytest.fail("the signal did not interrupt the released block")
-    assert caught.value.exit_code == 130
-
-
-def test_a_signal_swallowed_by_a_finaliser_is_raised_at_the_next_check(capfd):
-    import weakref
-
-    class Thing:
-        pass
-
-    with SignalGuard() as guard:
-        thing = Thing()
-        weakref.finalize(thing, os.kill, os.getpid(), signal.SIGTERM)
-        hook = weakref.ref(thing, lambda _: [os.getpid() for _ in range(10_000)])  # Python code runs in it
-        del thing  # the signal arrives while the finaliser runs; Python swallows what it raises
-        with pytest.raises(Interrupted) as caught:
-            for _ in range(10_000):
-                guard.check()
-            pytest.fail("the pending signal was lost")
-        guard.ignore_further()
-    assert caught.value.signum == signal.SIGTERM
-    assert hook() is None
-    assert "Exception ignored" not in capfd.readouterr().err
+            guard.check()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def earlier_result(out):
@@ -103,7 +83,7 @@ def test_a_signal_while_filling_keeps_the_earlier_result_and_removes_staging(tmp
     def fill(staging):
         (staging / "result.json").write_text('{"half": ')
         os.kill(os.getpid(), signum)
-        (staging / "trajectory.csv").write_text("never")
+        (staging / "trajectory.csv").write_text("half")  # the signal ends the write at the next check
 
     written = []
     with SignalGuard() as guard, pytest.raises(Interrupted):
