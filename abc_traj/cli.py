@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from .robot import PlanarArm
 
 PROG = "abc-traj-plan"
-EXIT_WRITE_FAILED = 1
+EXIT_FAILED = 1  # the run could not finish: writing the results or serving the replay failed
 
 DESCRIPTION = """\
 Plan an optimal point-to-point motion for a planar arm with the Artificial Bee Colony.
@@ -242,8 +242,8 @@ def _replay_scene(result: PlanResult) -> dict:
 
 
 def _write_outputs(result: PlanResult, staging: Path, check: Callable[[], None]) -> None:
-    """Write every output file into ``staging``, calling ``check()`` before each (it raises
-    :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM)."""
+    """Write every output file into ``staging``, calling ``check()`` before each and after the
+    last (it raises :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM)."""
     import numpy as np
 
     check()
@@ -275,9 +275,10 @@ def _write_outputs(result: PlanResult, staging: Path, check: Callable[[], None])
     for step in steps:
         check()
         step()
+    check()
 
 
-def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[Path]) -> PlanResult:
+def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanResult, list[Path]]:
     """Everything from the URDF to the files in --out; after SIGINT or SIGTERM the next
     ``guard.check()`` (between steps, in every optimiser cycle) raises Interrupted."""
     guard.check()
@@ -314,8 +315,8 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard, written: list[
         if bar is not None:
             bar.close()
     print(format_report(result), flush=True)
-    write_folder(args.out, lambda staging: _write_outputs(result, staging, guard.check), guard, written)
-    return result
+    written = write_folder(args.out, lambda staging: _write_outputs(result, staging, guard.check))
+    return result, written
 
 
 def _serve(result: PlanResult) -> int:
@@ -323,12 +324,16 @@ def _serve(result: PlanResult) -> int:
     from . import replay
 
     samples = result.solution.dense.samples
-    previous = {signum: signal.signal(signum, signal.default_int_handler) for signum in SignalGuard.SIGNALS}
+    previous = {}
     try:
+        for signum in SignalGuard.SIGNALS:  # as KeyboardInterrupt, which the replay server handles
+            previous[signum] = signal.signal(signum, signal.default_int_handler)
         replay.serve_until_interrupted(result.problem.arm, samples.t[0], samples.q[0], **_replay_scene(result))
+    except KeyboardInterrupt:  # while the server was starting
+        print("Stopping the replay server.")
     except replay.ReplayError as exc:
         print(f"{PROG}: error: the live replay could not be served: {exc}", file=sys.stderr)
-        return EXIT_WRITE_FAILED
+        return EXIT_FAILED
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
@@ -343,31 +348,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     --out is left as it was. While the live replay is served, Ctrl-C or SIGTERM stops it (exit 0).
     """
     tolerate_terminal_encoding()
-    written: list[Path] = []
     with SignalGuard() as guard:
         try:
-            try:
-                args = build_parser().parse_args(argv)
-                result = _plan_and_write(args, guard, written)
-            except BadInput as exc:
-                print(f"{PROG}: error: {exc}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
-                print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
-                      "earlier files there are as they were", file=sys.stderr)
-                return EXIT_WRITE_FAILED
-            print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
-            print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
-            return 0 if args.no_replay else _serve(result)
+            args = build_parser().parse_args(argv)
+            result, written = _plan_and_write(args, guard)
+        except BadInput as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         except Interrupted as exc:
-            if written:
-                print(f"{PROG}: {exc} after the results were written to {args.out}/; stopping", file=sys.stderr)
-            else:
-                print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
+            print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
             return exc.exit_code
-        except KeyboardInterrupt:  # Ctrl-C or SIGTERM while the replay server was starting
-            print("Stopping the replay server.")
+        except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
+            print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
+                  "earlier files there are as they were", file=sys.stderr)
+            return EXIT_FAILED
+        print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
+        print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
+        if args.no_replay or guard.received:  # a signal as the files were moved: they are complete
             return 0
+        return _serve(result)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -131,14 +131,14 @@ def check_output_folder(out: Path, option: str = "--out") -> None:
         raise BadInput(f"{where}: cannot write there ({getattr(exc, 'strerror', None) or exc})") from None
 
 
-def write_folder(out: Path, fill: Callable[[Path], None], guard: SignalGuard, written: list[Path]) -> None:
+def write_folder(out: Path, fill: Callable[[Path], None]) -> list[Path]:
     """Let ``fill(staging)`` write files into a new staging folder, then put them into ``out``.
 
-    ``fill`` calls ``guard.check()`` between its files; after it, the staging folder is checked
-    once more and then moved into place without a check: a new ``out`` is the staging folder
+    ``fill`` should call :meth:`SignalGuard.check` between its files and after the last one;
+    what follows has no check and so is never cut short: a new ``out`` is the staging folder
     renamed (one atomic step), into an existing ``out`` each file is moved with an atomic
     rename, replacing the earlier file of that name. The staging folder is removed whatever
-    happens. ``written`` receives the paths once they are in place.
+    happens. Returns the paths of the files in ``out``.
     """
     staging_parent = out if out.is_dir() else out.resolve().parent  # the same file system as out
     staging = Path(tempfile.mkdtemp(prefix=_STAGING_PREFIX, dir=staging_parent))
@@ -147,13 +147,12 @@ def write_folder(out: Path, fill: Callable[[Path], None], guard: SignalGuard, wr
         os.umask(umask)
         staging.chmod(0o777 & ~umask)  # mkdtemp makes it private; out should not be
         fill(staging)
-        guard.check()
         names = sorted(item.name for item in staging.iterdir())
         if out.is_dir():
             for name in names:
                 os.replace(staging / name, out / name)
         else:
             os.rename(staging, out)
-        written.extend(out / name for name in names)
+        return [out / name for name in names]
     finally:
         shutil.rmtree(staging, ignore_errors=True)

@@ -272,7 +272,7 @@ def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_res
     changed = {name for name in OUTPUTS if now[name] != earlier_result[name]}
     assert changed in (set(), OUTPUTS), f"a mix of old and new files: {sorted(changed)} changed"
     if changed:
-        assert proc.returncode == 0 or "after the results were written" in stderr
+        assert proc.returncode == 0
         assert strict_load(now["result.json"].decode())["optimizer"]["seed"] == 2
     else:
         assert proc.returncode == 128 + signum and "nothing written" in stderr

@@ -65,9 +65,7 @@ def test_write_folder_puts_the_whole_set_in_place_and_leaves_no_staging(tmp_path
         (staging / "result.json").write_text('{"new": true}')
         (staging / "trajectory.csv").write_text("t_s\n0\n")
 
-    written = []
-    with SignalGuard() as guard:
-        write_folder(out, fill, guard, written)
+    written = write_folder(out, fill)
     assert sorted(p.name for p in written) == ["result.json", "trajectory.csv"]
     assert json.loads((out / "result.json").read_text()) == {"new": True}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
@@ -80,15 +78,15 @@ def test_a_signal_while_filling_keeps_the_earlier_result_and_removes_staging(tmp
     out = tmp_path / "out"
     earlier_result(out)
 
-    def fill(staging):
+    def fill(staging, guard):
         (staging / "result.json").write_text('{"half": ')
         os.kill(os.getpid(), signum)
-        (staging / "trajectory.csv").write_text("half")  # the signal ends the write at the next check
+        (staging / "trajectory.csv").write_text("half")
+        guard.check()  # the signal ends the write here
+        pytest.fail("not interrupted")
 
-    written = []
     with SignalGuard() as guard, pytest.raises(Interrupted):
-        write_folder(out, fill, guard, written)
-    assert written == []
+        write_folder(out, lambda staging: fill(staging, guard))
     assert (out / "result.json").read_text() == '{"earlier": true}'
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "result.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
