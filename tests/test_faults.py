@@ -235,14 +235,14 @@ def staging_left(folder: Path) -> list[str]:
 # Which point of the run a signal hits is drawn from this seed; "write" aims at the last phase
 # (plots, replay page, moving the files), the rest at any instant from the start.
 SIGNAL_CASES = [(signum, phase, k) for signum in (signal.SIGINT, signal.SIGTERM)
-                for phase in ("any", "write", "write") for k in range(2)]
+                for phase, count in (("any", 2), ("write", 4)) for k in range(count)]
 
 
 @pytest.mark.parametrize("signum, phase, k", SIGNAL_CASES,
                          ids=[f"{signal.Signals(s).name}-{p}-{k}" for s, p, k in SIGNAL_CASES])
 def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_result(
         tmp_path, out, earlier_result, signum, phase, k):
-    rng = np.random.default_rng([signum, k, len(phase)])
+    rng = np.random.default_rng([signum, k, phase == "write"])
     proc = subprocess.Popen(
         [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "2000", "--seed", "2", "--no-replay",
          "--quiet", "--out", str(out)],
@@ -276,3 +276,17 @@ def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_res
         assert strict_load(now["result.json"].decode())["optimizer"]["seed"] == 2
     else:
         assert proc.returncode == 128 + signum and "nothing written" in stderr
+
+
+# ---------------------------------------------------------------------------- fresh machine
+def test_the_readme_test_command_sets_up_a_fresh_machine_and_ci_runs_it_verbatim():
+    """One command does the whole set-up (venv, test extra, Chromium) and CI runs exactly it."""
+    readme = (REPO / "README.md").read_text()
+    block = re.search(r"Run the tests.*?```bash\n(.*?)\n```", readme, re.DOTALL).group(1).strip()
+    assert block in (REPO / ".ci" / "run").read_text().splitlines()
+    script = REPO / block.split()[-1]
+    assert block == f"bash {script.relative_to(REPO)}"
+    text = script.read_text()
+    for step in ("python3 -m venv .venv", "pip install -q -e '.[test]'", "apt-get install -y -qq chromium",
+                 "-m pytest"):
+        assert step in text, step
