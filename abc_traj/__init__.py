@@ -13,6 +13,8 @@ planner     Runs the ABC on a problem; the result document and CSV.
 replay      meshcat scene and self-contained browser replay.
 plots       Figures in the manner of the paper.
 cli         The ``abc-traj-plan`` / ``scripts/plan.py`` command line.
+inputs      Checked command-line numbers (with their ranges) and folder names, for every subcommand.
+outputs     Strict JSON, SIGINT/SIGTERM handling and result folders written all or nothing.
 experiments The paper's cases over many seeds, other optimisers, best-known optima.
 results     ``docs/RESULTS.md`` from the experiments.
 """
