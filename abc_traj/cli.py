@@ -57,7 +57,7 @@ SEED = whole(0, 2**32 - 1)
 
 def build_parser() -> argparse.ArgumentParser:
     from .cost import PAPER_WEIGHTS
-    from .planner import MODES
+    from .planner import METHODS, MODES
 
     p = ArgumentParser(
         prog=PROG,
@@ -100,11 +100,17 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--samples", type=SAMPLES, default=50, metavar="K",
                        help="samples per segment for the cost (default 50); the result is re-checked at 10x")
     opt = p.add_argument_group("optimiser")
-    opt.add_argument("--colony", type=COLONY, default=10, metavar="N", help="ABC colony size, even (default 10)")
+    opt.add_argument("--method", choices=METHODS, default="hybrid",
+                     help="hybrid (default): bee colony, then CMA-ES refinement of its best sources, then "
+                          "the timing stretched where the dense check finds a torque over its limit; "
+                          "paper: the paper's plain ABC (penalty), as it is")
+    opt.add_argument("--colony", type=COLONY, default=None, metavar="N",
+                     help="ABC colony size, even (default 20 for hybrid, 10 for paper)")
     opt.add_argument("--evals", type=EVALS, default=20_000, metavar="N", help="evaluation budget (default 20000)")
     opt.add_argument("--seed", type=SEED, default=0, metavar="N", help="seed of every random choice (default 0)")
-    opt.add_argument("--mode", choices=MODES, default="penalty",
-                     help="penalty: minimise f (the paper); feasibility: Deb's rules on the violation")
+    opt.add_argument("--mode", choices=MODES, default=None,
+                     help="with --method paper: penalty (default) minimises f as the paper does; "
+                          "feasibility applies Deb's rules on the violation")
     opt.add_argument("--update", choices=("batch", "sequential"), default="batch",
                      help="with --method paper: ABC update, batch (one vectorised call per phase, "
                           "default) or sequential")
@@ -124,17 +130,21 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
     import numpy as np
 
     from .abc import DEFAULT_POLISH_SHARE as POLISH_SHARE
+    from .planner import default_colony_size
     from .problem import PlanningProblem
     from .robot import PlanarArm, RobotModelError, UnreachableError
 
-    if args.colony % 2:
+    if args.colony is not None and args.colony % 2:
         raise BadInput(f"--colony must be an even number, got {args.colony}")
-    if args.evals < args.colony // 2:
-        raise BadInput(f"--evals must be at least colony/2 = {args.colony // 2}, got {args.evals}")
-    if args.polish and args.evals - round(POLISH_SHARE * args.evals) < args.colony // 2:
-        needed = next(e for e in range(args.evals, 2 * args.colony) if e - round(POLISH_SHARE * e) >= args.colony // 2)
+    colony = args.colony or default_colony_size(args.method)
+    if args.evals < colony // 2:
+        raise BadInput(f"--evals must be at least colony/2 = {colony // 2}, got {args.evals}")
+    if args.method != "paper" and (args.mode or args.update != "batch" or args.polish):
+        raise BadInput("--mode, --update and --polish choose variants of the paper's ABC: add --method paper")
+    if args.polish and args.evals - round(POLISH_SHARE * args.evals) < colony // 2:
+        needed = next(e for e in range(args.evals, 2 * colony) if e - round(POLISH_SHARE * e) >= colony // 2)
         raise BadInput(f"--polish leaves {1 - POLISH_SHARE:.0%} of --evals to the ABC, which needs at least "
-                       f"colony/2 = {args.colony // 2}: give --evals {needed} or more")
+                       f"colony/2 = {colony // 2}: give --evals {needed} or more")
     try:
         arm = PlanarArm(args.urdf, tip=args.tip, gravity=args.gravity)
     except RobotModelError as exc:
@@ -284,15 +294,16 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     guard.check()
     arm, problem, notes = _build_problem(args)
     check_output_folder(args.out)
-    from .planner import plan
+    from .planner import default_colony_size, plan
 
     guard.check()
     print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
           f"reach {arm.reach_m[1]:.4g} m)")
     for note in notes:
         print(note)
-    print(f"decision vector: {problem.dim} parameters; ABC colony {args.colony}, {args.evals} evaluations, "
-          f"seed {args.seed}, mode {args.mode}", flush=True)
+    colony = args.colony or default_colony_size(args.method)
+    print(f"decision vector: {problem.dim} parameters; method {args.method}, ABC colony {colony}, "
+          f"{args.evals} evaluations, seed {args.seed}", flush=True)
 
     bar = None
     if not args.quiet:
@@ -307,8 +318,8 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
             bar.set_postfix_str(f"best f {best:.6g}", refresh=False)
 
     try:
-        result = plan(problem, colony_size=args.colony, max_evals=args.evals, seed=args.seed,
-                      mode=args.mode, update=args.update, polish=args.polish, progress=progress)
+        result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
+                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish, progress=progress)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
     finally:

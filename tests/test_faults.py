@@ -127,7 +127,7 @@ def test_what_a_urdf_leaves_out_is_said_before_the_run(tmp_path, capfd):
         (["--via-points", "100000"], "--via-points: must be a whole number from 1 to 20"),
         (["--samples", "10000000"], "--samples: must be a whole number from 2 to 1000"),
         (["--colony", "1e9"], "--colony: must be a whole number from 4 to 1000"),
-        (["--evals", "6", "--colony", "12", "--polish"], "--polish leaves 90% of --evals to the ABC"),
+        (["--method", "paper", "--evals", "6", "--colony", "12", "--polish"], "--polish leaves 90% of --evals to the ABC"),
         (["--weights", "1e308", "1e308", "1e308", "1e308"], "--weights: must be a number in [0, 1000000]"),
         (["--gravity", "0", "0", "-1e300"], "--gravity: must be a number in [-1000, 1000] m/s², got '-1e300'"),
         (["--margin", "-1e-3"], "--margin: must be a number in [0, 100] m"),
