@@ -1,4 +1,5 @@
-"""The command line: ``abc-traj-plan URDF [options]`` (also ``python scripts/plan.py``).
+"""The command line: ``abc-traj plan|replay|plot ...``; ``abc-traj-plan URDF [options]`` (also
+``python scripts/plan.py``) is ``abc-traj plan``, ``python scripts/replay.py`` is ``abc-traj replay``.
 
 Bad input ends with exit code 2 and one line on stderr, before anything is written.
 """
@@ -17,8 +18,12 @@ from .inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, rea
 from .outputs import Interrupted, SignalGuard, check_output_folder, strict_json, write_folder
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from .planner import PlanResult
+    from .plots import Run
     from .problem import PlanningProblem
+    from .retime import RetimeError, TimeOptimal
     from .robot import PlanarArm
 
 PROG = "abc-traj-plan"
@@ -29,8 +34,8 @@ Plan an optimal point-to-point motion for a planar arm with the Artificial Bee C
 
 All points are in the arm's plane (metres): origin at the first joint, y world up when the
 plane is vertical (else world +Y projected onto the plane), x = y x normal. With no start or
-goal it runs the paper's free-workspace case for the robot: from straight down at full reach,
-(0, -R), to straight out along +x at full reach, (R, 0), R the arm's reach.
+goal it runs the paper's free-workspace case for the robot: from (0, -R) to (R, 0), R the arm's
+reach (in a vertical plane: from straight down to straight out along +x, at full reach).
 """
 
 EPILOG = """\
@@ -117,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--polish", action="store_true",
                      help="with --method paper: spend the last 10%% of --evals on a bounded "
                           "Nelder-Mead search from the best point")
+    opt.add_argument("--retime", action="store_true",
+                     help="replace the plan's timing by the fastest one of its path under the same torque "
+                          "limits (toppra), re-checked at the dense check; the outputs show that motion")
     out = p.add_argument_group("output")
     out.add_argument("--out", type=output_folder, default=Path("out"), metavar="DIR", help="output folder (default out/)")
     out.add_argument("--no-replay", action="store_true",
@@ -159,12 +167,15 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
         raise BadInput(f"--elbow applies to 2-link arms; '{args.urdf}' has {n} joints")
     reach = arm.reach_m[1]
     start, goal = args.start, args.goal
+    vertical = _plane_is_vertical(arm)
     if start is None and args.start_q is None:
         start = (0.0, -reach)
-        notes.append(f"start: (0, {-reach:.4g}) m, straight down at full reach (the paper's start direction)")
+        where = "straight down" if vertical else "along -y (the plane is not vertical: -y is not down)"
+        notes.append(f"start: (0, {-reach:.4g}) m, {where} at full reach (the paper's start direction)")
     if goal is None and args.goal_q is None:
         goal = (reach, 0.0)
-        notes.append(f"goal: ({reach:.4g}, 0) m, straight out along +x at full reach (the paper's goal direction)")
+        where = "straight out along +x" if vertical else "along +x"
+        notes.append(f"goal: ({reach:.4g}, 0) m, {where} at full reach (the paper's goal direction)")
     limits = args.torque_limits
     if limits is None:
         missing = [name for name, t in zip(arm.joint_names, arm.torque_limits_Nm) if np.isnan(t)]
@@ -196,6 +207,47 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
     except (UnreachableError, ValueError) as exc:
         raise BadInput(str(exc)) from None
     return arm, problem, notes
+
+
+def _plane_is_vertical(arm: PlanarArm) -> bool:
+    """True when the motion plane contains world up, so that its ŷ is up and gravity acts in it."""
+    return abs(float(arm.plane.y_axis[2])) > 1 - 1e-9
+
+
+def _angles(names: Sequence[str], q: np.ndarray) -> str:
+    return ", ".join(f"{name} {value:.4f}" for name, value in zip(names, q)) + " rad"
+
+
+def format_joint_angles(result: PlanResult) -> str:
+    """The start and goal joint angles the plan used, also when points were given."""
+    problem, arm = result.problem, result.problem.arm
+    start_from = "as given" if problem.start_point is None else "from the start point"
+    if problem.goal_point is None:
+        goal_from = "as given"
+    elif problem.num_posture_params:
+        goal_from = "from the goal point, posture optimised"
+    else:
+        goal_from = "from the goal point"
+    return "\n".join([
+        f"  start q        {_angles(arm.joint_names, result.solution.q_start)}  ({start_from})",
+        f"  goal q         {_angles(arm.joint_names, result.solution.q_goal)}  ({goal_from})",
+    ])
+
+
+def format_time_optimal(reference: TimeOptimal | RetimeError, plan_duration_s: float) -> str:
+    """What the time-optimal timing of the plan's path leaves on the table, or why there is none."""
+    from .retime import RetimeError
+
+    if isinstance(reference, RetimeError):
+        return f"  time-optimal   - ({reference})"
+    check = "feasible" if reference.feasible else "NOT feasible"
+    if not reference.within_torque_limits:
+        check += ", torques over the limits"
+    if reference.speed_bound_reached:
+        check += f", joint speed at its {reference.speed_bound_rad_s:g} rad/s bound"
+    return (f"  time-optimal   {reference.duration_s:.4g} s on the same path and torque limits (toppra): "
+            f"{reference.saved_s:.4g} s, {100 * reference.saved_fraction:.0f} % of the plan's "
+            f"{plan_duration_s:.4g} s, left on the table  (dense check: {check})")
 
 
 def format_report(result: PlanResult) -> str:
@@ -251,17 +303,32 @@ def _replay_scene(result: PlanResult) -> dict:
             "tip_path": result.solution.dense.chain_m[0, :, -1]}
 
 
-def _write_outputs(result: PlanResult, staging: Path, check: Callable[[], None]) -> None:
+def _write_outputs(
+    result: PlanResult, staging: Path, check: Callable[[], None], reference: TimeOptimal | RetimeError, retime: bool
+) -> tuple[Run, dict]:
     """Write every output file into ``staging``, calling ``check()`` before each and after the
-    last (it raises :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM)."""
+    last (it raises :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM); return the
+    motion they show and the result document.
+
+    With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and
+    ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples``.
+    """
     import numpy as np
 
     check()
     from . import plots, replay  # matplotlib and meshcat: a second or more to import
-    from .planner import result_dict, write_trajectory_csv
+    from .planner import result_dict, write_samples_csv, write_trajectory_csv
+    from .retime import TimeOptimal
+    from .saved import panel_lines
 
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     document = result_dict(result)
+    # the dense check's reasons for infeasibility, for the page's panel
+    document["fitness"].setdefault("infeasibility", list(getattr(solution, "infeasibility", ())))
+    if isinstance(reference, TimeOptimal):
+        document["time_optimal"] = {**reference.as_dict(), "applied": retime}
+    else:
+        document["time_optimal"] = {"error": str(reference), "applied": False}
     dense = solution.dense
     run = plots.Run(
         label=Path(arm.urdf_path).stem,
@@ -270,27 +337,49 @@ def _write_outputs(result: PlanResult, staging: Path, check: Callable[[], None])
         tau_Nm=dense.tau_Nm[0],
         chain_m=dense.chain_m[0],
     )
-    scene = _replay_scene(result)
-    history = [(run.label, np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"]))]
+    segment_times = solution.segment_times_s
+    if retime:
+        r = reference
+        run = plots.Run(label=f"{run.label}, time-optimal", t_s=r.t_s, q_rad=r.q_rad, tau_Nm=r.tau_Nm,
+                        chain_m=r.chain_m)
+        document["retimed_samples"] = {"t": r.t_s.tolist(), "q": r.q_rad.tolist(), "qd": r.qd_rad_s.tolist(),
+                                       "qdd": r.qdd_rad_s2.tolist(), "tau": r.tau_Nm.tolist(),
+                                       "tip": r.chain_m[:, -1].tolist()}
+
+        def write_trajectory() -> None:
+            write_samples_csv(r.t_s, r.q_rad, r.qd_rad_s, r.qdd_rad_s2, r.tau_Nm, r.chain_m[:, -1],
+                              arm.joint_names, staging / "trajectory.csv")
+
+        segment_times = []  # the segments' times are those of the plan's timing, not this one's
+    else:
+        def write_trajectory() -> None:
+            write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
+
+    scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
     steps = [
         lambda: (staging / "result.json").write_text(strict_json(document), encoding="utf-8"),
-        lambda: write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv"),
-        lambda: plots.plot_joint_angles([run], arm.joint_names, staging / "joint_angles.png"),
-        lambda: plots.plot_torques([run], arm.joint_names, problem.torque_limits_Nm, staging / "torques.png"),
-        lambda: plots.plot_convergence(history, staging / "convergence.png"),
-        lambda: plots.plot_motion(run, staging / "motion.png", obstacles=problem.obstacles,
-                                  margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"]),
-        lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, **scene),
+        write_trajectory,
+        lambda: plots.plot_plan(
+            run, staging, joint_names=arm.joint_names, torque_limits_Nm=problem.torque_limits_Nm,
+            limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_times_s=segment_times,
+            history=(np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"])),
+            obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
+            robot=Path(arm.urdf_path).stem,
+        ),
+        lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, label=run.label,
+                                         panel=panel_lines(document), **scene),
     ]
     for step in steps:
         check()
         step()
     check()
+    return run, document
 
 
-def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanResult, list[Path]]:
-    """Everything from the URDF to the files in --out; after SIGINT or SIGTERM the next
-    ``guard.check()`` (between steps, in every optimiser cycle) raises Interrupted."""
+def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanResult, list[Path], Run, dict]:
+    """Everything from the URDF to the files in --out (returned with the motion they show and the
+    result document); after SIGINT or SIGTERM the next ``guard.check()`` (between steps, in
+    every optimiser cycle) raises Interrupted."""
     guard.check()
     arm, problem, notes = _build_problem(args)
     check_output_folder(args.out)
@@ -325,25 +414,47 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     finally:
         if bar is not None:
             bar.close()
-    print(format_report(result), flush=True)
-    written = write_folder(args.out, lambda staging: _write_outputs(result, staging, guard.check))
-    return result, written
+    print(format_report(result))
+    print(format_joint_angles(result), flush=True)
+    from .retime import RetimeError, TimeOptimal, time_optimal
+
+    guard.check()
+    try:
+        reference: TimeOptimal | RetimeError = time_optimal(problem, result.solution)
+    except RetimeError as exc:
+        reference = exc
+    print(format_time_optimal(reference, float(result.solution.terms.t_T)))
+    if args.retime and isinstance(reference, RetimeError):
+        print(f"{PROG}: --retime: {reference}; the outputs keep the plan's timing", file=sys.stderr)
+    retime = args.retime and isinstance(reference, TimeOptimal)
+    if retime:
+        print(f"retimed: the outputs show the time-optimal motion ({reference.duration_s:.4g} s), "
+              f"{'feasible' if reference.feasible else 'NOT feasible'} at the dense check")
+    sys.stdout.flush()
+    shown: list[tuple[Run, dict]] = []  # the motion the files show and the result document
+
+    def fill(staging: Path) -> None:
+        shown.append(_write_outputs(result, staging, guard.check, reference, retime))
+
+    written = write_folder(args.out, fill)
+    (run, document), = shown
+    return result, written, run, document
 
 
-def _serve(result: PlanResult) -> int:
-    """Serve the replay live until Ctrl-C or SIGTERM (either stops the server cleanly)."""
+def _serve(prog: str, serve: Callable[[], object]) -> int:
+    """Run ``serve()`` (a live replay that waits for Ctrl-C) until Ctrl-C or SIGTERM; either
+    stops the server cleanly."""
     from . import replay
 
-    samples = result.solution.dense.samples
     previous = {}
     try:
         for signum in SignalGuard.SIGNALS:  # as KeyboardInterrupt, which the replay server handles
             previous[signum] = signal.signal(signum, signal.default_int_handler)
-        replay.serve_until_interrupted(result.problem.arm, samples.t[0], samples.q[0], **_replay_scene(result))
+        serve()
     except KeyboardInterrupt:  # while the server was starting
         print("Stopping the replay server.")
     except replay.ReplayError as exc:
-        print(f"{PROG}: error: the live replay could not be served: {exc}", file=sys.stderr)
+        print(f"{prog}: error: the live replay could not be served: {exc}", file=sys.stderr)
         return EXIT_FAILED
     finally:
         for signum, handler in previous.items():
@@ -362,7 +473,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     with SignalGuard() as guard:
         try:
             args = build_parser().parse_args(argv)
-            result, written = _plan_and_write(args, guard)
+            result, written, run, document = _plan_and_write(args, guard)
         except BadInput as exc:
             print(f"{PROG}: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
@@ -377,7 +488,119 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
         if args.no_replay or guard.received:  # a signal as the files were moved: they are complete
             return 0
-        return _serve(result)
+        from . import replay
+        from .saved import panel_lines
+
+        scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+        return _serve(PROG, lambda: replay.serve_until_interrupted(
+            result.problem.arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document), **scene))
+
+
+# ------------------------------------------------------------------ saved results: replay, plot
+def _saved_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    p = ArgumentParser(prog=prog, description=description)
+    p.add_argument("--urdf", type=Path, metavar="URDF",
+                   help="the robot's URDF, when the path recorded in a result does not lead to it")
+    p.add_argument("--out", type=output_folder, metavar="DIR", help="output folder")
+    return p
+
+
+def _load_all(paths: Sequence[Path], urdf: Path | None):
+    from .saved import SavedResultError, load_result
+
+    try:
+        return [load_result(path, urdf) for path in paths]
+    except SavedResultError as exc:
+        raise BadInput(str(exc)) from None
+
+
+def replay_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj replay RESULT.json [MORE.json ...]``: replay saved results without planning."""
+    tolerate_terminal_encoding()
+    prog = "abc-traj replay"
+    parser = _saved_parser(prog, "Replay saved results (result.json) in the browser; several play together "
+                                 "on one time axis, each arm in its own colour, to compare them.")
+    parser.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
+    parser.add_argument("--no-serve", action="store_true", help="write the page and exit (no live server)")
+    try:
+        args = parser.parse_args(argv)
+        out = args.out or Path("replay")
+        check_output_folder(out)
+        saved = _load_all(args.results, args.urdf)
+    except BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from . import replay
+    from .saved import panel_lines
+
+    motions = []
+    for r in saved:
+        panel = tuple(panel_lines(r.document, r.arm.joint_names))
+        motions.append(replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start,
+                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel))
+        print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
+        print("\n".join("  " + line for line in panel))
+    page = replay.write_motions_html(out / "replay.html", motions)
+    print(f"wrote {page} (open it in a browser; works from disk, no server)", flush=True)
+    if args.no_serve:
+        return 0
+    return _serve(prog, lambda: replay.wait_until_interrupted(replay.serve_motions(motions)))
+
+
+def plot_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj plot RESULT.json``: redraw the figures of a saved result."""
+    tolerate_terminal_encoding()
+    prog = "abc-traj plot"
+    parser = _saved_parser(prog, "Redraw the figures of a saved result (joint_angles.png, torques.png, "
+                                 "convergence.png, motion.png); by default next to the result.")
+    parser.add_argument("result", type=Path, metavar="RESULT.json")
+    try:
+        args = parser.parse_args(argv)
+        (r,) = _load_all([args.result], args.urdf)
+        out = args.out or r.path.parent
+        check_output_folder(out)
+    except BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    import numpy as np
+
+    from . import plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    history = r.document.get("history", {})
+    arm = r.arm
+    written = plots.plot_plan(
+        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), out, joint_names=arm.joint_names,
+        torque_limits_Nm=r.torque_limits_Nm, limits_rad=(arm.position_lower_rad, arm.position_upper_rad),
+        segment_times_s=[] if r.retimed else r.segment_times_s,
+        history=(np.asarray(history.get("nfev", []), float), np.asarray(history.get("best_f", []), float)),
+        obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
+    )
+    print(f"wrote {', '.join(p.name for p in written)} to {out}/")
+    return 0
+
+
+_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main}
+_TOOL_USAGE = """usage: abc-traj {plan,replay,plot} ...
+
+  plan URDF [options]            plan a motion (the same as abc-traj-plan)
+  replay RESULT.json [MORE ...]  replay saved results in the browser, several on one time axis
+  plot RESULT.json               redraw the figures of a saved result
+
+abc-traj COMMAND --help describes each."""
+
+
+def tool_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj COMMAND ...``: plan, replay or plot."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("-h", "--help"):
+        print(_TOOL_USAGE)
+        return 0
+    if not argv or argv[0] not in _COMMANDS:
+        given = f"unknown command '{argv[0]}'" if argv else "a command is needed"
+        print(f"abc-traj: error: {given}; choose plan, replay or plot (see --help)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return _COMMANDS[argv[0]](argv[1:])
 
 
 if __name__ == "__main__":  # pragma: no cover

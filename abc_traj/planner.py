@@ -23,7 +23,8 @@ from scipy.optimize import OptimizeResult
 from . import abc, refine
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
-__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv", "MODES", "METHODS", "default_colony_size"]
+__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
+           "write_samples_csv", "MODES", "METHODS", "default_colony_size"]
 
 MODES = ("penalty", "feasibility")
 METHODS = ("hybrid", "paper")
@@ -32,11 +33,13 @@ METHODS = ("hybrid", "paper")
 # scripts/study_planner.py on random arms and scenes.
 HYBRID_COLONY = 20  # bees in the global phase
 HYBRID_GUIDANCE = 1.5  # C of the gbest-guided move
-HYBRID_GLOBAL_SHARE = 0.4  # share of the budget for the bee colony
-HYBRID_STARTS = 4  # distinct food sources refined one by one
-HYBRID_START_SHARE = 0.075  # share of the budget for each of them
+HYBRID_GLOBAL_SHARE = 0.3  # share of the budget for the bee colony
+HYBRID_STARTS = 6  # distinct food sources refined one by one
+HYBRID_START_DISTANCE = 0.25  # how far apart they lie at least, share of the bounds' widths
+HYBRID_START_SHARE = 0.06  # share of the budget for each of them
 HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
+REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
 
 
 @dataclass(frozen=True)
@@ -186,7 +189,7 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
     """The default method: explore with the bee colony, refine with CMA-ES, repair the timing."""
     seeds = np.random.SeedSequence(seed).spawn(2)
     record = _Recorder(problem.evaluate)
-    repair_evals = int(REPAIR_SHARE * max_evals)
+    repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
     search_evals = max_evals - repair_evals
     colony = abc.minimize(
         record, problem.bounds, colony_size=colony_size, max_evals=max(int(HYBRID_GLOBAL_SHARE * search_evals), colony_size // 2),
@@ -195,7 +198,7 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
     rng = np.random.default_rng(seeds[1])
     best = (colony.x, colony.fun, colony.violation)
     starts = refine.distinct_best(colony.population, colony.population_values, colony.population_violations,
-                                  problem.bounds, HYBRID_STARTS)
+                                  problem.bounds, HYBRID_STARTS, HYBRID_START_DISTANCE)
     per_start = int(HYBRID_START_SHARE * search_evals)
     for x0 in [*starts, None]:  # each distinct source, then the best point found, to the end
         left = search_evals - record.nfev
@@ -277,7 +280,7 @@ def endpoints(result: PlanResult) -> tuple[list[float], list[float]]:
 
 
 def result_dict(result: PlanResult) -> dict:
-    """The JSON document of SPEC §5 for a plan result (dense samples included)."""
+    """The result.json document for a plan result (dense samples included)."""
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     dense = solution.dense
     terms = solution.terms
@@ -358,17 +361,26 @@ def result_dict(result: PlanResult) -> dict:
 def write_trajectory_csv(solution: Solution, joint_names: list[str], path: Path) -> Path:
     """Dense samples as CSV: t, q, q̇, q̈, τ per joint, tip x y (SI units in the header)."""
     dense = solution.dense
-    columns = [dense.samples.t[0][:, None]]
+    return write_samples_csv(dense.samples.t[0], dense.samples.q[0], dense.samples.qd[0], dense.samples.qdd[0],
+                             dense.tau_Nm[0], dense.chain_m[0, :, -1], joint_names, path)
+
+
+def write_samples_csv(
+    t_s: np.ndarray, q_rad: np.ndarray, qd_rad_s: np.ndarray, qdd_rad_s2: np.ndarray, tau_Nm: np.ndarray,
+    tip_m: np.ndarray, joint_names: list[str], path: Path,
+) -> Path:
+    """Samples as CSV: t (N,) s; q, q̇, q̈, τ (N, n) per joint; tip (N, 2) x y in m."""
+    columns = [np.asarray(t_s)[:, None]]
     header = ["t_s"]
     for label, unit, values in (
-        ("q", "rad", dense.samples.q[0]),
-        ("qd", "rad_s", dense.samples.qd[0]),
-        ("qdd", "rad_s2", dense.samples.qdd[0]),
-        ("tau", "Nm", dense.tau_Nm[0]),
+        ("q", "rad", q_rad),
+        ("qd", "rad_s", qd_rad_s),
+        ("qdd", "rad_s2", qdd_rad_s2),
+        ("tau", "Nm", tau_Nm),
     ):
         columns.append(values)
         header += [f"{label}_{name}_{unit}" for name in joint_names]
-    columns.append(dense.chain_m[0, :, -1])
+    columns.append(tip_m)
     header += ["tip_x_m", "tip_y_m"]
     table = np.hstack(columns)
     with open(path, "w", newline="") as handle:
