@@ -11,6 +11,7 @@ import pinocchio as pin
 import pytest
 from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO
 
+from abc_traj.planner import REPAIR_MIN_EVALS, REPAIR_SHARE
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
 
@@ -81,9 +82,11 @@ def test_2r_small_budget_end_to_end(tmp_path):
     assert proc.returncode == 0, proc.stderr
     document = load_result(out)
     check_samples(document, PLANAR_2R)
-    # The hybrid never exceeds the budget; what the timing repair did not need is left unspent.
+    # The hybrid never exceeds the budget and spends its search share in full; what the timing
+    # repair did not need of its reserve is left unspent.
     assert document["optimizer"]["method"] == "hybrid"
-    assert 0.97 * 500 <= document["optimizer"]["nfev"] <= 500
+    repair_reserve = max(int(REPAIR_SHARE * 500), min(REPAIR_MIN_EVALS, 500 // 4))
+    assert 500 - repair_reserve <= document["optimizer"]["nfev"] <= 500
     assert document["scenario"]["start"] == [0.0, -0.6096]
     assert "straight down at full reach" in proc.stdout
     for term in ("f_ot", "f_q", "f_c", "t_T", "feasible", "min clearance", "peak torque", "evaluations"):
