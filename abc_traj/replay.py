@@ -973,16 +973,20 @@ def write_motions_html(path: str | os.PathLike, motions: Sequence[Motion], **opt
 
 # ----------------------------------------------------------------------------- live server
 # Runs in the server subprocess: meshcat's own server (zmq ↔ websocket bridge and static file
-# server), with its web server listening on 127.0.0.1 only. meshcat binds zmq to 127.0.0.1
-# already, but its tornado app.listen(port) would listen on every interface. Its start page is
+# server), with both sockets on 127.0.0.1 only and on ports the system picks (port 0, zmq's
+# "*"): meshcat would try 6000/7000 upwards, which races with any other program taking the
+# port, and its tornado app.listen(port) would listen on every interface. Its start page is
 # the replay page with our controls once the client has written PAGE_FILE, meshcat's own before.
 _SERVER_SCRIPT = """
 import os
 import sys
 import tornado.web
+import zmq
 from meshcat.servers.zmqserver import (
     VIEWER_HTML, VIEWER_ROOT, StaticFileHandlerNoCache, WebSocketHandler, ZMQWebSocketBridge,
 )
+from tornado.httpserver import HTTPServer
+from tornado.netutil import bind_sockets
 
 HOST, PAGE_FILE = sys.argv[1], sys.argv[2]
 
@@ -1001,13 +1005,22 @@ class LoopbackBridge(ZMQWebSocketBridge):
             (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
             (r"/", WebSocketHandler, {"bridge": self}),
         ])
-        listen = app.listen
-        def listen_on_loopback(port, address=None, **kwargs):
-            return listen(port, address=HOST, **kwargs)
-        app.listen = listen_on_loopback
+        def listen_on_a_free_loopback_port(port, **kwargs):
+            sockets = bind_sockets(0, address=HOST)
+            server = HTTPServer(app, **kwargs)
+            server.add_sockets(sockets)
+            self.bound_port = sockets[0].getsockname()[1]
+            return server
+        app.listen = listen_on_a_free_loopback_port
         return app
 
-bridge = LoopbackBridge(host=HOST)
+    def setup_zmq(self, url):
+        socket, stream, _ = super().setup_zmq(url)
+        return socket, stream, socket.getsockopt_string(zmq.LAST_ENDPOINT)
+
+bridge = LoopbackBridge(zmq_url="tcp://" + HOST + ":*", host=HOST, port=0)
+bridge.fileserver_port = bridge.bound_port
+bridge.web_url = "http://%s:%d/static/" % (HOST, bridge.bound_port)
 print("zmq_url=" + bridge.zmq_url, flush=True)
 print("web_url=" + bridge.web_url, flush=True)
 try:

@@ -11,6 +11,7 @@ import pinocchio as pin
 import pytest
 from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO
 
+from abc_traj.planner import REPAIR_MIN_EVALS, REPAIR_SHARE
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
 
@@ -81,9 +82,11 @@ def test_2r_small_budget_end_to_end(tmp_path):
     assert proc.returncode == 0, proc.stderr
     document = load_result(out)
     check_samples(document, PLANAR_2R)
-    # The hybrid never exceeds the budget; what the timing repair did not need is left unspent.
+    # The hybrid never exceeds the budget and spends its search share in full; what the timing
+    # repair did not need of its reserve is left unspent.
     assert document["optimizer"]["method"] == "hybrid"
-    assert 0.7 * 500 <= document["optimizer"]["nfev"] <= 500
+    repair_reserve = max(int(REPAIR_SHARE * 500), min(REPAIR_MIN_EVALS, 500 // 4))
+    assert 500 - repair_reserve <= document["optimizer"]["nfev"] <= 500
     assert document["scenario"]["start"] == [0.0, -0.6096]
     assert "straight down at full reach" in proc.stdout
     for term in ("f_ot", "f_q", "f_c", "t_T", "feasible", "min clearance", "peak torque", "evaluations"):
@@ -172,16 +175,16 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--obstacle", 0.5, 0.0, 0.05], "overlaps the arm in its goal pose"),
         ([PLANAR_2R, "--obstacle", 0.3, -0.3, -0.05], "radius must be positive"),
         ([PLANAR_2R, "--obstacle", 0.3, -0.3, 0.0], "radius must be positive"),
-        ([PLANAR_2R, "--goal", "nan", 0.0], "finite"),
-        ([PLANAR_2R, "--obstacle", 0.3, "nan", 0.05], "finite"),
+        ([PLANAR_2R, "--goal", "nan", 0.0], "must be a number in [-1000, 1000] m, got 'nan'"),
+        ([PLANAR_2R, "--obstacle", 0.3, "nan", 0.05], "must be a number in [-1000, 1000] m"),
         ([PLANAR_2R, "--goal", 0.5], "expected 2 arguments"),
         ([PLANAR_2R, "--obstacle", 0.3, -0.3], "expected 3 arguments"),
         ([PLANAR_2R, "--start-q", 0.1], "needs 2 numbers"),
         ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
         ([PLANAR_2R, "--weights", 1, 2, 2], "expected 4 arguments"),
         ([PLANAR_2R, "--colony", 7], "even"),
-        ([PLANAR_2R, "--evals", "many"], "invalid int value"),
-        ([PLANAR_2R, "--samples", 1], "samples_per_segment"),
+        ([PLANAR_2R, "--evals", "many"], "must be a whole number from 2 to 10000000, got 'many'"),
+        ([PLANAR_2R, "--samples", 1], "must be a whole number from 2 to 1000"),
         ([PLANAR_2R, "--tip", "hand"], "no frame 'hand'"),
         ([HUMAN_ARM, "--elbow", "up"], "2-link arms"),
         ([PLANAR_2R, "--mode", "greedy"], "invalid choice"),
