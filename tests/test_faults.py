@@ -265,14 +265,16 @@ def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_res
             proc.kill()
     assert "Traceback" not in stderr, stderr
     assert len(stderr.strip().splitlines()) <= 1, stderr
-    assert proc.returncode in (0, 128 + signum), (proc.returncode, stderr)
+    # A signal that lands after the results are in place, while Python shuts down (it restores
+    # the default handlers then), ends the process by the signal itself: -signum.
+    assert proc.returncode in (0, 128 + signum, -signum), (proc.returncode, stderr)
     assert staging_left(out.parent) == []
     now = snapshot(out)
     assert set(now) == OUTPUTS
     changed = {name for name in OUTPUTS if now[name] != earlier_result[name]}
     assert changed in (set(), OUTPUTS), f"a mix of old and new files: {sorted(changed)} changed"
     if changed:
-        assert proc.returncode == 0
+        assert proc.returncode in (0, -signum)
         assert strict_load(now["result.json"].decode())["optimizer"]["seed"] == 2
     else:
         assert proc.returncode == 128 + signum and "nothing written" in stderr
