@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     print("best-known optima: large-effort search ...", file=sys.stderr)
     best = best_known(CASES, starts, generations, restarts, args.processes, local_evals, scheduler=args.scheduler)
 
-    command = "python scripts/reproduce_paper.py" + ("" if argv is None else " " + shlex.join(argv))
+    command = shlex.join(["python", "scripts/reproduce_paper.py", *(sys.argv[1:] if argv is None else argv)])
     path = write_results(records, best, args.out, seeds=args.seeds, budget=args.evals, command=command,
                          wall_time_s=time.perf_counter() - started)
     for case, b in best.items():

@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
         records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())
-    command = "python scripts/study_planner.py" + ("" if argv is None else " " + shlex.join(argv))
+    command = shlex.join(["python", "scripts/study_planner.py", *(sys.argv[1:] if argv is None else argv)])
     path = write_study(records, args.out, command=command, budget=args.evals,
                        wall_time_s=time.perf_counter() - started)
     print(f"wrote {path}")
