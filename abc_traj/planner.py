@@ -104,10 +104,10 @@ def plan(
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if method == "hybrid" and (mode not in (None, "feasibility") or update != "batch" or polish):
         raise ValueError("mode, update and polish choose variants of the paper's ABC: use them with method='paper'")
+    colony_size = colony_size or default_colony_size(method)
     started = time.perf_counter()
     if method == "hybrid":
-        optimizer, x, scale, repair_nfev = _hybrid(problem, colony_size or default_colony_size(method), max_evals, seed,
-                                                   limit, progress)
+        optimizer, x, scale, repair_nfev = _hybrid(problem, colony_size, max_evals, seed, limit, progress)
         mode = "feasibility"
     else:
         mode = mode or "penalty"
@@ -116,7 +116,7 @@ def plan(
         optimizer = abc.minimize(
             problem.evaluate if mode == "feasibility" else problem.fitness,
             problem.bounds,
-            colony_size=colony_size or default_colony_size(method),
+            colony_size=colony_size,
             max_evals=max_evals,
             limit=limit,
             rng=seed,
@@ -135,7 +135,7 @@ def plan(
         update=update,
         polish=polish,
         seed=seed,
-        colony_size=colony_size or default_colony_size(method),
+        colony_size=colony_size,
         max_evals=max_evals,
         limit=optimizer.limit,
         wall_time_s=wall_time,
@@ -238,7 +238,7 @@ def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> t
     if max_evals < DENSE_FACTOR or problem.dense_excess(x)[0] == 0:
         return x, 1.0, min(DENSE_FACTOR, max_evals)
     nfev, batch = DENSE_FACTOR, 8
-    times = problem.split(problem._as_batch(x))[2][0]
+    times = problem.split(np.atleast_2d(x))[2][0]
     slowest = SEGMENT_TIME_BOUNDS_S[1] / times.max()
     if slowest <= 1.0:
         return x, 1.0, nfev

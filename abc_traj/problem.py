@@ -415,14 +415,14 @@ class PlanningProblem:
                 found.append(_broken("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k], limit, "rad"))
         if self.obstacles:
             clear = dense.gaps_m[0] + self.margin_m  # (N, L, M) against the true radii
+            swept = dense.swept_gaps_m[0] + self.margin_m  # never above the sampled gaps
             for m, circle in enumerate(self.obstacles):
-                if dense.swept_gaps_m[0, m] + self.margin_m > 0:
+                if swept[m] > 0:
                     continue
                 k, link = np.unravel_index(int(clear[:, :, m].argmin()), clear.shape[:2])
                 where = (f"obstacle {m + 1} (circle at ({circle.center[0]:g}, {circle.center[1]:g}) m, "
                          f"r {circle.radius:g} m), link {link + 1}")
-                depth = max(-float(clear[k, link, m]), -float(dense.swept_gaps_m[0, m] + self.margin_m))
-                found.append(_broken("obstacle", where, t[k], depth, circle.radius, "m"))
+                found.append(_broken("obstacle", where, t[k], -float(swept[m]), circle.radius, "m"))
         return found
 
 
