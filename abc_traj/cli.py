@@ -50,6 +50,7 @@ example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 COORDINATE_M = real(-1e3, 1e3, unit="m")
 ANGLE_RAD = real(-100.0, 100.0, unit="rad")
 MARGIN_M = real(0.0, 100.0, unit="m")
+JOINT_MARGIN = real(0.0, 1.0, unit="rad")
 WEIGHT = real(0.0, 1e6)
 TORQUE_LIMIT_NM = real(0.0, 1e6, low_open=True, unit="N·m")
 GRAVITY_M_S2 = real(-1e3, 1e3, unit="m/s²")
@@ -94,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--margin", type=MARGIN_M, default=0.01, metavar="M",
                        help="safety margin in m added to every radius while optimising (default 0.01); "
                             "the reported clearance is against the true radius")
+    scene.add_argument("--joint-margin", type=JOINT_MARGIN, metavar="RAD",
+                       help="joint limits are kept this far inside while optimising (default 0.01, "
+                            "abc_traj.problem.JOINT_MARGIN_RAD); the dense re-check is against the true limits")
     scene.add_argument("--weights", nargs=4, type=WEIGHT, default=list(PAPER_WEIGHTS),
                        metavar=("B1", "B2", "B3", "B4"),
                        help="weights of f_ot (N·m), f_q (rad), f_c (m), t_T (s); default 1 2 2 1")
@@ -202,6 +206,7 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
             via_points=args.via_points,
             samples_per_segment=args.samples,
             margin_m=args.margin,
+            **({} if args.joint_margin is None else {"joint_margin_rad": args.joint_margin}),
             elbow={"up": -1, "down": 1, None: None}[args.elbow],
         )
     except (UnreachableError, ValueError) as exc:

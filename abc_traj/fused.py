@@ -135,8 +135,8 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
     torques tau (n, B·N).
 
     arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
-    are given; limits (3, n): torque limits in N·m (NaN: none), lower and upper joint limits in
-    rad; centers (M, 2), radii (M,) inflated by the safety margin, m; weights β1..β4; gain κ.
+    are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
+    kept while optimising and the true limits' span, rad; centers (M, 2), radii (M,) inflated by the safety margin, m; weights β1..β4; gain κ.
     """
     batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
     times0 = 2 * mp * arm.shape[1]
@@ -163,8 +163,7 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
                 f_q += abs(q[r, j] - q[r - 1, j])
                 low, high = min(low, q[r, j]), max(high, q[r, j])
             if arm[3, j]:
-                span = limits[2, j] - limits[1, j]
-                excess += max(max(high - limits[2, j], limits[1, j] - low) / span, 0.0)
+                excess += max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
         # chain points, f_c and the smallest gap to each inflated circle
         for m in range(circles):
             gaps[m] = np.inf
@@ -292,7 +291,8 @@ class FusedEvaluator:
         self.q_start = np.ascontiguousarray(problem.q_start, float)
         self.arm_table = np.array([arm.axis_signs, arm._link_angles_rad, arm.link_lengths_m,
                                    arm.position_limits_given], float)
-        self.limits = np.array([problem.torque_limits_Nm, arm.position_lower_rad, arm.position_upper_rad], float)
+        self.limits = np.array([problem.torque_limits_Nm, *problem._kept_limits_rad,
+                                arm.position_upper_rad - arm.position_lower_rad], float)
         self.centers = np.array([c.center for c in problem.obstacles], float).reshape(-1, 2)
         self.true_radii = np.array([c.radius for c in problem.obstacles], float)
         self.margin = float(problem.margin_m)

@@ -38,6 +38,8 @@ HYBRID_STARTS = 6  # distinct food sources refined one by one
 HYBRID_START_DISTANCE = 0.25  # how far apart they lie at least, share of the bounds' widths
 HYBRID_START_SHARE = 0.06  # share of the budget for each of them
 HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
+HYBRID_EPSILON_POWER = 3.0  # the colony's tolerance on violations shrinks as (1 − t/T)^3 ...
+HYBRID_EPSILON_SHARE = 0.8  # ... to 0 at this share of its budget
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
 REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
 
@@ -157,19 +159,24 @@ def _reporter(progress: Callable[[int, float], object] | None) -> Callable[[Opti
 
 
 class _Recorder:
-    """Counts every evaluation of a vectorised (f, violation) function and keeps them in order."""
+    """Counts every evaluation of a vectorised (f, violation) function and keeps them in order,
+    and the best point in Deb's order."""
 
     def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
         self.func = func
         self.values: list[np.ndarray] = []
         self.violations: list[np.ndarray] = []
         self.nfev = 0
+        self.best: tuple[np.ndarray | None, float, float] = (None, np.inf, np.inf)
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         f, v = self.func(X)
         self.values.append(f)
         self.violations.append(v)
         self.nfev += len(f)
+        b = int(np.lexsort((np.where(v > 0, 0.0, f), v))[0])
+        if self.best[0] is None or abc.deb_better(f[b], v[b], self.best[1], self.best[2]):
+            self.best = (np.array(X[b], float), float(f[b]), float(v[b]))
         return f, v
 
     def history(self) -> tuple[np.ndarray, np.ndarray]:
@@ -191,14 +198,18 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
     record = _Recorder(problem.evaluate)
     repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
     search_evals = max_evals - repair_evals
+    colony_evals = max(int(HYBRID_GLOBAL_SHARE * search_evals), colony_size // 2)
     colony = abc.minimize(
-        record, problem.bounds, colony_size=colony_size, max_evals=max(int(HYBRID_GLOBAL_SHARE * search_evals), colony_size // 2),
-        limit=limit, rng=seeds[0], vectorized=True, guidance=HYBRID_GUIDANCE, callback=_reporter(progress),
+        _EpsilonLevel(record, HYBRID_EPSILON_SHARE * colony_evals, HYBRID_EPSILON_POWER), problem.bounds,
+        colony_size=colony_size, max_evals=colony_evals, limit=limit, rng=seeds[0], vectorized=True,
+        guidance=HYBRID_GUIDANCE, callback=_reporter(progress),
     )
     rng = np.random.default_rng(seeds[1])
-    best = (colony.x, colony.fun, colony.violation)
-    starts = refine.distinct_best(colony.population, colony.population_values, colony.population_violations,
-                                  problem.bounds, HYBRID_STARTS, HYBRID_START_DISTANCE)
+    # The colony kept violations less a tolerance that has run out since: rank by the true ones.
+    values, violations = record(colony.population)
+    best = record.best
+    starts = refine.distinct_best(colony.population, values, violations, problem.bounds, HYBRID_STARTS,
+                                  HYBRID_START_DISTANCE)
     per_start = int(HYBRID_START_SHARE * search_evals)
     for x0 in [*starts, None]:  # each distinct source, then the best point found, to the end
         left = search_evals - record.nfev
@@ -222,6 +233,25 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev
+
+
+class _EpsilonLevel:
+    """Deb's rules with a tolerance: violations up to ε count as none (Takahama and Sakai's
+    ε-constrained method). ε starts at the violation of the best fifth of the first batch and
+    shrinks as (1 − t/T)^power to 0 after T evaluations, so the colony can cross thin infeasible
+    walls between basins early and ends under the plain rules."""
+
+    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], evals: float, power: float):
+        self.func, self.evals, self.power = func, evals, power
+        self.nfev, self.epsilon0 = 0, None
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, v = self.func(X)
+        if self.epsilon0 is None:
+            self.epsilon0 = float(np.quantile(v, 0.2, method="higher"))
+        epsilon = self.epsilon0 * max(0.0, 1.0 - self.nfev / self.evals) ** self.power
+        self.nfev += len(f)
+        return f, np.maximum(v - epsilon, 0.0)
 
 
 def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> tuple[np.ndarray, float, int]:
@@ -298,6 +328,7 @@ def result_dict(result: PlanResult) -> dict:
             "goal": goal,
             "obstacles": [c.as_dict() for c in problem.obstacles],
             "margin_m": problem.margin_m,
+            "joint_margin_rad": problem.joint_margin_rad,
             "weights": list(problem.weights),
             "torque_limits": [_finite_or_none(v) for v in problem.torque_limits_Nm],
             "gravity": arm.gravity.tolist(),

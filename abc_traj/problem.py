@@ -24,6 +24,7 @@ __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR"]
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
+JOINT_MARGIN_RAD = 0.01  # joint limits kept this far inside at the samples (docs/METHOD.md §4)
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,10 @@ class PlanningProblem:
     margin_m
         Safety margin added to every radius while optimising (the reported clearance is
         against the true radius).
+    joint_margin_rad
+        Joint limits are kept this far inside while optimising, at the samples (the start and a
+        goal given as angles excepted), so that the motion between samples stays within the true
+        limits, which the dense re-check judges.
     elbow
         For a 2-link arm: +1 ("down", non-negative elbow bend) or −1 ("up") for start and goal;
         None: the start takes +1 and the goal the branch nearer the start in joint distance.
@@ -125,6 +130,7 @@ class PlanningProblem:
         via_points: int = 1,
         samples_per_segment: int = 50,
         margin_m: float = 0.01,
+        joint_margin_rad: float = JOINT_MARGIN_RAD,
         elbow: int | None = None,
         penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
         fused: bool = False,
@@ -155,6 +161,9 @@ class PlanningProblem:
         self.obstacles = circles_from(obstacles)
         self._radii_m = np.array([c.radius for c in self.obstacles])
         self._inflated_radii_m = self._radii_m + self.margin_m
+        self.joint_margin_rad = float(_vector([joint_margin_rad], 1, "joint margin")[0])
+        if self.joint_margin_rad < 0:
+            raise ValueError(f"the joint margin must not be negative, got {self.joint_margin_rad:g} rad")
         limits = arm.torque_limits_Nm if torque_limits_Nm is None else np.asarray(torque_limits_Nm, float).ravel()
         if limits.size != n or np.any(limits <= 0) or np.any(np.isinf(limits)):
             raise ValueError(f"torque limits need {n} positive numbers (N·m)")
@@ -182,6 +191,7 @@ class PlanningProblem:
         self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
+        self._kept_limits_rad = self._limits_kept_inside()
 
     # ------------------------------------------------------------------------ set-up
     def _checked_angles(self, values, what: str) -> np.ndarray:
@@ -195,6 +205,16 @@ class PlanningProblem:
                 f"its limits [{lower[j]:.4g}, {upper[j]:.4g}] rad"
             )
         return q
+
+    def _limits_kept_inside(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint limits less the joint margin, but never past the fixed start and goal angles."""
+        fixed = [self.q_start] + ([self._q_goal_fixed] if self._q_goal_fixed is not None else [])
+        arm = self.arm
+        lower = np.minimum(arm.position_lower_rad + self.joint_margin_rad, np.min(fixed, axis=0))
+        upper = np.maximum(arm.position_upper_rad - self.joint_margin_rad, np.max(fixed, axis=0))
+        narrow = lower > upper  # a range narrower than twice the margin: keep its middle
+        middle = 0.5 * (arm.position_lower_rad + arm.position_upper_rad)
+        return np.where(narrow, middle, lower), np.where(narrow, middle, upper)
 
     def _check_obstacles_clear_of_endpoints(self) -> None:
         if not self.obstacles:
@@ -296,7 +316,7 @@ class PlanningProblem:
             self.weights,
             self.penetration_gain_per_m,
         )
-        limit_excess = self._limit_excess(samples.q, tau)
+        limit_excess = self._limit_excess(samples.q, tau, *self._kept_limits_rad)
         if self.obstacles:
             k = samples_per_segment or self.samples_per_segment
             bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
@@ -308,14 +328,15 @@ class PlanningProblem:
         violation = limit_excess + (depth / self._inflated_radii_m + between).sum(axis=1)
         return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
 
-    def _limit_excess(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Sum of torque and joint-limit excesses over the samples, each relative to its limit (B,)."""
+    def _limit_excess(self, q: np.ndarray, tau: np.ndarray, lower_rad: np.ndarray, upper_rad: np.ndarray) -> np.ndarray:
+        """Sum of torque and joint-limit excesses over the samples, each relative to its limit's
+        size (B,); the joints are held within ``lower_rad``, ``upper_rad`` (n,)."""
         limits = self.torque_limits_Nm
         given = ~np.isnan(limits)
         torque = (np.abs(tau[..., given]).max(axis=1) - limits[given]) / limits[given]
         arm = self.arm
         span = arm.position_upper_rad - arm.position_lower_rad
-        over = np.maximum(q.max(axis=1) - arm.position_upper_rad, arm.position_lower_rad - q.min(axis=1))
+        over = np.maximum(q.max(axis=1) - upper_rad, lower_rad - q.min(axis=1))
         joints = np.where(arm.position_limits_given, over / span, 0.0)
         return np.maximum(torque, 0.0).sum(axis=1) + np.maximum(joints, 0.0).sum(axis=1)
 
@@ -388,8 +409,11 @@ class PlanningProblem:
         return X
 
     def dense_excess(self, X: np.ndarray) -> np.ndarray:
-        """(B,) torque and joint-limit excess at the dense re-check (0 where both hold)."""
-        return self.evaluate_batch(X, self.dense_samples_per_segment).limit_excess
+        """(B,) torque and joint-limit excess at the dense re-check, against the true limits (0
+        where both hold)."""
+        dense = self.evaluate_batch(X, self.dense_samples_per_segment)
+        return self._limit_excess(dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad,
+                                  self.arm.position_upper_rad)
 
     @property
     def dense_samples_per_segment(self) -> int:

@@ -85,3 +85,19 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     with pytest.raises(ValueError, match="method"):
         plan(problem, max_evals=200, **kwargs)
+
+
+def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
+    from abc_traj.planner import _EpsilonLevel
+
+    violations = np.array([0.0, 0.1, 0.2, 0.4, 0.8])
+    level = _EpsilonLevel(lambda X: (np.ones(len(X)), violations[: len(X)].copy()), evals=20, power=2.0)
+    _, first = level(np.zeros((5, 1)))
+    epsilon0 = violations[1]  # the best fifth of five: the second best
+    np.testing.assert_allclose(first, np.maximum(violations - epsilon0, 0.0))
+    assert first[1] == 0.0  # within the tolerance: counts as feasible
+    _, second = level(np.zeros((5, 1)))  # after 5 of 20 evaluations: ε0 (1 − 1/4)²
+    np.testing.assert_allclose(second, np.maximum(violations - epsilon0 * 0.75**2, 0.0))
+    for _ in range(3):
+        _, last = level(np.zeros((5, 1)))
+    np.testing.assert_array_equal(last, violations)  # after 20 evaluations: the plain rules

@@ -196,3 +196,21 @@ def test_infeasibility_names_the_torque_joint_time_and_excess(arm2):
     assert broken["amount"] == pytest.approx(tau.max() - 5.0)
     assert broken["time_s"] == pytest.approx(solution.dense.samples.t[0, tau.argmax()])
     assert broken["limit"] == 5.0 and broken["unit"] == "N·m"
+
+
+def test_joint_limits_are_kept_a_margin_inside_at_the_samples_but_judged_at_the_true_limits(arm2):
+    # The start on the shoulder's upper limit: the margin must not make it infeasible there.
+    problem = PlanningProblem(arm2, start_q=(np.pi, 0.5), goal_q=(0.0, 0.0), joint_margin_rad=0.05)
+    lower, upper = problem._kept_limits_rad
+    np.testing.assert_allclose(lower, -np.pi + 0.05)
+    np.testing.assert_allclose(upper, [np.pi, np.pi - 0.05])
+    # A via point 0.02 rad inside the elbow's upper limit, at rest: within the true limits
+    # everywhere (dense check), but inside the margin at the samples.
+    x = np.array([1.5, np.pi - 0.02, 0.0, 0.0, 1.0, 1.0])
+    evaluation = problem.evaluate_batch(x)
+    assert evaluation.samples.q[0, :, 1].max() == pytest.approx(np.pi - 0.02)
+    assert evaluation.limit_excess[0] == pytest.approx(0.03 / (2 * np.pi))
+    assert problem.dense_excess(x)[0] == 0.0
+    assert not [item for item in problem.decode(x).infeasibility if item["constraint"] == "joint_limit"]
+    with pytest.raises(ValueError, match="joint margin"):
+        PlanningProblem(arm2, start_q=(0, 0), goal_q=(1, 0), joint_margin_rad=-0.1)
