@@ -10,7 +10,7 @@ problem     A planning problem: decision vector, bounds, batched evaluation, dec
 abc         A generic Artificial Bee Colony minimiser (imports nothing from the robot side).
 benchmark_functions  Standard test functions for the optimiser.
 planner     Runs the ABC on a problem; the result document and CSV.
-replay      meshcat scene and self-contained browser replay.
+replay      meshcat replay: scene, self-contained page, live server (a package).
 plots       Figures in the manner of the paper.
 cli         The ``abc-traj-plan`` / ``scripts/plan.py`` command line.
 inputs      Checked command-line numbers (with their ranges) and folder names, for every subcommand.

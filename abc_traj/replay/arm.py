@@ -1,0 +1,156 @@
+"""Drawing one arm into a meshcat viewer, and the pose and colour helpers of the replay's scene.
+
+An arm is drawn from its URDF's *visual* geometry (loaded by Pinocchio and converted to meshcat
+objects by :class:`pinocchio.visualize.MeshcatVisualizer`) or, without visuals or in a colour of
+its own, as one cylinder per link; :func:`_draw_arm` also returns every node's pose at each key
+frame, which :mod:`abc_traj.replay.scene` turns into the animation.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from pinocchio.visualize import MeshcatVisualizer
+
+from ..robot import PlanarArm, example_robot_data_dir
+
+_SKELETON_RGB = ((0.90, 0.45, 0.10), (0.15, 0.45, 0.85), (0.30, 0.65, 0.35), (0.60, 0.35, 0.70))
+
+
+def _rgb_int(rgb: Sequence[float]) -> int:
+    """0xRRGGBB from three floats in [0, 1]."""
+    r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgb[:3])
+    return (r << 16) + (g << 8) + b
+
+
+def _package_dirs(urdf_path: Path) -> list[str]:
+    """Folders ``package://`` URIs may resolve against: example-robot-data and the URDF's own."""
+    dirs = []
+    with contextlib.suppress(Exception):
+        dirs.append(str(example_robot_data_dir()))
+    urdf_path = urdf_path.resolve()
+    dirs.extend(str(d) for d in urdf_path.parents)
+    return dirs
+
+
+def _load_visual_model(arm: PlanarArm) -> pin.GeometryModel | None:
+    """The URDF's visual geometry, or None (with a warning) when it cannot be loaded."""
+    try:
+        return pin.buildGeomFromUrdf(
+            arm.model,
+            str(arm.urdf_path),
+            pin.GeometryType.VISUAL,
+            package_dirs=_package_dirs(arm.urdf_path),
+        )
+    except Exception as exc:  # missing mesh, unreadable file ...
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        warnings.warn(
+            f"cannot load the visual geometry of '{arm.urdf_path}' ({first}); "
+            "the replay draws the links as plain cylinders",
+            stacklevel=3,
+        )
+        return None
+
+
+def _local_box_corners(geometry_object: pin.GeometryObject) -> np.ndarray:
+    """(8, 3) corners of the object's local bounding box (scaled), or its origin if unknown."""
+    try:
+        geom = geometry_object.geometry
+        geom.computeLocalAABB()
+        lo, hi = np.array(geom.aabb_local.min_), np.array(geom.aabb_local.max_)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise ValueError
+    except Exception:
+        return np.zeros((1, 3))
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    return corners * np.asarray(geometry_object.meshScale, float)
+
+
+def _rotation_y_to(direction: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """Rotation (3, 3) taking local y to ``direction`` and local z to ``normal`` (⊥ direction)."""
+    return np.column_stack([np.cross(direction, normal), direction, normal])
+
+
+def _homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = translation
+    return out
+
+
+@dataclass
+class _ArmTracks:
+    """The animated nodes of one arm: poses per frame, scales, and the extent they cover."""
+
+    tracks: dict[str, np.ndarray]  # path → (F, 4, 4) rigid poses
+    scales: dict[str, np.ndarray]  # path → (3,) intrinsic scale
+    extent_points: list[np.ndarray]  # plane points (m) the camera must see
+    normal_offsets: list[np.ndarray]  # offsets (m) of the geometry along the plane normal
+    skeleton: bool
+
+
+def _draw_arm(
+    visualizer: meshcat.Visualizer, arm: PlanarArm, q_frames: np.ndarray, node: str,
+    colour: Sequence[float] | None,
+) -> _ArmTracks:
+    """Draw ``arm`` below ``node`` in its first pose; return its per-frame poses.
+
+    With ``colour`` None the URDF's visual geometry is drawn (skeleton cylinders when it has
+    none); with a colour, every link is a cylinder of that colour, to tell arms apart.
+    """
+    plane = arm.plane
+    chain = arm.chain_points(q_frames)  # (F, n + 1, 2)
+    visual_model = _load_visual_model(arm) if colour is None else None
+    skeleton = visual_model is None or visual_model.ngeoms == 0
+    out = _ArmTracks({}, {}, [chain.reshape(-1, 2)], [np.zeros(1)], skeleton)
+    if not skeleton:
+        configs = arm.configuration(q_frames)  # (F, nq)
+        viz = MeshcatVisualizer(arm.model, None, visual_model)
+        viz.initViewer(viewer=visualizer)
+        viz.loadViewerModel(rootNodeName=f"{node}/robot")
+        data, visual_data = arm.model.createData(), visual_model.createData()
+        poses = np.empty((visual_model.ngeoms, len(q_frames), 4, 4))
+        for f, config in enumerate(configs):
+            pin.updateGeometryPlacements(arm.model, data, visual_model, visual_data, config)
+            for g in range(visual_model.ngeoms):
+                poses[g, f] = visual_data.oMg[g].homogeneous
+        for g, obj in enumerate(visual_model.geometryObjects):
+            path = viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+            out.tracks[path] = poses[g]
+            out.scales[path] = np.asarray(obj.meshScale, float)
+            corners = _local_box_corners(obj)
+            rotations, origins = poses[g, :, :3, :3], poses[g, :, None, :3, 3]
+            world = np.einsum("fij,kj->fki", rotations, corners) + origins  # (F, 8, 3)
+            out.extent_points.append(plane.to_plane(world).reshape(-1, 2))
+            out.normal_offsets.append(((world - plane.origin) @ plane.normal).ravel())
+        viz.display(configs[0])
+        return out
+    radius = max(0.01, 0.02 * float(np.max(arm.link_lengths_m)))
+    for k in range(arm.n):
+        length = float(arm.link_lengths_m[k])
+        if length <= 0:
+            continue
+        path = f"{node}/robot/skeleton/link{k + 1}"
+        rgb = colour if colour is not None else _SKELETON_RGB[k % len(_SKELETON_RGB)]
+        material = mg.MeshPhongMaterial(color=_rgb_int(rgb))
+        visualizer[path].set_object(mg.Cylinder(length, radius), material)
+        a, b = plane.to_world(chain[:, k]), plane.to_world(chain[:, k + 1])
+        directions, middles = (b - a) / length, (a + b) / 2
+        poses = np.array(
+            [_homogeneous(_rotation_y_to(d, plane.normal), m) for d, m in zip(directions, middles, strict=True)]
+        )
+        out.tracks[path] = poses
+        out.scales[path] = np.ones(3)
+        visualizer[path].set_transform(poses[0])
+    out.normal_offsets.append(np.array([-radius, radius]))
+    return out

@@ -1,0 +1,413 @@
+"""The replay page: the page's controls, and one self-contained HTML file of a recorded scene.
+
+Every page has the same on-page controls (no need to open meshcat's own panel): play / pause, a
+time slider with the motion's time, the speed (0.1× to 2×; motions shorter than
+:data:`~abc_traj.replay.scene.SHORT_MOTION_WALL_S` start slowed, see
+:func:`~abc_traj.replay.scene.default_speed`), and a panel of each motion's numbers (its ``panel``
+lines) that is also the legend.
+
+:func:`write_replay_html` (one motion) and :func:`write_motions_html` write one self-contained
+HTML page (the meshcat viewer's JavaScript and every scene command are embedded, recorded by a
+:class:`SceneRecorder`) that plays the motion when opened from disk, without a server or a network
+connection. The live server (:mod:`abc_traj.replay.server`) serves the same page around a viewer
+connected to it.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import html
+import json
+import os
+import uuid
+from collections.abc import Sequence
+from pathlib import Path
+
+import meshcat
+import umsgpack
+from meshcat.servers.tree import SceneTree, find_node, walk
+from numpy.typing import ArrayLike
+
+from ..robot import PlanarArm
+from .arm import _rgb_int
+from .scene import (
+    MAX_SPEED,
+    MIN_SPEED,
+    MOTION_RGB,
+    Motion,
+    ReplayError,
+    ReplayScene,
+    _one_motion,
+    build_motions_scene,
+    default_speed,
+)
+
+
+class SceneRecorder:
+    """A stand-in for meshcat's viewer window that keeps the scene in memory, without a server.
+
+    ``meshcat.Visualizer(window=SceneRecorder())`` accepts every scene command and stores it as
+    meshcat's server does (one object, its properties and a transform per node; the latest
+    animation), except that setting a property again replaces its earlier value.
+    :meth:`get_scene` — what ``Visualizer.static_html()`` calls — returns a self-contained HTML
+    page that replays those commands in order, the animation last, with the page's controls.
+    """
+
+    def __init__(self, title: str = "MeshCat", caption: str = "", config: dict | None = None) -> None:
+        self.tree = SceneTree()
+        self.animation: bytes | None = None
+        self.title = title
+        self.caption = caption
+        # what the page's controls need (see _page_config); by default a still scene
+        self.config = config or {"hold_s": 0.0, "motion_s": 0.0, "speed": 1.0, "min_speed": MIN_SPEED,
+                                 "max_speed": MAX_SPEED, "speed_note": "", "panels": []}
+        self.web_url = ""
+        self.zmq_url = ""
+
+    def send(self, command) -> None:
+        """Store one meshcat command (anything with a ``lower()`` giving its message)."""
+        data = command.lower()
+        packed = umsgpack.packb(data)
+        kind = data["type"]
+        path = [p for p in str(data.get("path", "")).split("/") if p]
+        if kind == "set_object":
+            node = find_node(self.tree, path)
+            node.object = packed
+            node.properties = []
+        elif kind == "set_transform":
+            find_node(self.tree, path).transform = packed
+        elif kind == "set_property":  # a newer value of a property replaces the older one
+            node = find_node(self.tree, path)
+            node.properties = [
+                p for p in node.properties if umsgpack.unpackb(p)["property"] != data["property"]
+            ]
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            self.animation = packed
+        elif kind == "delete":
+            if path:
+                parent = find_node(self.tree, path[:-1])
+                parent.pop(path[-1], None)
+            else:
+                self.tree = SceneTree()
+                self.animation = None
+        else:
+            raise ValueError(f"a static page cannot hold the meshcat command '{kind}'")
+
+    def commands(self) -> list[bytes]:
+        """The stored msgpack messages in the order the page applies them."""
+        out: list[bytes] = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                out.append(node.object)
+            out.extend(node.properties)
+            if node.transform is not None:
+                out.append(node.transform)
+        if self.animation is not None:
+            out.append(self.animation)
+        return out
+
+    def get_scene(self) -> str:
+        """The self-contained HTML page of the stored scene."""
+        return _static_page(self.commands(), self.title, self.caption, self.config)
+
+    def open(self) -> SceneRecorder:  # meshcat.Visualizer.open() calls this
+        raise ReplayError("a recorded scene has no server to open; write it with write_replay_html")
+
+    def close(self) -> None:
+        """Nothing to close (there is no server)."""
+
+
+_VIEWER_JS = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+
+# The page around the viewer: on-page controls (play / pause, time slider and readout, speed),
+# the caption, and a panel of each motion's numbers. {viewer} is the viewer's script: inline
+# with the scene commands for a page on disk, loaded from the server and connected live else.
+_PAGE = """<!DOCTYPE html>
+<html>
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ margin: 0; font: 13px sans-serif; color: #222; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#replay-caption {{ position: absolute; left: 10px; bottom: 44px; color: #333; pointer-events: none; }}
+#replay-controls {{ position: absolute; left: 0; right: 0; bottom: 0; display: flex; gap: 10px;
+  align-items: center; padding: 6px 10px; background: rgba(255, 255, 255, 0.88);
+  border-top: 1px solid #bbb; }}
+#replay-controls button {{ width: 64px; }}
+#replay-controls input {{ accent-color: #666; }}  /* grey: no colour of the scene's */
+#replay-slider {{ flex: 1; }}
+#replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
+#replay-speed {{ width: 110px; }}
+#replay-speed-note {{ color: #555; white-space: nowrap; }}
+#replay-panel {{ position: absolute; left: 10px; top: 10px; max-width: 46vw; padding: 4px 8px;
+  background: rgba(255, 255, 255, 0.75); border: 1px solid #bbb; border-radius: 4px;
+  font: 11px monospace; white-space: pre; }}
+#replay-panel summary {{ font: 12px sans-serif; cursor: pointer; }}
+#replay-panel .replay-label {{ font: bold 12px sans-serif; }}
+#replay-panel .replay-swatch {{ display: inline-block; width: 12px; height: 12px;
+  margin-right: 5px; vertical-align: -1px; border: 1px solid #444; }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<div id="replay-caption">{caption}</div>
+<details id="replay-panel" open><summary>numbers</summary></details>
+<div id="replay-controls">
+<button id="replay-play" type="button">Pause</button>
+<input id="replay-slider" type="range" min="0" value="0" aria-label="time (s)">
+<span id="replay-time"></span>
+<label for="replay-speed">speed</label>
+<input id="replay-speed" type="range" aria-label="speed (× real time)">
+<span id="replay-speed-value"></span>
+<span id="replay-speed-note"></span>
+</div>
+<script type="application/json" id="replay-config">{config}</script>
+{viewer}
+<script>
+{controls}
+</script>
+</body>
+</html>
+"""
+
+_STATIC_VIEWER = """<script>
+{viewer_js}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+(function () {{
+  // meshcat scene commands (msgpack, base64), applied in order; the animation comes last
+  var commands = [
+{commands}
+  ];
+  for (var i = 0; i < commands.length; i++) {{
+    var text = atob(commands[i]);
+    var bytes = new Uint8Array(text.length);
+    for (var j = 0; j < text.length; j++) {{ bytes[j] = text.charCodeAt(j); }}
+    viewer.handle_command_bytearray(bytes);
+  }}
+}})();
+</script>"""
+
+_LIVE_VIEWER = """<script src="main.min.js"></script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+viewer.connect();
+</script>"""
+
+# Drives meshcat's animator (viewer.animator: play(), pause(), seek(s), mixer.timeScale). The
+# animation rests hold_s on the first pose, so the motion's time is the animator's minus hold_s.
+_CONTROLS_JS = r"""
+(function () {
+  var config = JSON.parse(document.getElementById("replay-config").textContent);
+  function $(id) { return document.getElementById(id); }
+  var button = $("replay-play"), slider = $("replay-slider"), readout = $("replay-time");
+  var speed = $("replay-speed"), speedValue = $("replay-speed-value");
+  slider.max = config.motion_s;
+  slider.step = "any";
+  speed.min = config.min_speed;
+  speed.max = config.max_speed;
+  speed.step = 0.1;
+  speed.value = config.speed;
+  $("replay-speed-note").textContent = config.speed_note;
+  var panel = $("replay-panel");
+  var numbers = config.panels.some(function (p) { return p.lines.length > 0; });
+  if (!numbers && config.panels.length < 2) { panel.style.display = "none"; }
+  config.panels.forEach(function (p, i) {
+    var head = document.createElement("div");
+    head.className = "replay-label";
+    if (p.colour) {
+      var swatch = document.createElement("span");
+      swatch.className = "replay-swatch";
+      swatch.style.background = p.colour;
+      head.appendChild(swatch);
+    }
+    head.appendChild(document.createTextNode(p.label));
+    if (i > 0) { head.style.marginTop = "6px"; }
+    panel.appendChild(head);
+    panel.appendChild(document.createTextNode(p.lines.join("\n")));
+  });
+  var mixer = null, dragging = false;
+  function animator() {
+    var a = window.viewer && viewer.animator;
+    return a && a.actions.length ? a : null;
+  }
+  function motionTime(a) {
+    var t = a.actions.reduce(function (m, x) { return Math.max(m, x.time); }, 0) - config.hold_s;
+    return Math.min(Math.max(t, 0), config.motion_s);
+  }
+  function show() {
+    speedValue.textContent = Number(speed.value).toFixed(1) + "\u00d7";
+    var a = animator();
+    if (!a) { return; }
+    if (a.mixer !== mixer) { mixer = a.mixer; mixer.timeScale = Number(speed.value); }
+    var t = motionTime(a);
+    if (!dragging) { slider.value = t; }
+    readout.textContent = "t = " + t.toFixed(3) + " s / " + config.motion_s.toFixed(3) + " s";
+    button.textContent = a.playing ? "Pause" : "Play";
+  }
+  function tick() { show(); requestAnimationFrame(tick); }
+  button.addEventListener("click", function () {
+    var a = animator();
+    if (!a) { return; }
+    if (a.playing) { a.pause(); } else { a.play(); }
+    show();
+  });
+  slider.addEventListener("pointerdown", function () { dragging = true; });
+  slider.addEventListener("pointerup", function () { dragging = false; });
+  slider.addEventListener("input", function () {
+    var a = animator();
+    if (!a) { return; }
+    if (a.playing) { a.pause(); }
+    a.seek(Number(slider.value) + config.hold_s);
+    show();
+  });
+  speed.addEventListener("input", function () {
+    if (mixer) { mixer.timeScale = Number(speed.value); }
+    show();
+  });
+  show();
+  requestAnimationFrame(tick);
+})();
+"""
+
+
+def _hex(rgb: Sequence[float]) -> str:
+    return f"#{_rgb_int(rgb):06x}"
+
+
+def _page_config(motions: Sequence[Motion], scene: ReplayScene) -> dict:
+    """What the page's controls and panel need: times, speeds and each motion's numbers."""
+    speed = default_speed(scene.motion_duration_s)
+    if speed < 1.0:
+        note = (f"default {speed:.1f}\u00d7, slowed so that the {scene.motion_duration_s:.2f} s motion "
+                f"lasts {scene.motion_duration_s / speed:.1f} s")
+    else:
+        note = "default 1.0\u00d7 (real time)"
+    compare = len(motions) > 1
+    panels = [
+        {"label": m.label or _robot_name(m.arm), "lines": list(m.panel),
+         "colour": _hex(MOTION_RGB[i % len(MOTION_RGB)]) if compare else None}
+        for i, m in enumerate(motions)
+    ]
+    return {"hold_s": scene.hold_s, "motion_s": scene.motion_duration_s, "speed": speed,
+            "min_speed": MIN_SPEED, "max_speed": MAX_SPEED, "speed_note": note, "panels": panels}
+
+
+def _controls_page(title: str, caption: str, config: dict, viewer: str) -> str:
+    text = json.dumps(config).replace("</", "<\\/")  # never ends the script element early
+    return _PAGE.format(title=html.escape(title), caption=html.escape(caption), config=text,
+                        viewer=viewer, controls=_CONTROLS_JS)
+
+
+def _static_page(commands: list[bytes], title: str, caption: str, config: dict) -> str:
+    viewer_js = _VIEWER_JS.read_text(encoding="utf-8")
+    if "</script" in viewer_js.lower():  # would end the inline script early
+        raise ReplayError("the meshcat viewer script cannot be embedded inline")
+    encoded = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in commands)
+    viewer = _STATIC_VIEWER.format(viewer_js=viewer_js, commands=encoded)
+    return _controls_page(title, caption, config, viewer)
+
+
+def _robot_name(arm: PlanarArm) -> str:
+    return arm.model.name or arm.urdf_path.stem
+
+
+def _describe(motions: Sequence[Motion], scene: ReplayScene) -> tuple[str, str]:
+    names = ", ".join(dict.fromkeys(_robot_name(m.arm) for m in motions))
+    if len(motions) == 1:
+        what = f"{names}: {scene.motion_duration_s:.2f} s motion"
+    else:
+        what = f"{len(motions)} motions of {names} on one time axis, the longest {scene.motion_duration_s:.2f} s"
+    return f"abc-traj replay: {names}", f"{what} (loops; drag to orbit)"
+
+
+
+def motions_html(motions: Sequence[Motion], **options) -> str:
+    """The self-contained replay page of one or several motions as a string.
+
+    ``options`` are those of :func:`build_motions_scene`. The page embeds the meshcat viewer's
+    JavaScript and all scene commands, needs neither a server nor a network connection, and
+    carries its own controls: play / pause, a time slider with the motion's time, the speed.
+    """
+    recorder = SceneRecorder()
+    scene = build_motions_scene(meshcat.Visualizer(window=recorder), motions, **options)
+    recorder.title, recorder.caption = _describe(motions, scene)
+    recorder.config = _page_config(motions, scene)
+    return recorder.get_scene()
+
+
+def replay_html(
+    arm: PlanarArm,
+    times_s: ArrayLike,
+    q: ArrayLike,
+    *,
+    label: str = "",
+    panel: Sequence[str] = (),
+    **scene_options,
+) -> str:
+    """The self-contained replay page of one motion as a string (see :func:`motions_html`).
+
+    Parameters
+    ----------
+    arm, times_s, q, **scene_options
+        As for :func:`build_scene` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
+    label, panel
+        The motion's name and the lines of numbers shown in the page's panel.
+    """
+    motion, options = _one_motion(arm, times_s, q, label, panel, scene_options)
+    return motions_html([motion], **options)
+
+
+def _write_atomically(target: Path, page: str) -> Path:
+    """Write ``page`` to a temporary file next to ``target`` and rename it over ``target``."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temp = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
+    try:
+        fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(page)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            temp.unlink()
+        raise
+    return target
+
+
+def write_replay_html(
+    path: str | os.PathLike,
+    arm: PlanarArm,
+    times_s: ArrayLike,
+    q: ArrayLike,
+    **scene_options,
+) -> Path:
+    """Write the self-contained replay page (see :func:`replay_html`) to ``path``.
+
+    The page is written to a temporary file next to ``path`` and renamed over it, so an error
+    never leaves a half-written page behind. Missing parent folders are created.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Where to write the page (e.g. ``out/replay.html``).
+    arm, times_s, q, **scene_options
+        As for :func:`replay_html` (``times_s`` (N,) in s, ``q`` (N, n) in rad).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    return _write_atomically(Path(path), replay_html(arm, times_s, q, **scene_options))
+
+
+def write_motions_html(path: str | os.PathLike, motions: Sequence[Motion], **options) -> Path:
+    """Write the self-contained page of several motions (see :func:`motions_html`) to ``path``,
+    as :func:`write_replay_html` does."""
+    return _write_atomically(Path(path), motions_html(motions, **options))
