@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.optimize import minimize as local_minimize
 
-from .abc import minimize as abc_minimize
+from . import optimisers
 from .batch import map_tasks
 from .planner import plan
 from .problem import PlanningProblem, Solution
@@ -90,7 +90,7 @@ ABC_VARIANTS = {
     "ABC batch, feasibility + polish": ("feasibility", "batch", True, None),
 }
 DEFAULT_OPTIMISER = "hybrid (default)"
-PEERS = ("scipy DE", "CMA-ES", "random search", "niapy ABC")
+PEERS = tuple(name for name in optimisers.names() if name != "ABC")  # our ABC is in ABC_VARIANTS
 OPTIMISERS = (DEFAULT_OPTIMISER,) + tuple(ABC_VARIANTS) + PEERS
 PAPER_OPTIMISER = "ABC batch, penalty (paper)"
 POLISHED_OPTIMISER = "ABC batch, penalty + polish"
@@ -174,72 +174,9 @@ def _checkpoints(best_per_eval: np.ndarray, budget: int) -> np.ndarray:
 
 
 def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tuple[np.ndarray, _Recorder]:
+    """A registered optimiser (:mod:`abc_traj.optimisers`) on the penalty objective."""
     recorder = _Recorder(problem, budget)
-    dim = problem.dim
-    if name == "scipy DE":
-        popsize = 5  # 5·D members, as many generations as the budget allows
-        members = popsize * dim
-        result = differential_evolution(
-            lambda X: recorder(X.T), problem.bounds, popsize=popsize, maxiter=budget // members - 1,
-            tol=0.0, polish=False, rng=seed, vectorized=True, updating="deferred", init="latinhypercube",
-        )
-        return result.x, recorder
-    if name == "CMA-ES":
-        return _cma_es(recorder, problem.bounds, seed, budget), recorder
-    if name == "random search":
-        rng = np.random.default_rng(seed)
-        best_x, best_f = None, np.inf
-        for start in range(0, budget, 1000):
-            X = rng.uniform(*problem.bounds.T, (min(1000, budget - start), dim))
-            f = recorder(X)
-            if f.min() < best_f:
-                best_f, best_x = float(f.min()), X[int(f.argmin())]
-        return best_x, recorder
-    if name == "niapy ABC":
-        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm
-        from niapy.problems import Problem
-        from niapy.task import Task
-
-        class _Niapy(Problem):
-            def __init__(self):
-                super().__init__(dimension=dim, lower=problem.bounds[:, 0], upper=problem.bounds[:, 1])
-
-            def _evaluate(self, x):
-                return float(recorder(x[None, :])[0])
-
-        task = Task(problem=_Niapy(), max_evals=budget)
-        algorithm = ArtificialBeeColonyAlgorithm(population_size=10, limit=5 * dim, seed=seed)
-        best_x, _ = algorithm.run(task)
-        return np.asarray(best_x, float), recorder
-    raise KeyError(name)
-
-
-def _cma_es(objective: Callable[[np.ndarray], np.ndarray], bounds: np.ndarray, seed: int, budget: int) -> np.ndarray:
-    """pycma on the unit box of the bounds, σ0 = 0.3, restarted with a doubled population
-    (IPOP) until the budget is spent; the best point of all restarts."""
-    import cma
-
-    low, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
-    rng = np.random.default_rng(seed)
-    best_x, best_f, used, popsize, restart = None, np.inf, 0, None, 0
-    while used < budget:
-        options = {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31)), "verbose": -9,
-                   "tolfun": 1e-12, "tolx": 1e-12}
-        if popsize:
-            options["popsize"] = popsize
-        es = cma.CMAEvolutionStrategy(rng.uniform(0.0, 1.0, len(low)), 0.3, options)
-        while not es.stop() and used < budget:
-            Z = np.clip(np.array(es.ask()), 0.0, 1.0)[: budget - used]
-            f = objective(low + span * Z)
-            used += len(Z)
-            if f.min() < best_f:
-                best_f, best_x = float(f.min()), low + span * Z[int(f.argmin())]
-            if len(Z) < es.popsize:
-                break
-            es.tell(list(Z), f.tolist())
-        popsize = 2 * es.popsize
-        restart += 1
-    return best_x
+    return np.asarray(optimisers.get(name)(recorder, problem.bounds, max_evals=budget, seed=seed).x, float), recorder
 
 
 def run_task(task: tuple[str, str, int, int]) -> RunRecord:

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from . import abc, refine
+from . import abc, optimisers, refine
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
 __all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
@@ -67,7 +67,7 @@ class PlanResult:
 def plan(
     problem: PlanningProblem,
     *,
-    method: str = "hybrid",
+    method: str | optimisers.Minimiser = "hybrid",
     colony_size: int | None = None,
     max_evals: int = 20_000,
     seed: int | None = 0,
@@ -89,7 +89,10 @@ def plan(
         refines its best distinct food sources one by one, then the best of them until the
         budget is spent; where the dense re-check then finds a torque over its limit, the same
         path is slowed down just enough. Every evaluation counts against ``max_evals``.
-        ``"paper"``: the paper's plain ABC, as it is.
+        ``"paper"``: the paper's plain ABC, as it is. Any other name registered in
+        :mod:`abc_traj.optimisers` (``"scipy DE"``, ``"CMA-ES"``, ...), or any scipy-style
+        minimiser ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises
+        the paper's penalised fitness f / f_ob.
     colony_size, max_evals, limit
         ABC settings (see :func:`abc_traj.abc.minimize`); default colony 20 for the hybrid and
         the paper's 10 for the paper's method.
@@ -102,10 +105,14 @@ def plan(
     progress
         Called after every ABC cycle and every refinement with (evaluations so far, best f).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if method == "hybrid" and (mode not in (None, "feasibility") or update != "batch" or polish):
+    if not callable(method) and method not in METHODS and method not in optimisers.names():
+        raise ValueError(f"method must be one of {METHODS + tuple(optimisers.names())} or a minimiser, got {method!r}")
+    if method != "paper" and (mode not in (None, "feasibility") or update != "batch" or polish):
         raise ValueError("mode, update and polish choose variants of the paper's ABC: use them with method='paper'")
+    if method not in METHODS:
+        if colony_size is not None or limit is not None:
+            raise ValueError("colony_size and limit are settings of the bee colony methods, 'hybrid' and 'paper'")
+        return _with_minimiser(problem, method, max_evals, seed, progress)
     colony_size = colony_size or default_colony_size(method)
     started = time.perf_counter()
     if method == "hybrid":
@@ -145,6 +152,31 @@ def plan(
         time_scale=scale,
         repair_nfev=repair_nfev,
     )
+
+
+def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser, max_evals: int, seed: int | None,
+                    progress: Callable[[int, float], object] | None) -> PlanResult:
+    """Plan with a registered or given scipy-style minimiser on the penalised fitness."""
+    minimiser = optimisers.get(method) if isinstance(method, str) else method
+    record = _Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))))
+
+    def objective(X: np.ndarray) -> np.ndarray:
+        f = record(np.atleast_2d(X))[0]
+        if progress is not None:
+            progress(record.nfev, record.best[1])
+        return f
+
+    started = time.perf_counter()
+    result = minimiser(objective, problem.bounds, max_evals=max_evals, seed=seed)
+    wall_time = time.perf_counter() - started
+    history_f, _ = record.history()
+    result.update(nfev=record.nfev, nit=result.get("nit", 0), nscout=result.get("nscout", 0),
+                  polish_nfev=result.get("polish_nfev", 0), limit=result.get("limit", np.nan),
+                  history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f)
+    name = method if isinstance(method, str) else getattr(method, "__name__", type(method).__name__)
+    return PlanResult(problem=problem, solution=problem.decode(result.x), optimizer=result, mode="penalty",
+                      update="", polish=False, seed=seed, colony_size=0, max_evals=max_evals, limit=result.limit,
+                      wall_time_s=wall_time, method=name)
 
 
 def default_colony_size(method: str) -> int:

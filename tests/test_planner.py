@@ -101,3 +101,30 @@ def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
     for _ in range(3):
         _, last = level(np.zeros((5, 1)))
     np.testing.assert_array_equal(last, violations)  # after 20 evaluations: the plain rules
+
+
+def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
+    from abc_traj import optimisers
+    from scipy.optimize import OptimizeResult
+
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    result = plan(problem, method="scipy DE", max_evals=600, seed=1)
+    assert result.method == "scipy DE" and result.optimizer.nfev <= 600
+    assert result.solution.terms.f == pytest.approx(result.optimizer.fun)
+    assert np.all(np.diff(result.optimizer.history_fun) <= 0)
+
+    def corner(func, bounds, *, max_evals, seed):  # a minimiser of our own: the lower corner
+        x = np.asarray(bounds, float)[:, 0]
+        return OptimizeResult(x=x, fun=float(func(x[None])[0]), nfev=1)
+
+    own = plan(problem, method=corner, max_evals=10, seed=0)
+    assert own.method == "corner" and own.optimizer.nfev == 1
+    np.testing.assert_array_equal(own.solution.x, problem.bounds[:, 0])
+    assert own.solution.terms.f == pytest.approx(problem.fitness(problem.bounds[:, 0][None])[0])
+    assert "scipy DE" in optimisers.available() and "random search" in optimisers.names()
+    with pytest.raises(ValueError, match="colony_size"):
+        plan(problem, method="scipy DE", colony_size=10)
+    with pytest.raises(ValueError, match="method must be one of"):
+        plan(problem, method="simplex")
+    with pytest.raises(KeyError, match="no optimiser named"):
+        optimisers.get("simplex")
