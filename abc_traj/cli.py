@@ -70,7 +70,11 @@ def build_parser() -> argparse.ArgumentParser:
         description=DESCRIPTION,
         epilog=EPILOG,
     )
-    p.add_argument("urdf", type=Path, help="URDF of a planar serial arm (revolute/continuous joints, parallel axes)")
+    p.add_argument("urdf", nargs="?",
+                   help="URDF of a planar serial arm (revolute/continuous joints, parallel axes), or erd:NAME "
+                        "for a robot of example-robot-data (see --list-robots)")
+    p.add_argument("--list-robots", action="store_true",
+                   help="list the planar arms of example-robot-data, usable as erd:NAME, and exit")
     where = p.add_argument_group("start and goal (plane coordinates, m; or joint angles, rad)")
     start = where.add_mutually_exclusive_group()
     start.add_argument("--start", nargs=2, type=COORDINATE_M, metavar=("X", "Y"),
@@ -467,6 +471,17 @@ def _serve(prog: str, serve: Callable[[], object]) -> int:
     return 0
 
 
+def _list_robots() -> int:
+    from .robot import ERD_PREFIX, PlanarArm, example_robot_data_dir, example_robot_data_planar_arms
+
+    root = example_robot_data_dir()
+    for name, path in example_robot_data_planar_arms().items():
+        arm = PlanarArm(path)
+        print(f"{ERD_PREFIX}{name:28s} {arm.n} joints, tip '{arm.tip_name}', reach {arm.reach_m[1]:.3f} m  "
+              f"({path.relative_to(root)})")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code.
 
@@ -478,6 +493,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     with SignalGuard() as guard:
         try:
             args = build_parser().parse_args(argv)
+            if args.list_robots:
+                return _list_robots()
+            if args.urdf is None:
+                raise BadInput("give the robot: a URDF file, or erd:NAME (see --list-robots)")
             result, written, run, document = _plan_and_write(args, guard)
         except BadInput as exc:
             print(f"{PROG}: error: {exc}", file=sys.stderr)

@@ -186,6 +186,8 @@ class PlanningProblem:
             self._q_goal_fixed = candidates[int(np.argmin(distances))]
         else:
             self._q_goal_fixed = None
+        if self._q_goal_fixed is not None and (start_q is None or goal_q is None):
+            self.q_start, self._q_goal_fixed = self._shortest_way_round(start_q is None, goal_q is None)
         self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
         self.fused = bool(fused)
         self._fused = None  # the compiled evaluation, built on first use
@@ -205,6 +207,26 @@ class PlanningProblem:
                 f"its limits [{lower[j]:.4g}, {upper[j]:.4g}] rad"
             )
         return q
+
+    def _shortest_way_round(self, start_free: bool, goal_free: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Start and goal angles, those solved from points moved by whole turns within the joint
+        limits, so that each joint's straight path from start to goal is the short one (on a tie,
+        the angles as solved). A turn may overshoot a limit by the solver's 1e-6 rad: it is clipped."""
+        q_start, q_goal = self.q_start.copy(), self._q_goal_fixed.copy()
+        lower, upper = self.arm.position_lower_rad - 1e-6, self.arm.position_upper_rad + 1e-6
+        turns = (-1, 0, 1)
+        for j in range(self.arm.n):
+            options = [
+                (round(abs(g - s), 12), abs(a) + abs(b), s, g)
+                for a in (turns if start_free else (0,))
+                for b in (turns if goal_free else (0,))
+                for s, g in [(q_start[j] + 2 * np.pi * a, q_goal[j] + 2 * np.pi * b)]
+                if lower[j] <= s <= upper[j] and lower[j] <= g <= upper[j]
+            ]
+            _, _, q_start[j], q_goal[j] = min(options)
+        arm = self.arm
+        return (np.clip(q_start, arm.position_lower_rad, arm.position_upper_rad),
+                np.clip(q_goal, arm.position_lower_rad, arm.position_upper_rad))
 
     def _limits_kept_inside(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint limits less the joint margin, but never past the fixed start and goal angles."""

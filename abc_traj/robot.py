@@ -30,6 +30,9 @@ from .trajectory import IntervalBounds
 
 __all__ = [
     "RobotModelError",
+    "ERD_PREFIX",
+    "resolve_urdf",
+    "example_robot_data_planar_arms",
     "UnreachableError",
     "PlaneFrame",
     "PlanarArm",
@@ -68,6 +71,38 @@ def example_robot_data_dir() -> Path:
     """
     share = metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share")
     return Path(str(share))
+
+
+ERD_PREFIX = "erd:"  # "erd:NAME" names robots/*/urdf/NAME.urdf of example-robot-data
+
+
+def _example_robot_data_urdfs() -> list[Path]:
+    return sorted((example_robot_data_dir() / "example-robot-data" / "robots").glob("*/urdf/*.urdf"))
+
+
+def example_robot_data_planar_arms() -> dict[str, Path]:
+    """Every URDF of example-robot-data that loads as a planar arm, by its ``erd:`` name."""
+    found = {}
+    for path in _example_robot_data_urdfs():
+        try:
+            PlanarArm(path)
+        except RobotModelError:
+            continue
+        found[path.stem] = path
+    return found
+
+
+def resolve_urdf(urdf: str | os.PathLike) -> Path:
+    """The URDF file of a path, or of ``erd:NAME``: a robot of the installed example-robot-data."""
+    text = os.fspath(urdf)
+    if not text.startswith(ERD_PREFIX):
+        return Path(text)
+    name = text[len(ERD_PREFIX):]
+    matches = [path for path in _example_robot_data_urdfs() if path.stem == name]
+    if not matches:
+        raise RobotModelError(f"example-robot-data has no robot named '{name}'; its planar arms are "
+                              f"{', '.join(ERD_PREFIX + n for n in example_robot_data_planar_arms())}")
+    return matches[0]
 
 
 @dataclass(frozen=True)
@@ -307,8 +342,10 @@ class PlanarArm:
     Parameters
     ----------
     urdf_path
-        URDF file. Every actuated joint must be revolute or continuous, all joints in one serial
-        chain, all axes parallel (offsets along the axis are allowed).
+        URDF file, or ``erd:NAME`` for a robot of the installed example-robot-data (see
+        :func:`example_robot_data_planar_arms`). Every actuated joint must be revolute or
+        continuous, all joints in one serial chain, all axes parallel (offsets along the axis are
+        allowed).
     tip
         Name of the frame used as the tip (end effector). Default: the last frame of the model,
         which must be attached to the last joint.
@@ -349,7 +386,7 @@ class PlanarArm:
         gravity: np.ndarray | None = None,
         num_threads: int | None = None,
     ) -> None:
-        self.urdf_path = Path(urdf_path)
+        self.urdf_path = resolve_urdf(urdf_path)
         model, self.notes = _read_urdf(self.urdf_path)
         self.model = model
         self._check_serial_revolute()

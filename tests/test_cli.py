@@ -154,6 +154,17 @@ def test_double_pendulum_runs_without_torque_limits(tmp_path):
     assert json.loads((tmp_path / "limited/result.json").read_text())["scenario"]["torque_limits"] == [0.5, 0.5]
 
 
+def test_robots_of_example_robot_data_are_listed_and_planned_by_name(tmp_path):
+    listed = subprocess.run([sys.executable, str(PLAN), "--list-robots"], capture_output=True, text=True)
+    assert listed.returncode == 0, listed.stderr
+    assert "erd:double_pendulum_simple" in listed.stdout and "2 joints" in listed.stdout
+    proc = run_plan("erd:double_pendulum_simple", "--evals", 300, "--no-replay", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    document = json.loads((tmp_path / "out/result.json").read_text())
+    assert document["robot"]["urdf"].endswith("double_pendulum_simple.urdf")
+    assert document["scenario"]["joint_margin_rad"] == 0.01
+
+
 def test_help_explains_options_with_units():
     proc = subprocess.run([sys.executable, str(PLAN), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
@@ -168,6 +179,9 @@ def test_help_explains_options_with_units():
     "args, message",
     [
         (["missing.urdf"], "no such file"),
+        ([], "give the robot"),
+        (["erd:nothing"], "no robot named 'nothing'"),
+        ([PLANAR_2R, "--joint-margin", -0.1], "--joint-margin"),
         ([ERD_ROBOTS / "ur_description/urdf/ur5_robot.urdf"], "not a planar arm"),
         ([PLANAR_2R, "--goal", 0.9, 0.0], "reaches only"),
         ([PLANAR_2R, "--start", 0.0, -0.9], "reaches only"),

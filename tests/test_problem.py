@@ -214,3 +214,16 @@ def test_joint_limits_are_kept_a_margin_inside_at_the_samples_but_judged_at_the_
     assert not [item for item in problem.decode(x).infeasibility if item["constraint"] == "joint_limit"]
     with pytest.raises(ValueError, match="joint margin"):
         PlanningProblem(arm2, start_q=(0, 0), goal_q=(1, 0), joint_margin_rad=-0.1)
+
+
+def test_angles_solved_from_points_take_the_short_way_round_and_given_angles_are_kept():
+    from abc_traj.robot import PlanarArm
+
+    arm = PlanarArm("erd:double_pendulum_simple")  # ±π joints; straight down is q1 = ±π
+    reach = arm.reach_m[1]
+    problem = PlanningProblem(arm, (0.0, -reach), (reach, 0.0))
+    q_goal = problem.q_goal(np.zeros((1, 0)))[0]
+    np.testing.assert_allclose(arm.tip_position(problem.q_start), (0.0, -reach), atol=1e-6)
+    assert abs(q_goal[0] - problem.q_start[0]) == pytest.approx(np.pi / 2, abs=1e-6)  # a quarter turn, not 3/4
+    given = PlanningProblem(arm, start_q=(np.pi, 0.0), goal_q=(-np.pi / 2, 0.0))
+    assert given.q_start[0] == np.pi and given.q_goal(np.zeros((1, 0)))[0, 0] == -np.pi / 2

@@ -324,3 +324,14 @@ def test_any_mass_and_inertia_are_refused_or_give_a_physical_body(tmp_path_facto
     scale = max(np.abs(principal).max(), 1e-300)
     assert principal[0] >= -1e-6 * scale
     assert principal[0] + principal[1] >= principal[2] - 1e-6 * scale
+
+
+def test_robots_of_example_robot_data_by_name():
+    from abc_traj.robot import RobotModelError, example_robot_data_planar_arms
+
+    arms = example_robot_data_planar_arms()
+    assert {"double_pendulum", "double_pendulum_simple"} <= set(arms)
+    arm = PlanarArm("erd:double_pendulum_simple")
+    assert arm.urdf_path == arms["double_pendulum_simple"] and arm.n == 2
+    with pytest.raises(RobotModelError, match="no robot named 'nothing'.*erd:double_pendulum"):
+        PlanarArm("erd:nothing")
