@@ -192,7 +192,12 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
                 f"no torque limit is given for joint(s) {', '.join(missing)} in the URDF; "
                 "running without one (pass --torque-limits to set them)"
             )
-    if np.allclose(arm.link_lengths_m[-1], 0.0):
+    if arm.tip_from_geometry:
+        notes.append(
+            f"the tip frame '{arm.tip_name}' lies on the last joint's axis; the tip is the far end of the "
+            f"last link's geometry, {arm.link_lengths_m[-1]:.4f} m from that joint (pass --tip to choose a frame)"
+        )
+    elif np.allclose(arm.link_lengths_m[-1], 0.0):
         notes.append(
             f"the tip frame '{arm.tip_name}' lies on the last joint's axis, so the last link adds no "
             "length; pass --tip to choose another frame"

@@ -31,6 +31,7 @@ from .trajectory import IntervalBounds
 __all__ = [
     "RobotModelError",
     "ERD_PREFIX",
+    "package_dirs",
     "resolve_urdf",
     "example_robot_data_planar_arms",
     "UnreachableError",
@@ -71,6 +72,71 @@ def example_robot_data_dir() -> Path:
     """
     share = metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share")
     return Path(str(share))
+
+
+def package_dirs(urdf_path: Path) -> list[str]:
+    """Folders ``package://`` URIs may resolve against: example-robot-data and the URDF's own."""
+    dirs = []
+    with contextlib.suppress(Exception):
+        dirs.append(str(example_robot_data_dir()))
+    dirs.extend(str(d) for d in Path(urdf_path).resolve().parents)
+    return dirs
+
+
+def _link_geometry_points(urdf_path: Path, joint_name: str) -> np.ndarray | None:
+    """Points (P, 3), in its own frame, of the geometry of the child link of joint ``joint_name``:
+    its collision geometry, else its visual geometry (yourdfpy reads the URDF, trimesh the
+    meshes, ``package://`` resolved as for Pinocchio); None when it has none."""
+    import logging
+
+    import trimesh
+    import yourdfpy
+
+    def resolve(name: str) -> str:
+        if name.startswith("package://"):
+            for folder in package_dirs(urdf_path):
+                candidate = Path(folder) / name[len("package://"):]
+                if candidate.exists():
+                    return str(candidate)
+        return name if Path(name).is_absolute() else str(Path(urdf_path).parent / name)
+
+    logger = logging.getLogger("yourdfpy")
+    level, logger.level = logger.level, logging.ERROR  # its notes on unusual URDFs are ours to make
+    try:
+        robot = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_scene_graph=False,
+                                   build_collision_scene_graph=False, filename_handler=resolve)
+    finally:
+        logger.level = level
+    joint = next((j for j in robot.robot.joints if j.name == joint_name), None)
+    link = None if joint is None else robot.link_map.get(joint.child)
+    for elements in ([], []) if link is None else (link.collisions, link.visuals):
+        points = [_element_points(element, resolve, trimesh) for element in elements]
+        points = [p for p in points if p is not None]
+        if points:
+            return np.vstack(points)
+    return None
+
+
+def _element_points(element, resolve, trimesh) -> np.ndarray | None:
+    """Vertices (P, 3) in the link frame of one URDF collision or visual element."""
+    geometry = element.geometry
+    if geometry.mesh is not None:
+        scale = 1.0 if geometry.mesh.scale is None else np.asarray(geometry.mesh.scale, float)
+        vertices = np.asarray(trimesh.load(resolve(geometry.mesh.filename), force="mesh").vertices, float) * scale
+    elif geometry.box is not None:
+        half = np.asarray(geometry.box.size, float) / 2
+        vertices = np.array(np.meshgrid(*[[-h, h] for h in half])).reshape(3, -1).T
+    elif geometry.cylinder is not None:
+        angles = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+        radius, half = geometry.cylinder.radius, geometry.cylinder.length / 2
+        ring = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
+        vertices = np.vstack([np.hstack([ring, np.full((64, 1), z)]) for z in (-half, half)])
+    elif geometry.sphere is not None:
+        vertices = np.vstack([np.eye(3), -np.eye(3)]) * geometry.sphere.radius
+    else:
+        return None
+    origin = np.eye(4) if element.origin is None else np.asarray(element.origin, float)
+    return vertices @ origin[:3, :3].T + origin[:3, 3]
 
 
 ERD_PREFIX = "erd:"  # "erd:NAME" names robots/*/urdf/NAME.urdf of example-robot-data
@@ -347,8 +413,10 @@ class PlanarArm:
         continuous, all joints in one serial chain, all axes parallel (offsets along the axis are
         allowed).
     tip
-        Name of the frame used as the tip (end effector). Default: the last frame of the model,
-        which must be attached to the last joint.
+        Name of the frame used as the tip (end effector), attached to the last joint. Default:
+        the last frame of the model, or, where that frame lies on the last joint's axis, the
+        point of the last link's collision (else visual) geometry farthest from that axis
+        (``tip_from_geometry`` is then True).
     gravity
         World gravity vector in m/s² (3,). Default Pinocchio's (0, 0, −9.81).
     num_threads
@@ -410,6 +478,14 @@ class PlanarArm:
         self.tip_name, self.tip_frame_id = self._find_tip(tip)
         joint_origins = np.array([self.data.oMi[i].translation for i in range(1, self.n + 1)])
         tip_world = self.data.oMf[self.tip_frame_id].translation
+        self.tip_from_geometry = False
+        on_axis = np.linalg.norm(self.plane.to_plane(tip_world) - self.plane.to_plane(joint_origins[-1]))
+        if tip is None and on_axis < _REACH_TOL:
+            far_end = self._far_end_of_last_link(joint_origins[-1])
+            if far_end is not None:
+                tip_world, self.tip_from_geometry = far_end, True
+        # The tip as a point fixed in the last joint's frame (m): a frame's origin, or the far end.
+        self.tip_in_last_joint_m = np.array(self.data.oMi[self.n].actInv(tip_world))
         chain = self.plane.to_plane(np.vstack([joint_origins, tip_world]))
         self.link_offsets_m = np.diff(chain, axis=0)
         self.link_lengths_m = np.linalg.norm(self.link_offsets_m, axis=1)
@@ -470,6 +546,20 @@ class PlanarArm:
                     f"'{self.model.names[i + 1]}' is not parallel to that of joint "
                     f"'{self.model.names[1]}'"
                 )
+
+    def _far_end_of_last_link(self, last_joint_world: np.ndarray) -> np.ndarray | None:
+        """World point (3,) of the last link's collision geometry (else its visual geometry)
+        farthest from the last joint's axis, in the neutral pose; None without geometry."""
+        points = _link_geometry_points(self.urdf_path, self.joint_names[-1])
+        if points is None:
+            return None
+        world = (self.data.oMi[self.n].rotation @ points.T).T + self.data.oMi[self.n].translation
+        in_plane = self.plane.to_plane(world) - self.plane.to_plane(last_joint_world)
+        far = int(np.argmax(np.linalg.norm(in_plane, axis=1)))
+        if np.linalg.norm(in_plane[far]) < _REACH_TOL:
+            return None
+        # On the plane through the last joint: the tip is a point of the plane like the joints.
+        return last_joint_world + self.plane.x_axis * in_plane[far, 0] + self.plane.y_axis * in_plane[far, 1]
 
     def _find_tip(self, tip: str | None) -> tuple[str, int]:
         frames = self.model.frames

@@ -89,8 +89,10 @@ def test_batched_dynamics_and_kinematics_equal_pinocchio_row_by_row(urdf):
         pin.forwardKinematics(model, data, config)
         pin.updateFramePlacements(model, data)
         world = [data.oMi[j].translation for j in range(1, arm.n + 1)]
-        world.append(data.oMf[arm.tip_frame_id].translation)
+        world.append(data.oMi[arm.n].act(arm.tip_in_last_joint_m))
         np.testing.assert_allclose(points[row], arm.plane.to_plane(np.array(world)), atol=1e-10)
+        if not arm.tip_from_geometry:  # the tip is the tip frame's origin
+            np.testing.assert_allclose(world[-1], data.oMf[arm.tip_frame_id].translation, atol=1e-12)
 
 
 def test_plane_frame_of_the_2r():
@@ -335,3 +337,34 @@ def test_robots_of_example_robot_data_by_name():
     assert arm.urdf_path == arms["double_pendulum_simple"] and arm.n == 2
     with pytest.raises(RobotModelError, match="no robot named 'nothing'.*erd:double_pendulum"):
         PlanarArm("erd:nothing")
+
+
+def test_a_tip_on_the_last_axis_moves_to_the_far_end_of_the_last_links_mesh():
+    import trimesh
+
+    arm = PlanarArm("erd:double_pendulum")  # its last frame lies on joint 2's axis
+    assert arm.tip_from_geometry
+    # The reach measured from the mesh itself: link 2's collision mesh in its own frame, each
+    # vertex's distance from joint 2's axis (the URDF's axis, in that frame).
+    mesh = trimesh.load(ERD_ROBOTS / "double_pendulum_description/meshes/link2.stl", force="mesh")
+    axis = _joint_axis(arm.urdf_path, "joint2")  # the mesh's origin in link 2 is the identity
+    vertices = np.asarray(mesh.vertices)
+    off_axis = np.linalg.norm(vertices - np.outer(vertices @ axis, axis), axis=1)
+    assert arm.link_lengths_m[-1] == pytest.approx(off_axis.max(), rel=1e-9)
+    assert arm.link_lengths_m[-1] > 0.1
+    assert arm.reach_m[1] == pytest.approx(arm.link_lengths_m.sum())
+    q = np.array([0.4, -1.1])  # the tip moves with link 2 as a point fixed in it
+    data = arm.model.createData()
+    pin.forwardKinematics(arm.model, data, arm.configuration(q))
+    np.testing.assert_allclose(arm.tip_position(q), arm.plane.to_plane(data.oMi[2].act(arm.tip_in_last_joint_m)),
+                               atol=1e-10)
+    # A frame asked for by name is taken as it is.
+    assert not PlanarArm("erd:double_pendulum", tip="link2").tip_from_geometry
+
+
+def _joint_axis(urdf_path, name):
+    import xml.etree.ElementTree as ET
+
+    axis = ET.parse(urdf_path).getroot().find(f"joint[@name='{name}']/axis")
+    values = np.array([float(v) for v in axis.get("xyz").split()])
+    return values / np.linalg.norm(values)

@@ -8,7 +8,6 @@ frame, which :mod:`abc_traj.replay.scene` turns into the animation.
 
 from __future__ import annotations
 
-import contextlib
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -20,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from ..robot import PlanarArm, example_robot_data_dir
+from ..robot import PlanarArm, package_dirs
 
 _SKELETON_RGB = ((0.90, 0.45, 0.10), (0.15, 0.45, 0.85), (0.30, 0.65, 0.35), (0.60, 0.35, 0.70))
 
@@ -31,16 +30,6 @@ def _rgb_int(rgb: Sequence[float]) -> int:
     return (r << 16) + (g << 8) + b
 
 
-def _package_dirs(urdf_path: Path) -> list[str]:
-    """Folders ``package://`` URIs may resolve against: example-robot-data and the URDF's own."""
-    dirs = []
-    with contextlib.suppress(Exception):
-        dirs.append(str(example_robot_data_dir()))
-    urdf_path = urdf_path.resolve()
-    dirs.extend(str(d) for d in urdf_path.parents)
-    return dirs
-
-
 def _load_visual_model(arm: PlanarArm) -> pin.GeometryModel | None:
     """The URDF's visual geometry, or None (with a warning) when it cannot be loaded."""
     try:
@@ -48,7 +37,7 @@ def _load_visual_model(arm: PlanarArm) -> pin.GeometryModel | None:
             arm.model,
             str(arm.urdf_path),
             pin.GeometryType.VISUAL,
-            package_dirs=_package_dirs(arm.urdf_path),
+            package_dirs=package_dirs(arm.urdf_path),
         )
     except Exception as exc:  # missing mesh, unreadable file ...
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
