@@ -73,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("urdf", nargs="?",
                    help="URDF of a planar serial arm (revolute/continuous joints, parallel axes), or erd:NAME "
                         "for a robot of example-robot-data (see --list-robots)")
+    p.add_argument("--scene", metavar="FILE",
+                   help="a scene file (.toml: robot, start, goal, obstacles, weights, limits, optimiser; see "
+                        "scenes/) or a result.json to plan again; options given here override it")
     p.add_argument("--list-robots", action="store_true",
                    help="list the planar arms of example-robot-data, usable as erd:NAME, and exit")
     where = p.add_argument_group("start and goal (plane coordinates, m; or joint angles, rad)")
@@ -476,6 +479,35 @@ def _serve(prog: str, serve: Callable[[], object]) -> int:
     return 0
 
 
+def _options_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
+    """The options (their first spelling) that ``argv`` gives, abbreviations resolved."""
+    actions = {o: a for a in parser._actions for o in a.option_strings if o.startswith("--")}
+    given = set()
+    for token in argv:
+        if not token.startswith("--"):
+            continue
+        name = token.split("=", 1)[0]
+        matches = [o for o in actions if o == name] or [o for o in actions if o.startswith(name)]
+        if len({actions[o].dest for o in matches}) == 1:
+            given.add(actions[matches[0]].option_strings[0])
+    return given
+
+
+def _with_scene_file(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: list[str]) -> argparse.Namespace:
+    """The arguments with the scene file's put first (docs in :mod:`abc_traj.scenes`)."""
+    from .scenes import SceneError, with_scene
+
+    try:
+        merged = with_scene(args.scene, argv, _options_given(parser, argv), args.urdf is not None)
+    except SceneError as exc:
+        raise BadInput(str(exc)) from None
+    try:  # the file's own values, checked alone, so that a bad one is named as the file's
+        parser.parse_args(merged[: len(merged) - len(argv)])
+    except BadInput as exc:
+        raise BadInput(f"scene file '{args.scene}': {exc}") from None
+    return parser.parse_args(merged)
+
+
 def _list_robots() -> int:
     from .robot import ERD_PREFIX, PlanarArm, example_robot_data_dir, example_robot_data_planar_arms
 
@@ -497,7 +529,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     tolerate_terminal_encoding()
     with SignalGuard() as guard:
         try:
-            args = build_parser().parse_args(argv)
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if args.scene is not None:
+                args = _with_scene_file(parser, args, list(sys.argv[1:] if argv is None else argv))
             if args.list_robots:
                 return _list_robots()
             if args.urdf is None:

@@ -353,6 +353,7 @@ def result_dict(result: PlanResult) -> dict:
             "urdf": str(arm.urdf_path),
             "joints": arm.joint_names,
             "tip": arm.tip_name,
+            "tip_from_geometry": arm.tip_from_geometry,
             "plane": arm.plane.as_dict(),
         },
         "scenario": {
