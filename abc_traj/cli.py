@@ -105,9 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--joint-margin", type=JOINT_MARGIN, metavar="RAD",
                        help="joint limits are kept this far inside while optimising (default 0.01, "
                             "abc_traj.problem.JOINT_MARGIN_RAD); the dense re-check is against the true limits")
-    scene.add_argument("--weights", nargs=4, type=WEIGHT, default=list(PAPER_WEIGHTS),
-                       metavar=("B1", "B2", "B3", "B4"),
-                       help="weights of f_ot (N·m), f_q (rad), f_c (m), t_T (s); default 1 2 2 1")
+    scene.add_argument("--weights", nargs="+", metavar="W",
+                       help="weights of f_ot (N·m), f_q (rad), f_c (m), t_T (s) as four numbers (default "
+                            f"{' '.join(f'{w:g}' for w in PAPER_WEIGHTS)}), or NAME=VALUE pairs for any cost term "
+                            "(they change the defaults)")
     scene.add_argument("--torque-limits", nargs="+", type=TORQUE_LIMIT_NM, metavar="T",
                        help="torque limits in N·m, one per joint (default: the URDF's effort limits)")
     scene.add_argument("--gravity", nargs=3, type=GRAVITY_M_S2, metavar=("GX", "GY", "GZ"),
@@ -213,7 +214,7 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
             start_q=args.start_q,
             goal_q=args.goal_q,
             obstacles=args.obstacle,
-            weights=args.weights,
+            weights=_weights(args.weights),
             torque_limits_Nm=limits,
             via_points=args.via_points,
             samples_per_segment=args.samples,
@@ -267,20 +268,40 @@ def format_time_optimal(reference: TimeOptimal | RetimeError, plan_duration_s: f
             f"{plan_duration_s:.4g} s, left on the table  (dense check: {check})")
 
 
+def _weights(values: list[str] | None) -> list[float] | dict[str, float] | None:
+    """--weights: four numbers, or NAME=VALUE pairs; each number in WEIGHT's range."""
+    if values is None:
+        return None
+    if all("=" in v for v in values):
+        pairs = [v.split("=", 1) for v in values]
+        return {name: _checked(WEIGHT, value, f"--weights {name}") for name, value in pairs}
+    if len(values) != 4 or any("=" in v for v in values):
+        raise BadInput(f"--weights takes four numbers (f_ot f_q f_c t_T) or NAME=VALUE pairs, got {' '.join(values)}")
+    return [_checked(WEIGHT, value, "--weights") for value in values]
+
+
+def _checked(kind: Callable[[str], float], text: str, option: str) -> float:
+    try:
+        return kind(text)
+    except argparse.ArgumentTypeError as exc:
+        raise BadInput(f"argument {option}: {exc}") from None
+
+
 def format_report(result: PlanResult) -> str:
     """A short table of the result: f and each term, feasibility, clearance, torques, effort."""
     import numpy as np
 
     s, problem, arm = result.solution, result.problem, result.problem.arm
     t = s.terms
-    lines = [
-        f"  f      {t.f:12.6g}      (f_f {t.f_f:.6g} / f_ob {t.f_ob:.6g})",
-        f"  f_ot   {t.f_ot:12.6g} N·m  peak excess torque",
-        f"  f_q    {t.f_q:12.6g} rad  joint travel",
-        f"  f_c    {t.f_c:12.6g} m    tip path length",
-        f"  t_T    {t.t_T:12.6g} s    motion time  (segments {', '.join(f'{v:.4g}' for v in s.segment_times_s)} s)",
-        f"  feasible       {'yes' if s.feasible else 'NO'}  (dense check, 10x samples)",
-    ]
+    from .cost import TERMS
+
+    lines = [f"  f      {t.f:12.6g}      (f_f {t.f_f:.6g} / f_ob {t.f_ob:.6g})"]
+    for name, value in t.values.items():
+        term = TERMS[name]
+        lines.append(f"  {name:6s} {value:12.6g} {term.unit:4s} {term.description}"
+                     f"  (weight {problem.term_weights[name]:g})")
+    lines.append(f"  segments       {', '.join(f'{v:.4g}' for v in s.segment_times_s)} s")
+    lines.append(f"  feasible       {'yes' if s.feasible else 'NO'}  (dense check, 10x samples)")
     for broken in s.infeasibility:
         lines.append(f"    {_reason(broken)}")
     if problem.obstacles:

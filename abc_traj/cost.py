@@ -5,11 +5,19 @@ All functions take arrays with a leading batch axis B and a sample axis N and re
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 __all__ = [
+    "Motion",
+    "CostTerm",
+    "TERMS",
+    "PAPER_TERMS",
+    "register_term",
+    "term_weights",
+    "evaluate_terms",
     "CostTerms",
     "excess_torque",
     "joint_travel",
@@ -20,7 +28,6 @@ __all__ = [
     "PENETRATION_GAIN_PER_M",
 ]
 
-PAPER_WEIGHTS = (1.0, 2.0, 2.0, 1.0)  # β1..β4 for f_ot, f_q, f_c, t_T
 PENETRATION_GAIN_PER_M = 100.0  # κ in f_ob = 1 / (1 + κ·P)
 
 
@@ -51,34 +58,109 @@ def obstacle_factor(penetration_m: np.ndarray, gain_per_m: float = PENETRATION_G
 
 
 @dataclass(frozen=True)
-class CostTerms:
-    """Every term of the fitness, each a (B,) array (or a float for one decoded solution)."""
+class Motion:
+    """What a cost term sees of a batch of B sampled motions (N samples, n joints)."""
 
-    f_ot: np.ndarray  # N·m, peak excess torque summed over joints
-    f_q: np.ndarray  # rad, total joint travel
-    f_c: np.ndarray  # m, tip path length
-    t_T: np.ndarray  # s, total motion time
-    f_f: np.ndarray  # weighted sum β·(f_ot, f_q, f_c, t_T)
+    tau_Nm: np.ndarray  # (B, N, n) joint torques
+    torque_limits_Nm: np.ndarray  # (n,), NaN where none
+    q_rad: np.ndarray  # (B, N, n) joint angles
+    qd_rad_s: np.ndarray  # (B, N, n) joint velocities
+    tip_m: np.ndarray  # (B, N, 2) tip in plane coordinates
+    duration_s: np.ndarray  # (B,) total motion time
+
+
+@dataclass(frozen=True)
+class CostTerm:
+    """One term of the weighted sum f_f: its name, unit, meaning, the weight a problem gives it
+    unless told otherwise (0: used only when a weight is given), and its value on a batch."""
+
+    name: str
+    unit: str
+    description: str
+    default_weight: float
+    value: Callable[[Motion], np.ndarray]  # (B,)
+
+
+TERMS: dict[str, CostTerm] = {}  # the registry, in the order f_f sums them
+_RESERVED = {"f", "f_f", "f_ob", "penetration", "penetration_m"}
+
+
+def register_term(term: CostTerm) -> CostTerm:
+    """Add a cost term to :data:`TERMS`; problems use it where it has a weight."""
+    if term.name in TERMS or term.name in _RESERVED or not term.name.isidentifier():
+        raise ValueError(f"a cost term needs a new name that is an identifier, got {term.name!r}")
+    TERMS[term.name] = term
+    return term
+
+
+# The paper's four (eq. 18), at the paper's weights.
+register_term(CostTerm("f_ot", "N·m", "peak excess torque", 1.0,
+                       lambda m: excess_torque(m.tau_Nm, m.torque_limits_Nm)))
+register_term(CostTerm("f_q", "rad", "joint travel", 2.0, lambda m: joint_travel(m.q_rad)))
+register_term(CostTerm("f_c", "m", "tip path length", 2.0, lambda m: path_length(m.tip_m)))
+register_term(CostTerm("t_T", "s", "motion time", 1.0, lambda m: np.asarray(m.duration_s, float)))
+PAPER_TERMS = ("f_ot", "f_q", "f_c", "t_T")
+PAPER_WEIGHTS = tuple(TERMS[name].default_weight for name in PAPER_TERMS)  # β1..β4
+
+
+def term_weights(weights: Sequence[float] | Mapping[str, float] | None = None) -> dict[str, float]:
+    """Weights by term name, in the registry's order: the terms with a default weight, then the
+    given ones. ``weights`` is a mapping from names to weights (it updates the defaults), or
+    four numbers β1..β4 for the paper's f_ot, f_q, f_c, t_T."""
+    chosen = {name: term.default_weight for name, term in TERMS.items() if term.default_weight}
+    if weights is not None and not isinstance(weights, Mapping):
+        values = np.asarray(weights, float).ravel()
+        if values.size != len(PAPER_TERMS):
+            raise ValueError(f"weights need {len(PAPER_TERMS)} numbers (β1..β4 for {', '.join(PAPER_TERMS)}) "
+                             f"or name=value pairs, got {values.size}")
+        weights = dict(zip(PAPER_TERMS, values.tolist(), strict=True))
+    for name, weight in (weights or {}).items():
+        if name not in TERMS:
+            raise ValueError(f"no cost term named {name!r}; the terms are {', '.join(TERMS)}")
+        if not np.isfinite(weight) or weight < 0:
+            raise ValueError(f"the weight of {name} must be a finite number ≥ 0, got {weight}")
+        chosen[name] = float(weight)
+    return {name: chosen[name] for name in TERMS if name in chosen}
+
+
+@dataclass(frozen=True)
+class CostTerms:
+    """Every term of the fitness, each a (B,) array (or a float for one decoded solution):
+    ``values`` by term name (also readable as attributes, ``terms.f_q``), and the sums."""
+
+    values: dict
+    f_f: np.ndarray  # weighted sum of the terms
     penetration_m: np.ndarray  # P, with the safety margin
     f_ob: np.ndarray  # 1 / (1 + κ·P)
     f: np.ndarray  # f_f / f_ob
 
+    def __getattr__(self, name: str):
+        values = self.__dict__.get("values", {})
+        if name in values:
+            return values[name]
+        raise AttributeError(name)
+
     def row(self, index: int) -> "CostTerms":
         """The terms of candidate ``index`` as floats."""
-        return CostTerms(**{f.name: float(getattr(self, f.name)[index]) for f in fields(self)})
+        return CostTerms({k: float(v[index]) for k, v in self.values.items()},
+                         *(float(getattr(self, f.name)[index]) for f in fields(self)[1:]))
 
 
 def combine(
-    f_ot: np.ndarray,
-    f_q: np.ndarray,
-    f_c: np.ndarray,
-    t_T: np.ndarray,
+    values: Mapping[str, np.ndarray],
     penetration_m: np.ndarray,
-    weights: tuple[float, float, float, float] = PAPER_WEIGHTS,
+    weights: Mapping[str, float],
     gain_per_m: float = PENETRATION_GAIN_PER_M,
 ) -> CostTerms:
-    """f_f = β1·f_ot + β2·f_q + β3·f_c + β4·t_T and f = f_f / f_ob (eqs. 18 and 20)."""
-    b1, b2, b3, b4 = weights
-    f_f = b1 * f_ot + b2 * f_q + b3 * f_c + b4 * t_T
+    """f_f = Σ weight·term in the registry's order and f = f_f / f_ob (eqs. 18 and 20)."""
+    f_f = 0.0
+    for name in TERMS:
+        if name in weights:
+            f_f = f_f + weights[name] * values[name]
     f_ob = obstacle_factor(penetration_m, gain_per_m)
-    return CostTerms(f_ot, f_q, f_c, t_T, f_f, penetration_m, f_ob, f_f / f_ob)
+    return CostTerms(dict(values), f_f, penetration_m, f_ob, f_f / f_ob)
+
+
+def evaluate_terms(motion: Motion, names: Iterable[str]) -> dict[str, np.ndarray]:
+    """The values (B,) of the named terms on a batch of motions."""
+    return {name: TERMS[name].value(motion) for name in names}

@@ -206,7 +206,7 @@ def run_task(task: tuple[str, str, int, int]) -> RunRecord:
     excess = np.nan_to_num(solution.peak_torque_Nm - problem.torque_limits_Nm, nan=0.0)
     return RunRecord(
         case=case, optimiser=optimiser, seed=seed, x=np.asarray(x, float), f=terms.f,
-        terms={k: getattr(terms, k) for k in ("f", "f_f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
+        terms={"f": terms.f, "f_f": terms.f_f, **terms.values, "f_ob": terms.f_ob},
         feasible=solution.feasible, min_clearance_m=solution.min_clearance_m,
         torque_excess_Nm=float(max(0.0, excess.max())), nfev=nfev,
         history_f=_checkpoints(history, budget), wall_time_s=wall, extra=extra,

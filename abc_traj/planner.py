@@ -363,6 +363,7 @@ def result_dict(result: PlanResult) -> dict:
             "margin_m": problem.margin_m,
             "joint_margin_rad": problem.joint_margin_rad,
             "weights": list(problem.weights),
+            "term_weights": dict(problem.term_weights),
             "torque_limits": [_finite_or_none(v) for v in problem.torque_limits_Nm],
             "gravity": arm.gravity.tolist(),
             "via_points": problem.via_points,
@@ -398,10 +399,7 @@ def result_dict(result: PlanResult) -> dict:
         "fitness": {
             "f": terms.f,
             "f_f": terms.f_f,
-            "f_ot": terms.f_ot,
-            "f_q": terms.f_q,
-            "f_c": terms.f_c,
-            "t_T": terms.t_T,
+            **terms.values,  # f_ot, f_q, f_c, t_T and any other term with a weight
             "f_ob": terms.f_ob,
             "penetration": terms.penetration_m,
             "min_clearance": _finite_or_none(solution.min_clearance_m),

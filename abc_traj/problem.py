@@ -10,11 +10,11 @@ samples, Pinocchio RNEA torques, plane kinematics, the cost terms.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .cost import PAPER_WEIGHTS, PENETRATION_GAIN_PER_M, CostTerms, combine, excess_torque, joint_travel, path_length
+from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
 from .obstacles import Circle, circles_from, link_gaps, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
 from .trajectory import Samples, ViaPointTrajectory
@@ -90,7 +90,8 @@ class PlanningProblem:
     obstacles
         Circles, as :class:`Circle` or (cx, cy, r) in m.
     weights
-        β1..β4 for f_ot, f_q, f_c, t_T.
+        β1..β4 for f_ot, f_q, f_c, t_T, or weights by cost-term name (:data:`abc_traj.cost.TERMS`),
+        which update the default ones (the paper's 1, 2, 2, 1).
     torque_limits_Nm
         Per-joint torque limits in N·m (NaN = none); default the URDF's.
     via_points
@@ -125,7 +126,7 @@ class PlanningProblem:
         start_q: Sequence[float] | None = None,
         goal_q: Sequence[float] | None = None,
         obstacles: Iterable[Circle | Sequence[float]] = (),
-        weights: Sequence[float] = PAPER_WEIGHTS,
+        weights: Sequence[float] | Mapping[str, float] | None = None,
         torque_limits_Nm: Sequence[float] | None = None,
         via_points: int = 1,
         samples_per_segment: int = 50,
@@ -151,9 +152,9 @@ class PlanningProblem:
             raise ValueError(f"samples_per_segment must be a whole number ≥ 2, got {samples_per_segment}")
         self.via_points = int(via_points)
         self.samples_per_segment = int(samples_per_segment)
-        self.weights = tuple(_vector(weights, 4, "weights"))
-        if min(self.weights) < 0:
-            raise ValueError("weights must not be negative")
+        self.term_weights = term_weights(weights)
+        # β1..β4 of the paper's terms (0 where one is left out), as result.json has always had them
+        self.weights = tuple(self.term_weights.get(name, 0.0) for name in PAPER_TERMS)
         self.margin_m = float(_vector([margin_m], 1, "margin")[0])
         if self.margin_m < 0:
             raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
@@ -190,6 +191,9 @@ class PlanningProblem:
             self.q_start, self._q_goal_fixed = self._shortest_way_round(start_q is None, goal_q is None)
         self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
         self.fused = bool(fused)
+        if self.fused and set(self.term_weights) - set(PAPER_TERMS):
+            raise ValueError(f"the fused evaluation computes the paper's terms only ({', '.join(PAPER_TERMS)}); "
+                             "plan other cost terms with fused=False")
         self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
@@ -329,15 +333,9 @@ class PlanningProblem:
         chain = self.arm.chain_points(samples.q)
         gaps = link_gaps(chain, self.obstacles, self.margin_m)  # (B, N, L, M)
         depth = np.maximum(0.0, -gaps.min(axis=(1, 2), initial=np.inf))  # (B, M), at the samples
-        terms = combine(
-            excess_torque(tau, self.torque_limits_Nm),
-            joint_travel(samples.q),
-            path_length(chain[:, :, -1]),
-            trajectory.duration_s,
-            depth.max(axis=1, initial=0.0),
-            self.weights,
-            self.penetration_gain_per_m,
-        )
+        motion = Motion(tau, self.torque_limits_Nm, samples.q, samples.qd, chain[:, :, -1], trajectory.duration_s)
+        terms = combine(evaluate_terms(motion, self.term_weights), depth.max(axis=1, initial=0.0), self.term_weights,
+                        self.penetration_gain_per_m)
         limit_excess = self._limit_excess(samples.q, tau, *self._kept_limits_rad)
         if self.obstacles:
             k = samples_per_segment or self.samples_per_segment

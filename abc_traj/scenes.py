@@ -5,7 +5,8 @@ A scene is a TOML file (read with the standard library's ``tomllib``)::
     robot = "../robots/planar_2r.urdf"    # relative to this file, or "erd:NAME"
     start = [0.0, -0.6096]                # m, plane coordinates; or start_q = [...] in rad
     goal = [0.6096, 0.0]                  # or goal_q
-    margin = 0.01                         # and joint_margin, weights, torque_limits, gravity,
+    margin = 0.01                         # and joint_margin, weights (four numbers, or a table
+                                          # by term name), torque_limits, gravity,
                                           # via_points, samples, elbow, tip
     [optimizer]                           # method, evals, seed, colony, mode, update, polish
     seed = 3
@@ -57,6 +58,8 @@ def _numbers(value, where: str) -> list[str]:
 
 
 def _value(option: str, value, where: str) -> list[tuple[str, list[str]]]:
+    if isinstance(value, dict):  # weights by term name
+        return [(option, [f"{name}={number}" for name, number in zip(value, _numbers(list(value.values()), where))])]
     if isinstance(value, bool):
         return [(option, [])] if value else []
     if isinstance(value, str):
@@ -126,8 +129,10 @@ def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str
         limits = scenario.get("torque_limits")
         if limits is not None:
             arguments.append(("--torque-limits", ["nan" if v is None else repr(float(v)) for v in limits]))
-        for key, option in (("margin_m", "--margin"), ("joint_margin_rad", "--joint-margin"),
-                            ("weights", "--weights"), ("gravity", "--gravity"), ("via_points", "--via-points"),
+        weights = scenario.get("term_weights") or scenario.get("weights")
+        if weights is not None:
+            arguments += _value("--weights", weights, "weights")
+        for key, option in (("margin_m", "--margin"), ("joint_margin_rad", "--joint-margin"), ("gravity", "--gravity"), ("via_points", "--via-points"),
                             ("samples_per_segment", "--samples")):
             if scenario.get(key) is not None:
                 arguments.append((option, _numbers(scenario[key], key)))

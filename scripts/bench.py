@@ -51,7 +51,7 @@ import pinocchio as pin
 
 from abc_traj.abc import minimize as abc_minimize
 from abc_traj.benchmark_functions import FUNCTIONS
-from abc_traj.cost import combine, excess_torque, joint_travel, path_length
+from abc_traj.cost import Motion, combine, evaluate_terms
 from abc_traj.obstacles import penetration_depth
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
@@ -302,8 +302,8 @@ def _baseline_fitness(problem: PlanningProblem, x: np.ndarray) -> float:
         world = [data.oMi[j].translation for j in range(1, arm.n + 1)] + [data.oMf[arm.tip_frame_id].translation]
         chain[k] = arm.plane.to_plane(np.array(world))
     depth = penetration_depth(chain[None], problem.obstacles, problem.margin_m)
-    terms = combine(excess_torque(tau[None], problem.torque_limits_Nm), joint_travel(q[None]),
-                    path_length(chain[None, :, -1]), trajectory.duration_s, depth, problem.weights)
+    motion = Motion(tau[None], problem.torque_limits_Nm, q[None], qd[None], chain[None, :, -1], trajectory.duration_s)
+    terms = combine(evaluate_terms(motion, problem.term_weights), depth, problem.term_weights)
     return float(terms.f[0])
 
 

@@ -154,6 +154,17 @@ def test_double_pendulum_runs_without_torque_limits(tmp_path):
     assert json.loads((tmp_path / "limited/result.json").read_text())["scenario"]["torque_limits"] == [0.5, 0.5]
 
 
+def test_weights_by_name_change_the_defaults(tmp_path):
+    proc = run_plan(PLANAR_2R, "--evals", 300, "--weights", "f_q=3", "t_T=0.5", "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    document = json.loads((tmp_path / "out/result.json").read_text())
+    assert document["scenario"]["term_weights"] == {"f_ot": 1.0, "f_q": 3.0, "f_c": 2.0, "t_T": 0.5}
+    assert document["scenario"]["weights"] == [1.0, 3.0, 2.0, 0.5]
+    fitness = document["fitness"]
+    assert fitness["f_f"] == pytest.approx(fitness["f_ot"] + 3 * fitness["f_q"] + 2 * fitness["f_c"] + 0.5 * fitness["t_T"])
+    assert "f_q  " in proc.stdout and "(weight 3)" in proc.stdout
+
+
 def test_robots_of_example_robot_data_are_listed_and_planned_by_name(tmp_path):
     listed = subprocess.run([sys.executable, str(PLAN), "--list-robots"], capture_output=True, text=True)
     assert listed.returncode == 0, listed.stderr
@@ -195,7 +206,9 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--obstacle", 0.3, -0.3], "expected 3 arguments"),
         ([PLANAR_2R, "--start-q", 0.1], "needs 2 numbers"),
         ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
-        ([PLANAR_2R, "--weights", 1, 2, 2], "expected 4 arguments"),
+        ([PLANAR_2R, "--weights", 1, 2, 2], "--weights takes four numbers"),
+        ([PLANAR_2R, "--weights", "jerk=1"], "no cost term named 'jerk'"),
+        ([PLANAR_2R, "--weights", "f_q=-1"], "argument --weights f_q: must be a number in [0, 1000000]"),
         ([PLANAR_2R, "--colony", 7], "even"),
         ([PLANAR_2R, "--evals", "many"], "must be a whole number from 2 to 10000000, got 'many'"),
         ([PLANAR_2R, "--samples", 1], "must be a whole number from 2 to 1000"),

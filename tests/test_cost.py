@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from abc_traj.cost import PAPER_WEIGHTS, combine, excess_torque, joint_travel, obstacle_factor, path_length
+from abc_traj.cost import PAPER_TERMS, PAPER_WEIGHTS, combine, excess_torque, joint_travel, obstacle_factor, path_length
 from abc_traj.problem import PlanningProblem
 
 REACH = 0.6096
@@ -65,7 +65,8 @@ def test_obstacle_factor_falls_as_penetration_grows():
 
 
 def test_weighted_sum_and_obstacle_division():
-    terms = combine(np.array([1.0]), np.array([2.0]), np.array([3.0]), np.array([4.0]), np.array([0.02]))
+    values = {"f_ot": np.array([1.0]), "f_q": np.array([2.0]), "f_c": np.array([3.0]), "t_T": np.array([4.0])}
+    terms = combine(values, np.array([0.02]), dict(zip(PAPER_TERMS, PAPER_WEIGHTS)))
     assert terms.f_f[0] == pytest.approx(1 + 2 * 2 + 2 * 3 + 4)
     assert terms.f[0] == pytest.approx(terms.f_f[0] * 3)
     assert PAPER_WEIGHTS == (1, 2, 2, 1)
