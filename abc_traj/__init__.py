@@ -4,7 +4,7 @@ Modules
 -------
 robot       Pinocchio model of a planar serial arm: plane frame, limits, batched dynamics, IK.
 trajectory  Via-point polynomial joint trajectories (quartic segments, quintic last segment).
-obstacles   Circular obstacles in the motion plane and link-segment clearance.
+obstacles   Obstacle shapes in the motion plane (circle, rectangle, polygon, capsule), link gaps, swept bound.
 cost        The paper's fitness terms evaluated on sampled motions.
 problem     A planning problem: decision vector, bounds, batched evaluation, decoding.
 abc         A generic Artificial Bee Colony minimiser (imports nothing from the robot side).

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 # Only the standard library and these two at import time: the signal guard must be in place
 # before the slow imports (numpy, Pinocchio), which happen inside main().
-from .inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
+from .inputs import (EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, points, real, tolerate_terminal_encoding,
+                     whole)
 from .outputs import Interrupted, SignalGuard, check_output_folder, strict_json, write_folder
 
 if TYPE_CHECKING:
@@ -48,6 +49,7 @@ example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 # The allowed range of every number (SI units). Wide enough for any real arm, tight enough that
 # no value overflows the cost, exhausts memory up front or runs for hours.
 COORDINATE_M = real(-1e3, 1e3, unit="m")
+SHAPE_NUMBER = real(-1e3, 1e3)  # lengths in m, angles in degrees
 ANGLE_RAD = real(-100.0, 100.0, unit="rad")
 MARGIN_M = real(0.0, 100.0, unit="m")
 JOINT_MARGIN = real(0.0, 1.0, unit="rad")
@@ -99,9 +101,20 @@ def build_parser() -> argparse.ArgumentParser:
     scene = p.add_argument_group("scene and cost")
     scene.add_argument("--obstacle", nargs=3, type=COORDINATE_M, action="append", default=[],
                        metavar=("CX", "CY", "R"), help="circular obstacle: centre (m) and radius (m, > 0); repeatable")
+    scene.add_argument("--rectangle", nargs=5, type=SHAPE_NUMBER, action="append", default=[],
+                       metavar=("CX", "CY", "W", "H", "ANGLE"),
+                       help="rectangular obstacle: centre (m), width and height (m, > 0), turned ANGLE degrees "
+                            "counter-clockwise from x; repeatable")
+    scene.add_argument("--polygon", nargs="+", type=COORDINATE_M, action="append", default=[],
+                       metavar="X Y", help="convex polygon obstacle: its vertices x1 y1 x2 y2 x3 y3 ... (m, "
+                                           "at least three, in order round it); repeatable")
+    scene.add_argument("--capsule", nargs=5, type=COORDINATE_M, action="append", default=[],
+                       metavar=("X1", "Y1", "X2", "Y2", "R"),
+                       help="capsule obstacle: the points within R (m, > 0) of the segment (X1, Y1)-(X2, Y2) (m); "
+                            "repeatable")
     scene.add_argument("--margin", type=MARGIN_M, default=0.01, metavar="M",
-                       help="safety margin in m added to every radius while optimising (default 0.01); "
-                            "the reported clearance is against the true radius")
+                       help="safety margin in m by which every obstacle grows while optimising (default 0.01); "
+                            "the reported clearance is against the true obstacle")
     scene.add_argument("--joint-margin", type=JOINT_MARGIN, metavar="RAD",
                        help="joint limits are kept this far inside while optimising (default 0.01, "
                             "abc_traj.problem.JOINT_MARGIN_RAD); the dense re-check is against the true limits")
@@ -213,7 +226,7 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
             goal=goal,
             start_q=args.start_q,
             goal_q=args.goal_q,
-            obstacles=args.obstacle,
+            obstacles=_obstacles(args),
             weights=_weights(args.weights),
             torque_limits_Nm=limits,
             via_points=args.via_points,
@@ -225,6 +238,27 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
     except (UnreachableError, ValueError) as exc:
         raise BadInput(str(exc)) from None
     return arm, problem, notes
+
+
+def _obstacles(args: argparse.Namespace) -> list:
+    """The obstacles of --obstacle, --rectangle, --polygon and --capsule, in that order; a bad
+    shape is a BadInput line naming its option."""
+    from .obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+
+    shapes = (
+        ("--obstacle", args.obstacle, lambda cx, cy, r: Circle((cx, cy), r)),
+        ("--rectangle", args.rectangle, lambda cx, cy, w, h, angle: Rectangle((cx, cy), w, h, angle)),
+        ("--polygon", args.polygon, lambda *xy: ConvexPolygon(tuple(points(list(xy), "--polygon", 3)))),
+        ("--capsule", args.capsule, lambda x1, y1, x2, y2, r: Capsule((x1, y1), (x2, y2), r)),
+    )
+    made = []
+    for option, given, make in shapes:
+        for numbers in given:
+            try:
+                made.append(make(*numbers))
+            except ValueError as exc:
+                raise BadInput(f"{option} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
+    return made
 
 
 def _plane_is_vertical(arm: PlanarArm) -> bool:
@@ -305,7 +339,7 @@ def format_report(result: PlanResult) -> str:
     for broken in s.infeasibility:
         lines.append(f"    {_reason(broken)}")
     if problem.obstacles:
-        lines.append(f"  min clearance  {s.min_clearance_m * 1000:.2f} mm  (true radii; margin {problem.margin_m * 1000:g} mm)")
+        lines.append(f"  min clearance  {s.min_clearance_m * 1000:.2f} mm  (true obstacles; margin {problem.margin_m * 1000:g} mm)")
     else:
         lines.append("  min clearance  - (no obstacles)")
     torques = []

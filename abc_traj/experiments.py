@@ -315,14 +315,14 @@ def solution_of(record: RunRecord) -> Solution:
 
 def brute_force_collision_free(record: RunRecord, points_per_link: int = 50) -> bool:
     """Independent check of a run: every link, densely sampled in space and time, misses every
-    true circle (does not reuse the segment–circle distance code)."""
+    true obstacle (a point-inside test, not the segment distance code)."""
     solution = solution_of(record)
     problem = problem_of(record.case)
     chain = solution.dense.chain_m[0]  # (N, n + 1, 2)
     s = np.linspace(0.0, 1.0, points_per_link)[:, None, None, None]
     points = chain[None, :, :-1] + s * (chain[None, :, 1:] - chain[None, :, :-1])
     for c in problem.obstacles:
-        if np.min(np.linalg.norm(points - np.asarray(c.center), axis=-1)) <= c.radius:
+        if np.any(c.contains(points)):
             return False
     return True
 

@@ -23,6 +23,7 @@ __all__ = [
     "HelpFormatter",
     "real",
     "whole",
+    "points",
     "output_folder",
     "tolerate_terminal_encoding",
 ]
@@ -126,6 +127,14 @@ def whole(low: int, high: int) -> Callable[[str], int]:
     parse.__name__ = "whole number"
     parse.allowed = allowed
     return parse
+
+
+def points(numbers: list[float], option: str, at_least: int) -> list[tuple[float, float]]:
+    """Checked numbers x1 y1 x2 y2 ... of an option → (x, y) points; BadInput unless they pair up
+    into at least ``at_least`` points."""
+    if len(numbers) % 2 or len(numbers) < 2 * at_least:
+        raise BadInput(f"{option} needs x y pairs for at least {at_least} points, got {len(numbers)} numbers")
+    return list(zip(numbers[::2], numbers[1::2]))
 
 
 def output_folder(text: str) -> Path:

@@ -13,9 +13,8 @@ from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle as CirclePatch
 
-from .obstacles import Circle
+from .obstacles import Obstacle
 
 __all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion", "plot_plan"]
 
@@ -161,7 +160,7 @@ def plot_motion(
     run: Run,
     path: Path,
     *,
-    obstacles: Sequence[Circle] = (),
+    obstacles: Sequence[Obstacle] = (),
     margin_m: float = 0.0,
     start: np.ndarray | None = None,
     goal: np.ndarray | None = None,
@@ -178,11 +177,10 @@ def plot_motion(
         ax.plot(chain[k, :, 0], chain[k, :, 1], "-o", color=str(shade), lw=2, ms=3, zorder=2)
     ax.plot(chain[:, -1, 0], chain[:, -1, 1], color="C3", lw=1.5, label="tip path", zorder=3)
     for k, c in enumerate(obstacles):
-        ax.add_patch(CirclePatch(c.center, c.radius, color="C1", alpha=0.5, zorder=1,
-                                 label=None if k else "obstacle"))
+        ax.add_patch(c.patch(color="C1", alpha=0.5, zorder=1, label=None if k else "obstacle"))
         if margin_m > 0:
-            ax.add_patch(CirclePatch(c.center, c.radius + margin_m, fill=False, ls="--", color="C1", zorder=1,
-                                     label=None if k else f"safety margin (+{margin_m * 1000:g} mm)"))
+            ax.add_patch(c.patch(margin_m, fill=False, ls="--", color="C1", zorder=1,
+                                 label=None if k else f"safety margin (+{margin_m * 1000:g} mm)"))
     if start is not None:
         ax.plot(*start, "s", color="C2", ms=8, label="start", zorder=4)
     if goal is not None:
@@ -206,7 +204,7 @@ def plot_plan(
     limits_rad: tuple[np.ndarray, np.ndarray],
     segment_times_s: Sequence[float],
     history: tuple[np.ndarray, np.ndarray],
-    obstacles: Sequence[Circle] = (),
+    obstacles: Sequence[Obstacle] = (),
     margin_m: float = 0.0,
     start: np.ndarray | None = None,
     goal: np.ndarray | None = None,

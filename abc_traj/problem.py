@@ -15,7 +15,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
-from .obstacles import Circle, circles_from, link_gaps, penetration_depth, swept_gaps
+from .obstacles import Circle, Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
 from .trajectory import Samples, ViaPointTrajectory
 
@@ -38,9 +38,9 @@ class Evaluation:
     q_goal: np.ndarray  # (B, n) rad
     terms: CostTerms  # each (B,)
     limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
-    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link to each circle inflated by the margin
-    swept_gaps_m: np.ndarray  # (B, M) lower bound on each circle's gap over the whole motion
-    violation: np.ndarray  # (B,) ≥ 0: limit_excess, sampled depths in the inflated circles, swept depths in the true ones
+    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link to each obstacle inflated by the margin
+    swept_gaps_m: np.ndarray  # (B, M) lower bound on each obstacle's gap over the whole motion
+    violation: np.ndarray  # (B,) ≥ 0: limit_excess, sampled depths in the inflated obstacles, swept depths in the true ones
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class Solution:
     z: np.ndarray  # (r,) goal posture parameters, rad
     terms: CostTerms  # floats, at the optimisation's sampling
     dense: Evaluation  # batch of one, at DENSE_FACTOR × the sampling density
-    min_clearance_m: float  # dense, against the true radii; +inf without obstacles
+    min_clearance_m: float  # dense, against the true obstacles; +inf without obstacles
     peak_torque_Nm: np.ndarray  # (n,) dense
     feasible: bool  # dense: torques and joint limits kept, no link touches an obstacle
     infeasibility: tuple[dict, ...] = ()  # dense: each broken constraint, where, when, by how much
@@ -88,7 +88,7 @@ class PlanningProblem:
     start_q, goal_q
         Joint angles in rad, instead of points.
     obstacles
-        Circles, as :class:`Circle` or (cx, cy, r) in m.
+        :class:`~abc_traj.obstacles.Obstacle` shapes, their JSON dicts, or (cx, cy, r) circles in m.
     weights
         β1..β4 for f_ot, f_q, f_c, t_T, or weights by cost-term name (:data:`abc_traj.cost.TERMS`),
         which update the default ones (the paper's 1, 2, 2, 1).
@@ -99,8 +99,8 @@ class PlanningProblem:
     samples_per_segment
         K ≥ 2 samples per segment for the cost.
     margin_m
-        Safety margin added to every radius while optimising (the reported clearance is
-        against the true radius).
+        Safety margin by which every obstacle is inflated while optimising (the reported
+        clearance is against the true obstacle).
     joint_margin_rad
         Joint limits are kept this far inside while optimising, at the samples (the start and a
         goal given as angles excepted), so that the motion between samples stays within the true
@@ -114,7 +114,7 @@ class PlanningProblem:
         Evaluate :meth:`evaluate` and :meth:`fitness` with the compiled kernels of
         :mod:`abc_traj.fused` (about 5× faster; equal to the numpy evaluation to 1e-12 on most
         candidates, to rounding on the rest). Off by default, so that every published result is
-        reproduced exactly.
+        reproduced exactly. Circles only: ValueError with other shapes.
     """
 
     def __init__(
@@ -125,7 +125,7 @@ class PlanningProblem:
         *,
         start_q: Sequence[float] | None = None,
         goal_q: Sequence[float] | None = None,
-        obstacles: Iterable[Circle | Sequence[float]] = (),
+        obstacles: Iterable[Obstacle | dict | Sequence[float]] = (),
         weights: Sequence[float] | Mapping[str, float] | None = None,
         torque_limits_Nm: Sequence[float] | None = None,
         via_points: int = 1,
@@ -159,9 +159,11 @@ class PlanningProblem:
         if self.margin_m < 0:
             raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
         self.penetration_gain_per_m = float(penetration_gain_per_m)
-        self.obstacles = circles_from(obstacles)
-        self._radii_m = np.array([c.radius for c in self.obstacles])
-        self._inflated_radii_m = self._radii_m + self.margin_m
+        self.obstacles = obstacles_from(obstacles)
+        # depths are relative to each obstacle's size; the swept bound needs its curvature radius
+        self._sizes_m = np.array([o.size_m for o in self.obstacles])
+        self._inflated_sizes_m = self._sizes_m + self.margin_m
+        self._inflated_curvature_radii_m = np.array([o.curvature_radius_m for o in self.obstacles]) + self.margin_m
         self.joint_margin_rad = float(_vector([joint_margin_rad], 1, "joint margin")[0])
         if self.joint_margin_rad < 0:
             raise ValueError(f"the joint margin must not be negative, got {self.joint_margin_rad:g} rad")
@@ -194,6 +196,8 @@ class PlanningProblem:
         if self.fused and set(self.term_weights) - set(PAPER_TERMS):
             raise ValueError(f"the fused evaluation computes the paper's terms only ({', '.join(PAPER_TERMS)}); "
                              "plan other cost terms with fused=False")
+        if self.fused and not all(isinstance(o, Circle) for o in self.obstacles):
+            raise ValueError("the fused evaluation handles circles only; use fused=False with other obstacle shapes")
         self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
@@ -250,21 +254,19 @@ class PlanningProblem:
             poses.append(("goal", self._q_goal_fixed))
         for what, q in poses:
             chain = self.arm.chain_points(q)[None, None]
-            depth = penetration_depth(chain, self.obstacles, self.margin_m, per_circle=True)[0]
+            depth = penetration_depth(chain, self.obstacles, self.margin_m, per_obstacle=True)[0]
             self._refuse_overlap(depth, f"the arm in its {what} pose")
         if self._q_goal_fixed is None:  # the goal pose is free: only its tip point is fixed
             tip = np.broadcast_to(self.goal_point, (1, 1, 2, 2))
-            depth = penetration_depth(tip, self.obstacles, self.margin_m, per_circle=True)[0]
+            depth = penetration_depth(tip, self.obstacles, self.margin_m, per_obstacle=True)[0]
             self._refuse_overlap(depth, "the goal point")
 
     def _refuse_overlap(self, depth: np.ndarray, what: str) -> None:
         # With the margin: a pose inside it can never be feasible, so the run would be hopeless.
         if np.any(depth > 0):
-            c = self.obstacles[int(np.argmax(depth))]
-            raise ValueError(
-                f"the obstacle at ({c.center[0]:g}, {c.center[1]:g}) m with radius {c.radius:g} m "
-                f"and the safety margin {self.margin_m:g} m overlaps {what}"
-            )
+            obstacle = self.obstacles[int(np.argmax(depth))]
+            raise ValueError(f"the obstacle ({obstacle.describe()}) and the safety margin "
+                             f"{self.margin_m:g} m overlaps {what}")
 
     def _build_bounds(self) -> None:
         n, mp, r = self.arm.n, self.via_points, self.num_posture_params
@@ -340,12 +342,13 @@ class PlanningProblem:
         if self.obstacles:
             k = samples_per_segment or self.samples_per_segment
             bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
-            swept = swept_gaps(gaps, self._inflated_radii_m, *self.arm.link_motion_bounds(bounds), bounds.step_s)
+            swept = swept_gaps(gaps, self._inflated_curvature_radii_m, *self.arm.link_motion_bounds(bounds),
+                               bounds.step_s)
         else:
             swept = np.zeros((X.shape[0], 0))
-        # The margin is kept at the samples; between them the swept bound keeps the true circle.
-        between = np.maximum(0.0, -(swept + self.margin_m)) / self._radii_m
-        violation = limit_excess + (depth / self._inflated_radii_m + between).sum(axis=1)
+        # The margin is kept at the samples; between them the swept bound keeps the true obstacle.
+        between = np.maximum(0.0, -(swept + self.margin_m)) / self._sizes_m
+        violation = limit_excess + (depth / self._inflated_sizes_m + between).sum(axis=1)
         return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
 
     def _limit_excess(self, q: np.ndarray, tau: np.ndarray, lower_rad: np.ndarray, upper_rad: np.ndarray) -> np.ndarray:
@@ -389,7 +392,7 @@ class PlanningProblem:
 
         The dense re-check samples DENSE_FACTOR× as often. A plan is feasible there when no
         torque exceeds its limit, no joint leaves its limits and the swept bound keeps every link
-        outside every true circle between the samples too.
+        outside every true obstacle between the samples too.
         """
         x = self._as_batch(x)
         coarse = self.evaluate_batch(x)
@@ -458,15 +461,14 @@ class PlanningProblem:
                 limit = upper if q[k, j] > upper else lower
                 found.append(_broken("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k], limit, "rad"))
         if self.obstacles:
-            clear = dense.gaps_m[0] + self.margin_m  # (N, L, M) against the true radii
+            clear = dense.gaps_m[0] + self.margin_m  # (N, L, M) against the true obstacles
             swept = dense.swept_gaps_m[0] + self.margin_m  # never above the sampled gaps
-            for m, circle in enumerate(self.obstacles):
+            for m, obstacle in enumerate(self.obstacles):
                 if swept[m] > 0:
                     continue
                 k, link = np.unravel_index(int(clear[:, :, m].argmin()), clear.shape[:2])
-                where = (f"obstacle {m + 1} (circle at ({circle.center[0]:g}, {circle.center[1]:g}) m, "
-                         f"r {circle.radius:g} m), link {link + 1}")
-                found.append(_broken("obstacle", where, t[k], -float(swept[m]), circle.radius, "m"))
+                where = f"obstacle {m + 1} ({obstacle.describe()}), link {link + 1}"
+                found.append(_broken("obstacle", where, t[k], -float(swept[m]), obstacle.size_m, "m"))
         return found
 
 

@@ -61,7 +61,7 @@ class TimeOptimal:
     speed_bound_reached: bool  # True if that bound, not the torques, limits the timing somewhere
     within_torque_limits: bool
     within_joint_limits: bool
-    min_clearance_m: float  # against the true radii; +inf without obstacles
+    min_clearance_m: float  # against the true obstacles; +inf without obstacles
     feasible: bool
 
     @property

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .obstacles import Circle, circles_from
+from .obstacles import Obstacle, obstacle_from_dict
 from .robot import PlanarArm, RobotModelError, example_robot_data_dir
 
 __all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "describe_infeasibility"]
@@ -45,7 +45,7 @@ class SavedResult:
     q_rad: np.ndarray
     tau_Nm: np.ndarray
     chain_m: np.ndarray
-    obstacles: tuple[Circle, ...]
+    obstacles: tuple[Obstacle, ...]
     margin_m: float
     start: np.ndarray | None
     goal: np.ndarray | None
@@ -181,11 +181,9 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         )
     scenario = document.get("scenario", {})
     try:
-        obstacles = circles_from(
-            (o["center"][0], o["center"][1], o["radius"]) for o in scenario.get("obstacles", [])
-        )
-    except (KeyError, IndexError, TypeError, ValueError):
-        raise SavedResultError(f"cannot replay '{path}': its obstacles are not circles (center, radius)") from None
+        obstacles = tuple(obstacle_from_dict(o) for o in scenario.get("obstacles", []))
+    except (TypeError, ValueError) as exc:
+        raise SavedResultError(f"cannot replay '{path}': its obstacles are not readable ({exc})") from None
     limits = scenario.get("torque_limits") or [None] * arm.n
     return SavedResult(
         path=path,

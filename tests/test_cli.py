@@ -179,7 +179,8 @@ def test_robots_of_example_robot_data_are_listed_and_planned_by_name(tmp_path):
 def test_help_explains_options_with_units():
     proc = subprocess.run([sys.executable, str(PLAN), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
-    for option in ("--start", "--start-q", "--goal", "--goal-q", "--obstacle", "--via-points", "--colony",
+    for option in ("--start", "--start-q", "--goal", "--goal-q", "--obstacle", "--rectangle", "--polygon", "--capsule",
+                   "--via-points", "--colony",
                    "--evals", "--seed", "--weights", "--torque-limits", "--samples", "--mode", "--margin",
                    "--tip", "--elbow", "--out", "--no-replay"):
         assert option in proc.stdout
@@ -204,6 +205,13 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--obstacle", 0.3, "nan", 0.05], "must be a number in [-1000, 1000] m"),
         ([PLANAR_2R, "--goal", 0.5], "expected 2 arguments"),
         ([PLANAR_2R, "--obstacle", 0.3, -0.3], "expected 3 arguments"),
+        ([PLANAR_2R, "--rectangle", 0.3, -0.3, 0.0, 0.1, 0], "--rectangle 0.3 -0.3 0 0.1 0: a rectangle's width"),
+        ([PLANAR_2R, "--rectangle", 0.0, -0.4, 0.1, 0.1, 45], "overlaps the arm in its start pose"),
+        ([PLANAR_2R, "--rectangle", 0.3, -0.3, 0.1, 0.1], "expected 5 arguments"),
+        ([PLANAR_2R, "--polygon", 0.3, -0.3, 0.4, -0.3, 0.35], "--polygon needs x y pairs for at least 3 points"),
+        ([PLANAR_2R, "--polygon", 0.2, -0.2, 0.4, -0.2, 0.2, -0.4, 0.4, -0.4], "must go round a convex shape"),
+        ([PLANAR_2R, "--polygon", 0.3, "inf", 0.4, -0.3, 0.35, -0.2], "must be a number in [-1000, 1000] m"),
+        ([PLANAR_2R, "--capsule", 0.3, -0.3, 0.4, -0.2, 0], "a capsule's radius must be positive"),
         ([PLANAR_2R, "--start-q", 0.1], "needs 2 numbers"),
         ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
         ([PLANAR_2R, "--weights", 1, 2, 2], "--weights takes four numbers"),

@@ -64,7 +64,7 @@ def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
         (lambda d: d["samples"].update(t=d["samples"]["t"][::-1]), "do not increase"),
         (lambda d: d["robot"].update(urdf="robots/unknown_arm.urdf"), "its robot 'robots/unknown_arm.urdf' is not found"),
         (lambda d: d["robot"].update(joints=["a", "b"]), "moves the joints a, b"),
-        (lambda d: d["scenario"].update(obstacles=[{"centre": [0, 0]}]), "not circles"),
+        (lambda d: d["scenario"].update(obstacles=[{"centre": [0, 0]}]), "needs the key 'center'"),
     ],
 )
 def test_files_that_cannot_be_replayed_say_why_in_one_sentence(tmp_path, change, message):

@@ -1,0 +1,461 @@
+"""Obstacle shapes in the motion plane: the :class:`Obstacle` interface and its four shapes.
+
+Every shape is a convex set C = core ⊕ disc(ρ_c): a point (circle), a segment (capsule) or a
+convex polygon (rectangle, polygon, ρ_c = 0) grown by its curvature radius ρ_c. That one fact
+gives what the planner needs from a shape:
+
+* a signed gap from the arm's link segments (negative inside), vectorised over any leading axes;
+  links may be capsules, whose radius is subtracted;
+* inflation by a safety margin: the gap minus the margin is the exact signed gap to C ⊕ disc(margin);
+* ρ_c for the swept bound between samples (:func:`abc_traj.obstacles.swept_gaps`);
+* its JSON form, its matplotlib patch and its meshcat geometry (a prism along the plane normal).
+
+Lengths are in m, angles in the JSON and on the command line in degrees. docs/METHOD.md §3 has
+the distances and the swept bound.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar, Sequence
+
+import numpy as np
+
+__all__ = ["Obstacle", "Circle", "Rectangle", "ConvexPolygon", "Capsule", "SHAPES", "segment_distances"]
+
+
+# ------------------------------------------------------------------------------ geometry
+def segment_distances(chain_points: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance from each point to each link segment.
+
+    Parameters
+    ----------
+    chain_points : (..., L + 1, 2) points in m; segment l runs from point l to point l + 1.
+    points : (M, 2) points in m.
+
+    Returns
+    -------
+    (..., L, M) distances in m.
+    """
+    start = chain_points[..., :-1, None, :]  # (..., L, 1, 2)
+    along = chain_points[..., 1:, None, :] - start
+    to_point = points - start  # (..., L, M, 2)
+    length_sq = np.sum(along**2, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = np.where(length_sq > 0, np.sum(to_point * along, axis=-1) / length_sq, 0.0)
+    fraction = np.clip(fraction, 0.0, 1.0)
+    nearest = start + fraction[..., None] * along
+    return np.linalg.norm(points - nearest, axis=-1)
+
+
+def _points_to_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """(..., P, 2) points against E fixed segments ``starts`` → ``ends`` (E, 2): (..., P, E) m."""
+    along = ends - starts  # (E, 2)
+    to_point = points[..., None, :] - starts  # (..., P, E, 2)
+    length_sq = np.sum(along**2, axis=-1)
+    fraction = np.clip(np.sum(to_point * along, axis=-1) / length_sq, 0.0, 1.0)
+    return np.linalg.norm(to_point - fraction[..., None] * along, axis=-1)
+
+
+def _ends_to_links(point_distances: np.ndarray) -> np.ndarray:
+    """(..., L + 1, E) distances of the chain points → (..., L, E), the nearer end of each link."""
+    return np.minimum(point_distances[..., :-1, :], point_distances[..., 1:, :])
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _links_cross(chain_points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """(..., L) True where link l and the segment start → end cross at one interior point."""
+    a, b = chain_points[..., :-1, :], chain_points[..., 1:, :]
+    core = end - start
+    sides_ab = _cross(core, a - start) * _cross(core, b - start)
+    sides_core = _cross(b - a, start - a) * _cross(b - a, end - a)
+    return (sides_ab < 0) & (sides_core < 0)  # touching (a product of 0) has distance 0 anyway
+
+
+def _polygon_gaps(chain_points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Signed gap (m) of every link segment to a convex polygon (counter-clockwise ``vertices``).
+
+    Outside, the distance between two disjoint convex sets in the plane is reached at a vertex
+    of one of them: a polygon vertex against the link, or a link end against an edge. Inside,
+    the polygon's signed distance is max over edges of the signed distance to the edge's line;
+    along a link that is a convex piecewise-linear function of the fraction s, whose minimum lies
+    at s = 0, s = 1 or where two edges' lines cross.
+    """
+    ends = np.roll(vertices, -1, axis=0)
+    edges = ends - vertices
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
+    offsets = np.sum(normals * vertices, axis=1)
+    outside = np.minimum(
+        segment_distances(chain_points, vertices).min(axis=-1),
+        _ends_to_links(_points_to_segments(chain_points, vertices, ends)).min(axis=-1),
+    )
+    heights = chain_points @ normals.T - offsets  # (..., L + 1, E) signed distances to the edge lines
+    at_start, slope = heights[..., :-1, :], heights[..., 1:, :] - heights[..., :-1, :]
+    first, second = np.triu_indices(len(vertices), 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossing = (at_start[..., second] - at_start[..., first]) / (slope[..., first] - slope[..., second])
+    crossing = np.where(np.isfinite(crossing), np.clip(crossing, 0.0, 1.0), 0.0)
+    fractions = np.concatenate([np.zeros_like(crossing[..., :1]), np.ones_like(crossing[..., :1]), crossing], axis=-1)
+    envelope = (at_start[..., None, :] + fractions[..., :, None] * slope[..., None, :]).max(axis=-1)
+    inside = envelope.min(axis=-1)
+    return np.where(inside < 0, inside, outside)
+
+
+def _prism(outline: np.ndarray, height_m: float):
+    """A meshcat triangle mesh: the convex ``outline`` (V, 2) extruded ±height/2 along z."""
+    import meshcat.geometry as mg
+
+    count = len(outline)
+    bottom = np.column_stack([outline, np.full(count, -0.5 * height_m)])
+    top = np.column_stack([outline, np.full(count, 0.5 * height_m)])
+    fan = [(0, i, i + 1) for i in range(1, count - 1)]
+    faces = [(a + count, b + count, c + count) for a, b, c in fan] + [(a, c, b) for a, b, c in fan]
+    for i in range(count):
+        j = (i + 1) % count
+        faces += [(i, j, j + count), (i, j + count, i + count)]
+    return mg.TriangularMeshGeometry(np.vstack([bottom, top]), np.array(faces))
+
+
+def _finite(values: Sequence[float], size: int, what: str) -> np.ndarray:
+    array = np.asarray(values, float).ravel()
+    if array.size != size or not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} needs {size} finite numbers, got {list(np.ravel(values))}")
+    return array
+
+
+def _point(value, what: str) -> tuple[float, float]:
+    x, y = _finite(value, 2, what)
+    return (float(x), float(y))
+
+
+# ----------------------------------------------------------------------------- interface
+class Obstacle(ABC):
+    """A convex obstacle in the motion plane (plane coordinates, m); see the module."""
+
+    shape: ClassVar[str]  # the "shape" key of the JSON form
+
+    @abstractmethod
+    def link_gaps(self, chain_points: np.ndarray, link_radii_m: float | np.ndarray = 0.0) -> np.ndarray:
+        """Signed gap (m) from each link to the obstacle, negative inside.
+
+        ``chain_points`` (..., L + 1, 2): segment l runs from point l to point l + 1;
+        ``link_radii_m`` (scalar or (L,)) makes the links capsules. Returns (..., L).
+        """
+
+    def inflated_gaps(self, chain_points: np.ndarray, margin_m: float, link_radii_m: float | np.ndarray = 0.0):
+        """Signed gap (m) to the obstacle inflated by ``margin_m``: exact, since it is convex."""
+        return self.link_gaps(chain_points, link_radii_m) - margin_m
+
+    @abstractmethod
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """(..., 2) points → (...,) True inside or on the boundary (an independent check)."""
+
+    @property
+    @abstractmethod
+    def curvature_radius_m(self) -> float:
+        """The radius ρ_c by which the shape's core (point, segment or polygon) is grown."""
+
+    @property
+    @abstractmethod
+    def size_m(self) -> float:
+        """A length that makes depths into the obstacle relative: its radius, or for a polygon
+        2·area / perimeter (the inscribed radius of a regular one)."""
+
+    @abstractmethod
+    def outline(self, margin_m: float = 0.0, arc_points: int = 32) -> np.ndarray:
+        """(V, 2) counter-clockwise boundary of the obstacle inflated by ``margin_m``, arcs
+        approximated by ``arc_points`` per full turn (for drawings and meshes)."""
+
+    @abstractmethod
+    def as_dict(self) -> dict:
+        """The JSON form, with a "shape" key; :func:`obstacle_from_dict` reads it back."""
+
+    @classmethod
+    @abstractmethod
+    def from_dict(cls, data: dict) -> "Obstacle":
+        """The shape from its JSON form (ValueError or KeyError on a bad one)."""
+
+    @abstractmethod
+    def describe(self) -> str:
+        """Where and how big, in words, for reports: "circle at (0.3, -0.3) m, r 0.05 m"."""
+
+    def patch(self, margin_m: float = 0.0, **style):
+        """A matplotlib patch of the obstacle inflated by ``margin_m``."""
+        from matplotlib.patches import Polygon
+
+        return Polygon(self.outline(margin_m, arc_points=96), closed=True, **style)
+
+    def meshcat_geometry(self, height_m: float):
+        """meshcat geometry of the obstacle as a prism ``height_m`` thick along the plane normal,
+        and its 4×4 pose in plane coordinates (x, y in the plane, z along the normal)."""
+        return _prism(self.outline(arc_points=48), height_m), np.eye(4)
+
+    def extent(self) -> np.ndarray:
+        """(2, 2) lower and upper corners of the bounding box, m."""
+        points = self.outline()
+        return np.array([points.min(axis=0), points.max(axis=0)])
+
+
+# -------------------------------------------------------------------------------- shapes
+@dataclass(frozen=True)
+class Circle(Obstacle):
+    """A circular obstacle: centre (x, y) in plane coordinates (m) and radius (m, > 0)."""
+
+    center: tuple[float, float]
+    radius: float
+    shape: ClassVar[str] = "circle"
+
+    def __post_init__(self) -> None:
+        values = np.array([*self.center, self.radius], float)
+        if values.shape != (3,) or not np.all(np.isfinite(values)):
+            raise ValueError(f"an obstacle needs a finite centre (x, y) and radius, got {self}")
+        if self.radius <= 0:
+            raise ValueError(f"an obstacle radius must be positive, got {self.radius:g} m")
+
+    def link_gaps(self, chain_points, link_radii_m=0.0):
+        centre = np.asarray(self.center, float)[None]
+        return segment_distances(chain_points, centre)[..., 0] - self.radius - link_radii_m
+
+    def inflated_gaps(self, chain_points, margin_m, link_radii_m=0.0):
+        # radius + margin first, as the circle's gap has always been computed (same rounding)
+        centre = np.asarray(self.center, float)[None]
+        return segment_distances(chain_points, centre)[..., 0] - (self.radius + margin_m) - link_radii_m
+
+    def contains(self, points):
+        return np.linalg.norm(np.asarray(points) - np.asarray(self.center), axis=-1) <= self.radius
+
+    @property
+    def curvature_radius_m(self) -> float:
+        return float(self.radius)
+
+    @property
+    def size_m(self) -> float:
+        return float(self.radius)
+
+    def outline(self, margin_m=0.0, arc_points=32):
+        angles = np.linspace(0.0, 2 * np.pi, arc_points, endpoint=False)
+        return np.add(self.center, (self.radius + margin_m) * np.column_stack([np.cos(angles), np.sin(angles)]))
+
+    def as_dict(self) -> dict:
+        return {"shape": self.shape, "center": [float(c) for c in self.center], "radius": float(self.radius)}
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(_point(data["center"], "a circle's centre"), float(data["radius"]))
+
+    def describe(self) -> str:
+        return f"circle at ({self.center[0]:g}, {self.center[1]:g}) m, r {self.radius:g} m"
+
+    def patch(self, margin_m=0.0, **style):
+        from matplotlib.patches import Circle as CirclePatch
+
+        return CirclePatch(self.center, self.radius + margin_m, **style)
+
+    def meshcat_geometry(self, height_m):
+        import meshcat.geometry as mg
+
+        pose = np.eye(4)
+        pose[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # meshcat's cylinder axis, local y, along z
+        pose[:2, 3] = self.center
+        return mg.Cylinder(height_m, float(self.radius)), pose
+
+
+@dataclass(frozen=True)
+class ConvexPolygon(Obstacle):
+    """A convex polygon: its vertices (x, y) in m, in either order round the boundary, strictly
+    convex (no three consecutive vertices in line), at least three."""
+
+    vertices: tuple[tuple[float, float], ...]
+    shape: ClassVar[str] = "polygon"
+    _ccw: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        points = np.asarray(self.vertices, float)
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) < 3 or not np.all(np.isfinite(points)):
+            raise ValueError(f"a polygon needs at least three finite vertices (x, y), got {len(points)} numbers"
+                             if points.ndim != 2 else "a polygon needs at least three finite vertices (x, y)")
+        object.__setattr__(self, "vertices", tuple((float(x), float(y)) for x, y in points))
+        edges = np.roll(points, -1, axis=0) - points
+        turns = _cross(edges, np.roll(edges, -1, axis=0))
+        scale = float(np.max(np.linalg.norm(edges, axis=1))) ** 2
+        if np.any(np.linalg.norm(edges, axis=1) == 0) or not (np.all(turns > 1e-12 * scale)
+                                                             or np.all(turns < -1e-12 * scale)):
+            raise ValueError("a polygon's vertices must go round a convex shape in order, "
+                             "with no repeated vertex and no three in line")
+        angles = np.arctan2(turns, np.sum(edges * np.roll(edges, -1, axis=0), axis=1))
+        if abs(abs(angles.sum()) - 2 * np.pi) > 1e-6:  # a star turns 4π or more
+            raise ValueError("a polygon's vertices must go round a convex shape once, not cross over")
+        object.__setattr__(self, "_ccw", points if turns[0] > 0 else points[::-1].copy())
+
+    def link_gaps(self, chain_points, link_radii_m=0.0):
+        return _polygon_gaps(np.asarray(chain_points, float), self._ccw) - link_radii_m
+
+    def contains(self, points):
+        points = np.asarray(points, float)
+        edges = np.roll(self._ccw, -1, axis=0) - self._ccw
+        return np.all(_cross(edges, points[..., None, :] - self._ccw) >= 0, axis=-1)
+
+    @property
+    def curvature_radius_m(self) -> float:
+        return 0.0
+
+    @property
+    def size_m(self) -> float:
+        points, ends = self._ccw, np.roll(self._ccw, -1, axis=0)
+        area = 0.5 * float(np.sum(_cross(points, ends)))
+        return 2 * area / float(np.sum(np.linalg.norm(ends - points, axis=1)))
+
+    def outline(self, margin_m=0.0, arc_points=32):
+        if margin_m <= 0:
+            return self._ccw.copy()
+        # each corner becomes an arc of radius margin between its two edges' normals
+        points = []
+        edges = np.roll(self._ccw, -1, axis=0) - self._ccw
+        heading = np.arctan2(edges[:, 1], edges[:, 0]) - np.pi / 2  # outward normal of each edge
+        for k, corner in enumerate(self._ccw):
+            before, after = heading[k - 1], heading[k]
+            turn = (after - before) % (2 * np.pi)
+            steps = max(2, int(np.ceil(arc_points * turn / (2 * np.pi))) + 1)
+            angles = before + np.linspace(0.0, turn, steps)
+            points.append(corner + margin_m * np.column_stack([np.cos(angles), np.sin(angles)]))
+        return np.vstack(points)
+
+    def as_dict(self) -> dict:
+        return {"shape": self.shape, "vertices": [list(v) for v in self.vertices]}
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(tuple(_point(v, "a polygon vertex") for v in data["vertices"]))
+
+    def describe(self) -> str:
+        corners = ", ".join(f"({x:g}, {y:g})" for x, y in self.vertices)
+        return f"polygon {corners} m"
+
+
+@dataclass(frozen=True)
+class Rectangle(ConvexPolygon):
+    """A rectangle: centre (x, y) in m, width along its own x and height (m, > 0), turned by
+    ``angle_deg`` counter-clockwise from the plane's x axis."""
+
+    center: tuple[float, float] = (0.0, 0.0)
+    width: float = 1.0
+    height: float = 1.0
+    angle_deg: float = 0.0
+    vertices: tuple[tuple[float, float], ...] = field(init=False, default=())
+    shape: ClassVar[str] = "rectangle"
+
+    def __post_init__(self) -> None:
+        _finite([*self.center, self.width, self.height, self.angle_deg], 5, "a rectangle")
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError(f"a rectangle's width and height must be positive, got {self.width:g} m "
+                             f"and {self.height:g} m")
+        object.__setattr__(self, "vertices", tuple(map(tuple, self._corners())))
+        super().__post_init__()
+
+    def _corners(self) -> np.ndarray:
+        turn = math.radians(self.angle_deg)
+        axes = np.array([[math.cos(turn), math.sin(turn)], [-math.sin(turn), math.cos(turn)]])
+        signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
+        half = 0.5 * np.array([self.width, self.height])
+        return np.add(self.center, (signs * half) @ axes)
+
+    def as_dict(self) -> dict:
+        return {"shape": self.shape, "center": [float(c) for c in self.center], "width": float(self.width),
+                "height": float(self.height), "angle_deg": float(self.angle_deg)}
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(_point(data["center"], "a rectangle's centre"), float(data["width"]), float(data["height"]),
+                   float(data.get("angle_deg", 0.0)))
+
+    def describe(self) -> str:
+        return (f"rectangle at ({self.center[0]:g}, {self.center[1]:g}) m, {self.width:g} × {self.height:g} m, "
+                f"turned {self.angle_deg:g}°")
+
+    def meshcat_geometry(self, height_m):
+        import meshcat.geometry as mg
+
+        turn = math.radians(self.angle_deg)
+        pose = np.eye(4)
+        pose[:2, :2] = [[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]]
+        pose[:2, 3] = self.center
+        return mg.Box([float(self.width), float(self.height), float(height_m)]), pose
+
+
+@dataclass(frozen=True)
+class Capsule(Obstacle):
+    """A capsule (a stadium in the plane): the points within ``radius`` (m, > 0) of the segment
+    from ``start`` to ``end`` (x, y in m; equal ends make a circle)."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    radius: float
+    shape: ClassVar[str] = "capsule"
+
+    def __post_init__(self) -> None:
+        _finite([*self.start, *self.end, self.radius], 5, "a capsule")
+        if self.radius <= 0:
+            raise ValueError(f"a capsule's radius must be positive, got {self.radius:g} m")
+
+    def link_gaps(self, chain_points, link_radii_m=0.0):
+        chain_points = np.asarray(chain_points, float)
+        start, end = np.asarray(self.start, float), np.asarray(self.end, float)
+        if np.array_equal(start, end):
+            core = segment_distances(chain_points, start[None])[..., 0]
+        else:
+            core = np.minimum(
+                segment_distances(chain_points, np.array([start, end])).min(axis=-1),
+                _ends_to_links(_points_to_segments(chain_points, start[None], end[None]))[..., 0],
+            )
+            core = np.where(_links_cross(chain_points, start, end), 0.0, core)
+        return core - self.radius - link_radii_m
+
+    def contains(self, points):
+        points = np.asarray(points, float)
+        start, end = np.asarray(self.start, float), np.asarray(self.end, float)
+        along = end - start
+        length_sq = float(along @ along)
+        fraction = np.clip(((points - start) @ along) / length_sq, 0, 1) if length_sq > 0 else 0.0
+        nearest = start + np.multiply.outer(fraction, along)
+        return np.linalg.norm(points - nearest, axis=-1) <= self.radius
+
+    @property
+    def curvature_radius_m(self) -> float:
+        return float(self.radius)
+
+    @property
+    def size_m(self) -> float:
+        return float(self.radius)
+
+    def outline(self, margin_m=0.0, arc_points=32):
+        start, end = np.asarray(self.start, float), np.asarray(self.end, float)
+        direction = end - start
+        heading = math.atan2(direction[1], direction[0]) if np.any(direction) else 0.0
+        steps = max(3, arc_points // 2 + 1)
+        radius = self.radius + margin_m
+        halves = []
+        for centre, first in ((end, heading - np.pi / 2), (start, heading + np.pi / 2)):
+            angles = first + np.linspace(0.0, np.pi, steps)
+            halves.append(centre + radius * np.column_stack([np.cos(angles), np.sin(angles)]))
+        return np.vstack(halves)
+
+    def as_dict(self) -> dict:
+        return {"shape": self.shape, "start": [float(v) for v in self.start], "end": [float(v) for v in self.end],
+                "radius": float(self.radius)}
+
+    @classmethod
+    def from_dict(cls, data):
+        return cls(_point(data["start"], "a capsule's start"), _point(data["end"], "a capsule's end"),
+                   float(data["radius"]))
+
+    def describe(self) -> str:
+        return (f"capsule ({self.start[0]:g}, {self.start[1]:g}) to ({self.end[0]:g}, {self.end[1]:g}) m, "
+                f"r {self.radius:g} m")
+
+
+SHAPES: dict[str, type[Obstacle]] = {cls.shape: cls for cls in (Circle, Rectangle, ConvexPolygon, Capsule)}
