@@ -16,7 +16,8 @@ computes them in three or four calls:
    lower bound on every link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
 
 The arithmetic follows the numpy evaluation term by term; ``tests/test_fused.py`` checks f and
-the violation against it on random and on near-feasible candidates.
+the violation against it on random and on near-feasible candidates. The kernels know circles
+only: :class:`~abc_traj.problem.PlanningProblem` refuses ``fused=True`` with other shapes.
 """
 
 from __future__ import annotations

@@ -31,6 +31,18 @@ def test_the_first_format_is_read_with_its_robot_and_scene(arm2):
     assert "min clearance -47.48 mm" in lines
 
 
+def test_obstacles_of_every_shape_are_read_back(tmp_path):
+    from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+
+    shapes = (Circle((0.3, -0.3), 0.05), Rectangle((0.1, 0.4), 0.2, 0.1, 15.0),
+              ConvexPolygon(((-0.4, 0.1), (-0.3, 0.1), (-0.35, 0.2))), Capsule((0.4, 0.4), (0.5, 0.3), 0.02))
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["scenario"]["obstacles"] = [o.as_dict() for o in shapes]
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    assert load_result(path).obstacles == shapes
+
+
 def test_reasons_for_infeasibility_are_shown_when_the_file_has_them():
     document = json.loads(FIRST_FORMAT.read_text())
     document["fitness"]["infeasibility"] = [

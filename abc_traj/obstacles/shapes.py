@@ -11,7 +11,7 @@ gives what the planner needs from a shape:
 * its JSON form, its matplotlib patch and its meshcat geometry (a prism along the plane normal).
 
 Lengths are in m, angles in the JSON and on the command line in degrees. docs/METHOD.md §3 has
-the distances and the swept bound.
+the distances, §4 the swept bound.
 """
 
 from __future__ import annotations
