@@ -101,9 +101,8 @@ def _polygon_gaps(chain_points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
         crossing = (at_start[..., second] - at_start[..., first]) / (slope[..., first] - slope[..., second])
     crossing = np.where(np.isfinite(crossing), np.clip(crossing, 0.0, 1.0), 0.0)
     fractions = np.concatenate([np.zeros_like(crossing[..., :1]), np.ones_like(crossing[..., :1]), crossing], axis=-1)
-    envelope = (at_start[..., None, :] + fractions[..., :, None] * slope[..., None, :]).max(axis=-1)
-    inside = envelope.min(axis=-1)
-    return np.where(inside < 0, inside, outside)
+    deepest = (at_start[..., None, :] + fractions[..., :, None] * slope[..., None, :]).max(axis=-1).min(axis=-1)
+    return np.where(deepest < 0, deepest, outside)
 
 
 def _prism(outline: np.ndarray, height_m: float):
@@ -161,10 +160,10 @@ class Obstacle(ABC):
         """The radius ρ_c by which the shape's core (point, segment or polygon) is grown."""
 
     @property
-    @abstractmethod
     def size_m(self) -> float:
-        """A length that makes depths into the obstacle relative: its radius, or for a polygon
-        2·area / perimeter (the inscribed radius of a regular one)."""
+        """A length that makes depths into the obstacle relative: its radius (the curvature
+        radius), or for a polygon 2·area / perimeter (the inscribed radius of a regular one)."""
+        return self.curvature_radius_m
 
     @abstractmethod
     def outline(self, margin_m: float = 0.0, arc_points: int = 32) -> np.ndarray:
@@ -218,8 +217,7 @@ class Circle(Obstacle):
             raise ValueError(f"an obstacle radius must be positive, got {self.radius:g} m")
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
-        centre = np.asarray(self.center, float)[None]
-        return segment_distances(chain_points, centre)[..., 0] - self.radius - link_radii_m
+        return self.inflated_gaps(chain_points, 0.0, link_radii_m)
 
     def inflated_gaps(self, chain_points, margin_m, link_radii_m=0.0):
         # radius + margin first, as the circle's gap has always been computed (same rounding)
@@ -231,10 +229,6 @@ class Circle(Obstacle):
 
     @property
     def curvature_radius_m(self) -> float:
-        return float(self.radius)
-
-    @property
-    def size_m(self) -> float:
         return float(self.radius)
 
     def outline(self, margin_m=0.0, arc_points=32):
@@ -426,10 +420,6 @@ class Capsule(Obstacle):
 
     @property
     def curvature_radius_m(self) -> float:
-        return float(self.radius)
-
-    @property
-    def size_m(self) -> float:
         return float(self.radius)
 
     def outline(self, margin_m=0.0, arc_points=32):
