@@ -101,7 +101,7 @@ def _coal_pose(rotation, center):
 
 @pytest.mark.parametrize("name", SHAPES)
 def test_gaps_agree_with_coal_where_apart_and_on_contact(name):
-    coal = pytest.importorskip("coal")  # ships with the Pinocchio wheel: present wherever the project runs
+    import coal  # ships with the Pinocchio wheel, so wherever the project runs
     obstacle = SHAPES[name]
     shape, pose = _coal_shape(obstacle)
     request = coal.DistanceRequest()
