@@ -271,8 +271,7 @@ class ConvexPolygon(Obstacle):
     def __post_init__(self) -> None:
         points = np.asarray(self.vertices, float)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 3 or not np.all(np.isfinite(points)):
-            raise ValueError(f"a polygon needs at least three finite vertices (x, y), got {len(points)} numbers"
-                             if points.ndim != 2 else "a polygon needs at least three finite vertices (x, y)")
+            raise ValueError(f"a polygon needs at least three finite vertices (x, y), got {self.vertices}")
         object.__setattr__(self, "vertices", tuple((float(x), float(y)) for x, y in points))
         edges = np.roll(points, -1, axis=0) - points
         turns = _cross(edges, np.roll(edges, -1, axis=0))
