@@ -176,6 +176,22 @@ def test_robots_of_example_robot_data_are_listed_and_planned_by_name(tmp_path):
     assert document["scenario"]["joint_margin_rad"] == 0.01
 
 
+def test_every_shape_plans_and_its_result_carries_the_shape(tmp_path):
+    out = tmp_path / "out"
+    proc = run_plan(PLANAR_2R, "--obstacle", 0.45, 0.3, 0.03, "--rectangle", 0.3, -0.3, 0.08, 0.03, 30,
+                    "--polygon", -0.3, 0.3, -0.2, 0.3, -0.25, 0.4, "--capsule", 0.4, 0.4, 0.5, 0.45, 0.02,
+                    "--evals", 3000, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    obstacles = load_result(out)["scenario"]["obstacles"]
+    assert [o["shape"] for o in obstacles] == ["circle", "rectangle", "polygon", "capsule"]
+    assert obstacles[0] == {"shape": "circle", "center": [0.45, 0.3], "radius": 0.03}
+    assert obstacles[1] == {"shape": "rectangle", "center": [0.3, -0.3], "width": 0.08, "height": 0.03,
+                            "angle_deg": 30.0}
+    replotted = abc_traj("plot", out / "result.json", "--out", tmp_path / "figures")  # read back and drawn
+    assert replotted.returncode == 0, replotted.stderr
+    assert (tmp_path / "figures" / "motion.png").stat().st_size > 0
+
+
 def test_help_explains_options_with_units():
     proc = subprocess.run([sys.executable, str(PLAN), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0

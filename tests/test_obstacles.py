@@ -247,6 +247,15 @@ def test_circles_keep_their_old_keys_and_old_dicts_still_read():
     assert obstacles_from([{"center": [0, 1], "radius": 0.1}, (0, 2, 0.2)]) == (Circle((0, 1), 0.1), Circle((0, 2), 0.2))
 
 
+def test_shapes_are_values_whatever_sequences_they_are_given_as():
+    # the replay draws an obstacle that several results share once: equal shapes hash alike
+    given = [Circle([0.3, -0.3], np.float64(0.05)), Rectangle([0, 0], 1, 2, 3), Capsule([0, 0], [1, 1], 0.1),
+             ConvexPolygon([[0, 0], [1, 0], [0, 1]])]
+    same = [Circle((0.3, -0.3), 0.05), Rectangle((0.0, 0.0), 1.0, 2.0, 3.0), Capsule((0.0, 0.0), (1.0, 1.0), 0.1),
+            ConvexPolygon(((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)))]
+    assert given == same and len(set(given + same)) == 4
+
+
 @pytest.mark.parametrize(
     "data, message",
     [({"shape": "star"}, "unknown obstacle shape 'star'"), ({"shape": "rectangle", "center": [0, 0]}, "key 'width'"),

@@ -623,3 +623,36 @@ def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):
         assert mask.sum() > 300
         near, covered = lies_along(mask, screen_point(scene, a), screen_point(scene, b))
         assert near > 0.95 and covered > 0.6, "the arm is not where the saved q(2 s) puts it"
+
+
+def test_every_obstacle_shape_is_a_pillar_over_its_outline(arm2):
+    from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+
+    times, q = motion_2r()
+    shapes = [Circle((0.3, -0.3), 0.05), Rectangle((0.3, -0.3), 0.1, 0.04, 30.0),
+              ConvexPolygon(((-0.3, 0.3), (-0.2, 0.3), (-0.25, 0.4))), Capsule((0.35, 0.3), (0.45, 0.35), 0.03)]
+    _, commands = recorded_commands(arm2, times, q, obstacles=shapes)
+    objects = {c["path"]: c["object"]["geometries"][0] for c in commands if c["type"] == "set_object"}
+    poses = {c["path"]: np.reshape(c["matrix"], (4, 4)).T for c in commands if c["type"] == "set_transform"}
+    plane = arm2.plane
+    for i, shape in enumerate(shapes):
+        path = f"/meshcat/abc_traj/obstacles/{i}"
+        geometry = objects[path]
+        if geometry["type"] == "CylinderGeometry":  # its axis is local y
+            radius, height = geometry["radiusTop"], geometry["height"]
+            angles = np.linspace(0, 2 * np.pi, 12)
+            local = np.vstack([np.column_stack([radius * np.cos(angles), np.full(12, y), radius * np.sin(angles)])
+                               for y in (-height / 2, height / 2)])
+        elif geometry["type"] == "BoxGeometry":
+            half = 0.5 * np.array([geometry["width"], geometry["height"], geometry["depth"]])
+            local = half * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        else:
+            assert geometry["type"] == "BufferGeometry"
+            local = np.frombuffer(geometry["data"]["attributes"]["position"]["array"].data, np.float32).reshape(-1, 3)
+        world = local @ poses[path][:3, :3].T + poses[path][:3, 3]
+        offset = world - plane.origin
+        in_plane = np.column_stack([offset @ plane.x_axis, offset @ plane.y_axis])
+        # every vertex stands over the shape's boundary, and the pillar spans the plane
+        np.testing.assert_allclose(shape.link_gaps(np.stack([in_plane, in_plane], axis=1)), 0.0, atol=1e-6)
+        along_normal = offset @ plane.normal
+        assert along_normal.min() < 0 < along_normal.max()

@@ -23,7 +23,6 @@ __all__ = [
     "SHAPES",
     "obstacles_from",
     "obstacle_from_dict",
-    "circles_from",
     "segment_distances",
     "link_gaps",
     "swept_gaps",
@@ -65,9 +64,6 @@ def obstacles_from(obstacles: Iterable[Obstacle | dict | Sequence[float]]) -> tu
                 raise ValueError(f"an obstacle is three numbers cx cy r, got {len(values)}")
             found.append(Circle((float(values[0]), float(values[1])), float(values[2])))
     return tuple(found)
-
-
-circles_from = obstacles_from  # the earlier name, still used by the replay
 
 
 def link_gaps(chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float = 0.0) -> np.ndarray:

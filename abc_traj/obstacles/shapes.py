@@ -215,6 +215,8 @@ class Circle(Obstacle):
             raise ValueError(f"an obstacle needs a finite centre (x, y) and radius, got {self}")
         if self.radius <= 0:
             raise ValueError(f"an obstacle radius must be positive, got {self.radius:g} m")
+        object.__setattr__(self, "center", _point(self.center, "a circle's centre"))  # hashable, floats
+        object.__setattr__(self, "radius", float(self.radius))
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
         return self.inflated_gaps(chain_points, 0.0, link_radii_m)
@@ -347,6 +349,9 @@ class Rectangle(ConvexPolygon):
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"a rectangle's width and height must be positive, got {self.width:g} m "
                              f"and {self.height:g} m")
+        for name in ("width", "height", "angle_deg"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "center", _point(self.center, "a rectangle's centre"))
         object.__setattr__(self, "vertices", tuple(map(tuple, self._corners())))
         super().__post_init__()
 
@@ -394,6 +399,9 @@ class Capsule(Obstacle):
         _finite([*self.start, *self.end, self.radius], 5, "a capsule")
         if self.radius <= 0:
             raise ValueError(f"a capsule's radius must be positive, got {self.radius:g} m")
+        object.__setattr__(self, "start", _point(self.start, "a capsule's start"))
+        object.__setattr__(self, "end", _point(self.end, "a capsule's end"))
+        object.__setattr__(self, "radius", float(self.radius))
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
         chain_points = np.asarray(chain_points, float)

@@ -1,7 +1,7 @@
 """The replay's meshcat scene: one or several planned motions, drawn and animated.
 
 A motion is a sampled joint trajectory ``q`` (N, n) in rad at times ``times_s`` (N,) in s. It
-becomes a meshcat scene: the arm (see :mod:`abc_traj.replay.arm`), the circular obstacles as
+becomes a meshcat scene: the arm (see :mod:`abc_traj.replay.arm`), the obstacles as
 pillars along the plane normal, start and goal markers, the tip path as a line, and a looping
 animation made with :class:`meshcat.animation.Animation`. The camera looks at the motion plane
 face-on, with the plane's x axis to the right and its y axis up.
@@ -24,9 +24,9 @@ import numpy as np
 from meshcat.animation import Animation
 from numpy.typing import ArrayLike
 
-from ..obstacles import Circle, circles_from
+from ..obstacles import Obstacle, obstacles_from
 from ..robot import PlanarArm
-from .arm import _draw_arm, _homogeneous, _rgb_int, _rotation_y_to
+from .arm import _draw_arm, _homogeneous, _rgb_int
 
 ROOT = "abc_traj"
 """Name of the scene node (below meshcat's ``/meshcat``) that holds everything drawn here."""
@@ -180,7 +180,7 @@ def _checked_motion(motion: Motion) -> Motion:
     start = None if motion.start is None else _plane_points(motion.start, "start").reshape(2)
     goal = None if motion.goal is None else _plane_points(motion.goal, "goal").reshape(2)
     tip = motion.arm.tip_position(angles) if motion.tip_path is None else _plane_points(motion.tip_path, "tip_path")
-    return Motion(motion.arm, times, angles, motion.label, circles_from(motion.obstacles), start, goal, tip,
+    return Motion(motion.arm, times, angles, motion.label, obstacles_from(motion.obstacles), start, goal, tip,
                   tuple(motion.panel))
 
 
@@ -197,7 +197,7 @@ def build_scene(
     times_s: ArrayLike,
     q: ArrayLike,
     *,
-    obstacles: Iterable[Circle | Sequence[float]] = (),
+    obstacles: Iterable[Obstacle | Sequence[float]] = (),
     start: ArrayLike | None = None,
     goal: ArrayLike | None = None,
     tip_path: ArrayLike | None = None,
@@ -224,8 +224,9 @@ def build_scene(
         Sample times in s, strictly increasing.
     q : (N, n) array
         Joint angles in rad at those times.
-    obstacles : iterable of Circle or (cx, cy, r)
-        Circles in plane coordinates (m), drawn as translucent pillars along the plane normal.
+    obstacles : iterable of Obstacle or (cx, cy, r)
+        Obstacles of any shape in plane coordinates (m), or (cx, cy, r) circles, drawn as
+        translucent pillars along the plane normal.
     start, goal : (2,) arrays, optional
         Plane points (m) marked by a green and a red sphere.
     tip_path : (M, 2) array, optional
@@ -306,16 +307,14 @@ def build_motions_scene(
         skeleton = skeleton and drawn.skeleton
 
     # ------------------------------------------------------------------------ static scenery
-    distinct = {(tuple(map(float, c.center)), float(c.radius)): c for m in motions for c in m.obstacles}
-    circles = list(distinct.values())  # a circle that several scenes share is drawn once
+    obstacles = list(dict.fromkeys(o for m in motions for o in m.obstacles))  # shared by several scenes: drawn once
     markers = {}
     for motion in motions:
         for name, point in (("start", motion.start), ("goal", motion.goal)):
             if point is not None:
                 markers.setdefault((name, tuple(np.round(point, 9))), point)
     extent_points += list(markers.values())
-    corners = np.array([[-1.0, -1.0], [1.0, 1.0]])
-    extent_points += [np.add(c.center, c.radius * corners) for c in circles]
+    extent_points += [o.extent() for o in obstacles]
     pts = np.vstack([np.reshape(p, (-1, 2)) for p in extent_points])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     half = max(_MIN_HALF_EXTENT_M, 0.5 * float(np.max(hi - lo))) * _VIEW_MARGIN
@@ -335,14 +334,14 @@ def build_motions_scene(
     pad = 0.01
     pillar_height = max(0.02, n_hi - n_lo + 2 * pad)
     pillar_mid = 0.5 * (n_lo + n_hi)
-    # a pillar is meshcat's cylinder (axis local y) turned so that its axis is the plane normal
-    pillar_rotation = _rotation_y_to(plane.normal, -plane.y_axis)
-    for i, circle in enumerate(circles):
+    # each obstacle is a pillar along the plane normal, posed in plane coordinates by its shape
+    pillar_frame = _homogeneous(plane.rotation, plane.origin + pillar_mid * plane.normal)
+    for i, obstacle in enumerate(obstacles):
         node = visualizer[f"{ROOT}/obstacles/{i}"]
         material = mg.MeshPhongMaterial(color=_rgb_int(_OBSTACLE_RGBA), opacity=_OBSTACLE_RGBA[3])
-        node.set_object(mg.Cylinder(pillar_height, float(circle.radius)), material)
-        centre = plane.to_world(np.asarray(circle.center, float)) + pillar_mid * plane.normal
-        node.set_transform(_homogeneous(pillar_rotation, centre))
+        geometry, pose = obstacle.meshcat_geometry(pillar_height)
+        node.set_object(geometry, material)
+        node.set_transform(pillar_frame @ pose)
 
     for i, motion in enumerate(motions):
         if len(motion.tip_path) >= 2:
