@@ -331,7 +331,7 @@ def test_swept_gaps_never_exceed_the_gaps_sampled_100_times_denser(arm3, name, m
         assert np.all(bound <= seen + 1e-12)
         assert np.any(seen < 0) and np.any(seen > 0)  # motions through and past the obstacle
     clear = seen > 0.02
-    assert np.median((seen - bound)[clear]) < 0.01  # at the default sampling the bound is close
+    assert np.median((seen - bound)[clear]) < 0.003  # at the default sampling: about 1 mm below
 
 
 def test_a_link_that_jumps_over_a_rectangle_between_samples_is_caught(arm2):
