@@ -190,6 +190,10 @@ def test_every_shape_plans_and_its_result_carries_the_shape(tmp_path):
     replotted = abc_traj("plot", out / "result.json", "--out", tmp_path / "figures")  # read back and drawn
     assert replotted.returncode == 0, replotted.stderr
     assert (tmp_path / "figures" / "motion.png").stat().st_size > 0
+    again = run_plan("--scene", out / "result.json", "--evals", 3000, "--out", tmp_path / "again")
+    assert again.returncode == 0, again.stderr
+    assert load_result(tmp_path / "again")["scenario"]["obstacles"] == obstacles
+    assert load_result(tmp_path / "again")["solution"]["x"] == load_result(out)["solution"]["x"]  # same seed, same plan
 
 
 def test_help_explains_options_with_units():
