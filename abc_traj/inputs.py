@@ -60,6 +60,13 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D401 - argparse API
         raise BadInput(f"{message} (see --help)")
 
+    def _get_values(self, action: argparse.Action, arg_strings: list[str]):  # argparse API
+        # Before Python 3.12 argparse drops a lone "--" given as an option's value ("--x=--") and
+        # hands the option an empty list instead of a number.
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            self.error(f"argument {'/'.join(action.option_strings)}: expected one argument, got '--'")
+        return super()._get_values(action, arg_strings)
+
 
 def _format(value: float) -> str:
     return str(int(value)) if float(value).is_integer() else f"{value:g}"

@@ -44,6 +44,11 @@ def test_whole_numbers_accept_integer_notations_and_refuse_the_rest():
             parser.parse_args(["--evals", text])
 
 
+def test_a_lone_double_dash_as_a_value_is_refused():
+    with pytest.raises(BadInput, match="--x: expected one argument, got '--'"):
+        parser_with("--x", real(-1e3, 1e3)).parse_args(["--x=--"])
+
+
 @settings(max_examples=300, derandomize=True)
 @given(st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.text(max_size=12)))
 def test_any_text_is_read_inside_the_range_or_refused_in_one_line(text):
