@@ -62,9 +62,11 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def _get_values(self, action: argparse.Action, arg_strings: list[str]):  # argparse API
         # Before Python 3.12 argparse drops a lone "--" given as an option's value ("--x=--") and
-        # hands the option an empty list instead of a number.
+        # hands the option an empty list; it is the value, to be checked like any other.
         if action.option_strings and action.nargs is None and arg_strings == ["--"]:
-            self.error(f"argument {'/'.join(action.option_strings)}: expected one argument, got '--'")
+            value = self._get_value(action, "--")
+            self._check_value(action, value)
+            return value
         return super()._get_values(action, arg_strings)
 
 

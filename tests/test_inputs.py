@@ -45,7 +45,7 @@ def test_whole_numbers_accept_integer_notations_and_refuse_the_rest():
 
 
 def test_a_lone_double_dash_as_a_value_is_refused():
-    with pytest.raises(BadInput, match="--x: expected one argument, got '--'"):
+    with pytest.raises(BadInput, match=r"--x: must be a number in \[-1000, 1000\], got '--'"):
         parser_with("--x", real(-1e3, 1e3)).parse_args(["--x=--"])
 
 
