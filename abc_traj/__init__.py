@@ -8,6 +8,7 @@ obstacles   Circular obstacles in the motion plane and link-segment clearance.
 cost        The paper's fitness terms evaluated on sampled motions.
 problem     A planning problem: decision vector, bounds, batched evaluation, decoding.
 abc         A generic Artificial Bee Colony minimiser (imports nothing from the robot side).
+abc_*       Its parts: colony and phases, rules, variants of the move, call convention, polish.
 benchmark_functions  Standard test functions for the optimiser.
 planner     Runs the ABC on a problem; the result document and CSV.
 replay      meshcat replay: scene, self-contained page, live server (a package).

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy.optimize import Bounds, OptimizeResult
 
 from abc_traj.abc import ABCSolver, deb_better, minimize, selection_probabilities
-from abc_traj.benchmark_functions import FUNCTIONS, bounds as bench_bounds, minimizer
+from abc_traj.benchmark_functions import FUNCTIONS, minimizer
+from abc_traj.benchmark_functions import bounds as bench_bounds
 
 MODES = ("batch", "sequential")
 
@@ -64,6 +67,7 @@ THRESHOLDS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("update", MODES)
 @pytest.mark.parametrize("name", list(THRESHOLDS))
 def test_quality_d10(name, update):
@@ -382,7 +386,7 @@ def test_callback_stops(stop):
     assert "callback" in res.message
     # fun never increases between callbacks
     funs = [s[2] for s in seen]
-    assert all(b <= a for a, b in zip(funs, funs[1:]))
+    assert all(b <= a for a, b in itertools.pairwise(funs))
 
 
 def test_result_fields_and_history():
@@ -524,7 +528,7 @@ def test_deb_rules_pairs():
     ]
     for fa, va, fb, vb, want in cases:
         assert deb_better(fa, va, fb, vb) is want, (fa, va, fb, vb)
-    fa, va, fb, vb, want = map(np.array, zip(*cases))
+    fa, va, fb, vb, want = map(np.array, zip(*cases, strict=True))
     np.testing.assert_array_equal(deb_better(fa, va, fb, vb), want.astype(bool))
 
 
@@ -642,17 +646,24 @@ def test_polish_needs_an_evaluation_budget():
 
 
 def test_the_optimiser_core_imports_nothing_from_the_robot_side():
+    """abc.py and the abc_* modules it is made of import the standard library, numpy, scipy and
+    each other, nothing else of the package."""
     import ast
     from pathlib import Path
 
-    import abc_traj.abc as core
+    import abc_traj
 
-    tree = ast.parse(Path(core.__file__).read_text())
-    imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
-    imported |= {node.module or "" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
-    relative = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.level > 0]
-    assert not relative
-    assert {name.split(".")[0] for name in imported} <= {"__future__", "numbers", "collections", "typing", "numpy", "scipy"}
+    folder = Path(abc_traj.__file__).parent
+    core = {"abc", "abc_colony", "abc_objective", "abc_polish", "abc_rules", "abc_variants"}
+    assert {p.stem for p in folder.glob("abc*.py")} == core
+    for name in sorted(core):
+        tree = ast.parse((folder / f"{name}.py").read_text())
+        froms = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
+        imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
+        imported |= {node.module for node in froms if node.level == 0}
+        assert {(node.level, node.module) for node in froms if node.level} <= {(1, m) for m in core}, name
+        allowed = {"__future__", "collections", "dataclasses", "inspect", "numbers", "typing", "numpy", "scipy"}
+        assert {m.split(".")[0] for m in imported} <= allowed, name
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf])
