@@ -37,9 +37,10 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass, fields
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any
 
 __all__ = [
     "METHODS",
@@ -179,7 +180,9 @@ class PlanTask:
         if self.evals < (self.colony or 20) // 2:
             raise BadBatchInput(f"the budget must be at least half the colony in evaluations, got {self.evals}")
         if (self.start is None) == (self.start_q is None) or (self.goal is None) == (self.goal_q is None):
-            raise BadBatchInput(f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles")
+            raise BadBatchInput(
+                f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles"
+            )
 
     @property
     def key(self) -> str:
@@ -466,7 +469,9 @@ def _methods(text: str) -> list[str]:
     methods = [m.strip() for m in text.split(",") if m.strip()]
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
-        raise argparse.ArgumentTypeError(f"unknown method(s) {', '.join(unknown) or text!r}; choose from {', '.join(METHODS)}")
+        raise argparse.ArgumentTypeError(
+            f"unknown method(s) {', '.join(unknown) or text!r}; choose from {', '.join(METHODS)}"
+        )
     return methods
 
 

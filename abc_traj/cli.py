@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING
 
 # Only the standard library and these two at import time: the signal guard must be in place
 # before the slow imports (numpy, Pinocchio), which happen inside main().
@@ -85,12 +86,14 @@ def build_parser() -> argparse.ArgumentParser:
                             "takes the non-negative elbow bend unless --elbow; on 3 or more links "
                             "the posture of z = 0: the last link in line with the shoulder-to-point "
                             "line, elbow bend non-negative")
-    start.add_argument("--start-q", nargs="+", type=ANGLE_RAD, metavar="Q", help="start joint angles in rad, one per joint")
+    start.add_argument("--start-q", nargs="+", type=ANGLE_RAD, metavar="Q",
+                       help="start joint angles in rad, one per joint")
     goal = where.add_mutually_exclusive_group()
     goal.add_argument("--goal", nargs=2, type=COORDINATE_M, metavar=("X", "Y"),
                       help="goal tip point in m (default: (reach, 0)). On 3 or more links the goal "
                            "posture is optimised (n - 2 parameters z)")
-    goal.add_argument("--goal-q", nargs="+", type=ANGLE_RAD, metavar="Q", help="goal joint angles in rad, one per joint")
+    goal.add_argument("--goal-q", nargs="+", type=ANGLE_RAD, metavar="Q",
+                      help="goal joint angles in rad, one per joint")
     where.add_argument("--elbow", choices=("up", "down"),
                        help="2-link arms: elbow branch for start and goal; up = elbow counter-clockwise "
                             "of the shoulder-to-tip line (above it when reaching right). Default: start "
@@ -138,7 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="replace the plan's timing by the fastest one of its path under the same torque "
                           "limits (toppra), re-checked at the dense check; the outputs show that motion")
     out = p.add_argument_group("output")
-    out.add_argument("--out", type=output_folder, default=Path("out"), metavar="DIR", help="output folder (default out/)")
+    out.add_argument("--out", type=output_folder, default=Path("out"), metavar="DIR",
+                     help="output folder (default out/)")
     out.add_argument("--no-replay", action="store_true",
                      help="do not serve the live replay on 127.0.0.1 (replay.html is written anyway)")
     out.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -190,7 +194,7 @@ def _build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem
         notes.append(f"goal: ({reach:.4g}, 0) m, {where} at full reach (the paper's goal direction)")
     limits = args.torque_limits
     if limits is None:
-        missing = [name for name, t in zip(arm.joint_names, arm.torque_limits_Nm) if np.isnan(t)]
+        missing = [name for name, t in zip(arm.joint_names, arm.torque_limits_Nm, strict=True) if np.isnan(t)]
         if missing:
             notes.append(
                 f"no torque limit is given for joint(s) {', '.join(missing)} in the URDF; "
@@ -233,7 +237,7 @@ def _plane_is_vertical(arm: PlanarArm) -> bool:
 
 
 def _angles(names: Sequence[str], q: np.ndarray) -> str:
-    return ", ".join(f"{name} {value:.4f}" for name, value in zip(names, q)) + " rad"
+    return ", ".join(f"{name} {value:.4f}" for name, value in zip(names, q, strict=True)) + " rad"
 
 
 def format_joint_angles(result: PlanResult) -> str:
@@ -305,18 +309,20 @@ def format_report(result: PlanResult) -> str:
     for broken in s.infeasibility:
         lines.append(f"    {_reason(broken)}")
     if problem.obstacles:
-        lines.append(f"  min clearance  {s.min_clearance_m * 1000:.2f} mm  (true radii; margin {problem.margin_m * 1000:g} mm)")
+        lines.append(f"  min clearance  {s.min_clearance_m * 1000:.2f} mm  "
+                     f"(true radii; margin {problem.margin_m * 1000:g} mm)")
     else:
         lines.append("  min clearance  - (no obstacles)")
     torques = []
-    for name, peak, limit in zip(arm.joint_names, s.peak_torque_Nm, problem.torque_limits_Nm):
+    for name, peak, limit in zip(arm.joint_names, s.peak_torque_Nm, problem.torque_limits_Nm, strict=True):
         torques.append(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)"))
     lines.append("  peak torque    " + ", ".join(torques))
     opt = result.optimizer
     local = "CMA-ES refinement" if result.method == "hybrid" else "polish"
     polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
     if result.time_scale != 1.0:
-        lines.append(f"  timing         stretched x{result.time_scale:.6g} so that the dense check keeps the torque limits")
+        lines.append(f"  timing         stretched x{result.time_scale:.6g} "
+                     "so that the dense check keeps the torque limits")
     lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  "
                  f"(method {result.method}: {opt.nit} ABC cycles, {opt.nscout} scouts{polish})")
     return "\n".join(lines)

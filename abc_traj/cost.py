@@ -140,7 +140,7 @@ class CostTerms:
             return values[name]
         raise AttributeError(name)
 
-    def row(self, index: int) -> "CostTerms":
+    def row(self, index: int) -> CostTerms:
         """The terms of candidate ``index`` as floats."""
         return CostTerms({k: float(v[index]) for k, v in self.values.items()},
                          *(float(getattr(self, f.name)[index]) for f in fields(self)[1:]))

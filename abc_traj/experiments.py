@@ -12,9 +12,9 @@ import functools
 import os
 import tempfile
 import time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -117,7 +117,7 @@ class RunRecord:
     extra: dict = field(default_factory=dict)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _arm(urdf: str) -> PlanarArm:
     # One RNEA thread: runs share the cores, one per worker process.
     return PlanarArm(ROBOTS / urdf, num_threads=1)
@@ -131,12 +131,12 @@ def random_cases(count: int, seed: int = 0) -> list[str]:
     return [f"{RANDOM_PREFIX}{int(s)}" for s in np.random.SeedSequence(seed).generate_state(count)]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _scene_folder() -> Path:
     return Path(tempfile.mkdtemp(prefix="abc-traj-scenes-"))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def problem_of(case: str) -> PlanningProblem:
     """The planning problem of a case in :data:`CASES` or of a :func:`random_cases` name,
     built once per process."""

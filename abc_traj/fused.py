@@ -44,8 +44,8 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd, coefficients):
     NOT_POSITIVE_TIME (and fills nothing) for a bad X.
 
     X (B, D) holds via angles (mp·n), via velocities (mp·n), then mp + 1 segment times in s;
-    q_start (n,) and q_goal (B, n) in rad (or (1, n): one goal for all); fractions (K,) the sample positions in [0, 1] of each
-    segment. Segment s's first sample is segment s − 1's last and is written once, so
+    q_start (n,) and q_goal (B, n) in rad (or (1, n): one goal for all); fractions (K,) the sample
+    positions in [0, 1] of each segment. Segment s's first sample is segment s − 1's last and is written once, so
     N = (mp + 1)·(K − 1) + 1 rows per candidate.
     """
     batch, n, k_count = X.shape[0], q_start.shape[0], fractions.shape[0]
@@ -136,7 +136,8 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
 
     arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
     are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
-    kept while optimising and the true limits' span, rad; centers (M, 2), radii (M,) inflated by the safety margin, m; weights β1..β4; gain κ.
+    kept while optimising and the true limits' span, rad; centers (M, 2), radii (M,) inflated by
+    the safety margin, m; weights β1..β4; gain κ.
     """
     batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
     times0 = 2 * mp * arm.shape[1]
@@ -233,7 +234,7 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true
                         for j in range(link + 1):
                             theta[p] += arm[0, j] * coefficients[b, i, j, p]
                     for order in range(1, 6):
-                        value, factor = 0.0, 1.0
+                        value = 0.0
                         for p in range(order, 6):
                             # order-th derivative coefficient of s^(p − order), rising powers
                             scale = 1.0
@@ -281,7 +282,7 @@ class FusedEvaluator:
     """f and the violation (or the limit excess) of a problem's candidates in three or four calls
     (see the module)."""
 
-    def __init__(self, problem: "PlanningProblem") -> None:
+    def __init__(self, problem: PlanningProblem) -> None:
         arm = problem.arm
         self.problem = problem
         self.mp = problem.via_points

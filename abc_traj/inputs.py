@@ -13,8 +13,8 @@ import argparse
 import math
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 __all__ = [
     "EXIT_BAD_INPUT",

@@ -21,8 +21,8 @@ import shutil
 import signal
 import tempfile
 import threading
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from .inputs import BadInput
 
@@ -70,7 +70,7 @@ class SignalGuard:
         self._previous: dict[int, object] = {}
         self.received: int | None = None  # the first signal, if any
 
-    def __enter__(self) -> "SignalGuard":
+    def __enter__(self) -> SignalGuard:
         if threading.current_thread() is threading.main_thread():
             for signum in self.SIGNALS:
                 if signal.getsignal(signum) is not signal.SIG_IGN:

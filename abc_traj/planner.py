@@ -13,9 +13,9 @@ from __future__ import annotations
 import csv
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from scipy.optimize import OptimizeResult
@@ -216,7 +216,7 @@ class _Recorder:
         f, v = np.concatenate(self.values), np.concatenate(self.violations)
         best_f, best_v = np.empty_like(f), np.empty_like(v)
         bf, bv = np.inf, np.inf
-        for i, (fi, vi) in enumerate(zip(f.tolist(), v.tolist())):
+        for i, (fi, vi) in enumerate(zip(f.tolist(), v.tolist(), strict=True)):
             if vi < bv or (vi == 0.0 and bv == 0.0 and fi < bf):
                 bf, bv = fi, vi
             best_f[i], best_v[i] = bf, bv

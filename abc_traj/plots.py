@@ -7,9 +7,9 @@ paper, free and obstacle cases can share a figure.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -86,7 +86,7 @@ def plot_joint_angles(
     fig, ax, colours = _time_series(runs, joint_names, "q_rad", "joint angle (rad)")
     if limits_rad is not None:
         labelled = False
-        for j, bounds in enumerate(zip(*limits_rad)):
+        for j, bounds in enumerate(zip(*limits_rad, strict=True)):
             for bound in bounds:
                 if np.isfinite(bound):
                     ax.axhline(bound, color=colours[j], lw=0.9, ls=":", alpha=0.8,
@@ -174,7 +174,7 @@ def plot_motion(
     chain = run.chain_m
     picks = np.unique(np.linspace(0, len(chain) - 1, snapshots).round().astype(int))
     shades = np.linspace(0.85, 0.15, len(picks))
-    for k, shade in zip(picks, shades):
+    for k, shade in zip(picks, shades, strict=True):
         ax.plot(chain[k, :, 0], chain[k, :, 1], "-o", color=str(shade), lw=2, ms=3, zorder=2)
     ax.plot(chain[:, -1, 0], chain[:, -1, 1], color="C3", lw=1.5, label="tip path", zorder=3)
     for k, c in enumerate(obstacles):

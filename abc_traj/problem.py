@@ -9,8 +9,8 @@ samples, Pinocchio RNEA torques, plane kinematics, the cost terms.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -40,7 +40,8 @@ class Evaluation:
     limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
     gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link to each circle inflated by the margin
     swept_gaps_m: np.ndarray  # (B, M) lower bound on each circle's gap over the whole motion
-    violation: np.ndarray  # (B,) ≥ 0: limit_excess, sampled depths in the inflated circles, swept depths in the true ones
+    # (B,) ≥ 0: limit_excess, sampled depths in the inflated circles, swept depths in the true ones
+    violation: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import datetime
 import platform
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -139,14 +139,16 @@ def write_results(
         cells = [f"{PAPER_TABLE_1['free'][key]:.4f}", f"{PAPER_TABLE_1['obstacle'][key]:.4f}"]
         cells += [_stats([r.terms[key] for r in _select(records, c, PAPER_OPTIMISER)]) for c in CASES]
         add(f"| {label} | " + " | ".join(cells) + " |")
-    add("| Feasible runs (dense check) | – | – | " + " | ".join(_share(_select(records, c, PAPER_OPTIMISER)) for c in CASES) + " |")
+    add("| Feasible runs (dense check) | – | – | "
+        + " | ".join(_share(_select(records, c, PAPER_OPTIMISER)) for c in CASES) + " |")
     add("| Largest torque excess at the dense check (N·m) | – | – | " + " | ".join(
         _stats([r.torque_excess_Nm for r in _select(records, c, PAPER_OPTIMISER)]) for c in CASES) + " |")
     add("")
 
     # ---- best known
     add("## Best-known optima, and ABC's gap to them\n")
-    add("| case | best-known f | feasible | polished from | ABC (paper) median | gap | ABC + polish median | gap | evaluations spent on the search |")
+    add("| case | best-known f | feasible | polished from | ABC (paper) median | gap | ABC + polish median | gap "
+        "| evaluations spent on the search |")
     add("|---|---|---|---|---|---|---|---|---|")
     for c in CASES:
         b = best[c]
@@ -205,7 +207,8 @@ def write_results(
         "*Polish* spends the last 10 % of the budget on a bounded Nelder–Mead from the best point "
         "(`polish=True`); *limit 4·SN·D* abandons sources four times later than the default. "
         "Gaps are to the best-known optimum above.\n")
-    add("| optimiser | median f | best f | worst f | median gap | feasible runs | collision-free (brute force) | median wall time per run |")
+    add("| optimiser | median f | best f | worst f | median gap | feasible runs | collision-free (brute force) "
+        "| median wall time per run |")
     add("|---|---|---|---|---|---|---|---|")
     reference = best[comparison_case].f
     present = [o for o in OPTIMISERS if _select(records, comparison_case, o)]
@@ -273,7 +276,7 @@ def _active_bounds(best: BestKnown) -> list[str]:
     problem = problem_of(best.case)
     low, high = problem.bounds.T
     on = (np.abs(best.x - low) < 1e-6) | (np.abs(best.x - high) < 1e-6)
-    return [name for name, hit in zip(problem.names, on) if hit]
+    return [name for name, hit in zip(problem.names, on, strict=True) if hit]
 
 
 def _explanation(records: Sequence[RunRecord], best: dict[str, BestKnown]) -> str:
@@ -393,7 +396,8 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
             cells.append(f"{100 * gap:+.2f} %, {ok}/{len(mine)}")
         lines.append(f"| {problem_of(scene).arm.n} links, {len(problem_of(scene).obstacles)} circles ({scene}) | "
                      + " | ".join(cells) + " |")
-    lines += ["", "| method | median of the scenes' gaps | worst scene's gap | feasible runs | median wall time per run |",
+    lines += ["",
+              "| method | median of the scenes' gaps | worst scene's gap | feasible runs | median wall time per run |",
               "|---|---|---|---|---|"]
     for m in methods:
         g = np.array(summary[m]["gaps"])
@@ -453,7 +457,8 @@ def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
             f"| {case} | {len(done)} of {len(case_rows)} | {_stats([r['plan_s'] for r in done])} "
             f"| {sum(r['feasible'] for r in done)}/{len(done)} | {_stats([r['optimal_s'] for r in done])} "
             f"| {np.median(saved):.0f} % ({saved.max():.0f} – {saved.min():.0f} %) "
-            f"| {sum(r['optimal_feasible'] for r in done)}/{len(done)} | {sum(r['speed_bound'] for r in done)}/{len(done)} |"
+            f"| {sum(r['optimal_feasible'] for r in done)}/{len(done)} "
+            f"| {sum(r['speed_bound'] for r in done)}/{len(done)} |"
         )
     errors = sorted({r["error"] for case_rows in rows.values() for r in case_rows if "error" in r})
     if errors:

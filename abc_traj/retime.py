@@ -138,7 +138,7 @@ def time_optimal(
     arm = problem.arm
     limits = np.asarray(problem.torque_limits_Nm, float)
     if not np.all(np.isfinite(limits)):
-        missing = [name for name, t in zip(arm.joint_names, limits) if not np.isfinite(t)]
+        missing = [name for name, t in zip(arm.joint_names, limits, strict=True) if not np.isfinite(t)]
         raise RetimeError(f"joint(s) {', '.join(missing)} have no torque limit, so no timing is fastest")
     dense = solution.dense
     plan_duration = float(dense.samples.t[0, -1] - dense.samples.t[0, 0])

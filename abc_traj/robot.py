@@ -18,10 +18,10 @@ import os
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -181,7 +181,7 @@ class PlaneFrame:
     normal: np.ndarray  # (3,) unit, the first joint's axis
 
     @classmethod
-    def from_axis(cls, origin: np.ndarray, normal: np.ndarray) -> "PlaneFrame":
+    def from_axis(cls, origin: np.ndarray, normal: np.ndarray) -> PlaneFrame:
         """Build the plane frame of docs/METHOD.md §1 from the first joint's origin and axis (world)."""
         normal = np.asarray(normal, float) / np.linalg.norm(normal)
         up = np.array([0.0, 0.0, 1.0])

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -34,8 +34,9 @@ class SavedResult:
     """A plan read back from its ``result.json``.
 
     ``t_s`` (N,) s, ``q_rad`` (N, n) rad and ``tau_Nm`` (N, n) N·m are the dense samples of the
-    file — of the time-optimal motion when the plan was retimed (``retimed``); ``chain_m`` (N, n + 1, 2) are the joint origins and tip in plane coordinates (m),
-    recomputed from the robot. ``document`` is the whole file as read.
+    file — of the time-optimal motion when the plan was retimed (``retimed``); ``chain_m``
+    (N, n + 1, 2) are the joint origins and tip in plane coordinates (m), recomputed from the robot.
+    ``document`` is the whole file as read.
     """
 
     path: Path

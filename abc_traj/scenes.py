@@ -59,7 +59,8 @@ def _numbers(value, where: str) -> list[str]:
 
 def _value(option: str, value, where: str) -> list[tuple[str, list[str]]]:
     if isinstance(value, dict):  # weights by term name
-        return [(option, [f"{name}={number}" for name, number in zip(value, _numbers(list(value.values()), where))])]
+        numbers = _numbers(list(value.values()), where)
+        return [(option, [f"{name}={number}" for name, number in zip(value, numbers, strict=True)])]
     if isinstance(value, bool):
         return [(option, [])] if value else []
     if isinstance(value, str):
@@ -85,8 +86,9 @@ def _obstacle(item: dict, where: str) -> tuple[str, list[str]]:
     values = []
     for name in names:
         value = item.get(name, 0.0)
-        flat = [v for row in value for v in (row if isinstance(row, list) else [row])] if isinstance(value, list) else value
-        values += _numbers(flat, f"{where}: {name}")
+        if isinstance(value, list):
+            value = [v for row in value for v in (row if isinstance(row, list) else [row])]
+        values += _numbers(value, f"{where}: {name}")
     return option, values
 
 
@@ -132,8 +134,8 @@ def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str
         weights = scenario.get("term_weights") or scenario.get("weights")
         if weights is not None:
             arguments += _value("--weights", weights, "weights")
-        for key, option in (("margin_m", "--margin"), ("joint_margin_rad", "--joint-margin"), ("gravity", "--gravity"), ("via_points", "--via-points"),
-                            ("samples_per_segment", "--samples")):
+        for key, option in (("margin_m", "--margin"), ("joint_margin_rad", "--joint-margin"), ("gravity", "--gravity"),
+                            ("via_points", "--via-points"), ("samples_per_segment", "--samples")):
             if scenario.get(key) is not None:
                 arguments.append((option, _numbers(scenario[key], key)))
         if robot.get("tip") and not robot.get("tip_from_geometry", False):
@@ -144,10 +146,12 @@ def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str
             if optimizer.get(key) is not None:
                 arguments.append((option, _numbers(optimizer[key], key)))
         if method == "paper":
-            arguments += [("--mode", [scenario.get("mode", "penalty")]), ("--update", [optimizer.get("update", "batch")])]
+            arguments += [("--mode", [scenario.get("mode", "penalty")]),
+                          ("--update", [optimizer.get("update", "batch")])]
             if optimizer.get("polish"):
                 arguments.append(("--polish", []))
-        arguments += [_obstacle(item, f"'{path}': obstacle {i + 1}") for i, item in enumerate(scenario.get("obstacles", []))]
+        obstacles = scenario.get("obstacles", [])
+        arguments += [_obstacle(item, f"'{path}': obstacle {i + 1}") for i, item in enumerate(obstacles)]
         return robot["urdf"], arguments
     except (KeyError, TypeError) as exc:
         raise SceneError(f"'{path}' is not a scene file nor a result.json of a plan (missing {exc})") from None

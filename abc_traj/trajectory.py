@@ -67,7 +67,7 @@ class ViaPointTrajectory:
         via_qd: np.ndarray,
         q_goal: np.ndarray,
         segment_times_s: np.ndarray,
-    ) -> "ViaPointTrajectory":
+    ) -> ViaPointTrajectory:
         """Solve the segment coefficients for a batch of candidates.
 
         Parameters
@@ -136,7 +136,7 @@ class ViaPointTrajectory:
         """(B, S) start time of each segment in s."""
         return np.cumsum(self.segment_times_s, axis=1) - self.segment_times_s
 
-    def __getitem__(self, index) -> "ViaPointTrajectory":
+    def __getitem__(self, index) -> ViaPointTrajectory:
         """The sub-batch ``index`` (an int keeps a batch of one)."""
         index = np.atleast_1d(np.arange(self.batch_size)[index])
         return ViaPointTrajectory(self.coefficients[index], self.segment_times_s[index])
@@ -162,7 +162,7 @@ class ViaPointTrajectory:
 
         return Samples(join(absolute[..., None])[..., 0], join(q), join(qd), join(qdd))
 
-    def interval_bounds(self, samples_per_segment: int, mixing: np.ndarray | None = None) -> "IntervalBounds":
+    def interval_bounds(self, samples_per_segment: int, mixing: np.ndarray | None = None) -> IntervalBounds:
         """Bounds on the motion between consecutive samples of the grid of :meth:`sample`.
 
         For θ = ``mixing`` @ q (``mixing`` (n, n), default the identity: the joint angles) and

@@ -42,12 +42,12 @@ import platform
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
+import pinocchio as pin
 import scipy
 from scipy.optimize import differential_evolution
-
-import pinocchio as pin
 
 from abc_traj.abc import minimize as abc_minimize
 from abc_traj.benchmark_functions import FUNCTIONS
@@ -89,7 +89,7 @@ def _machine() -> str:
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
+    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"  # noqa: E731
     sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
     return "\n".join([line(header), sep, *(line(r) for r in rows)])
 
@@ -307,6 +307,11 @@ def _baseline_fitness(problem: PlanningProblem, x: np.ndarray) -> float:
     return float(terms.f[0])
 
 
+def _baseline_fitnesses(problem: PlanningProblem, X: np.ndarray) -> list[float]:
+    """:func:`_baseline_fitness` of each row of ``X``, one after the other."""
+    return [_baseline_fitness(problem, x) for x in X]
+
+
 def _best_time(func: Callable[[], object], repeats: int, rounds: int = 5) -> float:
     """Best over ``rounds`` of the mean wall time of ``repeats`` calls, in s."""
     best = np.inf
@@ -341,13 +346,14 @@ def section_eval(args: argparse.Namespace) -> None:
             problem = _default_problem(arm, obstacle)
             X = np.random.default_rng(0).uniform(*problem.bounds.T, (5, problem.dim))
             batched = problem.fitness(X)
-            plain = np.array([_baseline_fitness(problem, x) for x in X])
+            plain = np.array(_baseline_fitnesses(problem, X))
             if not np.allclose(batched, plain, rtol=1e-10):
                 raise SystemExit(f"batched and baseline fitness disagree: {batched} vs {plain}")
             samples = problem.evaluate_batch(X).samples.q.shape[1] * len(X)
-            t_batch = _best_time(lambda: problem.fitness(X), repeats)
-            t_numpy = _best_time(lambda: problem.evaluate_batch(X), repeats)
-            t_plain = _best_time(lambda: [_baseline_fitness(problem, x) for x in X], repeats // 10)
+            # partial binds this iteration's problem and X now; a lambda would look them up when called
+            t_batch = _best_time(partial(problem.fitness, X), repeats)
+            t_numpy = _best_time(partial(problem.evaluate_batch, X), repeats)
+            t_plain = _best_time(partial(_baseline_fitnesses, problem, X), repeats // 10)
             t_floor = _rnea_floor(arm, samples, threads, repeats)
             rows.append([
                 "obstacle" if obstacle else "free", str(threads),
@@ -379,7 +385,7 @@ def section_run(args: argparse.Namespace) -> None:
         batches = budget // 5
         t_floor = _rnea_floor(arm, 5 * per_candidate, 1, batches, rounds=3) * batches
         t0 = time.perf_counter()
-        baseline = abc_minimize(lambda x: _baseline_fitness(problem, x), problem.bounds, colony_size=10,
+        baseline = abc_minimize(partial(_baseline_fitness, problem), problem.bounds, colony_size=10,
                                 max_evals=budget, rng=0, update="sequential")
         t_baseline = time.perf_counter() - t0
         rows.append([
@@ -387,8 +393,8 @@ def section_run(args: argparse.Namespace) -> None:
             f"{result.wall_time_s / t_floor:.2f}x", f"{t_first:.2f} s", f"{t_baseline:.2f} s",
             f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
         ])
-    print(f"One run of the paper's ABC: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread, best of 3 runs "
-          "against the best of 3 rounds of the floor; the baseline runs the sequential ABC on the "
+    print(f"One run of the paper's ABC: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread, "
+          "best of 3 runs against the best of 3 rounds of the floor; the baseline runs the sequential ABC on the "
           "one-at-a-time evaluation (once):\n")
     print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "first call", "baseline run",
                   "baseline / ours", "best f (ours / baseline)"], rows))

@@ -20,7 +20,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from abc_traj.experiments import CASES, OPTIMISERS, PAPER_OPTIMISER, POLISHED_OPTIMISER, best_known, cpu_count, run_tasks
+from abc_traj.experiments import (
+    CASES,
+    OPTIMISERS,
+    PAPER_OPTIMISER,
+    best_known,
+    cpu_count,
+    run_tasks,
+)
 from abc_traj.results import HEAD_TO_HEAD, write_results
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test run on a fresh machine that has only Python: a venv in .venv, the project with
 # its test extra, Chromium for the browser replay tests (Debian's package, installed when missing
-# and we are root), then pytest. Arguments are passed on to pytest.
+# and we are root), the linter (ruff, configured in pyproject.toml), then pytest. Arguments are
+# passed on to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python3 -m venv .venv
@@ -17,4 +18,5 @@ if ! command -v chromium >/dev/null 2>&1 && ! command -v chromium-browser >/dev/
     exit 1
   fi
 fi
+.venv/bin/ruff check .
 exec .venv/bin/python -m pytest -q "$@"

@@ -1,4 +1,4 @@
-"""Shared fixtures: the shipped robots and the example-robot-data folder."""
+"""Shared fixtures (the shipped robots, the example-robot-data folder) and the ``browser`` marker."""
 
 from pathlib import Path
 
@@ -11,6 +11,13 @@ ROBOTS = REPO / "robots"
 PLANAR_2R = ROBOTS / "planar_2r.urdf"
 HUMAN_ARM = ROBOTS / "planar_3r_human_arm.urdf"
 ERD_ROBOTS = example_robot_data_dir() / "example-robot-data" / "robots"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every test that uses the ``browser`` fixture (headless Chromium) is marked ``browser``."""
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)
 
 
 @pytest.fixture(scope="session")

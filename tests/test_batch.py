@@ -11,14 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import PLANAR_2R, REPO
 
 from abc_traj import batch
-from abc_traj.batch import PlanTask, TIMING_COLUMNS, read_table, run_batch, tasks_from_csv
+from abc_traj.batch import TIMING_COLUMNS, PlanTask, read_table, run_batch, tasks_from_csv
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
-
-from conftest import PLANAR_2R, REPO
 
 EVALS = 300
 SEEDS = [0, 1, 2, 3]
@@ -93,7 +92,8 @@ def test_tasks_in_python_accept_joint_angles():
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--seeds", "2-x"], "seeds are whole numbers"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--colony", "7"], "colony must be an even"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--table", "plans.xlsx"], ".csv or .parquet"),
-        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:9"], "cannot reach"),
+        pytest.param("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:9"], "cannot reach",
+                     marks=pytest.mark.slow),  # waits for the connection to time out
     ],
 )
 def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys, csv_text, argv, message):
@@ -119,12 +119,13 @@ def test_engine_yields_every_task_once_with_its_result_or_error():
     assert list(batch.map_tasks(math.sqrt, [])) == []
 
 
+@pytest.mark.slow
 def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
     out, summary = embedded
     assert (summary.planned, summary.skipped, summary.failed) == (12, 0, 4)
     rows = read_table(out / "plans.csv")
     assert [r["key"] for r in rows] == [t.key for t in task_list]
-    for row, task in zip(rows, task_list):
+    for row, task in zip(rows, task_list, strict=True):
         if task.name == "out of reach":  # recorded with its error; the others went on
             assert row["status"] == "error" and "UnreachableError" in row["error"] and "1 m" in row["error"]
             assert not (out / "plans" / task.key / "result.json").exists()
@@ -137,6 +138,7 @@ def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
         assert document["optimizer"]["seed"] == task.seed
 
 
+@pytest.mark.slow
 def test_a_worker_plans_as_this_process_does(embedded, task_list):
     out, _ = embedded
     task = next(t for t in task_list if t.name == "obstacle" and t.seed == 2)
@@ -147,6 +149,7 @@ def test_a_worker_plans_as_this_process_does(embedded, task_list):
     np.testing.assert_array_equal(document["solution"]["x"], here.solution.x)
 
 
+@pytest.mark.slow
 def test_a_rerun_skips_finished_plans_and_tries_failed_ones_again(embedded, task_list, tmp_path):
     out, _ = embedded
     finished = {t.key: (out / "plans" / t.key / "result.json").stat().st_mtime_ns
@@ -160,10 +163,11 @@ def test_a_rerun_skips_finished_plans_and_tries_failed_ones_again(embedded, task
         assert (out / "plans" / key / "result.json").stat().st_mtime_ns == mtime
     parquet = read_table(out / "plans.parquet")
     assert [r["key"] for r in parquet] == [r["key"] for r in before]
-    ok = [(p, c) for p, c in zip(parquet, before) if c["status"] == "ok"]
+    ok = [(p, c) for p, c in zip(parquet, before, strict=True) if c["status"] == "ok"]
     assert all(p["f"] == float(c["f"]) and p["x"] == c["x"] for p, c in ok)
 
 
+@pytest.mark.slow
 def test_command_line_plans_and_exits_1_when_a_plan_failed(tmp_path, capsys):
     tasks = _write_tasks(tmp_path)
     code = batch.main([str(tasks), "--seeds", "0", "--evals", "200", "--workers", "1", "--out", str(tmp_path / "o")])
@@ -196,6 +200,7 @@ def _stop(process: subprocess.Popen) -> None:
             process.wait()
 
 
+@pytest.mark.slow
 def test_real_cluster_survives_a_killed_worker_with_every_plan_once(embedded, task_list, tmp_path):
     scheduler_file = tmp_path / "scheduler.json"
     processes = [_dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",

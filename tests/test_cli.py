@@ -76,6 +76,7 @@ def check_samples(document: dict, urdf: Path) -> None:
     np.testing.assert_allclose(samples["tip"][-1], document["scenario"]["goal"], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_2r_small_budget_end_to_end(tmp_path):
     out = tmp_path / "out"
     proc = run_plan(PLANAR_2R, "--evals", 500, "--out", out)
@@ -96,6 +97,7 @@ def test_2r_small_budget_end_to_end(tmp_path):
     assert header.endswith("tau_elbow_Nm,tip_x_m,tip_y_m")
 
 
+@pytest.mark.slow
 def test_3r_human_arm_at_the_papers_points(tmp_path):
     out = tmp_path / "out"
     proc = run_plan(HUMAN_ARM, "--start", 0, -0.76, "--goal", 0.76, 0, "--evals", 400, "--out", out)
@@ -105,6 +107,7 @@ def test_3r_human_arm_at_the_papers_points(tmp_path):
     assert len(document["solution"]["x"]) == 9
 
 
+@pytest.mark.slow
 def test_same_seed_same_result(tmp_path):
     docs = []
     for name in ("a", "b"):
@@ -115,6 +118,7 @@ def test_same_seed_same_result(tmp_path):
     assert docs[0]["history"] == docs[1]["history"]
 
 
+@pytest.mark.slow
 def test_free_2r_with_the_papers_budget_reaches_the_known_optimum(tmp_path, arm2):
     known = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0)).fitness(KNOWN_OPTIMUM_X)[0]
     proc = run_plan(PLANAR_2R, "--out", tmp_path / "out")
@@ -125,6 +129,7 @@ def test_free_2r_with_the_papers_budget_reaches_the_known_optimum(tmp_path, arm2
     assert document["fitness"]["feasible"]
 
 
+@pytest.mark.slow
 def test_obstacle_case_is_feasible_with_positive_clearance(tmp_path):
     proc = run_plan(PLANAR_2R, "--obstacle", 0.30, -0.30, 0.05, "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
@@ -136,11 +141,12 @@ def test_obstacle_case_is_feasible_with_positive_clearance(tmp_path):
     arm = PlanarArm(PLANAR_2R)
     chain = arm.chain_points(np.array(document["samples"]["q"]))
     s = np.linspace(0, 1, 50)[:, None]
-    for a, b in zip(chain[:, :-1].reshape(-1, 2), chain[:, 1:].reshape(-1, 2)):
+    for a, b in zip(chain[:, :-1].reshape(-1, 2), chain[:, 1:].reshape(-1, 2), strict=True):
         points = a + s * (b - a)
         assert np.min(np.linalg.norm(points - [0.30, -0.30], axis=1)) > 0.05
 
 
+@pytest.mark.slow
 def test_double_pendulum_runs_without_torque_limits(tmp_path):
     urdf = ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum.urdf"
     proc = run_plan(urdf, "--evals", 200, "--out", tmp_path / "out")
@@ -161,7 +167,8 @@ def test_weights_by_name_change_the_defaults(tmp_path):
     assert document["scenario"]["term_weights"] == {"f_ot": 1.0, "f_q": 3.0, "f_c": 2.0, "t_T": 0.5}
     assert document["scenario"]["weights"] == [1.0, 3.0, 2.0, 0.5]
     fitness = document["fitness"]
-    assert fitness["f_f"] == pytest.approx(fitness["f_ot"] + 3 * fitness["f_q"] + 2 * fitness["f_c"] + 0.5 * fitness["t_T"])
+    weighted = fitness["f_ot"] + 3 * fitness["f_q"] + 2 * fitness["f_c"] + 0.5 * fitness["t_T"]
+    assert fitness["f_f"] == pytest.approx(weighted)
     assert "f_q  " in proc.stdout and "(weight 3)" in proc.stdout
 
 
@@ -238,6 +245,7 @@ def test_broken_xml_is_one_line(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_polish_spends_its_share_inside_the_budget(tmp_path):
     proc = run_plan(PLANAR_2R, "--method", "paper", "--evals", 600, "--polish", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
@@ -246,6 +254,7 @@ def test_polish_spends_its_share_inside_the_budget(tmp_path):
     assert 0 < optimizer["polish_nfev"] <= 60
 
 
+@pytest.mark.slow
 def test_live_replay_is_served_on_loopback_until_ctrl_c(tmp_path):
     """Without --no-replay: the URL is printed, the page is served, Ctrl-C ends it cleanly."""
     import re
@@ -310,6 +319,7 @@ def abc_traj(*args, cwd=None):
                           capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
+@pytest.mark.slow
 def test_report_gives_the_resolved_joint_angles_and_the_time_optimal_reference(tmp_path):
     proc = run_plan(PLANAR_2R, "--evals", 300, "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
@@ -319,11 +329,13 @@ def test_report_gives_the_resolved_joint_angles_and_the_time_optimal_reference(t
     assert re.search(r"goal q +shoulder \S+, elbow \S+ rad +\(from the goal point\)", proc.stdout)
     reference = document["time_optimal"]
     assert reference["applied"] is False and reference["duration_s"] < document["fitness"]["t_T"]
-    line = re.search(r"time-optimal +(\S+) s on the same path and torque limits \(toppra\): (\S+) s, (\d+) %", proc.stdout)
+    line = re.search(r"time-optimal +(\S+) s on the same path and torque limits \(toppra\): (\S+) s, (\d+) %",
+                     proc.stdout)
     assert line and float(line.group(1)) == pytest.approx(reference["duration_s"], rel=1e-3)
     assert int(line.group(3)) == round(100 * reference["saved_fraction"])
 
 
+@pytest.mark.slow
 def test_a_horizontal_plane_is_not_called_straight_down(tmp_path):
     flat = tmp_path / "flat_2r.urdf"
     flat.write_text(PLANAR_2R.read_text().replace('rpy="1.5707963267948966 0 0"', 'rpy="0 0 0"'))  # joint axes up
@@ -336,6 +348,7 @@ def test_a_horizontal_plane_is_not_called_straight_down(tmp_path):
     assert "straight down at full reach" in vertical.stdout
 
 
+@pytest.mark.slow
 def test_replay_of_an_earlier_format_and_a_new_result_writes_one_page(tmp_path):
     new = tmp_path / "new"
     assert run_plan(PLANAR_2R, "--evals", 200, "--out", new).returncode == 0
@@ -343,7 +356,8 @@ def test_replay_of_an_earlier_format_and_a_new_result_writes_one_page(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "page").iterdir()) == ["replay.html"]
     text = (tmp_path / "page" / "replay.html").read_text()
-    config = json.loads(re.search(r'<script type="application/json" id="replay-config">(.*?)</script>', text, re.S).group(1))
+    config_script = re.search(r'<script type="application/json" id="replay-config">(.*?)</script>', text, re.S)
+    config = json.loads(config_script.group(1))
     assert [p["label"].split(" (")[0] for p in config["panels"]] == ["planar_2r, abc seed 0"] * 2
     assert len({p["colour"] for p in config["panels"]}) == 2
     assert "feasible NO (dense check)" in config["panels"][0]["lines"]
@@ -378,6 +392,7 @@ def test_plot_redraws_the_figures_of_a_saved_result(tmp_path):
         "convergence.png", "joint_angles.png", "motion.png", "torques.png"]
 
 
+@pytest.mark.slow
 def test_abc_traj_plan_is_abc_traj_plan(tmp_path):
     proc = abc_traj("plan", PLANAR_2R, "--evals", 100, "--no-replay", "--quiet", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr

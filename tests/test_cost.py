@@ -66,7 +66,7 @@ def test_obstacle_factor_falls_as_penetration_grows():
 
 def test_weighted_sum_and_obstacle_division():
     values = {"f_ot": np.array([1.0]), "f_q": np.array([2.0]), "f_c": np.array([3.0]), "t_T": np.array([4.0])}
-    terms = combine(values, np.array([0.02]), dict(zip(PAPER_TERMS, PAPER_WEIGHTS)))
+    terms = combine(values, np.array([0.02]), dict(zip(PAPER_TERMS, PAPER_WEIGHTS, strict=True)))
     assert terms.f_f[0] == pytest.approx(1 + 2 * 2 + 2 * 3 + 4)
     assert terms.f[0] == pytest.approx(terms.f_f[0] * 3)
     assert PAPER_WEIGHTS == (1, 2, 2, 1)

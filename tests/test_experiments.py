@@ -17,6 +17,9 @@ from abc_traj.experiments import (
 from abc_traj.results import write_results
 
 BUDGET = 300
+# every test here reads the records of one run of the study's optimisers on the paper's cases
+pytestmark = pytest.mark.slow
+
 COMPARED = (PAPER_OPTIMISER, POLISHED_OPTIMISER, "ABC sequential, feasibility", "scipy DE", "random search")
 
 

@@ -12,7 +12,6 @@ import ctypes
 import json
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -85,6 +84,7 @@ MASS1 = "link[@name='link1']/inertial/mass"
 SHOULDER, ELBOW = "joint[@name='shoulder']", "joint[@name='elbow']"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "changes, message",
     [
@@ -118,6 +118,7 @@ def test_what_a_urdf_leaves_out_is_said_before_the_run(tmp_path, capfd):
 
 
 # --------------------------------------------------------------------------------- numbers
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -127,7 +128,8 @@ def test_what_a_urdf_leaves_out_is_said_before_the_run(tmp_path, capfd):
         (["--via-points", "100000"], "--via-points: must be a whole number from 1 to 20"),
         (["--samples", "10000000"], "--samples: must be a whole number from 2 to 1000"),
         (["--colony", "1e9"], "--colony: must be a whole number from 4 to 1000"),
-        (["--method", "paper", "--evals", "6", "--colony", "12", "--polish"], "--polish leaves 90% of --evals to the ABC"),
+        (["--method", "paper", "--evals", "6", "--colony", "12", "--polish"],
+         "--polish leaves 90% of --evals to the ABC"),
         (["--weights", "1e308", "1e308", "1e308", "1e308"], "--weights: must be a number in [0, 1000000]"),
         (["--gravity", "0", "0", "-1e300"], "--gravity: must be a number in [-1000, 1000] m/s², got '-1e300'"),
         (["--margin", "-1e-3"], "--margin: must be a number in [0, 100] m"),
@@ -144,6 +146,7 @@ def test_a_number_out_of_range_says_the_range_and_the_earlier_result_survives(ou
     assert snapshot(out) == earlier_result
 
 
+@pytest.mark.slow
 def test_negative_numbers_in_scientific_notation_are_read_as_numbers(tmp_path, capfd):
     code, _, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, "--start", "0.3", "-5e-1",
                                "--gravity", "0", "0", "-9.81e0", "--out", tmp_path / "out")
@@ -194,6 +197,7 @@ def test_a_folder_problem_is_one_sentence(tmp_path, capfd, make, message):
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("locked", ["out", "parent"])
 def test_an_unwritable_folder_is_refused_and_the_earlier_result_survives(tmp_path, out, earlier_result, locked):
     target = out if locked == "out" else tmp_path / "new" / "out"
@@ -209,6 +213,7 @@ def test_an_unwritable_folder_is_refused_and_the_earlier_result_survives(tmp_pat
     assert not target.exists() or locked == "out"
 
 
+@pytest.mark.slow
 def test_an_ascii_terminal_gets_the_report_with_replacement_characters(tmp_path):
     env = dict(os.environ, PYTHONIOENCODING="ascii")
     proc = run_plan(PLANAR_2R, *SMALL_RUN, "--out", tmp_path / "out", env=env)
@@ -238,6 +243,7 @@ SIGNAL_CASES = [(signum, phase, k) for signum in (signal.SIGINT, signal.SIGTERM)
                 for phase, count in (("any", 2), ("write", 4)) for k in range(count)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum, phase, k", SIGNAL_CASES,
                          ids=[f"{signal.Signals(s).name}-{p}-{k}" for s, p, k in SIGNAL_CASES])
 def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_result(
@@ -290,5 +296,5 @@ def test_the_readme_test_command_sets_up_a_fresh_machine_and_ci_runs_it_verbatim
     assert block == f"bash {script.relative_to(REPO)}"
     text = script.read_text()
     for step in ("python3 -m venv .venv", "pip install -q -e '.[test]'", "apt-get install -y -qq chromium",
-                 "-m pytest"):
+                 ".venv/bin/ruff check .", "-m pytest"):
         assert step in text, step

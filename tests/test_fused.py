@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
 
 from abc_traj import fused
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
-
-from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
 
 OBSTACLE = (0.30, -0.30, 0.05)
 CANDIDATES = 2000
@@ -45,6 +44,7 @@ def _problem(arms, name, obstacles):
     return PlanningProblem(arms[name], (0, -reach), (reach, 0), obstacles=obstacles, fused=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["2R", "3R"])
 def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
     problem = _problem(arms, name, ())
@@ -57,6 +57,7 @@ def test_free_case_f_and_violation_unchanged_to_1e12(arms, name):
     np.testing.assert_array_equal(problem.fitness(X), f)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, obstacles", [("2R", [OBSTACLE]), ("3R", [OBSTACLE, (0.2, 0.2, 0.1)])])
 def test_obstacle_case_unchanged_to_1e12_or_within_the_references_own_rounding(arms, name, obstacles):
     problem = _problem(arms, name, obstacles)

@@ -5,7 +5,8 @@ import math
 import sys
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from abc_traj.inputs import ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
 
@@ -44,6 +45,7 @@ def test_whole_numbers_accept_integer_notations_and_refuse_the_rest():
             parser.parse_args(["--evals", text])
 
 
+@pytest.mark.slow
 @settings(max_examples=300, derandomize=True)
 @given(st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.text(max_size=12)))
 def test_any_text_is_read_inside_the_range_or_refused_in_one_line(text):

@@ -12,8 +12,9 @@ WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 
 @pytest.fixture(scope="module")
 def horizontal_2r():
-    from abc_traj.robot import PlanarArm
     from conftest import PLANAR_2R
+
+    from abc_traj.robot import PlanarArm
 
     # Gravity along the joint axes: the arm moves in a horizontal plane, only inertia costs torque.
     return PlanarArm(PLANAR_2R, gravity=np.array([0.0, -9.81, 0.0]))
@@ -47,6 +48,7 @@ def test_stretching_is_not_done_when_nothing_is_broken_or_nothing_helps(arm2):
     assert scale == 1.0 and np.array_equal(x, WAIT_THEN_TURN)
 
 
+@pytest.mark.slow
 def test_default_plan_rides_a_torque_limit_and_stays_feasible(horizontal_2r):
     # Tight limits on a horizontal arm: the fastest motion is limited by torque alone, so the
     # optimum rides a limit; the dense check must still find every torque within it.
@@ -69,6 +71,7 @@ def test_the_papers_method_is_the_plain_abc_and_spends_the_budget_exactly(arm2):
     assert result.optimizer.nfev == 600 and result.time_scale == 1.0
 
 
+@pytest.mark.slow
 def test_default_plan_is_reproducible_and_reports_its_phases(arm2):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
     first, again = (plan(problem, max_evals=2000, seed=11) for _ in range(2))
@@ -104,8 +107,9 @@ def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
 
 
 def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
-    from abc_traj import optimisers
     from scipy.optimize import OptimizeResult
+
+    from abc_traj import optimisers
 
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     result = plan(problem, method="scipy DE", max_evals=600, seed=1)

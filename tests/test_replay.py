@@ -5,15 +5,16 @@ Chromium must be installed (``scripts/test.sh`` installs Debian's ``chromium``);
 
 from __future__ import annotations
 
+import _thread
 import base64
 import io
+import itertools
 import os
 import re
 import shutil
 import socket
 import sys
 import threading
-import _thread
 from pathlib import Path
 
 import meshcat
@@ -471,7 +472,7 @@ def near_chain(mask: np.ndarray, chain_px: list[np.ndarray], width_px: float = 1
     ys, xs = np.nonzero(mask)
     points = np.column_stack([xs, ys]).astype(float)
     distance = np.full(len(points), np.inf)
-    for a, b in zip(chain_px[:-1], chain_px[1:]):
+    for a, b in itertools.pairwise(chain_px):
         s = np.clip((points - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
         distance = np.minimum(distance, np.linalg.norm(points - (a + s[:, None] * (b - a)), axis=1))
     return float((distance < width_px).mean())
@@ -578,7 +579,8 @@ def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2,
         box = page.locator("#replay-panel").bounding_box()
         shot[: int(box["y"] + box["height"]) + 1, : int(box["x"] + box["width"]) + 1] = 255  # not the legend's swatches
         legend = page.inner_text("#replay-panel")
-        swatches = page.eval_on_selector_all(".replay-swatch", "els => els.map(e => getComputedStyle(e).backgroundColor)")
+        swatches = page.eval_on_selector_all(".replay-swatch",
+                                             "els => els.map(e => getComputedStyle(e).backgroundColor)")
     finally:
         page.close()
     assert page.errors == []
@@ -588,8 +590,10 @@ def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2,
     sky = colour_mask(shot, 196, 210)  # MOTION_RGB[1]: 0.10 0.55 0.85
     assert magenta.sum() > 300 and sky.sum() > 300
     rest = [screen_point(scene, p) for p in arm3.chain_points(q3[-1])]  # the 3-link arm's last pose
-    thick = sky & np.roll(sky, 3, 0) & np.roll(sky, -3, 0) & np.roll(sky, 3, 1) & np.roll(sky, -3, 1)  # not the tip path
-    assert thick.sum() > 200 and near_chain(thick, rest) > 0.95, "the second (sky-blue) arm is not resting on its last pose"
+    # pixels whose neighbours 3 px away are sky-blue too: the arm, not the thin tip path
+    thick = sky & np.roll(sky, 3, 0) & np.roll(sky, -3, 0) & np.roll(sky, 3, 1) & np.roll(sky, -3, 1)
+    assert thick.sum() > 200 and near_chain(thick, rest) > 0.95, \
+        "the second (sky-blue) arm is not resting on its last pose"
 
 
 def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):

@@ -42,6 +42,7 @@ def test_an_unlimited_joint_has_no_time_optimal_timing(arm2):
         time_optimal(problem, problem.decode(KNOWN_OPTIMUM_X))
 
 
+@pytest.mark.slow
 def test_retime_keeps_the_torque_limits_at_the_dense_check(tmp_path, arm2):
     out = tmp_path / "out"
     proc = subprocess.run(
@@ -60,7 +61,8 @@ def test_retime_keeps_the_torque_limits_at_the_dense_check(tmp_path, arm2):
     # Independently of the package: Pinocchio's RNEA on every retimed sample, against the limits.
     model = pin.buildModelFromUrdf(str(PLANAR_2R))
     data = model.createData()
-    tau = np.array([pin.rnea(model, data, q, qd, qdd) for q, qd, qdd in zip(retimed["q"], retimed["qd"], retimed["qdd"])])
+    samples = zip(retimed["q"], retimed["qd"], retimed["qdd"], strict=True)
+    tau = np.array([pin.rnea(model, data, q, qd, qdd) for q, qd, qdd in samples])
     np.testing.assert_allclose(tau, retimed["tau"], atol=1e-9)
     assert np.all(np.abs(tau) <= np.array(document["scenario"]["torque_limits"]))
     # the retimed motion follows the plan's path: every retimed pose is close to one of the plan's

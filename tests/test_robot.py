@@ -4,7 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, broken_2r
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from abc_traj.robot import PlanarArm, RobotModelError, UnreachableError
 
@@ -75,7 +76,9 @@ def test_gravity_override_scales_static_torque(tmp_path):
     np.testing.assert_allclose(arm.gravity, [0, 0, -2 * G])
 
 
-@pytest.mark.parametrize("urdf", [PLANAR_2R, HUMAN_ARM, ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum_continuous.urdf"])
+@pytest.mark.parametrize(
+    "urdf", [PLANAR_2R, HUMAN_ARM, ERD_ROBOTS / "double_pendulum_description/urdf/double_pendulum_continuous.urdf"]
+)
 def test_batched_dynamics_and_kinematics_equal_pinocchio_row_by_row(urdf):
     arm = PlanarArm(urdf)
     q, qd, qdd = random_states(np.random.default_rng(3), 64, arm.n)
@@ -226,7 +229,8 @@ def test_prismatic_and_branching_robots_are_refused(tmp_path):
     )
     path = tmp_path / "branch.urdf"
     path.write_text(branch)
-    with pytest.raises(RobotModelError, match="not a serial chain: joints '(elbow|shoulder)' and '(elbow|shoulder)' both branch off the base"):
+    both_branch = "not a serial chain: joints '(elbow|shoulder)' and '(elbow|shoulder)' both branch off the base"
+    with pytest.raises(RobotModelError, match=both_branch):
         PlanarArm(path)
 
 
@@ -312,7 +316,7 @@ def test_urdf_parser_errors_are_one_sentence_with_nothing_on_the_terminal(tmp_pa
 def test_any_mass_and_inertia_are_refused_or_give_a_physical_body(tmp_path_factory, mass, moments):
     """A generated link either refuses the URDF in one sentence or reaches Pinocchio as a physical body."""
     keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    changes = [(MASS2, "value", mass)] + [(INERTIA2, k, repr(v)) for k, v in zip(keys, moments)]
+    changes = [(MASS2, "value", mass)] + [(INERTIA2, k, repr(v)) for k, v in zip(keys, moments, strict=True)]
     path = broken_2r(tmp_path_factory.mktemp("urdf"), *changes)
     try:
         arm = PlanarArm(path)
@@ -321,8 +325,7 @@ def test_any_mass_and_inertia_are_refused_or_give_a_physical_body(tmp_path_facto
         return
     body = arm.model.inertias[2]
     assert np.isfinite(body.mass) and body.mass >= 0
-    about_centre = np.array(body.inertia) - body.mass * pin.skew(body.lever) @ pin.skew(body.lever).T
-    principal = np.linalg.eigvalsh(about_centre)
+    principal = np.linalg.eigvalsh(np.array(body.inertia))  # Pinocchio keeps it about the centre of mass
     scale = max(np.abs(principal).max(), 1e-300)
     assert principal[0] >= -1e-6 * scale
     assert principal[0] + principal[1] >= principal[2] - 1e-6 * scale

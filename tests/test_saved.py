@@ -42,8 +42,8 @@ def test_reasons_for_infeasibility_are_shown_when_the_file_has_them():
     at = lines.index("feasible NO (dense check)")
     assert lines[at + 1] == "  obstacle: obstacle 1, link 2 at t = 1.234 s, by 0.0475 m (limit 0.05 m)"
     assert lines[at + 2] == "  torque: joint elbow at t = 0.100 s, by 1.5 N·m (limit 20 N·m)"
-    assert describe_infeasibility({"constraint": "joint_limit", "where": "joint shoulder", "amount": 0.1, "unit": "rad"}) \
-        == "joint_limit: joint shoulder, by 0.1 rad"
+    joint_limit = {"constraint": "joint_limit", "where": "joint shoulder", "amount": 0.1, "unit": "rad"}
+    assert describe_infeasibility(joint_limit) == "joint_limit: joint shoulder, by 0.1 rad"
 
 
 def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
@@ -62,7 +62,8 @@ def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
         (lambda d: d["samples"].pop("q"), "it has no 'samples' → 'q'"),
         (lambda d: d["samples"].update(t=d["samples"]["t"][:-1]), "disagree in length"),
         (lambda d: d["samples"].update(t=d["samples"]["t"][::-1]), "do not increase"),
-        (lambda d: d["robot"].update(urdf="robots/unknown_arm.urdf"), "its robot 'robots/unknown_arm.urdf' is not found"),
+        (lambda d: d["robot"].update(urdf="robots/unknown_arm.urdf"),
+         "its robot 'robots/unknown_arm.urdf' is not found"),
         (lambda d: d["robot"].update(joints=["a", "b"]), "moves the joints a, b"),
         (lambda d: d["scenario"].update(obstacles=[{"centre": [0, 0]}]), "not circles"),
     ],

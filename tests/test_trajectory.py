@@ -72,7 +72,7 @@ def test_continuity_at_via_points_by_finite_differences(batch):
         t = boundaries[:, offset : offset + 1]
         before = traj.evaluate(t - eps)
         after = traj.evaluate(t + eps)
-        for left, right in zip(before, after):
+        for left, right in zip(before, after, strict=True):
             # Rounding in the polynomial evaluation is ~1e-5 here; a real jump would be far larger.
             np.testing.assert_allclose(left, right, rtol=1e-6, atol=1e-4)
     # And the derivatives are what finite differences of q say they are, everywhere.
