@@ -1,4 +1,4 @@
-"""Drawing one arm into a meshcat viewer, and the pose and colour helpers of the replay's scene.
+"""Drawing one arm into a meshcat viewer, and the small pose and colour functions of the replay's scene.
 
 An arm is drawn from its URDF's *visual* geometry (loaded by Pinocchio and converted to meshcat
 objects by :class:`pinocchio.visualize.MeshcatVisualizer`) or, without visuals or in a colour of
