@@ -172,6 +172,7 @@ def test_weights_by_name_change_the_defaults(tmp_path):
     assert "f_q  " in proc.stdout and "(weight 3)" in proc.stdout
 
 
+@pytest.mark.slow
 def test_robots_of_example_robot_data_are_listed_and_planned_by_name(tmp_path):
     listed = subprocess.run([sys.executable, str(PLAN), "--list-robots"], capture_output=True, text=True)
     assert listed.returncode == 0, listed.stderr

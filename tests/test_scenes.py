@@ -31,6 +31,7 @@ def _plan(tmp_path, name, *args):
     return code, (json.loads((out / "result.json").read_text()) if code == 0 else None)
 
 
+@pytest.mark.slow
 def test_a_scene_file_plans_as_its_command_line_and_the_command_line_overrides_it(tmp_path):
     scene = tmp_path / "scene.toml"
     scene.write_text(SCENE.format(robot="robot.urdf"))
