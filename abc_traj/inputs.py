@@ -13,8 +13,8 @@ import argparse
 import math
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 __all__ = [
     "EXIT_BAD_INPUT",
@@ -143,7 +143,7 @@ def points(numbers: list[float], option: str, at_least: int) -> list[tuple[float
     into at least ``at_least`` points."""
     if len(numbers) % 2 or len(numbers) < 2 * at_least:
         raise BadInput(f"{option} needs x y pairs for at least {at_least} points, got {len(numbers)} numbers")
-    return list(zip(numbers[::2], numbers[1::2]))
+    return list(zip(numbers[::2], numbers[1::2], strict=False))
 
 
 def output_folder(text: str) -> Path:

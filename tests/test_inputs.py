@@ -5,7 +5,8 @@ import math
 import sys
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from abc_traj.inputs import ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
 

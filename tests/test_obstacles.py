@@ -66,7 +66,8 @@ def _coal_shape(obstacle, height_m=1.0):
     if isinstance(obstacle, Circle):
         return coal.Cylinder(obstacle.radius, height_m), _coal_pose(np.eye(3), obstacle.center)
     if isinstance(obstacle, Rectangle):
-        return coal.Box(obstacle.width, obstacle.height, height_m), _coal_pose(_turn(obstacle.angle_deg), obstacle.center)
+        box = coal.Box(obstacle.width, obstacle.height, height_m)
+        return box, _coal_pose(_turn(obstacle.angle_deg), obstacle.center)
     if isinstance(obstacle, ConvexPolygon):
         corners = coal.StdVec_Vec3s()
         for x, y in obstacle.vertices:
@@ -110,7 +111,7 @@ def test_gaps_agree_with_coal_where_apart_and_on_contact(name):
     chains, radii = random_links(np.random.default_rng(1), 400, radius_m=0.03)
     ours = obstacle.link_gaps(chains, radii[:, None])[:, 0]
     apart = inside = 0
-    for chain, radius, gap in zip(chains, radii, ours):
+    for chain, radius, gap in zip(chains, radii, ours, strict=False):
         link, link_pose = _coal_capsule(chain[0], chain[1], radius)
         theirs = coal.distance(shape, pose, link, link_pose, request, coal.DistanceResult())
         if gap > 1e-6:
@@ -142,7 +143,7 @@ def test_gaps_inside_are_the_deepest_point_of_the_link(name):
     chains, _ = random_links(np.random.default_rng(2), 300)
     ours = obstacle.link_gaps(chains)[:, 0]
     checked = 0
-    for chain, gap in zip(chains, ours):
+    for chain, gap in zip(chains, ours, strict=False):
         if gap < 0 or checked < 10:
             brute = _brute_signed_gap(obstacle, chain)
             assert gap == pytest.approx(brute, abs=3e-3)  # the link is sampled every ≤ 5.7 mm
@@ -244,7 +245,8 @@ def test_json_form_round_trips(name):
 def test_circles_keep_their_old_keys_and_old_dicts_still_read():
     assert Circle((0.3, -0.3), 0.05).as_dict() == {"shape": "circle", "center": [0.3, -0.3], "radius": 0.05}
     assert obstacle_from_dict({"center": [0.3, -0.3], "radius": 0.05}) == Circle((0.3, -0.3), 0.05)
-    assert obstacles_from([{"center": [0, 1], "radius": 0.1}, (0, 2, 0.2)]) == (Circle((0, 1), 0.1), Circle((0, 2), 0.2))
+    read = obstacles_from([{"center": [0, 1], "radius": 0.1}, (0, 2, 0.2)])
+    assert read == (Circle((0, 1), 0.1), Circle((0, 2), 0.2))
 
 
 def test_shapes_are_values_whatever_sequences_they_are_given_as():
@@ -259,7 +261,8 @@ def test_shapes_are_values_whatever_sequences_they_are_given_as():
 @pytest.mark.parametrize(
     "data, message",
     [({"shape": "star"}, "unknown obstacle shape 'star'"), ({"shape": "rectangle", "center": [0, 0]}, "key 'width'"),
-     ({"center": [0, 0]}, "key 'radius'"), ({"shape": "polygon", "vertices": 3}, "wrong kind"), ([0, 1], "JSON object")],
+     ({"center": [0, 0]}, "key 'radius'"), ({"shape": "polygon", "vertices": 3}, "wrong kind"),
+     ([0, 1], "JSON object")],
 )
 def test_bad_json_forms_say_what_is_wrong(data, message):
     with pytest.raises(ValueError, match=message):

@@ -8,7 +8,7 @@ obstacle, the swept lower bound between samples, penetration depth and clearance
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 

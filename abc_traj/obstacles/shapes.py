@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar, Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -176,7 +177,7 @@ class Obstacle(ABC):
 
     @classmethod
     @abstractmethod
-    def from_dict(cls, data: dict) -> "Obstacle":
+    def from_dict(cls, data: dict) -> Obstacle:
         """The shape from its JSON form (ValueError or KeyError on a bad one)."""
 
     @abstractmethod
