@@ -1,6 +1,7 @@
 """Scene files: TOML scenes and result.json files as command-line arguments."""
 
 import json
+from pathlib import Path
 
 import pytest
 from conftest import HUMAN_ARM, PLANAR_2R
@@ -46,8 +47,7 @@ def test_a_scene_file_plans_as_its_command_line_and_the_command_line_overrides_i
     code, overridden = _plan(tmp_path, "over", "--scene", scene, "--seed", 5, "--obstacle", 0.2, -0.45, 0.04)
     assert code == 0
     assert overridden["optimizer"]["seed"] == 5
-    assert overridden["scenario"]["obstacles"] == [{"shape": "circle", "center": [0.2, -0.45], "radius": 0.04}] or \
-        overridden["scenario"]["obstacles"] == [{"center": [0.2, -0.45], "radius": 0.04}]
+    assert overridden["scenario"]["obstacles"] == [{"shape": "circle", "center": [0.2, -0.45], "radius": 0.04}]
 
 
 def test_a_result_fed_back_as_a_scene_plans_the_same_motion(tmp_path):
@@ -90,3 +90,30 @@ def test_a_missing_scene_file_or_a_json_that_is_not_a_result_is_refused(tmp_path
     other.write_text('{"robot": {}}')
     with pytest.raises(SceneError, match="not a scene file nor a result.json"):
         scene_arguments(other)
+
+
+SCENES = sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", SCENES, ids=[p.stem for p in SCENES])
+def test_every_shipped_scene_plans_feasible(tmp_path, scene):
+    code, document = _plan(tmp_path, "out", "--scene", scene)
+    assert code == 0
+    assert document["fitness"]["feasible"], document["fitness"]["infeasibility"]
+    if document["scenario"]["obstacles"]:
+        assert document["fitness"]["min_clearance"] > 0
+
+
+def test_the_shipped_paper_scenes_are_the_papers_cases():
+    from abc_traj.experiments import CASES
+
+    for name, case in CASES.items():
+        file = f"{name.split()[0].lower()}_{'obstacle' if case.obstacles else 'free'}.toml"
+        robot, arguments = scene_arguments(SCENES[0].parent / file)
+        assert Path(robot).name == case.urdf
+        given = dict(arguments)
+        assert [float(v) for v in given["--start"]] == list(case.start), name
+        assert [float(v) for v in given["--goal"]] == list(case.goal), name
+        assert [tuple(float(v) for v in values) for option, values in arguments if option == "--obstacle"] == \
+            [tuple(o) for o in case.obstacles]
