@@ -2,7 +2,7 @@
 """Plan random arms and scenes with every method over several seeds; write docs/PLANNER_STUDY.md.
 
     python scripts/study_planner.py                    # 12 random scenes x 5 seeds x 4 methods, 20 000 evaluations
-    python scripts/study_planner.py --paper-cases --out docs/PAPER_CASES_STUDY.md   # the paper's four cases instead
+    python scripts/study_planner.py --paper-cases --out paper_cases.md   # the paper's four cases instead
     python scripts/study_planner.py --scenes 3 --seeds 2 --evals 2000 --out /tmp/study.md   # a smoke run
 
 The scenes come from abc_traj.random_scenes; the runs from abc_traj.experiments.
