@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from . import abc, optimisers, refine
+from . import abc, abc_rules, optimisers, refine
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
 __all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
@@ -217,7 +217,7 @@ class _Recorder:
         best_f, best_v = np.empty_like(f), np.empty_like(v)
         bf, bv = np.inf, np.inf
         for i, (fi, vi) in enumerate(zip(f.tolist(), v.tolist(), strict=True)):
-            if vi < bv or (vi == 0.0 and bv == 0.0 and fi < bf):
+            if abc_rules.better(fi, vi, bf, bv):
                 bf, bv = fi, vi
             best_f[i], best_v[i] = bf, bv
         return best_f, best_v

@@ -49,6 +49,7 @@ import pinocchio as pin
 import scipy
 from scipy.optimize import differential_evolution
 
+from abc_traj import optimisers
 from abc_traj.abc import minimize as abc_minimize
 from abc_traj.benchmark_functions import FUNCTIONS
 from abc_traj.cost import Motion, combine, evaluate_terms
@@ -100,20 +101,6 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 ABC_OPTIMISERS = ["ABC batch", "ABC sequential", "niapy ABC", "scipy DE"]
 
 
-def _make_nia_problem(func: Callable, low: float, high: float, dim: int):
-    """A niapy Problem evaluating ``func`` on one point (niapy's convention)."""
-    from niapy.problems import Problem
-
-    class _P(Problem):
-        def __init__(self):
-            super().__init__(dimension=dim, lower=low, upper=high)
-
-        def _evaluate(self, x):
-            return func(x)
-
-    return _P()
-
-
 def _run_abc_case(case: tuple) -> tuple:
     """One run: (optimiser, function, seed, D, colony, budget) -> (value, nfev)."""
     opt, name, seed, dim, colony, budget = case
@@ -125,13 +112,9 @@ def _run_abc_case(case: tuple) -> tuple:
                            vectorized=True, update=opt.split()[1], rng=seed)
         return case, float(res.fun), int(res.nfev)
     if opt == "niapy ABC":
-        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm
-        from niapy.task import Task
-
-        task = Task(problem=_make_nia_problem(f, low, high, dim), max_evals=budget)
-        algo = ArtificialBeeColonyAlgorithm(population_size=colony, limit=limit, seed=seed)
-        _, fx = algo.run(task)
-        return case, float(fx), int(task.evals)
+        res = optimisers.niapy_abc(f, bounds, max_evals=budget, seed=seed, colony_size=colony, limit=limit,
+                                   vectorized=False)
+        return case, float(res.fun), int(res.nfev)
     if opt == "scipy DE":
         popsize = colony // dim if colony % dim == 0 else max(1, round(colony / dim))
         npop = popsize * dim
@@ -162,9 +145,6 @@ def _overhead(opt: str, dim: int, colony: int, budget: int, repeats: int = 3) ->
         count[0] += 1
         return float(x.sum())
 
-    if opt.startswith("niapy"):
-        from niapy.algorithms.basic import ArtificialBeeColonyAlgorithm
-        from niapy.task import Task
     best, nfev = np.inf, 0
     for r in range(repeats):
         count[0] = 0
@@ -176,8 +156,8 @@ def _overhead(opt: str, dim: int, colony: int, budget: int, repeats: int = 3) ->
                          max_evals=budget, limit=limit, vectorized=vectorized,
                          update=update, rng=r)
         elif opt.startswith("niapy"):
-            task = Task(problem=_make_nia_problem(plain, -1.0, 1.0, dim), max_evals=budget)
-            ArtificialBeeColonyAlgorithm(population_size=colony, limit=limit, seed=r).run(task)
+            optimisers.niapy_abc(plain, bounds, max_evals=budget, seed=r, colony_size=colony, limit=limit,
+                                 vectorized=False)
         else:
             popsize = max(1, round(colony / dim))
             npop = popsize * dim
