@@ -206,7 +206,7 @@ class _Recorder:
         self.values.append(f)
         self.violations.append(v)
         self.nfev += len(f)
-        b = int(np.lexsort((np.where(v > 0, 0.0, f), v))[0])
+        b = int(refine.deb_order(f, v)[0])
         if self.best[0] is None or abc.deb_better(f[b], v[b], self.best[1], self.best[2]):
             self.best = (np.array(X[b], float), float(f[b]), float(v[b]))
         return f, v

@@ -25,7 +25,7 @@ from scipy.optimize import OptimizeResult
 
 from .abc import deb_better
 
-__all__ = ["cmaes", "distinct_best"]
+__all__ = ["cmaes", "distinct_best", "deb_order"]
 
 
 class _Record:
@@ -43,13 +43,13 @@ class _Record:
         f = np.where(np.isnan(f), np.inf, np.asarray(f, float))
         v = np.where(np.isnan(v), np.inf, np.maximum(np.asarray(v, float), 0.0))
         self.nfev += len(X)
-        b = _deb_order(f, v)[0]
+        b = deb_order(f, v)[0]
         if self.best_x is None or deb_better(f[b], v[b], self.best_f, self.best_v):
             self.best_x, self.best_f, self.best_v = X[b].copy(), float(f[b]), float(v[b])
         return f, v
 
 
-def _deb_order(f: np.ndarray, v: np.ndarray) -> np.ndarray:
+def deb_order(f: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Indices from best to worst by Deb's rules (violation first, then value among feasible)."""
     return np.lexsort((np.where(v > 0, 0.0, f), v))
 
@@ -125,7 +125,7 @@ def cmaes(
             steps = rng.standard_normal((lam, dim)) @ (axes * scales).T
             Z = np.clip(mean + sigma * steps, 0.0, 1.0)
             f, v = record(low + span * Z)
-            chosen = (Z[_deb_order(f, v)[:mu]] - mean) / sigma  # projected steps
+            chosen = (Z[deb_order(f, v)[:mu]] - mean) / sigma  # projected steps
             step = weights @ chosen
             mean = mean + sigma * step
             whitened = axes @ ((axes.T @ step) / scales)
@@ -160,7 +160,7 @@ def distinct_best(
     bounds = np.asarray(bounds, float)
     span = bounds[:, 1] - bounds[:, 0]
     chosen: list[np.ndarray] = []
-    for i in _deb_order(np.asarray(values, float), np.asarray(violations, float)):
+    for i in deb_order(np.asarray(values, float), np.asarray(violations, float)):
         if all(np.linalg.norm((points[i] - c) / span) >= min_distance for c in chosen):
             chosen.append(points[i])
         if len(chosen) == count:
