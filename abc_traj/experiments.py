@@ -239,7 +239,7 @@ class BestKnown:
     f: float
     feasible: bool
     how: str
-    origin: str  # "DE" or "a run's end": the kind of start that led to the best point
+    origin: str  # "DE" or the run whose end, polished, led to the best point
     nfev: int
 
 
@@ -257,11 +257,11 @@ def _nelder_mead(problem: PlanningProblem, x0: np.ndarray, maxfev: int) -> tuple
     return x, value, used
 
 
-def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> BestKnown:
+def best_known_task(task: tuple[str, int, int, int, tuple[tuple[str, np.ndarray], ...]]) -> BestKnown:
     """Large-effort search for one case: DE restarts, then Nelder–Mead from the best points.
 
     task = (case, DE generations, DE restarts, evaluations per Nelder–Mead restart, starting
-    points from the runs).
+    points from the runs as (label, x) pairs; the label names the run in ``origin``).
     """
     case, generations, restarts, local_evals, starts = task
     problem = problem_of(case)
@@ -273,7 +273,7 @@ def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> 
         )
         nfev += result.nfev * 20 * problem.dim  # scipy counts vectorised calls; rows are what cost
         candidates.append(("DE", result.x))
-    candidates += [("a run's end", x) for x in starts]
+    candidates += list(starts)
     best = None
     for origin, x0 in candidates:
         x, value, used = _nelder_mead(problem, x0, local_evals)
@@ -291,7 +291,7 @@ def best_known_task(task: tuple[str, int, int, int, tuple[np.ndarray, ...]]) -> 
 
 def best_known(
     cases: Iterable[str],
-    starts: dict[str, list[np.ndarray]],
+    starts: dict[str, list[tuple[str, np.ndarray]]],
     generations: int,
     restarts: int,
     processes: int,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import json
 import platform
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,6 +34,7 @@ __all__ = ["write_results", "write_study", "figures_of", "FIGURE_TITLES", "time_
 HEAD_TO_HEAD = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, POLISHED_OPTIMISER, "scipy DE", "CMA-ES")
 CONVERGENCE_PLOTTED = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, "ABC batch, feasibility", POLISHED_OPTIMISER, "scipy DE",
                        "random search", "niapy ABC")
+BEST_KNOWN_FILE = "best_known.json"  # beside RESULTS.md
 FIGURE_TITLES = {"2R": "2-link arm", "3R": "3-link human arm"}
 KNOWN_2R_FREE_OPTIMUM = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 TERMS = (("t_T", "Total travelling time (s)"), ("f_q", "Total joint travel (rad)"),
@@ -158,8 +160,9 @@ def write_results(
             f"{_gap(paper_median, b.f)} | {polished_median:.5f} | {_gap(polished_median, b.f)} | {b.nfev:,} |")
     add("")
     add(f"How they were found: {best['2R free'].how}. The runs' ends used as starts are the five best "
-        "final points of all runs of that case on this page; *polished from* names the start that "
-        "led to the best point.\n")
+        "feasible final points of all runs of that case on this page; *polished from* names the start "
+        f"that led to the best point. The best-known decision vectors are in `{BEST_KNOWN_FILE}`.\n")
+    _write_best_known(best, out_dir / BEST_KNOWN_FILE)
     known = best["2R free"]
     problem = problem_of("2R free")
     known_f = float(problem.fitness(KNOWN_2R_FREE_OPTIMUM)[0])
@@ -264,6 +267,13 @@ def feasible_reference(records: Sequence[RunRecord], best: dict[str, BestKnown],
     if best[case].feasible:
         feasible.append(best[case].f)
     return min(feasible) if feasible else float("nan")
+
+
+def _write_best_known(best: dict[str, BestKnown], path: Path) -> None:
+    """The best-known points in full precision, so that anyone can decode and check them."""
+    cases = {c: {"f": b.f, "feasible": b.feasible, "origin": b.origin, "names": problem_of(c).names,
+                 "x": b.x.tolist()} for c, b in best.items()}
+    path.write_text(json.dumps(cases, indent=1) + "\n")
 
 
 def _median(records, case: str, optimiser: str, key: str = "f") -> float:

@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     starts = {}
     for case in CASES:
         ordered = sorted((r for r in records if r.case == case and r.feasible), key=lambda r: r.f)
-        starts[case] = [r.x for r in ordered[:5]]
+        starts[case] = [(f"{r.optimiser}, seed {r.seed}", r.x) for r in ordered[:5]]
     generations, restarts, local_evals = (50, 1, 1_000) if args.quick else (1500, 3, 4_000)
     print("best-known optima: large-effort search ...", file=sys.stderr)
     best = best_known(CASES, starts, generations, restarts, args.processes, local_evals, scheduler=args.scheduler)

@@ -1,5 +1,6 @@
 """The experiment pipeline on a tiny budget: runs, best-known search and the results page."""
 
+import json
 import re
 
 import numpy as np
@@ -11,6 +12,7 @@ from abc_traj.experiments import (
     POLISHED_OPTIMISER,
     best_known,
     brute_force_collision_free,
+    problem_of,
     run_task,
     run_tasks,
 )
@@ -49,7 +51,7 @@ def test_feasible_runs_are_collision_free_by_brute_force(records):
 
 
 def test_best_known_search_improves_on_every_run_and_finds_the_2r_optimum(records):
-    starts = {c: [r.x for r in records if r.case == c] for c in ("2R free", "2R obstacle")}
+    starts = {c: [(r.optimiser, r.x) for r in records if r.case == c] for c in ("2R free", "2R obstacle")}
     found = best_known(list(starts), starts, generations=30, restarts=1, processes=1, local_evals=1500)
     for case, best in found.items():
         assert best.f <= min(r.f for r in records if r.case == case) + 1e-12
@@ -57,7 +59,7 @@ def test_best_known_search_improves_on_every_run_and_finds_the_2r_optimum(record
 
 
 def test_results_page_has_the_tables_and_figures(records, tmp_path):
-    starts = {c: [r.x for r in records if r.case == c] for c in CASES}
+    starts = {c: [(r.optimiser, r.x) for r in records if r.case == c] for c in CASES}
     found = best_known(CASES, starts, generations=5, restarts=1, processes=1, local_evals=300)
     page = write_results(records, found, tmp_path, seeds=1, budget=BUDGET, command="python x", wall_time_s=1.0)
     text = page.read_text()
@@ -66,6 +68,11 @@ def test_results_page_has_the_tables_and_figures(records, tmp_path):
         assert heading in text
     for case in CASES:
         assert case in text
+    saved = json.loads((tmp_path / "best_known.json").read_text())
+    for case, b in found.items():  # the saved point decodes to the reported value
+        x = np.array(saved[case]["x"])
+        assert problem_of(case).decode(x).terms.f == pytest.approx(b.f, rel=1e-12)
+        assert saved[case]["origin"] == b.origin
     for optimiser in COMPARED:
         assert f"| {optimiser} |" in text
     images = re.findall(r"\]\((figures/[^)]+\.png)\)", text)
