@@ -3,7 +3,9 @@
 A :class:`PlanarArm` holds the Pinocchio ``model`` and ``data`` (as Pinocchio's own examples
 pass them around), a ``ModelPool`` for batched inverse dynamics, and what the planner needs on
 top of them: the motion plane, the joint and torque limits, the tip frame, batched kinematics in
-plane coordinates and inverse kinematics for start and goal points.
+plane coordinates and inverse kinematics for start and goal points. Reading and checking the
+URDF is :mod:`abc_traj.urdf`; the plane frame and the closed-form geometry of a planar chain are
+:mod:`abc_traj.plane_geometry`.
 
 Plane coordinates (docs/METHOD.md §1): the normal ``n`` is the first joint's axis in the world at q = 0 and
 the origin is the first joint. ``ŷ`` is world up (+Z) when the plane contains it, otherwise world
@@ -13,20 +15,24 @@ the origin is the first joint. ``ŷ`` is world up (+Z) when the plane contains i
 
 from __future__ import annotations
 
-import contextlib
 import os
-import sys
-import tempfile
-import xml.etree.ElementTree as ET
-from collections.abc import Iterator
-from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from .plane_geometry import AXIS_TOL, PlaneFrame, annulus, posture_angles, two_link_angles, wrap_angle
 from .trajectory import IntervalBounds
+from .urdf import (
+    ERD_PREFIX,
+    RobotModelError,
+    check_urdf_physics,
+    example_robot_data_dir,
+    example_robot_data_urdfs,
+    link_geometry_points,
+    package_dirs,
+    read_urdf,
+)
 
 __all__ = [
     "RobotModelError",
@@ -51,105 +57,17 @@ _CONTINUOUS = {
     "JointModelRUBZ",
     "JointModelRevoluteUnboundedUnaligned",
 }
-_AXIS_TOL = 1e-6  # |sin| of the angle between two joint axes still called parallel
 _REACH_TOL = 1e-9  # m; points this far outside the reach are treated as on its border
-_INERTIA_RTOL = 1e-6  # relative to the largest principal moment
-
-
-class RobotModelError(ValueError):
-    """The URDF cannot be read or is not a planar serial arm (the message is one sentence)."""
 
 
 class UnreachableError(ValueError):
     """A start or goal point lies outside the arm's reach (the message states the reach)."""
 
 
-def example_robot_data_dir() -> Path:
-    """Return the folder that ``package://example-robot-data/...`` URIs resolve against.
-
-    ``example-robot-data`` installs its robots under ``<site-packages>/cmeel.prefix/share``;
-    this is that ``share`` folder, so ``share/example-robot-data/robots/...`` exists below it.
-    """
-    share = metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share")
-    return Path(str(share))
-
-
-def package_dirs(urdf_path: Path) -> list[str]:
-    """Folders ``package://`` URIs may resolve against: example-robot-data and the URDF's own."""
-    dirs = []
-    with contextlib.suppress(Exception):
-        dirs.append(str(example_robot_data_dir()))
-    dirs.extend(str(d) for d in Path(urdf_path).resolve().parents)
-    return dirs
-
-
-def _link_geometry_points(urdf_path: Path, joint_name: str) -> np.ndarray | None:
-    """Points (P, 3), in its own frame, of the geometry of the child link of joint ``joint_name``:
-    its collision geometry, else its visual geometry (yourdfpy reads the URDF, trimesh the
-    meshes, ``package://`` resolved as for Pinocchio); None when it has none."""
-    import logging
-
-    import trimesh
-    import yourdfpy
-
-    def resolve(name: str) -> str:
-        if name.startswith("package://"):
-            for folder in package_dirs(urdf_path):
-                candidate = Path(folder) / name[len("package://"):]
-                if candidate.exists():
-                    return str(candidate)
-        return name if Path(name).is_absolute() else str(Path(urdf_path).parent / name)
-
-    logger = logging.getLogger("yourdfpy")
-    level, logger.level = logger.level, logging.ERROR  # its notes on unusual URDFs are ours to make
-    try:
-        robot = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_scene_graph=False,
-                                   build_collision_scene_graph=False, filename_handler=resolve)
-    finally:
-        logger.level = level
-    joint = next((j for j in robot.robot.joints if j.name == joint_name), None)
-    link = None if joint is None else robot.link_map.get(joint.child)
-    for elements in ([], []) if link is None else (link.collisions, link.visuals):
-        points = [_element_points(element, resolve, trimesh) for element in elements]
-        points = [p for p in points if p is not None]
-        if points:
-            return np.vstack(points)
-    return None
-
-
-def _element_points(element, resolve, trimesh) -> np.ndarray | None:
-    """Vertices (P, 3) in the link frame of one URDF collision or visual element."""
-    geometry = element.geometry
-    if geometry.mesh is not None:
-        scale = 1.0 if geometry.mesh.scale is None else np.asarray(geometry.mesh.scale, float)
-        vertices = np.asarray(trimesh.load(resolve(geometry.mesh.filename), force="mesh").vertices, float) * scale
-    elif geometry.box is not None:
-        half = np.asarray(geometry.box.size, float) / 2
-        vertices = np.array(np.meshgrid(*[[-h, h] for h in half])).reshape(3, -1).T
-    elif geometry.cylinder is not None:
-        angles = np.linspace(0, 2 * np.pi, 64, endpoint=False)
-        radius, half = geometry.cylinder.radius, geometry.cylinder.length / 2
-        ring = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
-        vertices = np.vstack([np.hstack([ring, np.full((64, 1), z)]) for z in (-half, half)])
-    elif geometry.sphere is not None:
-        vertices = np.vstack([np.eye(3), -np.eye(3)]) * geometry.sphere.radius
-    else:
-        return None
-    origin = np.eye(4) if element.origin is None else np.asarray(element.origin, float)
-    return vertices @ origin[:3, :3].T + origin[:3, 3]
-
-
-ERD_PREFIX = "erd:"  # "erd:NAME" names robots/*/urdf/NAME.urdf of example-robot-data
-
-
-def _example_robot_data_urdfs() -> list[Path]:
-    return sorted((example_robot_data_dir() / "example-robot-data" / "robots").glob("*/urdf/*.urdf"))
-
-
 def example_robot_data_planar_arms() -> dict[str, Path]:
     """Every URDF of example-robot-data that loads as a planar arm, by its ``erd:`` name."""
     found = {}
-    for path in _example_robot_data_urdfs():
+    for path in example_robot_data_urdfs():
         try:
             PlanarArm(path)
         except RobotModelError:
@@ -164,242 +82,11 @@ def resolve_urdf(urdf: str | os.PathLike) -> Path:
     if not text.startswith(ERD_PREFIX):
         return Path(text)
     name = text[len(ERD_PREFIX):]
-    matches = [path for path in _example_robot_data_urdfs() if path.stem == name]
+    matches = [path for path in example_robot_data_urdfs() if path.stem == name]
     if not matches:
         raise RobotModelError(f"example-robot-data has no robot named '{name}'; its planar arms are "
                               f"{', '.join(ERD_PREFIX + n for n in example_robot_data_planar_arms())}")
     return matches[0]
-
-
-@dataclass(frozen=True)
-class PlaneFrame:
-    """The motion plane: origin and orthonormal axes, all in world coordinates (m)."""
-
-    origin: np.ndarray  # (3,) m, the first joint's origin
-    x_axis: np.ndarray  # (3,) unit
-    y_axis: np.ndarray  # (3,) unit
-    normal: np.ndarray  # (3,) unit, the first joint's axis
-
-    @classmethod
-    def from_axis(cls, origin: np.ndarray, normal: np.ndarray) -> PlaneFrame:
-        """Build the plane frame of docs/METHOD.md §1 from the first joint's origin and axis (world)."""
-        normal = np.asarray(normal, float) / np.linalg.norm(normal)
-        up = np.array([0.0, 0.0, 1.0])
-        if abs(normal @ up) < _AXIS_TOL:
-            y_axis = up
-        else:
-            world_y = np.array([0.0, 1.0, 0.0])
-            y_axis = world_y - (world_y @ normal) * normal
-            y_axis /= np.linalg.norm(y_axis)
-        x_axis = np.cross(y_axis, normal)
-        return cls(np.asarray(origin, float).copy(), x_axis, y_axis, normal)
-
-    @property
-    def rotation(self) -> np.ndarray:
-        """(3, 3) matrix whose columns are x̂, ŷ, n̂: plane → world rotation."""
-        return np.column_stack([self.x_axis, self.y_axis, self.normal])
-
-    def to_plane(self, points_world: np.ndarray) -> np.ndarray:
-        """Project world points (..., 3) in m onto the plane: (..., 2) in m."""
-        rel = np.asarray(points_world, float) - self.origin
-        return np.stack([rel @ self.x_axis, rel @ self.y_axis], axis=-1)
-
-    def to_world(self, points_plane: np.ndarray) -> np.ndarray:
-        """Lift plane points (..., 2) in m to world points (..., 3) in m (on the plane)."""
-        p = np.asarray(points_plane, float)
-        return self.origin + p[..., :1] * self.x_axis + p[..., 1:2] * self.y_axis
-
-    def as_dict(self) -> dict:
-        """JSON-ready description of the frame."""
-        return {
-            "origin": self.origin.tolist(),
-            "x_axis": self.x_axis.tolist(),
-            "y_axis": self.y_axis.tolist(),
-            "normal": self.normal.tolist(),
-        }
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles (rad) into [−π, π)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def _read_urdf(path: Path) -> tuple[pin.Model, list[str]]:
-    """Load a URDF with Pinocchio; return the model and notes on what the URDF leaves out.
-
-    Every failure becomes one :class:`RobotModelError` sentence. The physics is checked on the
-    XML first (see :func:`check_urdf_physics`): the URDF parser under Pinocchio drops values it
-    cannot read with a warning, so a mass of "abc" would otherwise become a massless link.
-    """
-    if not path.is_file():
-        raise RobotModelError(f"cannot read URDF '{path}': no such file")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise RobotModelError(f"'{path}' is not valid XML ({exc})") from None
-    except OSError as exc:
-        raise RobotModelError(f"cannot read URDF '{path}': {exc.strerror}") from None
-    if root.tag != "robot":
-        raise RobotModelError(f"'{path}' is not a URDF: its root element is <{root.tag}>, not <robot>")
-    for joint in root.iter("joint"):
-        if joint.find("mimic") is not None:
-            raise RobotModelError(
-                f"'{path}': joint '{joint.get('name')}' mimics another joint; "
-                "only independent revolute joints are supported"
-            )
-    notes = check_urdf_physics(root, path)
-    with _c_stderr_captured() as parser_lines:
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # Pinocchio reports URDF errors as ValueError/RuntimeError
-            failure = exc
-        else:
-            failure = None
-    if failure is not None:
-        # The parser's own first error names the cause; Pinocchio's message only says "invalid".
-        errors = [line.split("Error:", 1)[1].strip() for line in parser_lines if "Error:" in line]
-        text = str(failure).strip()
-        reason = errors[0].rstrip(".") if errors else (text.splitlines()[0] if text else type(failure).__name__)
-        raise RobotModelError(f"Pinocchio cannot build a model from '{path}': {reason}")
-    return model, notes
-
-
-@contextlib.contextmanager
-def _c_stderr_captured() -> Iterator[list[str]]:
-    """Collect what C++ code writes to file descriptor 2 (the URDF parser's messages).
-
-    The parser prints several "Error: ... at line N in .../urdf_parser/..." lines straight to
-    the process's stderr; they would land on the user's terminal before our one sentence. The
-    lines are in the yielded list once the block has ended.
-    """
-    lines: list[str] = []
-    sys.stderr.flush()
-    saved = os.dup(2)
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            lines.extend(sink.read().decode("utf-8", "replace").splitlines())
-
-
-def _urdf_numbers(element: ET.Element, attribute: str, count: int, default: str, where: str) -> np.ndarray:
-    """The ``count`` finite numbers of an attribute (space-separated), or a RobotModelError."""
-    text = element.get(attribute, default)
-    words = text.split()
-    try:
-        values = np.array([float(w) for w in words])
-    except ValueError:
-        values = None
-    if values is None or values.size != count or not np.all(np.isfinite(values)):
-        kind = "a finite number" if count == 1 else f"{count} finite numbers"
-        raise RobotModelError(f"{where}: {attribute}=\"{text}\" must be {kind}")
-    return values
-
-
-def _check_origin(element: ET.Element, where: str) -> None:
-    origin = element.find("origin")
-    if origin is not None:
-        _urdf_numbers(origin, "xyz", 3, "0 0 0", f"{where}, origin")
-        _urdf_numbers(origin, "rpy", 3, "0 0 0", f"{where}, origin")
-
-
-def _check_inertial(link: ET.Element, where: str) -> float:
-    """Check a link's <inertial>; return its mass in kg (0 when it has none)."""
-    inertial = link.find("inertial")
-    if inertial is None:
-        return 0.0
-    _check_origin(inertial, f"{where}, inertial")
-    mass_element = inertial.find("mass")
-    mass = 0.0 if mass_element is None else float(
-        _urdf_numbers(mass_element, "value", 1, "", f"{where}, mass")[0]
-    )
-    if mass < 0:
-        raise RobotModelError(f"{where}: the mass {mass:g} kg is negative; a mass must be positive")
-    element = inertial.find("inertia")
-    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    if element is None:
-        moments = np.zeros(6)
-    else:
-        moments = np.array([_urdf_numbers(element, k, 1, "0", f"{where}, inertia")[0] for k in names])
-    ixx, ixy, ixz, iyy, iyz, izz = moments
-    principal = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
-    scale = max(float(np.abs(principal).max()), np.finfo(float).tiny)
-    # Zero moments are allowed (point masses, thin rods); CAD exports round, hence the tolerance.
-    if principal[0] < -_INERTIA_RTOL * scale:
-        raise RobotModelError(
-            f"{where}: the inertia matrix has a negative principal moment ({principal[0]:.4g} kg·m²); "
-            "it must be positive semi-definite"
-        )
-    if principal[0] + principal[1] < principal[2] - _INERTIA_RTOL * scale:
-        raise RobotModelError(
-            f"{where}: the principal moments of inertia {', '.join(f'{v:.4g}' for v in principal)} kg·m² "
-            "break the triangle inequality (the two smaller must add up to at least the largest), "
-            "so no rigid body has them"
-        )
-    return mass
-
-
-def check_urdf_physics(root: ET.Element, path: str | os.PathLike) -> list[str]:
-    """Check the physical values of a parsed URDF; return notes on what it leaves out.
-
-    Refused, each with one :class:`RobotModelError` sentence naming the link or joint: masses
-    that are not finite or negative, inertias that are not finite, not positive semi-definite
-    or break the triangle inequality, origins that are not finite, joint axes that are not
-    finite or zero, limits that are not finite, negative efforts or velocities, and a lower
-    position limit above the upper one. Noted: links moved by a joint that carry no mass,
-    revolute joints without position limits, axes that are not unit vectors (Pinocchio
-    normalises them).
-    """
-    notes = []
-    masses = {}
-    for link in root.iter("link"):
-        masses[link.get("name")] = _check_inertial(link, f"'{path}': link '{link.get('name')}'")
-    unlimited, massless = [], []
-    for joint in root.iter("joint"):
-        name, kind = joint.get("name"), joint.get("type")
-        where = f"'{path}': joint '{name}'"
-        _check_origin(joint, where)
-        if kind not in ("revolute", "continuous", "prismatic"):
-            continue  # fixed joints (and the kinds refused later) have no axis or limits to use
-        axis_element = joint.find("axis")
-        if axis_element is not None:
-            axis = _urdf_numbers(axis_element, "xyz", 3, "1 0 0", f"{where}, axis")
-            length = float(np.linalg.norm(axis))
-            if length == 0:
-                raise RobotModelError(f"{where}: the axis (0, 0, 0) has no direction; give a unit vector")
-            if abs(length - 1.0) > _AXIS_TOL:
-                notes.append(f"joint '{name}': axis ({', '.join(f'{v:g}' for v in axis)}) is not a unit "
-                             "vector; it is used normalised")
-        limit = joint.find("limit")
-        if limit is not None:
-            lower, upper, effort, velocity = (
-                float(_urdf_numbers(limit, key, 1, "0", f"{where}, limit")[0])
-                for key in ("lower", "upper", "effort", "velocity")
-            )
-            if effort < 0 or velocity < 0:
-                raise RobotModelError(f"{where}: the effort and velocity limits must not be negative, "
-                                      f"got effort {effort:g} and velocity {velocity:g}")
-            if kind == "revolute" and lower > upper:
-                raise RobotModelError(f"{where}: the lower position limit {lower:g} rad is above the "
-                                      f"upper one {upper:g} rad")
-            if kind == "revolute" and lower == upper:
-                unlimited.append(name)
-        elif kind == "revolute":
-            unlimited.append(name)
-        child = joint.find("child")
-        if kind in ("revolute", "continuous") and child is not None and masses.get(child.get("link"), 0.0) == 0:
-            massless.append(child.get("link"))
-    if unlimited:
-        notes.append(f"joint(s) {', '.join(unlimited)} have no position limits in the URDF; "
-                     "they are limited to [-π, π] rad")
-    if massless:
-        notes.append(f"link(s) {', '.join(massless)} have no mass in the URDF (no inertial, or mass 0): "
-                     "they add no torque")
-    return notes
 
 
 class PlanarArm:
@@ -455,7 +142,7 @@ class PlanarArm:
         num_threads: int | None = None,
     ) -> None:
         self.urdf_path = resolve_urdf(urdf_path)
-        model, self.notes = _read_urdf(self.urdf_path)
+        model, self.notes = read_urdf(self.urdf_path)
         self.model = model
         self._check_serial_revolute()
         if gravity is not None:
@@ -540,7 +227,7 @@ class PlanarArm:
 
     def _check_parallel(self, axes_world: np.ndarray) -> None:
         for i, axis in enumerate(axes_world):
-            if np.linalg.norm(np.cross(axis, self.plane.normal)) > _AXIS_TOL:
+            if np.linalg.norm(np.cross(axis, self.plane.normal)) > AXIS_TOL:
                 raise RobotModelError(
                     f"'{self.urdf_path}' is not a planar arm: the axis of joint "
                     f"'{self.model.names[i + 1]}' is not parallel to that of joint "
@@ -550,7 +237,7 @@ class PlanarArm:
     def _far_end_of_last_link(self, last_joint_world: np.ndarray) -> np.ndarray | None:
         """World point (3,) of the last link's collision geometry (else its visual geometry)
         farthest from the last joint's axis, in the neutral pose; None without geometry."""
-        points = _link_geometry_points(self.urdf_path, self.joint_names[-1])
+        points = link_geometry_points(self.urdf_path, self.joint_names[-1])
         if points is None:
             return None
         world = (self.data.oMi[self.n].rotation @ points.T).T + self.data.oMi[self.n].translation
@@ -601,7 +288,7 @@ class PlanarArm:
     @property
     def reach_m(self) -> tuple[float, float]:
         """(inner, outer) radius in m of the annulus the tip can reach around the first joint."""
-        return _annulus(self.link_lengths_m)
+        return annulus(self.link_lengths_m)
 
     @property
     def gravity(self) -> np.ndarray:
@@ -738,7 +425,7 @@ class PlanarArm:
         if self.n != 2:
             raise ValueError("ik_two_link needs a 2-link arm")
         point = self.check_reachable(point)
-        absolute = _two_link_angles(
+        absolute = two_link_angles(
             point[None, :], self.link_lengths_m[0], self.link_lengths_m[1], np.array([elbow])
         )[0]
         return self._joint_angles_from_plane(absolute)
@@ -746,14 +433,9 @@ class PlanarArm:
     def ik_posture(self, point: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Joint angles for an arm with n ≥ 3 joints, tip at ``point``, posture chosen by z.
 
-        The map z ∈ [−π, π]^(n−2) → goal poses is deterministic and covers every pose that puts
-        the tip on the point. Working from the last link inwards, each link beyond the third
-        takes the absolute angle α + ψ (α the direction to its target, ψ spread over the
-        angles that leave its target reachable for the inner links); for the third link one
-        parameter also picks the elbow bend of the inner two: |z| ≤ π/2 the non-negative bend,
-        otherwise the other. At z = 0 every link points as nearly along the line from the first
-        joint to the point as it can, with a non-negative elbow bend (for the human arm: the
-        hand in line with that line).
+        The map (:func:`abc_traj.plane_geometry.posture_angles`) is deterministic and covers every
+        pose that puts the tip on the point; at z = 0 every link points as nearly along the line
+        from the first joint to the point as it can, with a non-negative elbow bend.
 
         Parameters
         ----------
@@ -771,25 +453,7 @@ class PlanarArm:
         if z.shape[-1] != self.n - 2:
             raise ValueError(f"z must have {self.n - 2} entries per row")
         lead = z.shape[:-1]
-        u = np.clip(z.reshape(-1, self.n - 2) / np.pi, -1.0, 1.0)
-        rows = u.shape[0]
-        lengths = self.link_lengths_m
-        absolute = np.empty((rows, self.n))
-        target = np.broadcast_to(point, (rows, 2)).copy()
-        elbow = np.ones(rows)
-        for m in range(self.n, 2, -1):  # link index m (1-based) from the outermost inwards
-            s = u[:, m - 3]
-            if m == 3:  # this parameter also chooses the elbow branch of links 1 and 2
-                elbow = np.where(np.abs(s) <= 0.5, 1.0, -1.0)
-                s = np.where(np.abs(s) <= 0.5, 2.0 * s, np.sign(s) * (2.0 - 2.0 * np.abs(s)))
-            inner, outer = _annulus(lengths[: m - 1])
-            psi = _spread_angle(target, lengths[m - 1], inner, outer, s)
-            alpha = np.arctan2(target[:, 1], target[:, 0])
-            absolute[:, m - 1] = alpha + psi
-            target = target - lengths[m - 1] * np.stack(
-                [np.cos(absolute[:, m - 1]), np.sin(absolute[:, m - 1])], axis=-1
-            )
-        absolute[:, :2] = _two_link_angles(target, lengths[0], lengths[1], elbow)
+        absolute = posture_angles(point, z.reshape(-1, self.n - 2), self.link_lengths_m)
         return self._joint_angles_from_plane(absolute).reshape(lead + (self.n,))
 
     def _joint_angles_from_plane(self, absolute: np.ndarray) -> np.ndarray:
@@ -798,42 +462,3 @@ class PlanarArm:
         relative = np.diff(cumulative, axis=-1, prepend=0.0)
         return wrap_angle(self.axis_signs * relative)
 
-
-def _annulus(lengths: np.ndarray) -> tuple[float, float]:
-    """(inner, outer) reach in m of a planar chain with the given link lengths."""
-    total = float(np.sum(lengths))
-    return max(0.0, 2.0 * float(np.max(lengths)) - total), total
-
-
-def _two_link_angles(target: np.ndarray, l1: float, l2: float, elbow: np.ndarray) -> np.ndarray:
-    """Absolute plane angles (B, 2) of two links reaching targets (B, 2); elbow sign (B,)."""
-    dist_sq = np.sum(target**2, axis=-1)
-    if l1 > 0 and l2 > 0:
-        cos_bend = np.clip((dist_sq - l1**2 - l2**2) / (2.0 * l1 * l2), -1.0, 1.0)
-        bend = elbow * np.arccos(cos_bend)
-    else:  # a zero-length link: the bend does not move the tip
-        bend = np.zeros_like(dist_sq)
-    first = np.arctan2(target[:, 1], target[:, 0]) - np.arctan2(
-        l2 * np.sin(bend), l1 + l2 * np.cos(bend)
-    )
-    return np.stack([first, first + bend], axis=-1)
-
-
-def _spread_angle(
-    target: np.ndarray, length: float, inner: float, outer: float, s: np.ndarray
-) -> np.ndarray:
-    """Angle ψ (B,) of the outermost link relative to the direction of its target.
-
-    The inner links must reach ``target − length·e(α + ψ)``, whose distance d satisfies
-    d² = ρ² + L² − 2ρL cos ψ; d ∈ [inner, outer] makes |ψ| ∈ [ψ_a, ψ_b]. s ∈ [−1, 1] maps
-    onto that set: ψ = sign(s)·(ψ_a + |s|(ψ_b − ψ_a)), with sign(0) = +1.
-    """
-    rho = np.hypot(target[:, 0], target[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = 2.0 * rho * length
-        cos_hi = np.where(denom > 0, (rho**2 + length**2 - inner**2) / denom, 1.0)
-        cos_lo = np.where(denom > 0, (rho**2 + length**2 - outer**2) / denom, -1.0)
-    psi_a = np.arccos(np.clip(cos_hi, -1.0, 1.0))
-    psi_b = np.arccos(np.clip(cos_lo, -1.0, 1.0))
-    sign = np.where(s >= 0, 1.0, -1.0)
-    return sign * (psi_a + np.abs(s) * (psi_b - psi_a))
