@@ -2,7 +2,9 @@
 
 Modules
 -------
-robot       Pinocchio model of a planar serial arm: plane frame, limits, batched dynamics, IK.
+robot       Pinocchio model of a planar serial arm: limits, batched dynamics and kinematics, IK.
+urdf        Reading a URDF: example-robot-data by name, physics checks, Pinocchio model, link geometry.
+plane_geometry  The plane frame; closed-form geometry of a planar chain (reach, two-link IK, posture map).
 trajectory  Via-point polynomial joint trajectories (quartic segments, quintic last segment).
 obstacles   Obstacle shapes in the motion plane (circle, rectangle, polygon, capsule), link gaps, swept bound.
 cost        The paper's fitness terms evaluated on sampled motions.
@@ -13,9 +15,13 @@ benchmark_functions  Standard test functions for the optimiser.
 planner     Runs the ABC on a problem; the result document and CSV.
 replay      meshcat replay: scene, self-contained page, live server (a package).
 plots       Figures in the manner of the paper.
-cli         The ``abc-traj-plan`` / ``scripts/plan.py`` command line.
+cli         The ``abc-traj`` / ``abc-traj-plan`` / ``scripts/plan.py`` command line.
+cli_args    The arguments of ``abc-traj plan`` and the planning problem they describe.
+report      The report of a plan printed on the terminal.
 inputs      Checked command-line numbers (with their ranges) and folder names, for every subcommand.
 outputs     Strict JSON, SIGINT/SIGTERM handling and result folders written all or nothing.
+dask_engine Independent tasks on a Dask cluster, each outcome once.
+batch       Many plans on Dask (``abc-traj batch``).
 experiments The paper's cases over many seeds, other optimisers, best-known optima.
 results     ``docs/RESULTS.md`` from the experiments.
 """

@@ -1,10 +1,5 @@
-"""Many plans on Dask: a task list, the engine that runs it, and ``abc-traj batch``.
-
-The engine (:func:`map_tasks`) sends independent tasks to ``dask.distributed``: an embedded
-``LocalCluster`` of single-threaded worker processes by default, or an existing cluster given by
-its scheduler address. It yields each task's outcome once, as it finishes; a worker that dies
-takes no result with it, because the scheduler runs its unfinished tasks again elsewhere. The
-paper's experiments (:mod:`abc_traj.experiments`) and :func:`run_batch` both run on it.
+"""Many plans on Dask: a task list, running it on the engine of :mod:`abc_traj.dask_engine`, and
+``abc-traj batch``.
 
 :func:`run_batch` plans a list of :class:`PlanTask` (robot, start, goal, obstacles, seed, method,
 budget) and writes, under its output folder::
@@ -26,21 +21,21 @@ parser in :data:`CSV_COLUMNS`, and a use in :func:`plan_task`.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import functools
 import hashlib
 import json
-import logging
 import math
 import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+from .dask_engine import BadBatchInput, map_tasks
 
 __all__ = [
     "METHODS",
@@ -67,84 +62,6 @@ METHODS: dict[str, dict[str, Any]] = {
     "polish": {"method": "paper", "polish": True},  # its last 10 % of the budget on a Nelder-Mead
     "sequential": {"method": "paper", "update": "sequential"},
 }
-
-
-class BadBatchInput(ValueError):
-    """A task list or option that cannot be run (the message is one sentence)."""
-
-
-# --------------------------------------------------------------------------- the engine
-@contextlib.contextmanager
-def _client(scheduler: str | None, workers: int):
-    """A dask client: on the cluster at ``scheduler``, or on an embedded LocalCluster."""
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout="10s", set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise BadBatchInput(f"cannot reach the dask scheduler at {scheduler}: {exc}") from None
-        with client:
-            yield client
-        return
-    # One thread per worker process: a plan is single-threaded numpy and Pinocchio work, and the
-    # GIL would serialise threads of one process.
-    # The embedded scheduler logs into this process; its start and stop are not news here.
-    logger = logging.getLogger("distributed")
-    level = logger.level
-    logger.setLevel(logging.WARNING)
-    try:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
-        with cluster, Client(cluster, set_as_default=False) as client:
-            yield client
-    finally:
-        logger.setLevel(level)
-
-
-def map_tasks(
-    function: Callable[[Any], Any],
-    tasks: Sequence[Any],
-    *,
-    scheduler: str | None = None,
-    workers: int | None = None,
-    on_start: Callable[[Any], object] | None = None,
-) -> Iterator[tuple[int, Any, BaseException | None]]:
-    """Run ``function(task)`` for every task on Dask; yield (index, result, error) as each ends.
-
-    Each index is yielded exactly once: with its result and ``None``, or with ``None`` and the
-    exception (raised by the function, or the scheduler's ``KilledWorker`` when workers running
-    it died too often). ``scheduler`` is the address of a running scheduler (``tcp://HOST:PORT``);
-    without it an embedded LocalCluster with ``workers`` processes (default: the cores) is started
-    and stopped. ``on_start`` receives the client just before the tasks are submitted. ``function`` and the
-    tasks must be importable and picklable where the workers run.
-    """
-    if not tasks:
-        return
-    from distributed import as_completed
-
-    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
-    with _client(scheduler, workers) as client:
-        if on_start is not None:
-            on_start(client)
-        # pure=False: two equal tasks are two plans, each with its own key.
-        futures = client.map(function, list(tasks), pure=False)
-        index_of = {future.key: i for i, future in enumerate(futures)}
-        done: set[int] = set()
-        # with_results: as_completed itself waits for each result, also when the worker holding
-        # it died first and the scheduler computes it again (the future passes through "lost").
-        for future, result in as_completed(futures, loop=client.loop, with_results=True, raise_errors=False):
-            i = index_of[future.key]
-            if i in done:
-                continue
-            done.add(i)
-            if future.status == "error":
-                yield i, None, future.exception()
-            elif future.cancelled():
-                yield i, None, RuntimeError("the scheduler cancelled the task")
-            else:
-                yield i, result, None
-            future.release()
 
 
 # --------------------------------------------------------------------------- plan tasks

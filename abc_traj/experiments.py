@@ -2,7 +2,7 @@
 
 Everything here is deterministic given the seeds: each run is an independent task
 (case, optimiser, seed, budget) whose result does not depend on which worker runs it or when,
-so the runs go through the Dask engine of :mod:`abc_traj.batch`, on this machine or a cluster.
+so the runs go through the Dask engine of :mod:`abc_traj.dask_engine`, on this machine or a cluster.
 ``scripts/reproduce_paper.py`` drives it and writes ``docs/RESULTS.md``.
 """
 
@@ -21,7 +21,7 @@ from scipy.optimize import differential_evolution
 from scipy.optimize import minimize as local_minimize
 
 from . import optimisers
-from .batch import map_tasks
+from .dask_engine import map_tasks
 from .planner import plan
 from .problem import PlanningProblem, Solution
 from .random_scenes import random_scene

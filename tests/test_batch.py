@@ -110,15 +110,6 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
 
 
 # --------------------------------------------------------------------------- the embedded cluster
-def test_engine_yields_every_task_once_with_its_result_or_error():
-    import math
-
-    outcomes = sorted(batch.map_tasks(math.sqrt, [4.0, -1.0, 9.0], workers=2), key=lambda o: o[0])
-    assert [(i, r) for i, r, e in outcomes] == [(0, 2.0), (1, None), (2, 3.0)]
-    assert isinstance(outcomes[1][2], ValueError) and outcomes[0][2] is None
-    assert list(batch.map_tasks(math.sqrt, [])) == []
-
-
 @pytest.mark.slow
 def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
     out, summary = embedded
