@@ -38,8 +38,8 @@ example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 
 # The allowed range of every number (SI units). Wide enough for any real arm, tight enough that
 # no value overflows the cost, exhausts memory up front or runs for hours.
-COORDINATE_M = real(-1e3, 1e3, unit="m")
-SHAPE_NUMBER = real(-1e3, 1e3)  # lengths in m, angles in degrees
+COORDINATE_LIMIT = 1e3  # m for points and lengths, degrees for a shape's angles
+COORDINATE_M = real(-COORDINATE_LIMIT, COORDINATE_LIMIT, unit="m")
 ANGLE_RAD = real(-100.0, 100.0, unit="rad")
 MARGIN_M = real(0.0, 100.0, unit="m")
 JOINT_MARGIN = real(0.0, 1.0, unit="rad")
@@ -53,8 +53,15 @@ EVALS = whole(2, 10_000_000)
 SEED = whole(0, 2**32 - 1)
 
 
+def shape_number(unit: str) -> Callable[[str], float]:
+    """The argparse ``type`` of an obstacle shape's numbers: within ±COORDINATE_LIMIT in ``unit``
+    (m; "" where lengths in m and angles in degrees mix)."""
+    return COORDINATE_M if unit == "m" else real(-COORDINATE_LIMIT, COORDINATE_LIMIT, unit=unit)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .cost import PAPER_WEIGHTS
+    from .obstacles import SHAPES
     from .planner import METHODS, MODES
 
     p = ArgumentParser(
@@ -91,19 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
                             "down (non-negative elbow angle), goal the branch nearer the start")
     where.add_argument("--tip", metavar="NAME", help="frame used as the tip (default: the last frame of the URDF)")
     scene = p.add_argument_group("scene and cost")
-    scene.add_argument("--obstacle", nargs=3, type=COORDINATE_M, action="append", default=[],
-                       metavar=("CX", "CY", "R"), help="circular obstacle: centre (m) and radius (m, > 0); repeatable")
-    scene.add_argument("--rectangle", nargs=5, type=SHAPE_NUMBER, action="append", default=[],
-                       metavar=("CX", "CY", "W", "H", "ANGLE"),
-                       help="rectangular obstacle: centre (m), width and height (m, > 0), turned ANGLE degrees "
-                            "counter-clockwise from x; repeatable")
-    scene.add_argument("--polygon", nargs="+", type=COORDINATE_M, action="append", default=[],
-                       metavar="X Y", help="convex polygon obstacle: its vertices x1 y1 x2 y2 x3 y3 ... (m, "
-                                           "at least three, in order round it); repeatable")
-    scene.add_argument("--capsule", nargs=5, type=COORDINATE_M, action="append", default=[],
-                       metavar=("X1", "Y1", "X2", "Y2", "R"),
-                       help="capsule obstacle: the points within R (m, > 0) of the segment (X1, Y1)-(X2, Y2) (m); "
-                            "repeatable")
+    for shape in SHAPES.values():
+        option = shape.cli_option
+        numbers = [spec.numbers for spec in shape.json_fields]
+        scene.add_argument(option.flag, nargs="+" if None in numbers else sum(numbers), type=shape_number(option.unit),
+                           action="append", default=[], metavar=option.metavar, help=f"{option.help}; repeatable")
     scene.add_argument("--margin", type=MARGIN_M, default=0.01, metavar="M",
                        help="safety margin in m by which every obstacle grows while optimising (default 0.01); "
                             "the reported clearance is against the true obstacle")
@@ -234,24 +233,35 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
 
 
 def _obstacles(args: argparse.Namespace) -> list:
-    """The obstacles of --obstacle, --rectangle, --polygon and --capsule, in that order; a bad
-    shape is a BadInput line naming its option."""
-    from .obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+    """The obstacles of every shape's option (--obstacle, --rectangle, ...), shape by shape in the
+    order of :data:`~abc_traj.obstacles.SHAPES`; a bad shape is a BadInput line naming its option."""
+    from .obstacles import SHAPES
 
-    shapes = (
-        ("--obstacle", args.obstacle, lambda cx, cy, r: Circle((cx, cy), r)),
-        ("--rectangle", args.rectangle, lambda cx, cy, w, h, angle: Rectangle((cx, cy), w, h, angle)),
-        ("--polygon", args.polygon, lambda *xy: ConvexPolygon(tuple(points(list(xy), "--polygon", 3)))),
-        ("--capsule", args.capsule, lambda x1, y1, x2, y2, r: Capsule((x1, y1), (x2, y2), r)),
-    )
     made = []
-    for option, given, make in shapes:
-        for numbers in given:
+    for shape in SHAPES.values():
+        flag = shape.cli_option.flag
+        for numbers in getattr(args, flag.lstrip("-").replace("-", "_")):
             try:
-                made.append(make(*numbers))
+                made.append(shape(**_shape_values(shape, list(numbers), flag)))
             except ValueError as exc:
-                raise BadInput(f"{option} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
+                raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
     return made
+
+
+def _shape_values(shape, numbers: list[float], flag: str) -> dict:
+    """A shape's numbers on the command line → its fields: numbers in the order of its
+    ``json_fields``, a list of points taking the numbers that the other fields leave."""
+    fixed = sum(spec.numbers or 0 for spec in shape.json_fields)
+    values, at = {}, 0
+    for spec in shape.json_fields:
+        if spec.numbers is None:
+            count = len(numbers) - fixed
+            values[spec.name] = tuple(points(numbers[at:at + count], flag, spec.at_least))
+        else:
+            count = spec.numbers
+            values[spec.name] = numbers[at] if count == 1 else tuple(numbers[at:at + count])
+        at += count
+    return values
 
 
 def _plane_is_vertical(arm: PlanarArm) -> bool:

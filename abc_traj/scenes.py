@@ -12,9 +12,9 @@ A scene is a TOML file (read with the standard library's ``tomllib``)::
     seed = 3
 
     [[obstacles]]
-    shape = "circle"                      # circle: center, radius; rectangle: center, width,
-    center = [0.30, -0.30]                # height, angle_deg; polygon: vertices; capsule:
-    radius = 0.05                         # start, end, radius (m, degrees)
+    shape = "circle"                      # the JSON form of a shape (abc_traj.obstacles.SHAPES):
+    center = [0.30, -0.30]                # circle: center, radius; rectangle: center, width, height,
+    radius = 0.05                         # angle_deg; polygon: vertices; capsule: start, end, radius
 
 or a ``result.json`` written by a plan, whose robot and scenario are planned again (its start
 and goal angles, so that the same seed gives the same plan). Either becomes command-line
@@ -29,6 +29,8 @@ import json
 import tomllib
 from pathlib import Path
 
+from .obstacles import SHAPES
+
 __all__ = ["SceneError", "scene_arguments", "with_scene"]
 
 ROBOT_KEY = "robot"
@@ -39,11 +41,10 @@ SCENE_OPTIONS = {  # TOML key → command-line option
 }
 OPTIMIZER_OPTIONS = {"method": "--method", "evals": "--evals", "seed": "--seed", "colony": "--colony",
                      "mode": "--mode", "update": "--update", "polish": "--polish"}
-OBSTACLE_OPTIONS = ("--obstacle", "--rectangle", "--polygon", "--capsule")
-# Options that stand for one another: the command line giving one drops the file's others.
+# Options that stand for one another: the command line giving one drops the file's others (and
+# any obstacle option all of the file's obstacles, see _alternatives).
 ALTERNATIVES = {"--start": ("--start", "--start-q"), "--start-q": ("--start", "--start-q"),
-                "--goal": ("--goal", "--goal-q"), "--goal-q": ("--goal", "--goal-q"),
-                **{option: OBSTACLE_OPTIONS for option in OBSTACLE_OPTIONS}}
+                "--goal": ("--goal", "--goal-q"), "--goal-q": ("--goal", "--goal-q")}
 
 
 class SceneError(ValueError):
@@ -73,23 +74,21 @@ def _obstacle(item: dict, where: str) -> tuple[str, list[str]]:
     if not isinstance(item, dict):
         raise SceneError(f"{where} must be a table with a shape, got {item!r}")
     shape = item.get("shape", "circle")  # result files from before the shapes have no shape key
-    fields = {"circle": ("--obstacle", ("center", "radius")),
-              "rectangle": ("--rectangle", ("center", "width", "height", "angle_deg")),
-              "polygon": ("--polygon", ("vertices",)),
-              "capsule": ("--capsule", ("start", "end", "radius"))}
-    if shape not in fields:
-        raise SceneError(f"{where}: unknown shape {shape!r} (circle, rectangle, polygon or capsule)")
-    option, names = fields[shape]
-    missing = [name for name in names if name not in item and not (name == "angle_deg" and shape == "rectangle")]
+    if shape not in SHAPES:
+        *others, last = SHAPES
+        raise SceneError(f"{where}: unknown shape {shape!r} ({', '.join(others)} or {last})")
+    fields = SHAPES[shape].json_fields
+    missing = [spec.name for spec in fields if spec.name not in item and spec.default is None]
     if missing:
-        raise SceneError(f"{where}: a {shape} needs {', '.join(names)}; {', '.join(missing)} missing")
+        raise SceneError(f"{where}: a {shape} needs {', '.join(spec.name for spec in fields)}; "
+                         f"{', '.join(missing)} missing")
     values = []
-    for name in names:
-        value = item.get(name, 0.0)
+    for spec in fields:
+        value = item.get(spec.name, spec.default)
         if isinstance(value, list):
             value = [v for row in value for v in (row if isinstance(row, list) else [row])]
-        values += _numbers(value, f"{where}: {name}")
-    return option, values
+        values += _numbers(value, f"{where}: {spec.name}")
+    return SHAPES[shape].cli_option.flag, values
 
 
 def _from_toml(path: Path, document: dict) -> tuple[str | None, list[tuple[str, list[str]]]]:
@@ -179,12 +178,19 @@ def scene_arguments(path: str | Path) -> tuple[str | None, list[tuple[str, list[
     return _from_toml(path, document)
 
 
+def _alternatives() -> dict[str, tuple[str, ...]]:
+    """:data:`ALTERNATIVES` and every obstacle shape's option standing for all of them."""
+    obstacle_options = tuple(shape.cli_option.flag for shape in SHAPES.values())
+    return {**ALTERNATIVES, **dict.fromkeys(obstacle_options, obstacle_options)}
+
+
 def with_scene(scene: str | Path, user_argv: list[str], given: set[str], robot_given: bool) -> list[str]:
     """The command line with the scene's arguments put first: those of options in ``given``
     (the options on the user's command line) and their alternatives are left out, and so is the
     robot where the user names one."""
     robot, arguments = scene_arguments(scene)
-    dropped = {alternative for option in given for alternative in ALTERNATIVES.get(option, (option,))}
+    alternatives = _alternatives()
+    dropped = {alternative for option in given for alternative in alternatives.get(option, (option,))}
     argv = [] if robot is None or robot_given else [robot]
     for option, values in arguments:
         if option not in dropped:

@@ -1,12 +1,17 @@
-"""docs/EXTENDING.md's worked examples, run as they stand."""
+"""docs/EXTENDING.md's worked examples, run as they stand: each example's module is written as a
+file and imported, then the blocks that use it run."""
 
+import importlib
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import PLANAR_2R
 
 from abc_traj import cost, optimisers
+from abc_traj.obstacles import SHAPES, ConvexPolygon, obstacle_from_dict
 
 EXTENDING = Path(__file__).resolve().parents[1] / "docs" / "EXTENDING.md"
 
@@ -18,11 +23,67 @@ def _blocks(section: str) -> list[str]:
     return re.findall(r"```python\n(.*?)```", body, flags=re.S)
 
 
-def test_a_new_optimiser_is_one_module_and_plans_at_once(monkeypatch):
+@pytest.fixture
+def user_module(tmp_path, monkeypatch):
+    """Write a module of the docs as a file and import it, as a user's own module would be; the
+    module is forgotten afterwards."""
+    names = []
+
+    def write_and_import(name: str, source: str):
+        (tmp_path / f"{name}.py").write_text(source, encoding="utf-8")
+        monkeypatch.syspath_prepend(str(tmp_path))
+        names.append(name)
+        return importlib.import_module(name)
+
+    yield write_and_import
+    for name in names:
+        sys.modules.pop(name, None)
+
+
+@pytest.fixture
+def shapes_as_they_were():
+    saved = dict(SHAPES)
+    yield
+    SHAPES.clear()
+    SHAPES.update(saved)
+
+
+def test_a_new_obstacle_shape_is_one_module_and_every_reader_takes_it(user_module, shapes_as_they_were, tmp_path):
+    module, use = _blocks("A new obstacle shape")
+    my_shapes = user_module("my_shapes", module)
+    assert list(SHAPES) == ["circle", "rectangle", "regular_polygon", "polygon", "capsule"]
+    namespace: dict = {}
+    exec(compile(use, "EXTENDING.md", "exec"), namespace)
+    hexagon, result = namespace["hexagon"], namespace["result"]
+    assert isinstance(hexagon, my_shapes.RegularPolygon) and len(hexagon.vertices) == 6
+    assert obstacle_from_dict(hexagon.as_dict()) == hexagon
+    # its gaps are those of the same polygon, whose distances tests/test_obstacles.py checks
+    chains = np.random.default_rng(0).uniform(-0.5, 0.5, (200, 3, 2))
+    np.testing.assert_array_equal(hexagon.link_gaps(chains), ConvexPolygon(hexagon.vertices).link_gaps(chains))
+    # the plan goes round it: no point of a densely sampled link is inside (an independent check)
+    assert result.solution.feasible and result.solution.min_clearance_m > 0
+    chain = result.solution.dense.chain_m[0]
+    s = np.linspace(0.0, 1.0, 50)[:, None, None, None]
+    assert not hexagon.contains(chain[None, :, :-1] + s * (chain[None, :, 1:] - chain[None, :, :-1])).any()
+
+    # the command line and scene files take it without a change of theirs
+    from abc_traj.cli_args import build_parser, build_problem
+    from abc_traj.scenes import scene_arguments
+
+    parser = build_parser()
+    assert "--regular-polygon CX CY R N ANGLE" in parser.format_help()
+    args = parser.parse_args([str(PLANAR_2R), "--regular-polygon", "0.3", "-0.3", "0.05", "6", "0"])
+    assert build_problem(args)[1].obstacles == (hexagon,)
+    toml = EXTENDING.read_text(encoding="utf-8").split("```toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "hexagon.toml").write_text(f'robot = "{PLANAR_2R}"\n{toml}', encoding="utf-8")
+    assert scene_arguments(tmp_path / "hexagon.toml")[1] == [("--regular-polygon", ["0.3", "-0.3", "0.05", "6", "0.0"])]
+
+
+def test_a_new_optimiser_is_one_module_and_plans_at_once(monkeypatch, user_module):
     monkeypatch.setattr(optimisers, "_REGISTRY", dict(optimisers._REGISTRY))  # leave the registry as it was
     module, use = _blocks("A new optimiser")
+    user_module("my_optimisers", module)
     namespace: dict = {}
-    exec(compile(module, "my_optimisers.py", "exec"), namespace)
     assert "Nelder-Mead restarts" in optimisers.names()
     exec(compile(use, "EXTENDING.md", "exec"), namespace)
     result = namespace["result"]
@@ -33,11 +94,11 @@ def test_a_new_optimiser_is_one_module_and_plans_at_once(monkeypatch):
     assert result.solution.terms.f < 1.01 * 5.25652
 
 
-def test_a_new_cost_term_is_one_module_and_is_weighed_like_the_papers(monkeypatch):
+def test_a_new_cost_term_is_one_module_and_is_weighed_like_the_papers(monkeypatch, user_module):
     monkeypatch.setattr(cost, "TERMS", dict(cost.TERMS))
     module, use = _blocks("A new cost term")
+    user_module("my_costs", module)
     namespace: dict = {}
-    exec(compile(module, "my_costs.py", "exec"), namespace)
     exec(compile(use, "EXTENDING.md", "exec"), namespace)
     result, calm = namespace["result"], namespace["calm"]
     terms = result.solution.terms

@@ -6,11 +6,13 @@ import json
 import numpy as np
 import pytest
 
+from abc_traj.obstacles import SHAPES as REGISTERED_SHAPES
 from abc_traj.obstacles import (
     Capsule,
     Circle,
     ConvexPolygon,
     Rectangle,
+    ShapeOption,
     clearance,
     link_gaps,
     obstacle_from_dict,
@@ -256,6 +258,25 @@ def test_shapes_are_values_whatever_sequences_they_are_given_as():
     same = [Circle((0.3, -0.3), 0.05), Rectangle((0.0, 0.0), 1.0, 2.0, 3.0), Capsule((0.0, 0.0), (1.0, 1.0), 0.1),
             ConvexPolygon(((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)))]
     assert given == same and len(set(given + same)) == 4
+
+
+def test_every_shape_registers_with_its_json_keys_and_a_refinement_comes_before_what_it_refines():
+    assert list(REGISTERED_SHAPES) == list(SHAPES)  # Rectangle, a ConvexPolygon, before it
+    for name, obstacle in SHAPES.items():
+        keys = [spec.name for spec in REGISTERED_SHAPES[name].json_fields]
+        assert list(obstacle.as_dict()) == ["shape", *keys]
+
+
+def test_a_shape_needs_a_name_and_an_option_of_its_own():
+    before = dict(REGISTERED_SHAPES)
+    with pytest.raises(ValueError, match="takes the name 'circle' or the option --obstacle of Circle"):
+        class Again(Circle):
+            shape = "circle"
+    with pytest.raises(ValueError, match="option --capsule of Capsule"):
+        class Disc(Circle):
+            shape = "disc"
+            cli_option = ShapeOption("--capsule", ("CX", "CY", "R"), "a disc")
+    assert REGISTERED_SHAPES == before
 
 
 @pytest.mark.parametrize(

@@ -1,9 +1,10 @@
 """Obstacles in the motion plane and their distances to the arm's links.
 
-:mod:`abc_traj.obstacles.shapes` holds the :class:`Obstacle` interface and its shapes (circle,
-rectangle, convex polygon, capsule); this module works on a scene's obstacles together: reading
-them (:func:`obstacles_from`, :func:`obstacle_from_dict`), the gaps of every link to every
-obstacle, the swept lower bound between samples, penetration depth and clearance.
+:mod:`abc_traj.obstacles.shapes` holds the :class:`Obstacle` interface, its shapes (circle,
+rectangle, convex polygon, capsule) and :data:`SHAPES`, where every subclass registers; this
+module works on a scene's obstacles together: reading them (:func:`obstacles_from`,
+:func:`obstacle_from_dict`), the gaps of every link to every obstacle, the swept lower bound
+between samples, penetration depth and clearance.
 """
 
 from __future__ import annotations
@@ -12,10 +13,22 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from .shapes import SHAPES, Capsule, Circle, ConvexPolygon, Obstacle, Rectangle, segment_distances
+from .shapes import (
+    SHAPES,
+    Capsule,
+    Circle,
+    ConvexPolygon,
+    Obstacle,
+    Rectangle,
+    ShapeField,
+    ShapeOption,
+    segment_distances,
+)
 
 __all__ = [
     "Obstacle",
+    "ShapeField",
+    "ShapeOption",
     "Circle",
     "Rectangle",
     "ConvexPolygon",

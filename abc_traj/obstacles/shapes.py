@@ -10,6 +10,11 @@ gives what the planner needs from a shape:
 * ρ_c for the swept bound between samples (:func:`abc_traj.obstacles.swept_gaps`);
 * its JSON form, its matplotlib patch and its meshcat geometry (a prism along the plane normal).
 
+A shape registers itself by subclassing :class:`Obstacle` with its own ``shape`` name, its
+``json_fields`` and its ``cli_option``: :data:`SHAPES` then holds it, and the JSON reader
+(:func:`abc_traj.obstacles.obstacle_from_dict`), scene files and the command line take it with no
+other change (docs/EXTENDING.md shows one).
+
 Lengths are in m, angles in the JSON and on the command line in degrees. docs/METHOD.md §3 has
 the distances, §4 the swept bound.
 """
@@ -24,7 +29,17 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["Obstacle", "Circle", "Rectangle", "ConvexPolygon", "Capsule", "SHAPES", "segment_distances"]
+__all__ = [
+    "Obstacle",
+    "ShapeField",
+    "ShapeOption",
+    "Circle",
+    "Rectangle",
+    "ConvexPolygon",
+    "Capsule",
+    "SHAPES",
+    "segment_distances",
+]
 
 
 # ------------------------------------------------------------------------------ geometry
@@ -133,11 +148,63 @@ def _point(value, what: str) -> tuple[float, float]:
     return (float(x), float(y))
 
 
+# ----------------------------------------------------------------------------- registry
+@dataclass(frozen=True)
+class ShapeField:
+    """One key of a shape's JSON form, named as the shape's dataclass field; on the command line
+    and in scene files its numbers come in the order of the shape's fields."""
+
+    name: str
+    numbers: int | None = 1  # 1: a length or an angle; 2: a point (x, y); None: a list of points
+    default: float | None = None  # the value of a key left out of the JSON form; None: required
+    at_least: int = 1  # the fewest points of a list
+
+
+@dataclass(frozen=True)
+class ShapeOption:
+    """A shape's command-line option: ``flag`` takes the numbers of its fields (lengths in m,
+    angles in degrees), one option per obstacle, repeatable."""
+
+    flag: str  # "--obstacle"
+    metavar: tuple[str, ...] | str  # one name per number, or one for a list of points
+    help: str
+    unit: str = "m"  # of every number, for the allowed range; "" where lengths and angles mix
+
+
+# shape name → class, in the order the command line and scene files take them (and so the order
+# of a problem's obstacles): a shape that refines another (a subclass) comes before it.
+SHAPES: dict[str, type[Obstacle]] = {}
+
+
+def _register(cls: type[Obstacle]) -> None:
+    taken = [known for known in SHAPES.values()
+             if cls.shape == known.shape or cls.cli_option.flag == known.cli_option.flag]
+    if taken:
+        raise ValueError(f"the obstacle shape {cls.__name__} takes the name {cls.shape!r} or the option "
+                         f"{cls.cli_option.flag} of {taken[0].__name__}")
+    entries = list(SHAPES.items())
+    at = next((i for i, (_, known) in enumerate(entries) if issubclass(cls, known)), len(entries))
+    entries.insert(at, (cls.shape, cls))
+    SHAPES.clear()
+    SHAPES.update(entries)
+
+
 # ----------------------------------------------------------------------------- interface
 class Obstacle(ABC):
-    """A convex obstacle in the motion plane (plane coordinates, m); see the module."""
+    """A convex obstacle in the motion plane (plane coordinates, m); see the module.
+
+    A subclass that sets ``shape`` in its own body is registered in :data:`SHAPES`; it also sets
+    ``json_fields`` (its dataclass fields that make up its JSON form) and ``cli_option``.
+    """
 
     shape: ClassVar[str]  # the "shape" key of the JSON form
+    json_fields: ClassVar[tuple[ShapeField, ...]]
+    cli_option: ClassVar[ShapeOption]
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "shape" in cls.__dict__:
+            _register(cls)
 
     @abstractmethod
     def link_gaps(self, chain_points: np.ndarray, link_radii_m: float | np.ndarray = 0.0) -> np.ndarray:
@@ -171,14 +238,34 @@ class Obstacle(ABC):
         """(V, 2) counter-clockwise boundary of the obstacle inflated by ``margin_m``, arcs
         approximated by ``arc_points`` per full turn (for drawings and meshes)."""
 
-    @abstractmethod
     def as_dict(self) -> dict:
-        """The JSON form, with a "shape" key; :func:`obstacle_from_dict` reads it back."""
+        """The JSON form: the "shape" key and the ``json_fields``; :func:`obstacle_from_dict` reads
+        it back."""
+        form: dict = {"shape": self.shape}
+        for spec in self.json_fields:
+            value = getattr(self, spec.name)
+            if spec.numbers == 1:
+                form[spec.name] = float(value)
+            elif spec.numbers is None:
+                form[spec.name] = [[float(x), float(y)] for x, y in value]
+            else:
+                form[spec.name] = [float(v) for v in value]
+        return form
 
     @classmethod
-    @abstractmethod
     def from_dict(cls, data: dict) -> Obstacle:
         """The shape from its JSON form (ValueError or KeyError on a bad one)."""
+        values = {}
+        for spec in cls.json_fields:
+            value = data[spec.name] if spec.default is None else data.get(spec.name, spec.default)
+            what = f"a {cls.shape}'s {spec.name}"
+            if spec.numbers == 1:
+                values[spec.name] = float(value)
+            elif spec.numbers is None:
+                values[spec.name] = tuple(_point(v, what) for v in value)
+            else:
+                values[spec.name] = tuple(float(v) for v in _finite(value, spec.numbers, what))
+        return cls(**values)
 
     @abstractmethod
     def describe(self) -> str:
@@ -209,6 +296,9 @@ class Circle(Obstacle):
     center: tuple[float, float]
     radius: float
     shape: ClassVar[str] = "circle"
+    json_fields: ClassVar = (ShapeField("center", 2), ShapeField("radius"))
+    cli_option: ClassVar = ShapeOption("--obstacle", ("CX", "CY", "R"),
+                                       "circular obstacle: centre (m) and radius (m, > 0)")
 
     def __post_init__(self) -> None:
         values = np.array([*self.center, self.radius], float)
@@ -238,13 +328,6 @@ class Circle(Obstacle):
         angles = np.linspace(0.0, 2 * np.pi, arc_points, endpoint=False)
         return np.add(self.center, (self.radius + margin_m) * np.column_stack([np.cos(angles), np.sin(angles)]))
 
-    def as_dict(self) -> dict:
-        return {"shape": self.shape, "center": [float(c) for c in self.center], "radius": float(self.radius)}
-
-    @classmethod
-    def from_dict(cls, data):
-        return cls(_point(data["center"], "a circle's centre"), float(data["radius"]))
-
     def describe(self) -> str:
         return f"circle at ({self.center[0]:g}, {self.center[1]:g}) m, r {self.radius:g} m"
 
@@ -269,6 +352,9 @@ class ConvexPolygon(Obstacle):
 
     vertices: tuple[tuple[float, float], ...]
     shape: ClassVar[str] = "polygon"
+    json_fields: ClassVar = (ShapeField("vertices", None, at_least=3),)
+    cli_option: ClassVar = ShapeOption("--polygon", "X Y", "convex polygon obstacle: its vertices x1 y1 x2 y2 "
+                                                          "x3 y3 ... (m, at least three, in order round it)")
     _ccw: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -321,13 +407,6 @@ class ConvexPolygon(Obstacle):
             points.append(corner + margin_m * np.column_stack([np.cos(angles), np.sin(angles)]))
         return np.vstack(points)
 
-    def as_dict(self) -> dict:
-        return {"shape": self.shape, "vertices": [list(v) for v in self.vertices]}
-
-    @classmethod
-    def from_dict(cls, data):
-        return cls(tuple(_point(v, "a polygon vertex") for v in data["vertices"]))
-
     def describe(self) -> str:
         corners = ", ".join(f"({x:g}, {y:g})" for x, y in self.vertices)
         return f"polygon {corners} m"
@@ -344,6 +423,11 @@ class Rectangle(ConvexPolygon):
     angle_deg: float = 0.0
     vertices: tuple[tuple[float, float], ...] = field(init=False, default=())
     shape: ClassVar[str] = "rectangle"
+    json_fields: ClassVar = (ShapeField("center", 2), ShapeField("width"), ShapeField("height"),
+                             ShapeField("angle_deg", default=0.0))
+    cli_option: ClassVar = ShapeOption("--rectangle", ("CX", "CY", "W", "H", "ANGLE"),
+                                       "rectangular obstacle: centre (m), width and height (m, > 0), turned ANGLE "
+                                       "degrees counter-clockwise from x", unit="")
 
     def __post_init__(self) -> None:
         _finite([*self.center, self.width, self.height, self.angle_deg], 5, "a rectangle")
@@ -362,15 +446,6 @@ class Rectangle(ConvexPolygon):
         signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
         half = 0.5 * np.array([self.width, self.height])
         return np.add(self.center, (signs * half) @ axes)
-
-    def as_dict(self) -> dict:
-        return {"shape": self.shape, "center": [float(c) for c in self.center], "width": float(self.width),
-                "height": float(self.height), "angle_deg": float(self.angle_deg)}
-
-    @classmethod
-    def from_dict(cls, data):
-        return cls(_point(data["center"], "a rectangle's centre"), float(data["width"]), float(data["height"]),
-                   float(data.get("angle_deg", 0.0)))
 
     def describe(self) -> str:
         return (f"rectangle at ({self.center[0]:g}, {self.center[1]:g}) m, {self.width:g} × {self.height:g} m, "
@@ -395,6 +470,10 @@ class Capsule(Obstacle):
     end: tuple[float, float]
     radius: float
     shape: ClassVar[str] = "capsule"
+    json_fields: ClassVar = (ShapeField("start", 2), ShapeField("end", 2), ShapeField("radius"))
+    cli_option: ClassVar = ShapeOption("--capsule", ("X1", "Y1", "X2", "Y2", "R"),
+                                       "capsule obstacle: the points within R (m, > 0) of the segment "
+                                       "(X1, Y1)-(X2, Y2) (m)")
 
     def __post_init__(self) -> None:
         _finite([*self.start, *self.end, self.radius], 5, "a capsule")
@@ -442,18 +521,7 @@ class Capsule(Obstacle):
             halves.append(centre + radius * np.column_stack([np.cos(angles), np.sin(angles)]))
         return np.vstack(halves)
 
-    def as_dict(self) -> dict:
-        return {"shape": self.shape, "start": [float(v) for v in self.start], "end": [float(v) for v in self.end],
-                "radius": float(self.radius)}
-
-    @classmethod
-    def from_dict(cls, data):
-        return cls(_point(data["start"], "a capsule's start"), _point(data["end"], "a capsule's end"),
-                   float(data["radius"]))
-
     def describe(self) -> str:
         return (f"capsule ({self.start[0]:g}, {self.start[1]:g}) to ({self.end[0]:g}, {self.end[1]:g}) m, "
                 f"r {self.radius:g} m")
 
-
-SHAPES: dict[str, type[Obstacle]] = {cls.shape: cls for cls in (Circle, Rectangle, ConvexPolygon, Capsule)}
