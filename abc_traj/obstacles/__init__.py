@@ -13,6 +13,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from .geometry import segment_distances
 from .shapes import (
     SHAPES,
     Capsule,
@@ -22,7 +23,6 @@ from .shapes import (
     Rectangle,
     ShapeField,
     ShapeOption,
-    segment_distances,
 )
 
 __all__ = [

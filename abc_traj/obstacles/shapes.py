@@ -15,8 +15,8 @@ A shape registers itself by subclassing :class:`Obstacle` with its own ``shape``
 (:func:`abc_traj.obstacles.obstacle_from_dict`), scene files and the command line take it with no
 other change (docs/EXTENDING.md shows one).
 
-Lengths are in m, angles in the JSON and on the command line in degrees. docs/METHOD.md §3 has
-the distances, §4 the swept bound.
+Lengths are in m, angles in the JSON and on the command line in degrees. The distances are
+computed in :mod:`abc_traj.obstacles.geometry` (docs/METHOD.md §3); §4 has the swept bound.
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from .geometry import cross, ends_to_links, links_cross, points_to_segments, polygon_gaps, segment_distances
+
 __all__ = [
     "Obstacle",
     "ShapeField",
@@ -38,87 +40,7 @@ __all__ = [
     "ConvexPolygon",
     "Capsule",
     "SHAPES",
-    "segment_distances",
 ]
-
-
-# ------------------------------------------------------------------------------ geometry
-def segment_distances(chain_points: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Distance from each point to each link segment.
-
-    Parameters
-    ----------
-    chain_points : (..., L + 1, 2) points in m; segment l runs from point l to point l + 1.
-    points : (M, 2) points in m.
-
-    Returns
-    -------
-    (..., L, M) distances in m.
-    """
-    start = chain_points[..., :-1, None, :]  # (..., L, 1, 2)
-    along = chain_points[..., 1:, None, :] - start
-    to_point = points - start  # (..., L, M, 2)
-    length_sq = np.sum(along**2, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        fraction = np.where(length_sq > 0, np.sum(to_point * along, axis=-1) / length_sq, 0.0)
-    fraction = np.clip(fraction, 0.0, 1.0)
-    nearest = start + fraction[..., None] * along
-    return np.linalg.norm(points - nearest, axis=-1)
-
-
-def _points_to_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    """(..., P, 2) points against E fixed segments ``starts`` → ``ends`` (E, 2): (..., P, E) m."""
-    along = ends - starts  # (E, 2)
-    to_point = points[..., None, :] - starts  # (..., P, E, 2)
-    length_sq = np.sum(along**2, axis=-1)
-    fraction = np.clip(np.sum(to_point * along, axis=-1) / length_sq, 0.0, 1.0)
-    return np.linalg.norm(to_point - fraction[..., None] * along, axis=-1)
-
-
-def _ends_to_links(point_distances: np.ndarray) -> np.ndarray:
-    """(..., L + 1, E) distances of the chain points → (..., L, E), the nearer end of each link."""
-    return np.minimum(point_distances[..., :-1, :], point_distances[..., 1:, :])
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-
-def _links_cross(chain_points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """(..., L) True where link l and the segment start → end cross at one interior point."""
-    a, b = chain_points[..., :-1, :], chain_points[..., 1:, :]
-    core = end - start
-    sides_ab = _cross(core, a - start) * _cross(core, b - start)
-    sides_core = _cross(b - a, start - a) * _cross(b - a, end - a)
-    return (sides_ab < 0) & (sides_core < 0)  # touching (a product of 0) has distance 0 anyway
-
-
-def _polygon_gaps(chain_points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Signed gap (m) of every link segment to a convex polygon (counter-clockwise ``vertices``).
-
-    Outside, the distance between two disjoint convex sets in the plane is reached at a vertex
-    of one of them: a polygon vertex against the link, or a link end against an edge. Inside,
-    the polygon's signed distance is max over edges of the signed distance to the edge's line;
-    along a link that is a convex piecewise-linear function of the fraction s, whose minimum lies
-    at s = 0, s = 1 or where two edges' lines cross.
-    """
-    ends = np.roll(vertices, -1, axis=0)
-    edges = ends - vertices
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
-    offsets = np.sum(normals * vertices, axis=1)
-    outside = np.minimum(
-        segment_distances(chain_points, vertices).min(axis=-1),
-        _ends_to_links(_points_to_segments(chain_points, vertices, ends)).min(axis=-1),
-    )
-    heights = chain_points @ normals.T - offsets  # (..., L + 1, E) signed distances to the edge lines
-    at_start, slope = heights[..., :-1, :], heights[..., 1:, :] - heights[..., :-1, :]
-    first, second = np.triu_indices(len(vertices), 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        crossing = (at_start[..., second] - at_start[..., first]) / (slope[..., first] - slope[..., second])
-    crossing = np.where(np.isfinite(crossing), np.clip(crossing, 0.0, 1.0), 0.0)
-    fractions = np.concatenate([np.zeros_like(crossing[..., :1]), np.ones_like(crossing[..., :1]), crossing], axis=-1)
-    deepest = (at_start[..., None, :] + fractions[..., :, None] * slope[..., None, :]).max(axis=-1).min(axis=-1)
-    return np.where(deepest < 0, deepest, outside)
 
 
 def _prism(outline: np.ndarray, height_m: float):
@@ -363,7 +285,7 @@ class ConvexPolygon(Obstacle):
             raise ValueError(f"a polygon needs at least three finite vertices (x, y), got {self.vertices}")
         object.__setattr__(self, "vertices", tuple((float(x), float(y)) for x, y in points))
         edges = np.roll(points, -1, axis=0) - points
-        turns = _cross(edges, np.roll(edges, -1, axis=0))
+        turns = cross(edges, np.roll(edges, -1, axis=0))
         scale = float(np.max(np.linalg.norm(edges, axis=1))) ** 2
         if np.any(np.linalg.norm(edges, axis=1) == 0) or not (np.all(turns > 1e-12 * scale)
                                                              or np.all(turns < -1e-12 * scale)):
@@ -375,12 +297,12 @@ class ConvexPolygon(Obstacle):
         object.__setattr__(self, "_ccw", points if turns[0] > 0 else points[::-1].copy())
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
-        return _polygon_gaps(np.asarray(chain_points, float), self._ccw) - link_radii_m
+        return polygon_gaps(np.asarray(chain_points, float), self._ccw) - link_radii_m
 
     def contains(self, points):
         points = np.asarray(points, float)
         edges = np.roll(self._ccw, -1, axis=0) - self._ccw
-        return np.all(_cross(edges, points[..., None, :] - self._ccw) >= 0, axis=-1)
+        return np.all(cross(edges, points[..., None, :] - self._ccw) >= 0, axis=-1)
 
     @property
     def curvature_radius_m(self) -> float:
@@ -389,7 +311,7 @@ class ConvexPolygon(Obstacle):
     @property
     def size_m(self) -> float:
         points, ends = self._ccw, np.roll(self._ccw, -1, axis=0)
-        area = 0.5 * float(np.sum(_cross(points, ends)))
+        area = 0.5 * float(np.sum(cross(points, ends)))
         return 2 * area / float(np.sum(np.linalg.norm(ends - points, axis=1)))
 
     def outline(self, margin_m=0.0, arc_points=32):
@@ -491,9 +413,9 @@ class Capsule(Obstacle):
         else:
             core = np.minimum(
                 segment_distances(chain_points, np.array([start, end])).min(axis=-1),
-                _ends_to_links(_points_to_segments(chain_points, start[None], end[None]))[..., 0],
+                ends_to_links(points_to_segments(chain_points, start[None], end[None]))[..., 0],
             )
-            core = np.where(_links_cross(chain_points, start, end), 0.0, core)
+            core = np.where(links_cross(chain_points, start, end), 0.0, core)
         return core - self.radius - link_radii_m
 
     def contains(self, points):
