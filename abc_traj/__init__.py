@@ -12,6 +12,7 @@ problem     A planning problem: decision vector, bounds, batched evaluation, dec
 abc         A generic Artificial Bee Colony minimiser (imports nothing from the robot side).
 abc_*       Its parts: colony and phases, rules, variants of the move, call convention, polish.
 benchmark_functions  Standard test functions for the optimiser.
+config      The defaults of a plan in one place (DEFAULTS, a PlanConfig).
 planner     Runs the ABC on a problem; the result document and CSV.
 replay      meshcat replay: scene, self-contained page, live server (a package).
 plots       Figures in the manner of the paper.

@@ -59,6 +59,7 @@ from .abc_variants import MoveVariant
 
 __all__ = [
     "ABCSolver",
+    "DEFAULT_COLONY_SIZE",
     "DEFAULT_MAX_EVALS",
     "DEFAULT_POLISH_SHARE",
     "deb_better",
@@ -69,6 +70,8 @@ __all__ = [
 #: Evaluation budget used when neither ``max_iter`` nor ``max_evals`` is given
 #: (the paper's budget: about 2000 cycles of a colony of 10).
 DEFAULT_MAX_EVALS = 20000
+#: Bees of the colony when none is given (the paper's colony, SN = 5 food sources).
+DEFAULT_COLONY_SIZE = 10
 
 _UPDATE_MODES = ("batch", "sequential")
 _STOP_CALLBACK = "callback function requested stop early"
@@ -175,7 +178,7 @@ class ABCSolver:
         bounds: Any,
         *,
         args: Sequence[Any] = (),
-        colony_size: int = 10,
+        colony_size: int = DEFAULT_COLONY_SIZE,
         max_iter: int | None = None,
         max_evals: int | None = None,
         limit: int | float | None = None,

@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from .config import DEFAULTS
 from .dask_engine import BadBatchInput, map_tasks
 
 __all__ = [
@@ -83,18 +84,20 @@ class PlanTask:
     start_q: tuple[float, ...] | None = None
     goal_q: tuple[float, ...] | None = None
     obstacles: tuple[tuple[float, float, float], ...] = ()
-    seed: int = 0
-    method: str = "hybrid"
-    evals: int = 20_000
+    seed: int = DEFAULTS.seed
+    method: str = DEFAULTS.method
+    evals: int = DEFAULTS.max_evals
     colony: int | None = None  # None: the method's default
     name: str = ""
 
     def __post_init__(self) -> None:
+        from .planner import default_colony_size
+
         if self.method not in METHODS:
             raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(METHODS)}")
         if self.colony is not None and (self.colony < 4 or self.colony % 2):
             raise BadBatchInput(f"the colony must be an even number of at least 4, got {self.colony}")
-        if self.evals < (self.colony or 20) // 2:
+        if self.evals < (self.colony or default_colony_size(METHODS[self.method]["method"])) // 2:
             raise BadBatchInput(f"the budget must be at least half the colony in evaluations, got {self.evals}")
         if (self.start is None) == (self.start_q is None) or (self.goal is None) == (self.goal_q is None):
             raise BadBatchInput(
@@ -398,17 +401,22 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .planner import default_colony_size
+
     p = _Parser(prog=PROG, description="Plan many motions on Dask: every row of a task list, times seeds, "
                                        "times methods; one table row and one result.json per plan.")
     p.add_argument("tasks", type=Path, help="CSV task list: columns robot, start or start_q, goal or goal_q, "
                                             "and optionally obstacles ('cx cy r; ...') and name")
     p.add_argument("--seeds", type=_seeds, default=[0], metavar="S",
                    help="seeds, as numbers and ranges: 0-29 or 0,5,7-9 (default 0)")
-    p.add_argument("--methods", type=_methods, default=["hybrid"], metavar="M",
-                   help=f"comma list of methods from {', '.join(METHODS)} (default hybrid, the planner's default)")
-    p.add_argument("--evals", type=int, default=20_000, metavar="N", help="evaluations per plan (default 20000)")
+    p.add_argument("--methods", type=_methods, default=[DEFAULTS.method], metavar="M",
+                   help=f"comma list of methods from {', '.join(METHODS)} (default {DEFAULTS.method}, the "
+                        "planner's default)")
+    p.add_argument("--evals", type=int, default=DEFAULTS.max_evals, metavar="N",
+                   help=f"evaluations per plan (default {DEFAULTS.max_evals})")
     p.add_argument("--colony", type=int, metavar="N",
-                   help="colony size, even (default: the method's, 20 for hybrid and 10 for the paper's ABC)")
+                   help=f"colony size, even (default: the method's, {default_colony_size('hybrid')} for hybrid and "
+                        f"{default_colony_size('paper')} for the paper's ABC)")
     p.add_argument("--out", type=Path, default=Path("batch"), metavar="DIR", help="output folder (default batch/)")
     p.add_argument("--table", default="plans.csv", metavar="FILE",
                    help="table file name in --out, .csv or .parquet (default plans.csv)")

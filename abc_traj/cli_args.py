@@ -60,9 +60,12 @@ def shape_number(unit: str) -> Callable[[str], float]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .abc import DEFAULT_POLISH_SHARE
+    from .config import DEFAULTS
     from .cost import PAPER_WEIGHTS
     from .obstacles import SHAPES
-    from .planner import METHODS, MODES
+    from .planner import METHODS, MODES, default_colony_size
+    from .problem import DENSE_FACTOR
 
     p = ArgumentParser(
         prog=PROG,
@@ -103,12 +106,12 @@ def build_parser() -> argparse.ArgumentParser:
         numbers = [spec.numbers for spec in shape.json_fields]
         scene.add_argument(option.flag, nargs="+" if None in numbers else sum(numbers), type=shape_number(option.unit),
                            action="append", default=[], metavar=option.metavar, help=f"{option.help}; repeatable")
-    scene.add_argument("--margin", type=MARGIN_M, default=0.01, metavar="M",
-                       help="safety margin in m by which every obstacle grows while optimising (default 0.01); "
-                            "the reported clearance is against the true obstacle")
-    scene.add_argument("--joint-margin", type=JOINT_MARGIN, metavar="RAD",
-                       help="joint limits are kept this far inside while optimising (default 0.01, "
-                            "abc_traj.problem.JOINT_MARGIN_RAD); the dense re-check is against the true limits")
+    scene.add_argument("--margin", type=MARGIN_M, default=DEFAULTS.margin_m, metavar="M",
+                       help="safety margin in m by which every obstacle grows while optimising (default "
+                            f"{DEFAULTS.margin_m:g}); the reported clearance is against the true obstacle")
+    scene.add_argument("--joint-margin", type=JOINT_MARGIN, default=DEFAULTS.joint_margin_rad, metavar="RAD",
+                       help="joint limits are kept this far inside while optimising (default "
+                            f"{DEFAULTS.joint_margin_rad:g}); the dense re-check is against the true limits")
     scene.add_argument("--weights", nargs="+", metavar="W",
                        help="weights of f_ot (N·m), f_q (rad), f_c (m), t_T (s) as four numbers (default "
                             f"{' '.join(f'{w:g}' for w in PAPER_WEIGHTS)}), or NAME=VALUE pairs for any cost term "
@@ -117,18 +120,23 @@ def build_parser() -> argparse.ArgumentParser:
                        help="torque limits in N·m, one per joint (default: the URDF's effort limits)")
     scene.add_argument("--gravity", nargs=3, type=GRAVITY_M_S2, metavar=("GX", "GY", "GZ"),
                        help="world gravity in m/s² (default 0 0 -9.81)")
-    scene.add_argument("--via-points", type=VIA_POINTS, default=1, metavar="N", help="number of via points (default 1)")
-    scene.add_argument("--samples", type=SAMPLES, default=50, metavar="K",
-                       help="samples per segment for the cost (default 50); the result is re-checked at 10x")
+    scene.add_argument("--via-points", type=VIA_POINTS, default=DEFAULTS.via_points, metavar="N",
+                       help=f"number of via points (default {DEFAULTS.via_points})")
+    scene.add_argument("--samples", type=SAMPLES, default=DEFAULTS.samples_per_segment, metavar="K",
+                       help=f"samples per segment for the cost (default {DEFAULTS.samples_per_segment}); the result "
+                            f"is re-checked at {DENSE_FACTOR}x")
     opt = p.add_argument_group("optimiser")
-    opt.add_argument("--method", choices=METHODS, default="hybrid",
+    opt.add_argument("--method", choices=METHODS, default=DEFAULTS.method,
                      help="hybrid (default): bee colony, then CMA-ES refinement of its best sources, then "
                           "the timing stretched where the dense check finds a torque over its limit; "
                           "paper: the paper's plain ABC (penalty), as it is")
     opt.add_argument("--colony", type=COLONY, default=None, metavar="N",
-                     help="ABC colony size, even (default 20 for hybrid, 10 for paper)")
-    opt.add_argument("--evals", type=EVALS, default=20_000, metavar="N", help="evaluation budget (default 20000)")
-    opt.add_argument("--seed", type=SEED, default=0, metavar="N", help="seed of every random choice (default 0)")
+                     help=f"ABC colony size, even (default {default_colony_size('hybrid')} for hybrid, "
+                          f"{default_colony_size('paper')} for paper)")
+    opt.add_argument("--evals", type=EVALS, default=DEFAULTS.max_evals, metavar="N",
+                     help=f"evaluation budget (default {DEFAULTS.max_evals})")
+    opt.add_argument("--seed", type=SEED, default=DEFAULTS.seed, metavar="N",
+                     help=f"seed of every random choice (default {DEFAULTS.seed})")
     opt.add_argument("--mode", choices=MODES, default=None,
                      help="with --method paper: penalty (default) minimises f as the paper does; "
                           "feasibility applies Deb's rules on the violation")
@@ -136,8 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --method paper: ABC update, batch (one vectorised call per phase, "
                           "default) or sequential")
     opt.add_argument("--polish", action="store_true",
-                     help="with --method paper: spend the last 10%% of --evals on a bounded "
-                          "Nelder-Mead search from the best point")
+                     help=f"with --method paper: spend the last {100 * DEFAULT_POLISH_SHARE:g}%% of --evals on a "
+                          "bounded Nelder-Mead search from the best point")
     opt.add_argument("--retime", action="store_true",
                      help="replace the plan's timing by the fastest one of its path under the same torque "
                           "limits (toppra), re-checked at the dense check; the outputs show that motion")
@@ -224,7 +232,7 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
             via_points=args.via_points,
             samples_per_segment=args.samples,
             margin_m=args.margin,
-            **({} if args.joint_margin is None else {"joint_margin_rad": args.joint_margin}),
+            joint_margin_rad=args.joint_margin,
             elbow={"up": -1, "down": 1, None: None}[args.elbow],
         )
     except (UnreachableError, ValueError) as exc:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import OptimizeResult, differential_evolution
 
+from .abc import DEFAULT_COLONY_SIZE
 from .abc import minimize as abc_minimize
 
 __all__ = ["Minimiser", "register", "get", "names", "available"]
@@ -124,7 +125,8 @@ def random_search(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, max_
 
 @register("niapy ABC", requires="niapy")
 def niapy_abc(func: Callable[[np.ndarray], Any], bounds: Any, *, max_evals: int, seed: int | None,
-              colony_size: int = 10, limit: int | None = None, vectorized: bool = True) -> OptimizeResult:
+              colony_size: int = DEFAULT_COLONY_SIZE, limit: int | None = None,
+              vectorized: bool = True) -> OptimizeResult:
     """niapy's ArtificialBeeColonyAlgorithm: one point per call (niapy's convention); ``func``
     is called on a (1, D) batch, or on the point itself with ``vectorized=False``. Default
     ``limit`` SN·D, SN = colony_size / 2, as for our colony."""

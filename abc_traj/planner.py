@@ -21,6 +21,7 @@ import numpy as np
 from scipy.optimize import OptimizeResult
 
 from . import abc, abc_rules, optimisers, refine
+from .config import DEFAULTS
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
 __all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
@@ -67,10 +68,10 @@ class PlanResult:
 def plan(
     problem: PlanningProblem,
     *,
-    method: str | optimisers.Minimiser = "hybrid",
+    method: str | optimisers.Minimiser = DEFAULTS.method,
     colony_size: int | None = None,
-    max_evals: int = 20_000,
-    seed: int | None = 0,
+    max_evals: int = DEFAULTS.max_evals,
+    seed: int | None = DEFAULTS.seed,
     mode: str | None = None,
     update: str = "batch",
     limit: int | None = None,
@@ -181,7 +182,7 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
 
 def default_colony_size(method: str) -> int:
     """Bees of the colony when none is given: the paper's 10, or the hybrid's 20."""
-    return HYBRID_COLONY if method == "hybrid" else 10
+    return HYBRID_COLONY if method == "hybrid" else DEFAULTS.paper_colony_size
 
 
 def _reporter(progress: Callable[[int, float], object] | None) -> Callable[[OptimizeResult], None] | None:

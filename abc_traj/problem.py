@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import DEFAULTS
 from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
 from .obstacles import Circle, Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
@@ -24,7 +25,6 @@ __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR"]
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
-JOINT_MARGIN_RAD = 0.01  # joint limits kept this far inside at the samples (docs/METHOD.md §4)
 
 
 @dataclass(frozen=True)
@@ -129,10 +129,10 @@ class PlanningProblem:
         obstacles: Iterable[Obstacle | dict | Sequence[float]] = (),
         weights: Sequence[float] | Mapping[str, float] | None = None,
         torque_limits_Nm: Sequence[float] | None = None,
-        via_points: int = 1,
-        samples_per_segment: int = 50,
-        margin_m: float = 0.01,
-        joint_margin_rad: float = JOINT_MARGIN_RAD,
+        via_points: int = DEFAULTS.via_points,
+        samples_per_segment: int = DEFAULTS.samples_per_segment,
+        margin_m: float = DEFAULTS.margin_m,
+        joint_margin_rad: float = DEFAULTS.joint_margin_rad,
         elbow: int | None = None,
         penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
         fused: bool = False,

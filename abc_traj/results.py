@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from . import plots
+from .config import DEFAULTS
+from .cost import PAPER_WEIGHTS
 from .experiments import (
     CASES,
     CHECKPOINTS,
@@ -26,6 +28,7 @@ from .experiments import (
     problem_of,
     solution_of,
 )
+from .problem import DENSE_FACTOR
 from .retime import RetimeError, time_optimal
 
 __all__ = ["write_results", "write_study", "figures_of", "FIGURE_TITLES", "time_optimal_rows", "time_optimal_section",
@@ -121,12 +124,13 @@ def write_results(
     add(f"Last run: {datetime.date.today().isoformat()}, {platform.machine()}, "
         f"{cpu_count()} cores, {wall_time_s / 60:.1f} min wall time. Every run is seeded "
         f"(seeds 0..{seeds - 1}) and deterministic; only the wall time varies between machines.\n")
-    add("Settings as in the paper: colony 10, "
-        f"{budget} evaluations per run, weights (1, 2, 2, 1), one via point, K = 50 samples per "
+    add(f"Settings as in the paper: colony {DEFAULTS.paper_colony_size}, "
+        f"{budget} evaluations per run, weights ({', '.join(f'{w:g}' for w in PAPER_WEIGHTS)}), one via point, "
+        f"K = {DEFAULTS.samples_per_segment} samples per "
         "segment, penalty formulation f = f_f / f_ob. Obstacle cases: the circle at (0.30, −0.30) m, "
-        "radius 0.05 m (docs/METHOD.md §7; the paper gives no position), inflated by the 0.01 m safety margin "
-        "while optimising. Feasibility is that of the dense re-check at 10× the samples (torques "
-        "within limits, joints within limits, no link touching a true circle).\n")
+        f"radius 0.05 m (docs/METHOD.md §7; the paper gives no position), inflated by the {DEFAULTS.margin_m:g} m "
+        f"safety margin while optimising. Feasibility is that of the dense re-check at {DENSE_FACTOR}× the samples "
+        "(torques within limits, joints within limits, no link touching a true circle).\n")
 
     # ---- Table 1
     add("## Table 1, reproduced\n")
@@ -170,7 +174,7 @@ def write_results(
     add(f"For the 2R free case the best-known f is {known.f:.5f} at x = "
         f"[{', '.join(f'{v:.4f}' for v in known.x)}]; it {agreement} the known optimum of the "
         f"trajectory tests, which waits 0.1 s at the start and then turns stretched in 0.1 s "
-        f"(x = [−π/2, 0, 0, 0, 0.1, 0.1], f = {known_f:.5f} at K = 50; difference "
+        f"(x = [−π/2, 0, 0, 0, 0.1, 0.1], f = {known_f:.5f} at K = {DEFAULTS.samples_per_segment}; difference "
         f"{known.f - known_f:+.1e}).\n")
 
     # ---- the default planner against its peers, every case

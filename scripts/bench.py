@@ -52,6 +52,7 @@ from scipy.optimize import differential_evolution
 from abc_traj import optimisers
 from abc_traj.abc import minimize as abc_minimize
 from abc_traj.benchmark_functions import FUNCTIONS
+from abc_traj.config import DEFAULTS
 from abc_traj.cost import Motion, combine, evaluate_terms
 from abc_traj.obstacles import penetration_depth
 from abc_traj.planner import plan
@@ -349,7 +350,7 @@ def section_eval(args: argparse.Namespace) -> None:
 
 def section_run(args: argparse.Namespace) -> None:
     _header("Section run: whole 20 000-evaluation runs of the 2R default")
-    budget = 4_000 if args.quick else 20_000
+    budget = 4_000 if args.quick else DEFAULTS.max_evals
     rows = []
     for obstacle in (False, True):
         arm = PlanarArm(PLANAR_2R, num_threads=1)
@@ -365,15 +366,16 @@ def section_run(args: argparse.Namespace) -> None:
         batches = budget // 5
         t_floor = _rnea_floor(arm, 5 * per_candidate, 1, batches, rounds=3) * batches
         t0 = time.perf_counter()
-        baseline = abc_minimize(partial(_baseline_fitness, problem), problem.bounds, colony_size=10,
-                                max_evals=budget, rng=0, update="sequential")
+        baseline = abc_minimize(partial(_baseline_fitness, problem), problem.bounds,
+                                colony_size=DEFAULTS.paper_colony_size, max_evals=budget, rng=0, update="sequential")
         t_baseline = time.perf_counter() - t0
         rows.append([
             "obstacle" if obstacle else "free", f"{result.wall_time_s:.2f} s", f"{t_floor:.2f} s",
             f"{result.wall_time_s / t_floor:.2f}x", f"{t_first:.2f} s", f"{t_baseline:.2f} s",
             f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
         ])
-    print(f"One run of the paper's ABC: colony 10, {budget} evaluations, seed 0, batch update, 1 RNEA thread, "
+    print(f"One run of the paper's ABC: colony {DEFAULTS.paper_colony_size}, {budget} evaluations, seed 0, "
+          "batch update, 1 RNEA thread, "
           "best of 3 runs against the best of 3 rounds of the floor; the baseline runs the sequential ABC on the "
           "one-at-a-time evaluation (once):\n")
     print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "first call", "baseline run",
@@ -400,7 +402,7 @@ def section_batch(args: argparse.Namespace) -> None:
     from abc_traj.batch import expand, run_batch
 
     _header("Section batch: plans per second of abc-traj batch on 1 and 2 workers")
-    budget = 4_000 if args.quick else 20_000
+    budget = 4_000 if args.quick else DEFAULTS.max_evals
     scenes = [dict(robot=os.path.abspath(PLANAR_2R), start=(0.0, -REACH_2R), goal=(REACH_2R, 0.0), obstacles=o)
               for o in ((), (OBSTACLE_2R,))]
     tasks = expand(scenes, range(4), ["paper"], evals=budget)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from abc_traj.config import DEFAULTS
 from abc_traj.experiments import (
     CASES,
     OPTIMISERS,
@@ -37,7 +38,8 @@ SLOW = re.compile("sequential|niapy")  # one candidate per call: run with --all
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=30, help="seeds per case and optimiser (default 30)")
-    parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
+    parser.add_argument("--evals", type=int, default=DEFAULTS.max_evals,
+                        help=f"evaluations per run (default {DEFAULTS.max_evals})")
     parser.add_argument("--processes", type=int, default=cpu_count(),
                         help="worker processes of the embedded Dask cluster (default: cores)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from abc_traj.config import DEFAULTS
 from abc_traj.experiments import CASES, DEFAULT_OPTIMISER, PAPER_OPTIMISER, cpu_count, random_cases, run_tasks
 from abc_traj.results import write_study
 
@@ -29,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenes", type=int, default=12, help="random scenes (default 12)")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per scene and method (default 5)")
-    parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
+    parser.add_argument("--evals", type=int, default=DEFAULTS.max_evals,
+                        help=f"evaluations per run (default {DEFAULTS.max_evals})")
     parser.add_argument("--scene-seed", type=int, default=2026, help="seed of the scene family (default 2026)")
     parser.add_argument("--paper-cases", action="store_true", help="the paper's four cases instead of random scenes")
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from abc_traj.config import DEFAULTS
 from abc_traj.experiments import CASES, PAPER_OPTIMISER, cpu_count, run_tasks
 from abc_traj.results import FIGURE_TITLES, figures_of, replace_section, time_optimal_rows, time_optimal_section
 
@@ -29,7 +30,8 @@ REPO = Path(__file__).resolve().parents[1]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=30, help="seeds per case (default 30, as docs/RESULTS.md)")
-    parser.add_argument("--evals", type=int, default=20_000, help="evaluations per run (default 20000)")
+    parser.add_argument("--evals", type=int, default=DEFAULTS.max_evals,
+                        help=f"evaluations per run (default {DEFAULTS.max_evals})")
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
     parser.add_argument("--docs", type=Path, default=REPO / "docs", help="folder of RESULTS.md and figures/")
     args = parser.parse_args(argv)
