@@ -119,15 +119,15 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     guard.check()
     arm, problem, notes = build_problem(args)
     check_output_folder(args.out)
-    from .planner import default_colony_size, plan
+    from .planner import METHODS, default_colony_size, plan
 
     guard.check()
     print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
           f"reach {arm.reach_m[1]:.4g} m)")
     for note in notes:
         print(note)
-    colony = args.colony or default_colony_size(args.method)
-    print(f"decision vector: {problem.dim} parameters; method {args.method}, ABC colony {colony}, "
+    colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if args.method in METHODS else ""
+    print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, "
           f"{args.evals} evaluations, seed {args.seed}", flush=True)
 
     bar = None

@@ -60,6 +60,7 @@ def shape_number(unit: str) -> Callable[[str], float]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import optimisers
     from .abc import DEFAULT_POLISH_SHARE
     from .config import DEFAULTS
     from .cost import PAPER_WEIGHTS
@@ -126,10 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"samples per segment for the cost (default {DEFAULTS.samples_per_segment}); the result "
                             f"is re-checked at {DENSE_FACTOR}x")
     opt = p.add_argument_group("optimiser")
-    opt.add_argument("--method", choices=METHODS, default=DEFAULTS.method,
-                     help="hybrid (default): bee colony, then CMA-ES refinement of its best sources, then "
-                          "the timing stretched where the dense check finds a torque over its limit; "
-                          "paper: the paper's plain ABC (penalty), as it is")
+    others = [name for name in optimisers.names() if name not in METHODS]
+    opt.add_argument("--method", choices=(*METHODS, *others), default=DEFAULTS.method,
+                     help="hybrid: bee colony, then CMA-ES refinement of its best sources, then the timing "
+                          "stretched where the dense check finds a torque over its limit; paper: the paper's plain "
+                          f"ABC (penalty), as it is; or any optimiser of abc_traj.optimisers ({', '.join(others)}) "
+                          f"on the paper's penalised fitness (default {DEFAULTS.method})")
     opt.add_argument("--colony", type=COLONY, default=None, metavar="N",
                      help=f"ABC colony size, even (default {default_colony_size('hybrid')} for hybrid, "
                           f"{default_colony_size('paper')} for paper)")
@@ -162,11 +165,17 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
     """Load the robot and set up the problem; every failure is a BadInput line."""
     import numpy as np
 
+    from . import optimisers
     from .abc import DEFAULT_POLISH_SHARE as POLISH_SHARE
-    from .planner import default_colony_size
+    from .planner import METHODS, default_colony_size
     from .problem import PlanningProblem
     from .robot import PlanarArm, RobotModelError, UnreachableError
 
+    if args.method not in METHODS and args.method not in optimisers.available():
+        raise BadInput(f"--method {args.method} needs the Python module {optimisers.requirement(args.method)}, "
+                       "which is not installed (it comes with the bench extra)")
+    if args.method not in METHODS and args.colony is not None:
+        raise BadInput(f"--colony sets the bee colony of --method hybrid or paper, not of --method {args.method}")
     if args.colony is not None and args.colony % 2:
         raise BadInput(f"--colony must be an even number, got {args.colony}")
     colony = args.colony or default_colony_size(args.method)

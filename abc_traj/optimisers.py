@@ -22,7 +22,7 @@ from scipy.optimize import OptimizeResult, differential_evolution
 from .abc import DEFAULT_COLONY_SIZE
 from .abc import minimize as abc_minimize
 
-__all__ = ["Minimiser", "register", "get", "names", "available"]
+__all__ = ["Minimiser", "register", "get", "names", "available", "requirement"]
 
 Minimiser = Callable[..., OptimizeResult]
 
@@ -56,6 +56,12 @@ def names() -> list[str]:
 def available() -> list[str]:
     """The registered names whose optional dependencies are installed."""
     return [n for n, (_, module) in _REGISTRY.items() if module is None or importlib.util.find_spec(module)]
+
+
+def requirement(name: str) -> str | None:
+    """The optional module the minimiser registered as ``name`` needs, or None."""
+    get(name)  # a KeyError naming the registered ones
+    return _REGISTRY[name][1]
 
 
 @register("ABC")

@@ -81,8 +81,11 @@ def format_report(result: PlanResult) -> str:
     if result.time_scale != 1.0:
         lines.append(f"  timing         stretched x{result.time_scale:.6g} "
                      "so that the dense check keeps the torque limits")
-    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  "
-                 f"(method {result.method}: {opt.nit} ABC cycles, {opt.nscout} scouts{polish})")
+    if result.colony_size:  # the bee colony methods
+        how = f"{opt.nit} ABC cycles, {opt.nscout} scouts{polish}"
+    else:  # a minimiser of abc_traj.optimisers
+        how = f"{opt.nit} iterations" if opt.nit else "a minimiser of abc_traj.optimisers"
+    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how})")
     return "\n".join(lines)
 
 

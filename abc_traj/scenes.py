@@ -142,7 +142,7 @@ def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str
         method = optimizer.get("method", "paper")  # files from before the default planner
         arguments.append(("--method", [method]))
         for key, option in (("seed", "--seed"), ("max_evals", "--evals"), ("colony_size", "--colony")):
-            if optimizer.get(key) is not None:
+            if optimizer.get(key) not in (None, 0):  # colony 0: a method without a bee colony
                 arguments.append((option, _numbers(optimizer[key], key)))
         if method == "paper":
             arguments += [("--mode", [scenario.get("mode", "penalty")]),

@@ -251,6 +251,8 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--tip", "hand"], "no frame 'hand'"),
         ([HUMAN_ARM, "--elbow", "up"], "2-link arms"),
         ([PLANAR_2R, "--mode", "greedy"], "invalid choice"),
+        ([PLANAR_2R, "--method", "simplex"], "invalid choice: 'simplex' (choose from 'hybrid', 'paper', 'ABC', "),
+        ([PLANAR_2R, "--method", "scipy DE", "--colony", 10], "--colony sets the bee colony of --method hybrid"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, message):
@@ -426,3 +428,31 @@ def test_abc_traj_plan_is_abc_traj_plan(tmp_path):
     proc = abc_traj("plan", PLANAR_2R, "--evals", 100, "--no-replay", "--quiet", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     assert {p.name for p in (tmp_path / "out").iterdir()} == OUTPUTS
+
+
+def test_every_registered_optimiser_is_a_method_and_a_missing_dependency_is_one_sentence(monkeypatch):
+    from abc_traj import optimisers
+    from abc_traj.cli_args import build_parser, build_problem
+    from abc_traj.inputs import BadInput
+
+    monkeypatch.setattr(optimisers, "_REGISTRY", dict(optimisers._REGISTRY))  # leave the registry as it was
+    optimisers.register("pattern search", requires="no_module_of_this_name")(optimisers.get("random search"))
+    parser = build_parser()
+    (method,) = [action for action in parser._actions if action.dest == "method"]
+    assert list(method.choices) == ["hybrid", "paper", *optimisers.names()]
+    args = parser.parse_args([str(PLANAR_2R), "--method", "pattern search"])
+    with pytest.raises(BadInput, match="--method pattern search needs the Python module no_module_of_this_name"):
+        build_problem(args)
+
+
+@pytest.mark.slow
+def test_a_registered_optimiser_plans_from_the_command_line_and_its_result_plans_again(tmp_path):
+    out = tmp_path / "out"
+    proc = run_plan(PLANAR_2R, "--method", "random search", "--evals", 300, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "method random search, 300 evaluations" in proc.stdout and "ABC colony" not in proc.stdout
+    document = load_result(out)
+    assert document["optimizer"]["method"] == "random search" and document["optimizer"]["nfev"] == 300
+    again = run_plan("--scene", out / "result.json", "--out", tmp_path / "again")
+    assert again.returncode == 0, again.stderr
+    assert load_result(tmp_path / "again")["solution"]["x"] == document["solution"]["x"]
