@@ -53,9 +53,11 @@ def format_report(result: PlanResult) -> str:
     """A short table of the result: f and each term, feasibility, clearance, torques, effort."""
     import numpy as np
 
+    from .cost import TERMS
+    from .problem import DENSE_FACTOR
+
     s, problem, arm = result.solution, result.problem, result.problem.arm
     t = s.terms
-    from .cost import TERMS
 
     lines = [f"  f      {t.f:12.6g}      (f_f {t.f_f:.6g} / f_ob {t.f_ob:.6g})"]
     for name, value in t.values.items():
@@ -63,7 +65,7 @@ def format_report(result: PlanResult) -> str:
         lines.append(f"  {name:6s} {value:12.6g} {term.unit:4s} {term.description}"
                      f"  (weight {problem.term_weights[name]:g})")
     lines.append(f"  segments       {', '.join(f'{v:.4g}' for v in s.segment_times_s)} s")
-    lines.append(f"  feasible       {'yes' if s.feasible else 'NO'}  (dense check, 10x samples)")
+    lines.append(f"  feasible       {'yes' if s.feasible else 'NO'}  (dense check, {DENSE_FACTOR}x samples)")
     for broken in s.infeasibility:
         lines.append(f"    {_reason(broken)}")
     if problem.obstacles:
