@@ -163,8 +163,8 @@ def write_results(
         add(f"| {c} | {b.f:.5f} | {'yes' if b.feasible else 'no'} | {b.origin} | {paper_median:.5f} | "
             f"{_gap(paper_median, b.f)} | {polished_median:.5f} | {_gap(polished_median, b.f)} | {b.nfev:,} |")
     add("")
-    add(f"How they were found: {best['2R free'].how}. The runs' ends used as starts are the five best "
-        "feasible final points of all runs of that case on this page; *polished from* names the start "
+    add(f"How they were found: {best['2R free'].how}. The runs' ends used as starts are the two best "
+        "feasible final points of every optimiser's runs of that case on this page; *polished from* names the start "
         f"that led to the best point. The best-known decision vectors are in `{BEST_KNOWN_FILE}`.\n")
     _write_best_known(best, out_dir / BEST_KNOWN_FILE)
     known = best["2R free"]

@@ -76,9 +76,12 @@ def main(argv: list[str] | None = None) -> int:
         records = run_tasks(tasks, args.processes, progress=lambda r: bar.update(), scheduler=args.scheduler)
 
     starts = {}
-    for case in CASES:
-        ordered = sorted((r for r in records if r.case == case and r.feasible), key=lambda r: r.f)
-        starts[case] = [(f"{r.optimiser}, seed {r.seed}", r.x) for r in ordered[:5]]
+    for case in CASES:  # the two best feasible ends of every optimiser: their basins differ
+        starts[case] = []
+        for optimiser in dict.fromkeys(r.optimiser for r in records if r.case == case):
+            ordered = sorted((r for r in records if r.case == case and r.optimiser == optimiser and r.feasible),
+                             key=lambda r: r.f)
+            starts[case] += [(f"{r.optimiser}, seed {r.seed}", r.x) for r in ordered[:2]]
     generations, restarts, local_evals = (50, 1, 1_000) if args.quick else (1500, 3, 4_000)
     print("best-known optima: large-effort search ...", file=sys.stderr)
     best = best_known(CASES, starts, generations, restarts, args.processes, local_evals, scheduler=args.scheduler)
