@@ -74,8 +74,9 @@ class PlanTask:
     """One motion to plan: robot, endpoints, obstacles, optimiser method, seed and budget.
 
     Give the start as a tip point (m, plane coordinates) or as joint angles (rad), and likewise
-    the goal; obstacles are (cx, cy, r) circles in m. ``robot`` is a URDF path that the workers
-    can read. ``method`` is a key of :data:`METHODS`.
+    the goal; obstacles are (cx, cy, r) circles in m, or (shape, numbers...) for any shape of
+    :data:`abc_traj.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
+    is a URDF path that the workers can read. ``method`` is a key of :data:`METHODS`.
     """
 
     robot: str
@@ -83,7 +84,8 @@ class PlanTask:
     goal: Point | None = None
     start_q: tuple[float, ...] | None = None
     goal_q: tuple[float, ...] | None = None
-    obstacles: tuple[tuple[float, float, float], ...] = ()
+    obstacles: tuple[tuple, ...] = ()
+    link_radius: str = DEFAULTS.link_radius  # "none": line links (see abc_traj.problem.LINK_RADII)
     seed: int = DEFAULTS.seed
     method: str = DEFAULTS.method
     evals: int = DEFAULTS.max_evals
@@ -92,7 +94,10 @@ class PlanTask:
 
     def __post_init__(self) -> None:
         from .planner import default_colony_size
+        from .problem import LINK_RADII
 
+        if self.link_radius not in LINK_RADII:
+            raise BadBatchInput(f"unknown link_radius {self.link_radius!r}; choose from {', '.join(LINK_RADII)}")
         if self.method not in METHODS:
             raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(METHODS)}")
         if self.colony is not None and (self.colony < 4 or self.colony % 2):
@@ -133,7 +138,8 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         from .problem import PlanningProblem
 
         problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
-                                  goal_q=task.goal_q, obstacles=task.obstacles)
+                                  goal_q=task.goal_q, obstacles=[_obstacle(o) for o in task.obstacles],
+                                  link_radius=task.link_radius)
         result = plan(problem, colony_size=task.colony, max_evals=task.evals, seed=task.seed,
                       **METHODS[task.method])
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
@@ -169,7 +175,7 @@ def _task_columns(task: PlanTask) -> dict:
         "key": task.key, "name": task.name, "robot": task.robot,
         "start": _numbers(task.start), "goal": _numbers(task.goal),
         "start_q": _numbers(task.start_q), "goal_q": _numbers(task.goal_q),
-        "obstacles": "; ".join(_numbers(c) for c in task.obstacles),
+        "obstacles": "; ".join(_obstacle_text(o) for o in task.obstacles), "link_radius": task.link_radius,
         "method": task.method, "seed": task.seed, "evals": task.evals, "colony": task.colony,
     }
 
@@ -190,8 +196,47 @@ def _floats(text: str, count: int | None, what: str) -> tuple[float, ...]:
     return values
 
 
-def _obstacles(text: str, what: str) -> tuple[tuple[float, float, float], ...]:
-    return tuple(_floats(part, 3, f"{what} (cx cy r; ...)") for part in text.split(";") if part.strip())
+def _obstacle(item: tuple):
+    """A task's obstacle: (cx, cy, r) a circle, (shape, numbers...) any shape, its numbers those
+    of its command-line option; ValueError with one sentence on a bad one."""
+    from .cli_args import shape_values
+    from .inputs import BadInput
+    from .obstacles import SHAPES
+
+    name, numbers = (item[0], [float(v) for v in item[1:]]) if isinstance(item[0], str) else ("circle", list(item))
+    if name not in SHAPES:
+        raise ValueError(f"unknown obstacle shape '{name}' (known: {', '.join(SHAPES)})")
+    shape, option = SHAPES[name], SHAPES[name].cli_option
+    fixed = sum(spec.numbers or 0 for spec in shape.json_fields)
+    if len(numbers) < fixed or (len(numbers) > fixed and all(spec.numbers for spec in shape.json_fields)):
+        names = option.metavar if isinstance(option.metavar, str) else " ".join(option.metavar)
+        raise ValueError(f"a {name} takes the numbers {names} of {option.flag}, got {len(numbers)}")
+    try:
+        return shape(**shape_values(shape, numbers, name))
+    except BadInput as exc:
+        raise ValueError(str(exc)) from None
+
+
+def _obstacle_text(item: tuple) -> str:
+    return f"{item[0]} {_numbers(item[1:])}" if isinstance(item[0], str) else _numbers(item)
+
+
+def _obstacles(text: str, what: str) -> tuple[tuple, ...]:
+    """Obstacles separated by ';': "cx cy r" a circle, or a shape's name and its numbers
+    ("rectangle cx cy w h angle_deg", "polygon x1 y1 x2 y2 x3 y3 ...", "capsule x1 y1 x2 y2 r")."""
+    found = []
+    for part in (p.strip() for p in text.split(";")):
+        if not part:
+            continue
+        shape, _, numbers = part.partition(" ") if part[0].isalpha() else ("circle", "", part)
+        values = _floats(numbers, None, f"{what} ({shape})")
+        item = values if shape == "circle" else (shape, *values)
+        try:
+            _obstacle(item)
+        except ValueError as exc:
+            raise BadBatchInput(f"{what}: {exc}") from None
+        found.append(item)
+    return tuple(found)
 
 
 # CSV column → (task field, parser of the cell). Empty cells keep the field's default.
@@ -203,6 +248,7 @@ CSV_COLUMNS: dict[str, Callable[[str, str], Any]] = {
     "start_q": lambda text, what: _floats(text, None, what),
     "goal_q": lambda text, what: _floats(text, None, what),
     "obstacles": _obstacles,
+    "link_radius": lambda text, what: text.strip(),
 }
 
 
@@ -214,7 +260,8 @@ def expand(scenes: Iterable[dict], seeds: Iterable[int], methods: Iterable[str],
 
 def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
     """Tasks from a CSV with a header row: ``robot`` and ``start``/``start_q``, ``goal``/``goal_q``
-    ("x y" in m, or one angle per joint in rad), optional ``obstacles`` ("cx cy r; cx cy r") and
+    ("x y" in m, or one angle per joint in rad), optional ``obstacles`` ("cx cy r; cx cy r", or a
+    shape's name and its numbers: "rectangle cx cy w h angle_deg; polygon x1 y1 ...") and
     ``name``; each row × seeds × methods. A relative robot path is relative to the CSV's folder."""
     path = Path(path)
     try:
@@ -406,7 +453,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description="Plan many motions on Dask: every row of a task list, times seeds, "
                                        "times methods; one table row and one result.json per plan.")
     p.add_argument("tasks", type=Path, help="CSV task list: columns robot, start or start_q, goal or goal_q, "
-                                            "and optionally obstacles ('cx cy r; ...') and name")
+                                            "and optionally obstacles ('cx cy r; rectangle cx cy w h deg; ...'), "
+                                            "link_radius (urdf or none) and name")
     p.add_argument("--seeds", type=_seeds, default=[0], metavar="S",
                    help="seeds, as numbers and ranges: 0-29 or 0,5,7-9 (default 0)")
     p.add_argument("--methods", type=_methods, default=[DEFAULTS.method], metavar="M",

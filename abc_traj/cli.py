@@ -100,7 +100,7 @@ def _write_outputs(
             limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_times_s=segment_times,
             history=(np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"])),
             obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
-            robot=Path(arm.urdf_path).stem,
+            robot=Path(arm.urdf_path).stem, link_radii_m=problem.link_radii_m,
         ),
         lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, label=run.label,
                                          panel=panel_lines(document), **scene),
@@ -330,6 +330,7 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
         segment_times_s=[] if r.retimed else r.segment_times_s,
         history=(np.asarray(history.get("nfev", []), float), np.asarray(history.get("best_f", []), float)),
         obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
+        link_radii_m=r.link_radii_m,
     )
     print(f"wrote {', '.join(p.name for p in written)} to {out}/")
     return 0

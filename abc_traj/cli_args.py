@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .cost import PAPER_WEIGHTS
     from .obstacles import SHAPES
     from .planner import METHODS, MODES, default_colony_size
-    from .problem import DENSE_FACTOR
+    from .problem import DENSE_FACTOR, LINK_RADII
 
     p = ArgumentParser(
         prog=PROG,
@@ -110,6 +110,11 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--margin", type=MARGIN_M, default=DEFAULTS.margin_m, metavar="M",
                        help="safety margin in m by which every obstacle grows while optimising (default "
                             f"{DEFAULTS.margin_m:g}); the reported clearance is against the true obstacle")
+    scene.add_argument("--link-radius", choices=LINK_RADII, default=DEFAULTS.link_radius,
+                       help="how thick the links are to the obstacles: urdf makes each link a capsule as thick as "
+                            "its collision geometry in the URDF (a link without one is a line); none makes every "
+                            "link a line, as the paper does, the margin standing for their thickness (default "
+                            f"{DEFAULTS.link_radius})")
     scene.add_argument("--joint-margin", type=JOINT_MARGIN, default=DEFAULTS.joint_margin_rad, metavar="RAD",
                        help="joint limits are kept this far inside while optimising (default "
                             f"{DEFAULTS.joint_margin_rad:g}); the dense re-check is against the true limits")
@@ -241,6 +246,7 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
             via_points=args.via_points,
             samples_per_segment=args.samples,
             margin_m=args.margin,
+            link_radius=args.link_radius,
             joint_margin_rad=args.joint_margin,
             elbow={"up": -1, "down": 1, None: None}[args.elbow],
         )
@@ -259,13 +265,13 @@ def _obstacles(args: argparse.Namespace) -> list:
         flag = shape.cli_option.flag
         for numbers in getattr(args, flag.lstrip("-").replace("-", "_")):
             try:
-                made.append(shape(**_shape_values(shape, list(numbers), flag)))
+                made.append(shape(**shape_values(shape, list(numbers), flag)))
             except ValueError as exc:
                 raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
     return made
 
 
-def _shape_values(shape, numbers: list[float], flag: str) -> dict:
+def shape_values(shape, numbers: list[float], flag: str) -> dict:
     """A shape's numbers on the command line → its fields: numbers in the order of its
     ``json_fields``, a list of points taking the numbers that the other fields leave."""
     fixed = sum(spec.numbers or 0 for spec in shape.json_fields)

@@ -24,6 +24,7 @@ class PlanConfig:
     samples_per_segment: int = 50  # K: samples per trajectory segment for the cost
     margin_m: float = 0.01  # safety margin by which every obstacle grows while optimising
     joint_margin_rad: float = 0.01  # joint limits kept this far inside at the samples (docs/METHOD.md §4)
+    link_radius: str = "urdf"  # links as capsules of their URDF collision geometry; "none": lines (docs/METHOD.md §3)
     method: str = "hybrid"  # the default planner; "paper" is the paper's plain ABC
     paper_colony_size: int = DEFAULT_COLONY_SIZE  # bees of the paper's ABC (SN = 5 food sources)
     max_evals: int = DEFAULT_MAX_EVALS  # evaluation budget of a plan

@@ -61,9 +61,10 @@ class Case:
         return f"{self.name} ({'obstacle' if self.obstacles else 'free'})"
 
     def problem(self, arm: PlanarArm | None = None) -> PlanningProblem:
-        """The paper's problem: weights 1 2 2 1, K = 50, margin 0.01 m, one via point."""
+        """The paper's problem: weights 1 2 2 1, K = 50, margin 0.01 m, one via point, links as
+        lines (the margin stands for their thickness)."""
         arm = arm or _arm(self.urdf)
-        return PlanningProblem(arm, self.start, self.goal, obstacles=self.obstacles)
+        return PlanningProblem(arm, self.start, self.goal, obstacles=self.obstacles, link_radius="none")
 
 
 CASES = {

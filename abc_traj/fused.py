@@ -131,20 +131,20 @@ def _squared_distance(px, py, j, cx, cy):
 
 
 @_jit
-def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f, limit_excess):
+def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, link_radii, weights, gain, f, limit_excess):
     """f (B,) and the torque and joint-limit excess (B,) from the samples q (B·N, n) and the
     torques tau (n, B·N).
 
     arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
     are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
     kept while optimising and the true limits' span, rad; centers (M, 2), radii (M,) inflated by
-    the safety margin, m; weights β1..β4; gain κ.
+    the safety margin, m; link_radii (n,) the links' capsule radii, m; weights β1..β4; gain κ.
     """
     batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
     times0 = 2 * mp * arm.shape[1]
     px = np.empty(n + 1)
     py = np.empty(n + 1)
-    gaps = np.empty(circles)
+    gaps = np.empty((circles, n))
     for b in range(batch):
         first = b * per
         # f_ot and the torque part of the limit excess
@@ -168,7 +168,8 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
                 excess += max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
         # chain points, f_c and the smallest gap to each inflated circle
         for m in range(circles):
-            gaps[m] = np.inf
+            for j in range(n):
+                gaps[m, j] = np.inf
         f_c, tip_x, tip_y = 0.0, 0.0, 0.0
         for r in range(first, first + per):
             _chain(q, r, arm, px, py)
@@ -177,11 +178,12 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, weights, gain, f
                 f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
             tip_x, tip_y = x, y
             for m in range(circles):
-                for j in range(n):  # squared distances: one root per circle below
-                    gaps[m] = min(gaps[m], _squared_distance(px, py, j, centers[m, 0], centers[m, 1]))
+                for j in range(n):  # squared distances: one root per circle and link below
+                    gaps[m, j] = min(gaps[m, j], _squared_distance(px, py, j, centers[m, 0], centers[m, 1]))
         penetration = 0.0
         for m in range(circles):
-            penetration = max(penetration, max(0.0, -(math.sqrt(gaps[m]) - radii[m])))
+            for j in range(n):
+                penetration = max(penetration, max(0.0, -(math.sqrt(gaps[m, j]) - radii[m] - link_radii[j])))
         t_total = 0.0
         for i in range(mp + 1):
             t_total += X[b, times0 + i]
@@ -194,10 +196,11 @@ _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
 
 
 @_jit
-def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true_radii, margin, excess):
+def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true_radii, link_radii, margin, excess):
     """The obstacle part of the violation (B,) into ``excess``: for each circle, the deepest
     sampled depth in the inflated circle over its inflated radius, plus the swept depth in the
-    true circle over its true radius (``radii`` inflated by ``margin``, ``true_radii`` not).
+    true circle over its true radius (``radii`` inflated by ``margin``, ``true_radii`` not; the
+    links are capsules of ``link_radii``).
 
     The swept gap is :func:`abc_traj.obstacles.swept_gaps` of the samples: over each interval
     between two samples, bounds on every link's movement, speed and acceleration from the Taylor
@@ -221,7 +224,8 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true
             _chain(q, r, arm, px, py)
             for j in range(n):
                 for m in range(circles):
-                    gap = math.sqrt(_squared_distance(px, py, j, centers[m, 0], centers[m, 1])) - radii[m]
+                    gap = (math.sqrt(_squared_distance(px, py, j, centers[m, 0], centers[m, 1])) - radii[m]
+                           - link_radii[j])
                     gaps_now[j, m] = gap
                     sampled[m] = min(sampled[m], gap)
             if r > first:
@@ -259,7 +263,7 @@ def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true
                     for m in range(circles):
                         g0, g1 = gaps_before[j, m], gaps_now[j, m]
                         first_order = 0.5 * (g0 + g1 - movement[j])
-                        nearest = radii[m] + first_order
+                        nearest = radii[m] + link_radii[j] + first_order
                         curvature = acceleration[j] + speed[j] ** 2 / nearest if nearest > 0 else np.inf
                         chord_low = min(g0, g1)
                         if not math.isfinite(curvature):
@@ -299,6 +303,7 @@ class FusedEvaluator:
         self.true_radii = np.array([c.radius for c in problem.obstacles], float)
         self.margin = float(problem.margin_m)
         self.radii = self.true_radii + self.margin
+        self.link_radii = np.ascontiguousarray(problem.link_radii_m, float)
         self.weights = np.array(problem.weights, float)
         self.gain = float(problem.penetration_gain_per_m)
         self.continuous = bool(arm._is_continuous.any())
@@ -327,11 +332,11 @@ class FusedEvaluator:
         tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
         f, excess = np.empty(batch), np.empty(batch)
         cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
-                   self.radii, self.weights, self.gain, f, excess)
+                   self.radii, self.link_radii, self.weights, self.gain, f, excess)
         if violation and len(self.radii):
             swept = np.empty(batch)
             swept_excess(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
-                         self.centers, self.radii, self.true_radii, self.margin, swept)
+                         self.centers, self.radii, self.true_radii, self.link_radii, self.margin, swept)
             excess += swept
         return f, excess
 

@@ -11,6 +11,7 @@ This is the library entry point that the command line and the scripts share::
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from . import abc, abc_rules, optimisers, refine
+from . import abc, abc_rules, collision, optimisers, refine
 from .config import DEFAULTS
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
 
@@ -63,6 +64,13 @@ class PlanResult:
     method: str = "paper"
     time_scale: float = 1.0  # > 1 where the timing was stretched to keep the torque limits
     repair_nfev: int = 0  # evaluations spent on that, counted 10 per dense re-check
+
+    @functools.cached_property
+    def exact_clearance(self) -> collision.ExactClearance | None:
+        """coal's clearance between the URDF's collision geometry and the obstacles over the dense
+        check's samples (computed once); None without obstacles or collision geometry."""
+        samples = self.solution.dense.samples
+        return collision.exact_clearance(self.problem.arm, self.problem.obstacles, samples.q[0], samples.t[0])
 
 
 def plan(
@@ -362,6 +370,8 @@ def result_dict(result: PlanResult) -> dict:
             "goal": goal,
             "obstacles": [c.as_dict() for c in problem.obstacles],
             "margin_m": problem.margin_m,
+            "link_radius": problem.link_radius,
+            "link_radii_m": problem.link_radii_m.tolist(),
             "joint_margin_rad": problem.joint_margin_rad,
             "weights": list(problem.weights),
             "term_weights": dict(problem.term_weights),
@@ -405,6 +415,7 @@ def result_dict(result: PlanResult) -> dict:
             "penetration": terms.penetration_m,
             "min_clearance": _finite_or_none(solution.min_clearance_m),
             "swept_clearance": _finite_or_none(solution.swept_clearance_m),
+            "exact_clearance": None if result.exact_clearance is None else result.exact_clearance.as_dict(),
             "peak_torque": solution.peak_torque_Nm.tolist(),
             "feasible": solution.feasible,
             "infeasibility": [dict(item) for item in solution.infeasibility],

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .obstacles import Obstacle
+from .obstacles import Capsule, Obstacle
 
 __all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion", "plot_plan"]
 
@@ -166,15 +166,22 @@ def plot_motion(
     goal: np.ndarray | None = None,
     snapshots: int = 9,
     robot: str | None = None,
+    link_radii_m: np.ndarray | None = None,
 ) -> Path:
-    """The arm in its plane: link snapshots over time, the tip path, obstacles, start and goal."""
+    """The arm in its plane: link snapshots over time (each link as the capsule of its radius in
+    ``link_radii_m``, m, where it has one), the tip path, obstacles, start and goal."""
     fig = Figure(figsize=(6, 6))
     ax = fig.subplots()
     chain = run.chain_m
     picks = np.unique(np.linspace(0, len(chain) - 1, snapshots).round().astype(int))
     shades = np.linspace(0.85, 0.15, len(picks))
+    radii = np.zeros(chain.shape[1] - 1) if link_radii_m is None else np.asarray(link_radii_m, float)
     for k, shade in zip(picks, shades, strict=True):
         ax.plot(chain[k, :, 0], chain[k, :, 1], "-o", color=str(shade), lw=2, ms=3, zorder=2)
+        for start_m, end_m, radius in zip(chain[k, :-1], chain[k, 1:], radii, strict=True):
+            if radius > 0:
+                link = Capsule(tuple(start_m), tuple(end_m), float(radius))
+                ax.add_patch(link.patch(color=str(shade), alpha=0.35, lw=0, zorder=2))
     ax.plot(chain[:, -1, 0], chain[:, -1, 1], color="C3", lw=1.5, label="tip path", zorder=3)
     for k, c in enumerate(obstacles):
         ax.add_patch(c.patch(color="C1", alpha=0.5, zorder=1, label=None if k else "obstacle"))
@@ -209,10 +216,11 @@ def plot_plan(
     start: np.ndarray | None = None,
     goal: np.ndarray | None = None,
     robot: str | None = None,
+    link_radii_m: np.ndarray | None = None,
 ) -> list[Path]:
     """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
     segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f)) and
-    motion.png."""
+    motion.png (links as capsules of ``link_radii_m``, m)."""
     out_dir = Path(out_dir)
     boundaries = [np.cumsum(segment_times_s)[:-1]]
     label = robot or run.label
@@ -222,5 +230,5 @@ def plot_plan(
         plot_torques([run], joint_names, torque_limits_Nm, out_dir / "torques.png", robot=robot),
         plot_convergence([(label, *history)], out_dir / "convergence.png", title=f"Convergence: {label}"),
         plot_motion(run, out_dir / "motion.png", obstacles=obstacles, margin_m=margin_m, start=start, goal=goal,
-                    robot=robot),
+                    robot=robot, link_radii_m=link_radii_m),
     ]

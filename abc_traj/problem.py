@@ -14,17 +14,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .collision import urdf_link_radii_m
 from .config import DEFAULTS
 from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
 from .obstacles import Circle, Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
 from .trajectory import Samples, ViaPointTrajectory
 
-__all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR"]
+__all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII"]
 
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
+# How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
+# (the paper's, where the safety margin stands for their thickness).
+LINK_RADII = ("urdf", "none")
 
 
 @dataclass(frozen=True)
@@ -38,7 +42,7 @@ class Evaluation:
     q_goal: np.ndarray  # (B, n) rad
     terms: CostTerms  # each (B,)
     limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
-    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link to each obstacle inflated by the margin
+    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link (capsule) to each obstacle inflated by the margin
     swept_gaps_m: np.ndarray  # (B, M) lower bound on each obstacle's gap over the whole motion
     # (B,) ≥ 0: limit_excess, sampled depths in the inflated obstacles, swept depths in the true ones
     violation: np.ndarray
@@ -111,6 +115,10 @@ class PlanningProblem:
         None: the start takes +1 and the goal the branch nearer the start in joint distance.
     penetration_gain_per_m
         κ in f_ob = 1 / (1 + κ·P).
+    link_radius
+        "urdf": each link is a capsule around its segment, as thick as its collision geometry in
+        the URDF (:func:`abc_traj.collision.urdf_link_radii_m`; a link without one stays a
+        segment); "none": every link is a segment, as in the paper.
     fused
         Evaluate :meth:`evaluate` and :meth:`fitness` with the compiled kernels of
         :mod:`abc_traj.fused` (about 5× faster; equal to the numpy evaluation to 1e-12 on most
@@ -136,6 +144,7 @@ class PlanningProblem:
         elbow: int | None = None,
         penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
         fused: bool = False,
+        link_radius: str = DEFAULTS.link_radius,
     ) -> None:
         self.arm = arm
         n = arm.n
@@ -161,10 +170,15 @@ class PlanningProblem:
             raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
         self.penetration_gain_per_m = float(penetration_gain_per_m)
         self.obstacles = obstacles_from(obstacles)
+        if link_radius not in LINK_RADII:
+            raise ValueError(f"link_radius must be one of {', '.join(LINK_RADII)}, got {link_radius!r}")
+        self.link_radius = link_radius
+        self.link_radii_m = urdf_link_radii_m(arm) if link_radius == "urdf" else np.zeros(n)
         # depths are relative to each obstacle's size; the swept bound needs its curvature radius
         self._sizes_m = np.array([o.size_m for o in self.obstacles])
         self._inflated_sizes_m = self._sizes_m + self.margin_m
-        self._inflated_curvature_radii_m = np.array([o.curvature_radius_m for o in self.obstacles]) + self.margin_m
+        curvature_radii_m = np.array([o.curvature_radius_m for o in self.obstacles]) + self.margin_m
+        self._inflated_curvature_radii_m = curvature_radii_m + self.link_radii_m[:, None]  # (L, M), capsule links
         self.joint_margin_rad = float(_vector([joint_margin_rad], 1, "joint margin")[0])
         if self.joint_margin_rad < 0:
             raise ValueError(f"the joint margin must not be negative, got {self.joint_margin_rad:g} rad")
@@ -255,11 +269,13 @@ class PlanningProblem:
             poses.append(("goal", self._q_goal_fixed))
         for what, q in poses:
             chain = self.arm.chain_points(q)[None, None]
-            depth = penetration_depth(chain, self.obstacles, self.margin_m, per_obstacle=True)[0]
+            depth = penetration_depth(chain, self.obstacles, self.margin_m, per_obstacle=True,
+                                      link_radii_m=self.link_radii_m)[0]
             self._refuse_overlap(depth, f"the arm in its {what} pose")
         if self._q_goal_fixed is None:  # the goal pose is free: only its tip point is fixed
             tip = np.broadcast_to(self.goal_point, (1, 1, 2, 2))
-            depth = penetration_depth(tip, self.obstacles, self.margin_m, per_obstacle=True)[0]
+            depth = penetration_depth(tip, self.obstacles, self.margin_m, per_obstacle=True,
+                                      link_radii_m=self.link_radii_m[-1:])[0]
             self._refuse_overlap(depth, "the goal point")
 
     def _refuse_overlap(self, depth: np.ndarray, what: str) -> None:
@@ -334,7 +350,7 @@ class PlanningProblem:
         samples = trajectory.sample(samples_per_segment or self.samples_per_segment)
         tau = self.arm.inverse_dynamics(samples.q, samples.qd, samples.qdd)
         chain = self.arm.chain_points(samples.q)
-        gaps = link_gaps(chain, self.obstacles, self.margin_m)  # (B, N, L, M)
+        gaps = link_gaps(chain, self.obstacles, self.margin_m, self.link_radii_m)  # (B, N, L, M)
         depth = np.maximum(0.0, -gaps.min(axis=(1, 2), initial=np.inf))  # (B, M), at the samples
         motion = Motion(tau, self.torque_limits_Nm, samples.q, samples.qd, chain[:, :, -1], trajectory.duration_s)
         terms = combine(evaluate_terms(motion, self.term_weights), depth.max(axis=1, initial=0.0), self.term_weights,

@@ -69,8 +69,20 @@ def format_report(result: PlanResult) -> str:
     for broken in s.infeasibility:
         lines.append(f"    {_reason(broken)}")
     if problem.obstacles:
-        lines.append(f"  min clearance  {s.min_clearance_m * 1000:.2f} mm  "
-                     f"(true obstacles; margin {problem.margin_m * 1000:g} mm)")
+        links = "capsule links" if np.any(problem.link_radii_m) else "line links"
+        optimised = (f"{s.min_clearance_m * 1000:.2f} mm  (true obstacles, {links}; "
+                     f"margin {problem.margin_m * 1000:g} mm)")
+        exact = result.exact_clearance
+        if exact is None:
+            lines.append(f"  min clearance  {optimised}; the URDF has no collision geometry to check exactly")
+        else:
+            lines.append(f"  min clearance  {exact.describe()}")
+            lines.append(f"                 {optimised}")
+            if exact.clearance_m <= 0:
+                lines.append(f"    {exact.link}'s collision geometry reaches {-exact.clearance_m * 1000:.2f} mm into "
+                             f"obstacle {exact.obstacle + 1}"
+                             + (": line links leave out its thickness (--link-radius urdf counts it)"
+                                if problem.link_radius == "none" else ""))
     else:
         lines.append("  min clearance  - (no obstacles)")
     torques = []

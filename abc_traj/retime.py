@@ -181,7 +181,7 @@ def time_optimal(
     joints_ok = bool(np.all((q[:, given] >= arm.position_lower_rad[given])
                             & (q[:, given] <= arm.position_upper_rad[given])))
     torques_ok = bool(np.all(peak <= limits))
-    min_clearance = float(clearance(chain[None], problem.obstacles)[0])
+    min_clearance = float(clearance(chain[None], problem.obstacles, problem.link_radii_m)[0])
     return TimeOptimal(
         duration_s=duration,
         plan_duration_s=plan_duration,

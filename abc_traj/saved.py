@@ -52,6 +52,7 @@ class SavedResult:
     goal: np.ndarray | None
     torque_limits_Nm: np.ndarray
     retimed: bool = False
+    link_radii_m: np.ndarray | None = None  # (n,) m, the links' capsule radii; None: lines (older files)
 
     @property
     def label(self) -> str:
@@ -200,7 +201,18 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         goal=None if scenario.get("goal") is None else np.asarray(scenario["goal"], float),
         torque_limits_Nm=np.array([np.nan if v is None else float(v) for v in limits]),
         retimed=samples == "retimed_samples",
+        link_radii_m=_link_radii(scenario.get("link_radii_m"), arm.n),
     )
+
+
+def _link_radii(values, n: int) -> np.ndarray | None:
+    """The file's link radii (m) when they are n finite non-negative numbers, else None (lines)."""
+    try:
+        radii = np.asarray(values, float).ravel()
+    except (TypeError, ValueError):
+        return None
+    ok = values is not None and radii.size == n and np.all(np.isfinite(radii)) and np.all(radii >= 0)
+    return radii if ok else None
 
 
 def _number(value, unit: str = "") -> str:
@@ -238,6 +250,11 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
     if document.get("scenario", {}).get("obstacles"):
         clearance = fitness.get("min_clearance")
         lines.append("min clearance " + ("-" if clearance is None else f"{1000 * clearance:.2f} mm"))
+        exact = fitness.get("exact_clearance")
+        if isinstance(exact, dict) and exact.get("clearance_m") is not None:
+            obstacle = exact.get("obstacle")
+            lines.append(f"  coal {1000 * exact['clearance_m']:.2f} mm: {exact.get('link', '?')} to obstacle "
+                         f"{'?' if obstacle is None else obstacle + 1} at t = {_number(exact.get('time_s'), 's')}")
     else:
         lines.append("min clearance - (no obstacles)")
     peaks = fitness.get("peak_torque")

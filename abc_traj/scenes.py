@@ -5,7 +5,8 @@ A scene is a TOML file (read with the standard library's ``tomllib``)::
     robot = "../robots/planar_2r.urdf"    # relative to this file, or "erd:NAME"
     start = [0.0, -0.6096]                # m, plane coordinates; or start_q = [...] in rad
     goal = [0.6096, 0.0]                  # or goal_q
-    margin = 0.01                         # and joint_margin, weights (four numbers, or a table
+    margin = 0.01                         # and link_radius ("urdf" or "none"), joint_margin,
+                                          # weights (four numbers, or a table
                                           # by term name), torque_limits, gravity,
                                           # via_points, samples, elbow, tip
     [optimizer]                           # method, evals, seed, colony, mode, update, polish
@@ -36,8 +37,9 @@ __all__ = ["SceneError", "scene_arguments", "with_scene"]
 ROBOT_KEY = "robot"
 SCENE_OPTIONS = {  # TOML key → command-line option
     "start": "--start", "start_q": "--start-q", "goal": "--goal", "goal_q": "--goal-q", "elbow": "--elbow",
-    "tip": "--tip", "margin": "--margin", "joint_margin": "--joint-margin", "weights": "--weights",
-    "torque_limits": "--torque-limits", "gravity": "--gravity", "via_points": "--via-points", "samples": "--samples",
+    "tip": "--tip", "margin": "--margin", "link_radius": "--link-radius", "joint_margin": "--joint-margin",
+    "weights": "--weights", "torque_limits": "--torque-limits", "gravity": "--gravity", "via_points": "--via-points",
+    "samples": "--samples",
 }
 OPTIMIZER_OPTIONS = {"method": "--method", "evals": "--evals", "seed": "--seed", "colony": "--colony",
                      "mode": "--mode", "update": "--update", "polish": "--polish"}
@@ -133,6 +135,8 @@ def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str
         weights = scenario.get("term_weights") or scenario.get("weights")
         if weights is not None:
             arguments += _value("--weights", weights, "weights")
+        # files from before the links had thickness were planned with line links
+        arguments.append(("--link-radius", [scenario.get("link_radius", "none")]))
         for key, option in (("margin_m", "--margin"), ("joint_margin_rad", "--joint-margin"), ("gravity", "--gravity"),
                             ("via_points", "--via-points"), ("samples_per_segment", "--samples")):
             if scenario.get(key) is not None:

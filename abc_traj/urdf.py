@@ -31,6 +31,9 @@ __all__ = [
     "example_robot_data_urdfs",
     "package_dirs",
     "link_geometry_points",
+    "urdf_geometry",
+    "child_link",
+    "element_core",
     "read_urdf",
     "check_urdf_physics",
 ]
@@ -63,13 +66,11 @@ def package_dirs(urdf_path: Path) -> list[str]:
     return dirs
 
 
-def link_geometry_points(urdf_path: Path, joint_name: str) -> np.ndarray | None:
-    """Points (P, 3), in its own frame, of the geometry of the child link of joint ``joint_name``:
-    its collision geometry, else its visual geometry (yourdfpy reads the URDF, trimesh the
-    meshes, ``package://`` resolved as for Pinocchio); None when it has none."""
+def urdf_geometry(urdf_path: Path):
+    """The URDF read by yourdfpy (no meshes loaded) and the function that turns its mesh file
+    names into paths, ``package://`` resolved as for Pinocchio."""
     import logging
 
-    import trimesh
     import yourdfpy
 
     def resolve(name: str) -> str:
@@ -87,19 +88,38 @@ def link_geometry_points(urdf_path: Path, joint_name: str) -> np.ndarray | None:
                                    build_collision_scene_graph=False, filename_handler=resolve)
     finally:
         logger.level = level
+    return robot, resolve
+
+
+def child_link(robot, joint_name: str):
+    """The yourdfpy link moved by joint ``joint_name``, or None."""
     joint = next((j for j in robot.robot.joints if j.name == joint_name), None)
-    link = None if joint is None else robot.link_map.get(joint.child)
+    return None if joint is None else robot.link_map.get(joint.child)
+
+
+def link_geometry_points(urdf_path: Path, joint_name: str) -> np.ndarray | None:
+    """Points (P, 3), in its own frame, of the geometry of the child link of joint ``joint_name``:
+    its collision geometry, else its visual geometry (yourdfpy reads the URDF, trimesh the
+    meshes); None when it has none."""
+    robot, resolve = urdf_geometry(urdf_path)
+    link = child_link(robot, joint_name)
     for elements in ([], []) if link is None else (link.collisions, link.visuals):
-        points = [_element_points(element, resolve, trimesh) for element in elements]
+        points = [_element_points(element, resolve) for element in elements]
         points = [p for p in points if p is not None]
         if points:
             return np.vstack(points)
     return None
 
 
-def _element_points(element, resolve, trimesh) -> np.ndarray | None:
-    """Vertices (P, 3) in the link frame of one URDF collision or visual element."""
+def element_core(element, resolve) -> tuple[np.ndarray, float] | None:
+    """One URDF collision or visual element as a core grown by a radius: points (P, 3) in the
+    link frame whose convex hull is the core, and the radius (m) by which it is grown (a
+    cylinder's axis ends and radius, a sphere's centre and radius, a box's corners or a mesh's
+    vertices and 0); None for a geometry of another kind."""
+    import trimesh
+
     geometry = element.geometry
+    radius = 0.0
     if geometry.mesh is not None:
         scale = 1.0 if geometry.mesh.scale is None else np.asarray(geometry.mesh.scale, float)
         vertices = np.asarray(trimesh.load(resolve(geometry.mesh.filename), force="mesh").vertices, float) * scale
@@ -107,17 +127,32 @@ def _element_points(element, resolve, trimesh) -> np.ndarray | None:
         half = np.asarray(geometry.box.size, float) / 2
         vertices = np.array(np.meshgrid(*[[-h, h] for h in half])).reshape(3, -1).T
     elif geometry.cylinder is not None:
+        half = geometry.cylinder.length / 2
+        vertices, radius = np.array([[0.0, 0.0, -half], [0.0, 0.0, half]]), float(geometry.cylinder.radius)
+    elif geometry.sphere is not None:
+        vertices, radius = np.zeros((1, 3)), float(geometry.sphere.radius)
+    else:
+        return None
+    origin = np.eye(4) if element.origin is None else np.asarray(element.origin, float)
+    return vertices @ origin[:3, :3].T + origin[:3, 3], radius
+
+
+def _element_points(element, resolve) -> np.ndarray | None:
+    """Vertices (P, 3) in the link frame of one URDF collision or visual element (round shapes
+    by 64 points round each rim, a sphere by its six poles)."""
+    geometry = element.geometry
+    core = element_core(element, resolve)
+    if core is None or core[1] == 0:
+        return None if core is None else core[0]
+    origin = np.eye(4) if element.origin is None else np.asarray(element.origin, float)
+    if geometry.cylinder is not None:
         angles = np.linspace(0, 2 * np.pi, 64, endpoint=False)
         radius, half = geometry.cylinder.radius, geometry.cylinder.length / 2
         ring = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
         vertices = np.vstack([np.hstack([ring, np.full((64, 1), z)]) for z in (-half, half)])
-    elif geometry.sphere is not None:
-        vertices = np.vstack([np.eye(3), -np.eye(3)]) * geometry.sphere.radius
     else:
-        return None
-    origin = np.eye(4) if element.origin is None else np.asarray(element.origin, float)
+        vertices = np.vstack([np.eye(3), -np.eye(3)]) * geometry.sphere.radius
     return vertices @ origin[:3, :3].T + origin[:3, 3]
-
 
 
 ERD_PREFIX = "erd:"  # "erd:NAME" names robots/*/urdf/NAME.urdf of example-robot-data

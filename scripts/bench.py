@@ -263,7 +263,9 @@ def section_abc(args: argparse.Namespace) -> None:
 # sections "eval" and "run": the planning problem's evaluation
 # ---------------------------------------------------------------------------
 def _default_problem(arm: PlanarArm, obstacle: bool = False) -> PlanningProblem:
-    return PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else (), fused=True)
+    # the paper's case, line links included, so that the best f stays comparable with earlier runs
+    return PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else (), fused=True,
+                           link_radius="none")
 
 
 def _baseline_fitness(problem: PlanningProblem, x: np.ndarray) -> float:

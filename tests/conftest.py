@@ -1,5 +1,7 @@
-"""Shared fixtures (the shipped robots, the example-robot-data folder) and the ``browser`` marker."""
+"""Shared fixtures (the shipped robots and scenes, the example-robot-data folder) and the
+``browser`` marker."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -11,6 +13,7 @@ ROBOTS = REPO / "robots"
 PLANAR_2R = ROBOTS / "planar_2r.urdf"
 HUMAN_ARM = ROBOTS / "planar_3r_human_arm.urdf"
 ERD_ROBOTS = example_robot_data_dir() / "example-robot-data" / "robots"
+SCENES = sorted((REPO / "scenes").glob("*.toml"))
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -18,6 +21,24 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if "browser" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.browser)
+
+
+@pytest.fixture(scope="session")
+def planned_scene(tmp_path_factory):
+    """The result.json document of a shipped scene planned from the command line (each scene is
+    planned once per test run)."""
+    from abc_traj.cli import main
+
+    documents = {}
+
+    def planned(scene: Path) -> dict:
+        if scene not in documents:
+            out = tmp_path_factory.mktemp(scene.stem)
+            assert main(["--scene", str(scene), "--no-replay", "--quiet", "--out", str(out)]) == 0
+            documents[scene] = json.loads((out / "result.json").read_text())
+        return documents[scene]
+
+    return planned
 
 
 @pytest.fixture(scope="session")

@@ -69,6 +69,26 @@ def test_csv_rows_times_seeds_times_methods(tmp_path):
     assert [t.key for t in again] == [t.key for t in tasks]  # stable: a re-run finds its plans
 
 
+def test_csv_rows_take_obstacles_of_every_shape_and_the_links_thickness(tmp_path):
+    from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+
+    path = tmp_path / "tasks.csv"
+    path.write_text("robot,start,goal,obstacles,link_radius\n"
+                    f"{PLANAR_2R},0 -0.6096,0.6096 0,0.3 -0.3 0.05; rectangle -0.3 0.3 0.1 0.04 30; "
+                    "polygon -0.3 -0.3 -0.2 -0.3 -0.25 -0.2; capsule 0.35 0.3 0.45 0.35 0.03,none\n")
+    (task,) = tasks_from_csv(path, [0], ["hybrid"], evals=EVALS)
+    assert task.link_radius == "none"
+    assert [batch._obstacle(o) for o in task.obstacles] == [
+        Circle((0.3, -0.3), 0.05), Rectangle((-0.3, 0.3), 0.1, 0.04, 30.0),
+        ConvexPolygon(((-0.3, -0.3), (-0.2, -0.3), (-0.25, -0.2))), Capsule((0.35, 0.3), (0.45, 0.35), 0.03)]
+    row, document = batch.plan_task(task)
+    assert row["status"] == "ok", row["error"]
+    assert [o["shape"] for o in document["scenario"]["obstacles"]] == ["circle", "rectangle", "polygon", "capsule"]
+    assert document["scenario"]["link_radius"] == "none"
+    # the table's cell reads back as the same obstacles
+    assert batch._obstacles(row["obstacles"], "again") == task.obstacles
+
+
 def test_tasks_in_python_accept_joint_angles():
     task = PlanTask(str(PLANAR_2R), start_q=(0.0, 0.0), goal_q=(1.0, 0.5), evals=EVALS)
     assert task.method == "hybrid" and task.colony is None  # the planner's defaults
@@ -88,6 +108,11 @@ def test_tasks_in_python_accept_joint_angles():
         ("robot,start,goal\nmissing.urdf,0 -0.6,0.6 0\n", [], "does not exist"),
         ("robot,start\n{robot},0 -0.6\n", [], "needs its start and its goal"),
         ("robot,start,goal\n", [], "has no rows"),
+        ("robot,start,goal,obstacles\n{robot},0 -0.6,0.6 0,star 0 0 1\n", [], "unknown obstacle shape 'star'"),
+        ("robot,start,goal,obstacles\n{robot},0 -0.6,0.6 0,rectangle 0.3 0.3 0.1\n", [],
+         "a rectangle takes the numbers CX CY W H ANGLE of --rectangle, got 3"),
+        ("robot,start,goal,obstacles\n{robot},0 -0.6,0.6 0,capsule 0 0 1 1 -0.1\n", [], "radius must be positive"),
+        ("robot,start,goal,link_radius\n{robot},0 -0.6,0.6 0,thick\n", [], "unknown link_radius 'thick'"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--methods", "paper,fastest"], "unknown method"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--seeds", "2-x"], "seeds are whole numbers"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--colony", "7"], "colony must be an even"),

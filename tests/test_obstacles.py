@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from abc_traj.collision import coal_obstacle
 from abc_traj.obstacles import SHAPES as REGISTERED_SHAPES
 from abc_traj.obstacles import (
     Capsule,
@@ -61,52 +62,19 @@ def test_degenerate_segment_is_a_point():
         assert shape.link_gaps(point)[0] == pytest.approx(shape.link_gaps(nudged)[0], abs=1e-9)
 
 
-def _coal_shape(obstacle, height_m=1.0):
-    """The obstacle as a coal shape, a prism normal to the plane (a capsule lying in it)."""
+def _coal(shape_and_pose):
+    """coal's shape and pose of a (shape, pinocchio.SE3) pair."""
     import coal
 
-    if isinstance(obstacle, Circle):
-        return coal.Cylinder(obstacle.radius, height_m), _coal_pose(np.eye(3), obstacle.center)
-    if isinstance(obstacle, Rectangle):
-        box = coal.Box(obstacle.width, obstacle.height, height_m)
-        return box, _coal_pose(_turn(obstacle.angle_deg), obstacle.center)
-    if isinstance(obstacle, ConvexPolygon):
-        corners = coal.StdVec_Vec3s()
-        for x, y in obstacle.vertices:
-            for z in (-0.5 * height_m, 0.5 * height_m):
-                corners.append(np.array([x, y, z]))
-        return coal.ConvexBase.convexHull(corners, False, ""), _coal_pose(np.eye(3), (0.0, 0.0))
-    return _coal_capsule(np.array(obstacle.start), np.array(obstacle.end), obstacle.radius)
-
-
-def _coal_capsule(a, b, radius):
-    """A coal capsule of the segment a → b in the plane: its axis (local z) along b − a."""
-    import coal
-
-    along = np.append(b - a, 0.0) / np.linalg.norm(b - a)
-    rotation = np.column_stack([[0.0, 0.0, 1.0], np.cross(along, [0.0, 0.0, 1.0]), along])
-    return coal.Capsule(radius, float(np.linalg.norm(b - a))), _coal_pose(rotation, 0.5 * (a + b))
-
-
-def _turn(angle_deg):
-    c, s = np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _coal_pose(rotation, center):
-    import coal
-
-    pose = coal.Transform3s()
-    pose.setRotation(np.asarray(rotation, float))
-    pose.setTranslation(np.array([center[0], center[1], 0.0]))
-    return pose
+    shape, pose = shape_and_pose
+    return shape, coal.Transform3s(pose.rotation, pose.translation)
 
 
 @pytest.mark.parametrize("name", SHAPES)
 def test_gaps_agree_with_coal_where_apart_and_on_contact(name):
     import coal  # ships with the Pinocchio wheel, so wherever the project runs
     obstacle = SHAPES[name]
-    shape, pose = _coal_shape(obstacle)
+    shape, pose = _coal(coal_obstacle(obstacle, 1.0))
     request = coal.DistanceRequest()
     request.gjk_tolerance = 1e-13
     request.enable_signed_distance = True
@@ -114,7 +82,7 @@ def test_gaps_agree_with_coal_where_apart_and_on_contact(name):
     ours = obstacle.link_gaps(chains, radii[:, None])[:, 0]
     apart = inside = 0
     for chain, radius, gap in zip(chains, radii, ours, strict=False):
-        link, link_pose = _coal_capsule(chain[0], chain[1], radius)
+        link, link_pose = _coal(coal_obstacle(Capsule(tuple(chain[0]), tuple(chain[1]), radius), 1.0))
         theirs = coal.distance(shape, pose, link, link_pose, request, coal.DistanceResult())
         if gap > 1e-6:
             assert theirs == pytest.approx(gap, abs=1e-9)
@@ -368,7 +336,9 @@ def test_a_link_that_jumps_over_a_rectangle_between_samples_is_caught(arm2):
     k = int(np.argmax(np.diff(angles)))
     between = 0.5 * (angles[k] + angles[k + 1])
     plate = Rectangle(tuple(0.45 * np.array([np.cos(between), np.sin(between)])), 0.1, 0.01, np.degrees(between))
-    problem = PlanningProblem(arm2, (0, -reach), (reach, 0), samples_per_segment=5, obstacles=[plate], margin_m=0.0)
+    # line links: a capsule link as thick as the plate could not slip past it between the samples
+    problem = PlanningProblem(arm2, (0, -reach), (reach, 0), samples_per_segment=5, obstacles=[plate], margin_m=0.0,
+                              link_radius="none")
     evaluation = problem.evaluate_batch(wait_then_turn)
     assert evaluation.gaps_m.min() > 0.05  # every sample is well clear
     assert evaluation.terms.penetration_m[0] == 0.0

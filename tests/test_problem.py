@@ -69,9 +69,10 @@ def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
     # The stretched turn sweeps straight through the circle at (0.3, −0.3).
     evaluation = obstacle_2r.evaluate_batch(WAIT_THEN_TURN)
     depth = evaluation.terms.penetration_m[0]
-    # The stretched arm is a ray from the shoulder at angle q1; the centre is 0.3·√2 m out at −45°.
+    # The stretched arm is a ray from the shoulder at angle q1; the centre is 0.3·√2 m out at −45°;
+    # the links are capsules of the URDF's cylinders, radius 0.0125 m.
     nearest = 0.3 * np.sqrt(2) * np.abs(np.sin(evaluation.samples.q[0, :, 0] + np.pi / 4)).min()
-    assert depth == pytest.approx(0.05 + 0.01 - nearest, abs=1e-12)
+    assert depth == pytest.approx(0.05 + 0.01 + 0.0125 - nearest, abs=1e-12)
     assert evaluation.terms.f[0] == pytest.approx(evaluation.terms.f_f[0] * (1 + 100 * depth))
     # The violation adds, to the depth in the inflated circle at the samples, the swept depth in
     # the true circle between them (never less than at the samples).
@@ -80,7 +81,7 @@ def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
     assert evaluation.violation[0] == pytest.approx(depth / 0.06 + (swept_depth - 0.01) / 0.05)
     solution = obstacle_2r.decode(WAIT_THEN_TURN)
     assert not solution.feasible
-    assert solution.min_clearance_m == pytest.approx(-0.05, abs=2e-3)
+    assert solution.min_clearance_m == pytest.approx(-0.05 - 0.0125, abs=2e-3)
 
 
 def test_decode_gives_the_trajectory_and_a_dense_check(arm2):

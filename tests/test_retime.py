@@ -69,11 +69,13 @@ def test_retime_keeps_the_torque_limits_at_the_dense_check(tmp_path, arm2):
     plan_q = np.array(document["samples"]["q"])
     gaps = np.min(np.linalg.norm(retimed["q"][:, None] - plan_q[None], axis=2), axis=1)
     assert gaps.max() < 0.01
-    # its clearance is re-checked too: brute force, 100 points along every link at every sample
+    # its clearance is re-checked too: brute force, 100 points along every link at every sample,
+    # each link a capsule of the URDF's cylinder radius
+    assert document["scenario"]["link_radii_m"] == [0.0125, 0.0125]
     chain = arm2.chain_points(retimed["q"])
     s = np.linspace(0, 1, 100)[None, None, :, None]
     points = chain[:, :-1, None] + s * (chain[:, 1:, None] - chain[:, :-1, None])
-    brute = np.linalg.norm(points - [0.30, -0.30], axis=-1).min() - 0.05
+    brute = np.linalg.norm(points - [0.30, -0.30], axis=-1).min() - 0.05 - 0.0125
     assert brute >= reference["min_clearance"] - 1e-9 and brute - reference["min_clearance"] < 1e-3
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(table[:, 0], retimed["t"], rtol=1e-9)

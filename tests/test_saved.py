@@ -58,6 +58,18 @@ def test_reasons_for_infeasibility_are_shown_when_the_file_has_them():
     assert describe_infeasibility(joint_limit) == "joint_limit: joint shoulder, by 0.1 rad"
 
 
+def test_link_radii_and_coals_clearance_are_read_back_and_older_files_have_line_links(tmp_path):
+    assert load_result(FIRST_FORMAT).link_radii_m is None
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["scenario"]["link_radii_m"] = [0.0125, 0.0125]
+    document["fitness"]["exact_clearance"] = {"clearance_m": 0.01234, "link": "link2", "obstacle": 0,
+                                              "obstacle_shape": "circle", "time_s": 0.5, "checker": "coal"}
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    np.testing.assert_array_equal(load_result(path).link_radii_m, [0.0125, 0.0125])
+    assert "  coal 12.34 mm: link2 to obstacle 1 at t = 0.5 s" in panel_lines(document)
+
+
 def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
     document = json.loads(FIRST_FORMAT.read_text())
     document["robot"]["urdf"] = "/somewhere/else/robots/planar_2r.urdf"

@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import HUMAN_ARM, PLANAR_2R
+from conftest import HUMAN_ARM, PLANAR_2R, SCENES
 
 from abc_traj.cli import main
 from abc_traj.scenes import SceneError, scene_arguments
@@ -71,6 +71,7 @@ def test_a_result_fed_back_as_a_scene_plans_the_same_motion(tmp_path):
         ('robot = "r.urdf"\n[[obstacles]]\nshape = "circle"\ncenter = [0, 0]\n', "radius missing"),
         ('robot = "r.urdf"\n[optimizer]\nspeed = 2\n', "[optimizer] takes"),
         ("robot = \n", "is not valid TOML"),
+        ('robot = "r.urdf"\nlink_radius = "thick"\n', "argument --link-radius: invalid choice"),
     ],
 )
 def test_bad_scene_files_are_one_sentence_and_exit_2(tmp_path, capsys, text, message):
@@ -83,6 +84,16 @@ def test_bad_scene_files_are_one_sentence_and_exit_2(tmp_path, capsys, text, mes
     assert not (tmp_path / "out").exists()
 
 
+def test_a_result_is_replanned_with_its_links_and_one_from_before_them_with_lines(tmp_path):
+    first_format = Path(__file__).parent / "data" / "result_format_0_1_0.json"
+    assert dict(scene_arguments(first_format)[1])["--link-radius"] == ["none"]
+    document = json.loads(first_format.read_text())
+    document["scenario"]["link_radius"] = "urdf"
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    assert dict(scene_arguments(path)[1])["--link-radius"] == ["urdf"]
+
+
 def test_a_missing_scene_file_or_a_json_that_is_not_a_result_is_refused(tmp_path):
     with pytest.raises(SceneError, match="cannot read the scene file"):
         scene_arguments(tmp_path / "none.toml")
@@ -92,14 +103,10 @@ def test_a_missing_scene_file_or_a_json_that_is_not_a_result_is_refused(tmp_path
         scene_arguments(other)
 
 
-SCENES = sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.toml"))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("scene", SCENES, ids=[p.stem for p in SCENES])
-def test_every_shipped_scene_plans_feasible(tmp_path, scene):
-    code, document = _plan(tmp_path, "out", "--scene", scene)
-    assert code == 0
+def test_every_shipped_scene_plans_feasible(planned_scene, scene):
+    document = planned_scene(scene)
     assert document["fitness"]["feasible"], document["fitness"]["infeasibility"]
     if document["scenario"]["obstacles"]:
         assert document["fitness"]["min_clearance"] > 0
@@ -115,5 +122,6 @@ def test_the_shipped_paper_scenes_are_the_papers_cases():
         given = dict(arguments)
         assert [float(v) for v in given["--start"]] == list(case.start), name
         assert [float(v) for v in given["--goal"]] == list(case.goal), name
+        assert given["--link-radius"] == ["none"], name  # the paper's line links, as the cases have them
         assert [tuple(float(v) for v in values) for option, values in arguments if option == "--obstacle"] == \
             [tuple(o) for o in case.obstacles]

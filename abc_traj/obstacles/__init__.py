@@ -79,24 +79,26 @@ def obstacles_from(obstacles: Iterable[Obstacle | dict | Sequence[float]]) -> tu
     return tuple(found)
 
 
-def link_gaps(chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float = 0.0) -> np.ndarray:
-    """Signed gap (m) from every link segment to every obstacle inflated by ``margin_m``.
+def link_gaps(chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float = 0.0,
+              link_radii_m: float | np.ndarray = 0.0) -> np.ndarray:
+    """Signed gap (m) from every link to every obstacle inflated by ``margin_m``.
 
-    ``chain_points`` is (..., L + 1, 2); returns (..., L, M), negative where a link enters an
-    (inflated) obstacle.
+    ``chain_points`` is (..., L + 1, 2); ``link_radii_m`` (scalar or (L,)) makes the links
+    capsules. Returns (..., L, M), negative where a link enters an (inflated) obstacle.
     """
     chain_points = np.asarray(chain_points, float)
     if not obstacles:
         return np.zeros(chain_points.shape[:-2] + (chain_points.shape[-2] - 1, 0))
-    return np.stack([o.inflated_gaps(chain_points, margin_m) for o in obstacles], axis=-1)
+    return np.stack([o.inflated_gaps(chain_points, margin_m, link_radii_m) for o in obstacles], axis=-1)
 
 
-def _signed_gaps(chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float) -> np.ndarray:
-    """(B, M) smallest signed gap over samples and segments to each inflated obstacle.
+def _signed_gaps(chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float,
+                 link_radii_m: float | np.ndarray = 0.0) -> np.ndarray:
+    """(B, M) smallest signed gap over samples and links to each inflated obstacle.
 
     ``chain_points`` is (B, N, L + 1, 2): N samples of the chain for each of B candidates.
     """
-    return link_gaps(chain_points, obstacles, margin_m).min(axis=(1, 2))
+    return link_gaps(chain_points, obstacles, margin_m, link_radii_m).min(axis=(1, 2))
 
 
 def swept_gaps(
@@ -143,25 +145,28 @@ def swept_gaps(
 
 
 def penetration_depth(
-    chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float = 0.0, *, per_obstacle: bool = False
+    chain_points: np.ndarray, obstacles: Sequence[Obstacle], margin_m: float = 0.0, *, per_obstacle: bool = False,
+    link_radii_m: float | np.ndarray = 0.0,
 ) -> np.ndarray:
-    """Largest depth P (m) by which any link segment enters any obstacle inflated by ``margin_m``.
+    """Largest depth P (m) by which any link enters any obstacle inflated by ``margin_m``.
 
-    ``chain_points`` is (B, N, L + 1, 2). Returns (B,) (0 where clear), or (B, M) with
-    ``per_obstacle=True``.
+    ``chain_points`` is (B, N, L + 1, 2); ``link_radii_m`` (scalar or (L,)) makes the links
+    capsules. Returns (B,) (0 where clear), or (B, M) with ``per_obstacle=True``.
     """
     batch = chain_points.shape[0]
     if not obstacles:
         return np.zeros((batch, 0) if per_obstacle else batch)
-    depth = np.maximum(0.0, -_signed_gaps(chain_points, obstacles, margin_m))
+    depth = np.maximum(0.0, -_signed_gaps(chain_points, obstacles, margin_m, link_radii_m))
     return depth if per_obstacle else depth.max(axis=1)
 
 
-def clearance(chain_points: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
-    """(B,) smallest distance in m between any link segment and any obstacle's true boundary.
+def clearance(chain_points: np.ndarray, obstacles: Sequence[Obstacle],
+              link_radii_m: float | np.ndarray = 0.0) -> np.ndarray:
+    """(B,) smallest distance in m between any link (a segment, or a capsule of ``link_radii_m``)
+    and any obstacle's true boundary.
 
     Negative when a link is inside an obstacle; +inf without obstacles.
     """
     if not obstacles:
         return np.full(chain_points.shape[0], np.inf)
-    return _signed_gaps(chain_points, obstacles, 0.0).min(axis=1)
+    return _signed_gaps(chain_points, obstacles, 0.0, link_radii_m).min(axis=1)
