@@ -32,6 +32,7 @@ __all__ = ["ExactClearance", "urdf_link_radii_m", "collision_geometry", "coal_ob
 
 GJK_TOLERANCE = 1e-13  # coal's default (1e-6) would leave micrometres on round shapes
 DEPTH_ALLOWANCE_M = 0.1  # the prisms reach this far beyond the arm's geometry along the normal
+COAL_SHAPES = (Circle, ConvexPolygon, Capsule)  # shapes with a coal form (rectangles and other polygons included)
 
 
 @dataclass(frozen=True)
@@ -144,12 +145,14 @@ def exact_clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], q_rad: np.nda
     """coal's smallest signed distance between the URDF's collision objects and the obstacles
     over the joint angles ``q_rad`` (N, n) at times ``t_s`` (N,) s.
 
-    None when there are no obstacles or the URDF has no collision geometry (then only the
-    planner's segment or capsule check stands).
+    None when there are no obstacles, the URDF has no collision geometry or an obstacle's shape
+    has no coal form (then only the planner's segment or capsule check stands).
     """
+    if not obstacles or not all(isinstance(o, COAL_SHAPES) for o in obstacles):
+        return None
     geometry = collision_geometry(arm)
     links = geometry.ngeoms
-    if not obstacles or links == 0:
+    if links == 0:
         return None
     model_data = arm.model.createData()  # the arm's own data stays as it is
     height = 2.0 * (_depth_along_normal_m(arm, model_data, geometry) + DEPTH_ALLOWANCE_M)

@@ -74,7 +74,8 @@ def format_report(result: PlanResult) -> str:
                      f"margin {problem.margin_m * 1000:g} mm)")
         exact = result.exact_clearance
         if exact is None:
-            lines.append(f"  min clearance  {optimised}; the URDF has no collision geometry to check exactly")
+            lines.append(f"  min clearance  {optimised}; not checked with coal (the URDF has no collision "
+                         "geometry, or an obstacle's shape has no coal form)")
         else:
             lines.append(f"  min clearance  {exact.describe()}")
             lines.append(f"                 {optimised}")

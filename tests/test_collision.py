@@ -80,6 +80,8 @@ def test_no_obstacles_or_no_collision_geometry_leave_nothing_to_check(tmp_path, 
     assert exact_clearance(arm2, [], np.zeros((1, 2)), np.zeros(1)) is None
     bare = PlanarArm(broken_2r(tmp_path, ("link/collision", None, None)))
     assert exact_clearance(bare, [Circle((0.3, 0.2), 0.05)], np.zeros((1, 2)), np.zeros(1)) is None
+    unknown = object()  # stands for a user's shape that has no coal form
+    assert exact_clearance(arm2, [Circle((0.3, 0.2), 0.05), unknown], np.zeros((1, 2)), np.zeros(1)) is None
 
 
 @pytest.mark.parametrize("urdf", [PLANAR_2R, HUMAN_ARM], ids=["2R", "3R"])
