@@ -337,7 +337,7 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
 
 
 def _batch_main(argv: Sequence[str]) -> int:
-    from .batch import main as batch_main
+    from .batch_cli import main as batch_main
 
     return batch_main(argv)
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import PLANAR_2R, REPO
 
-from abc_traj import batch
+from abc_traj import batch, batch_cli
 from abc_traj.batch import TIMING_COLUMNS, PlanTask, read_table, run_batch, tasks_from_csv
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
@@ -126,7 +126,7 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
     if csv_text is not None:
         tasks.write_text(csv_text.format(robot=PLANAR_2R))
     out = tmp_path / "out"
-    code = batch.main([str(tasks), "--out", str(out), "--quiet", *argv])
+    code = batch_cli.main([str(tasks), "--out", str(out), "--quiet", *argv])
     err = capsys.readouterr().err
     assert code == 2
     assert err.startswith("abc-traj batch: error: ") and message in err
@@ -186,7 +186,8 @@ def test_a_rerun_skips_finished_plans_and_tries_failed_ones_again(embedded, task
 @pytest.mark.slow
 def test_command_line_plans_and_exits_1_when_a_plan_failed(tmp_path, capsys):
     tasks = _write_tasks(tmp_path)
-    code = batch.main([str(tasks), "--seeds", "0", "--evals", "200", "--workers", "1", "--out", str(tmp_path / "o")])
+    code = batch_cli.main([str(tasks), "--seeds", "0", "--evals", "200", "--workers", "1",
+                           "--out", str(tmp_path / "o")])
     captured = capsys.readouterr()
     assert code == 1
     assert "3 planned (1 failed), 0 already finished" in captured.out

@@ -7,7 +7,7 @@ from conftest import PLANAR_2R
 
 from abc_traj import abc
 from abc_traj.batch import PlanTask
-from abc_traj.batch import build_parser as batch_parser
+from abc_traj.batch_cli import build_parser as batch_parser
 from abc_traj.cli_args import build_parser
 from abc_traj.config import DEFAULTS
 from abc_traj.planner import default_colony_size, plan
