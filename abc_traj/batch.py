@@ -143,7 +143,7 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
     row.update(
         status="ok", error="",
         **{k: fitness[k] for k in ("f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
-        feasible=bool(solution.feasible),
+        feasible=bool(fitness["feasible"]),
         min_clearance_m=float(solution.min_clearance_m),
         swept_clearance_m=float(solution.swept_clearance_m),
         peak_torque_Nm=_numbers(solution.peak_torque_Nm),

@@ -59,8 +59,6 @@ def _write_outputs(
 
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     document = result_dict(result)
-    # the dense check's reasons for infeasibility, for the page's panel
-    document["fitness"].setdefault("infeasibility", list(getattr(solution, "infeasibility", ())))
     if isinstance(reference, TimeOptimal):
         document["time_optimal"] = {**reference.as_dict(), "applied": retime}
     else:

@@ -7,9 +7,9 @@ Two uses of the URDF's ``<collision>`` elements:
   in the plane, so that the optimiser can treat links as capsules (yourdfpy reads the URDF);
 * :func:`exact_clearance` measures, with coal, the distances between every collision object that
   ``pinocchio.buildGeomFromUrdf`` builds and every obstacle, over the samples of a finished plan.
-  Each obstacle is a prism normal to the plane that spans the arm's depth along that normal
-  (circle → cylinder, rectangle → box, polygon → convex hull, capsule → capsule lying in the
-  plane), so the distance is the in-plane one. This runs once per plan, not while optimising.
+  Each obstacle is its :meth:`~abc_traj.obstacles.Obstacle.coal_geometry`, a prism normal to the
+  plane that spans the arm's depth along that normal (circle → cylinder, rectangle → box,
+  polygon → convex hull, capsule → capsule lying in the plane), so the distance is the in-plane one. This runs once per plan, not while optimising.
 
 Since a link's geometry lies inside its capsule, coal's distance is never below the capsule's
 gap; a cylinder with flat ends along its link is farther from an obstacle beyond the end.
@@ -24,15 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .obstacles import Capsule, Circle, ConvexPolygon, Obstacle, Rectangle, segment_distances
+from .obstacles import Obstacle, segment_distances
 from .robot import PlanarArm
 from .urdf import child_link, element_core, package_dirs, urdf_geometry
 
-__all__ = ["ExactClearance", "urdf_link_radii_m", "collision_geometry", "coal_obstacle", "exact_clearance"]
+__all__ = ["ExactClearance", "urdf_link_radii_m", "collision_geometry", "exact_clearance"]
 
 GJK_TOLERANCE = 1e-13  # coal's default (1e-6) would leave micrometres on round shapes
 DEPTH_ALLOWANCE_M = 0.1  # the prisms reach this far beyond the arm's geometry along the normal
-COAL_SHAPES = (Circle, ConvexPolygon, Capsule)  # shapes with a coal form (rectangles and other polygons included)
 
 
 @dataclass(frozen=True)
@@ -84,40 +83,6 @@ def urdf_link_radii_m(arm: PlanarArm) -> np.ndarray:
     return radii
 
 
-# ------------------------------------------------------------------------ coal shapes
-def _pose(rotation: np.ndarray, center: Sequence[float]) -> pin.SE3:
-    return pin.SE3(np.asarray(rotation, float), np.array([center[0], center[1], 0.0]))
-
-
-def coal_obstacle(obstacle: Obstacle, height_m: float):
-    """The obstacle as a coal shape and its pose (``pinocchio.SE3``) in plane coordinates (x, y
-    in the plane, z along its normal): a prism ``height_m`` deep centred on the plane, a capsule
-    lying in the plane."""
-    import coal
-
-    if isinstance(obstacle, Circle):
-        return coal.Cylinder(obstacle.radius, height_m), _pose(np.eye(3), obstacle.center)
-    if isinstance(obstacle, Rectangle):
-        turn = np.radians(obstacle.angle_deg)
-        rotation = [[np.cos(turn), -np.sin(turn), 0.0], [np.sin(turn), np.cos(turn), 0.0], [0.0, 0.0, 1.0]]
-        return coal.Box(obstacle.width, obstacle.height, height_m), _pose(rotation, obstacle.center)
-    if isinstance(obstacle, ConvexPolygon):
-        corners = coal.StdVec_Vec3s()
-        for x, y in obstacle.vertices:
-            for z in (-0.5 * height_m, 0.5 * height_m):
-                corners.append(np.array([x, y, z]))
-        return coal.ConvexBase.convexHull(corners, False, ""), _pose(np.eye(3), (0.0, 0.0))
-    if isinstance(obstacle, Capsule):
-        start, end = np.asarray(obstacle.start, float), np.asarray(obstacle.end, float)
-        length = float(np.linalg.norm(end - start))
-        if length == 0:  # a capsule with equal ends is a disc
-            return coal_obstacle(Circle(obstacle.start, obstacle.radius), height_m)
-        along = np.append(end - start, 0.0) / length  # coal's capsule axis is its local z
-        rotation = np.column_stack([[0.0, 0.0, 1.0], np.cross(along, [0.0, 0.0, 1.0]), along])
-        return coal.Capsule(obstacle.radius, length), _pose(rotation, 0.5 * (start + end))
-    raise TypeError(f"no coal shape for a {type(obstacle).__name__}")
-
-
 def collision_geometry(arm: PlanarArm) -> pin.GeometryModel:
     """The URDF's collision geometry as Pinocchio builds it (meshes resolved as for the model)."""
     return pin.buildGeomFromUrdf(arm.model, str(arm.urdf_path), pin.GeometryType.COLLISION,
@@ -148,7 +113,7 @@ def exact_clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], q_rad: np.nda
     None when there are no obstacles, the URDF has no collision geometry or an obstacle's shape
     has no coal form (then only the planner's segment or capsule check stands).
     """
-    if not obstacles or not all(isinstance(o, COAL_SHAPES) for o in obstacles):
+    if not obstacles:
         return None
     geometry = collision_geometry(arm)
     links = geometry.ngeoms
@@ -156,10 +121,13 @@ def exact_clearance(arm: PlanarArm, obstacles: Sequence[Obstacle], q_rad: np.nda
         return None
     model_data = arm.model.createData()  # the arm's own data stays as it is
     height = 2.0 * (_depth_along_normal_m(arm, model_data, geometry) + DEPTH_ALLOWANCE_M)
+    shapes = [obstacle.coal_geometry(height) for obstacle in obstacles]
+    if any(shape is None for shape in shapes):
+        return None
     plane = pin.SE3(arm.plane.rotation, arm.plane.origin)  # plane coordinates → world
-    for m, obstacle in enumerate(obstacles):
-        shape, pose = coal_obstacle(obstacle, height)
-        geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{m}", 0, 0, plane * pose, shape))
+    for m, (shape, pose) in enumerate(shapes):
+        placement = plane * pin.SE3(pose[:3, :3], pose[:3, 3])
+        geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{m}", 0, 0, placement, shape))
     for m in range(len(obstacles)):
         for k in range(links):
             geometry.addCollisionPair(pin.CollisionPair(k, links + m))

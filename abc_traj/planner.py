@@ -5,7 +5,7 @@ This is the library entry point that the command line and the scripts share::
     arm = PlanarArm("robots/planar_2r.urdf")
     problem = PlanningProblem(arm, start=(0, -0.6096), goal=(0.6096, 0))
     result = plan(problem, max_evals=20_000, seed=0)
-    result.solution.terms.f, result.solution.feasible
+    result.solution.terms.f, result.feasible
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from scipy.optimize import OptimizeResult
 
 from . import abc, abc_rules, collision, optimisers, refine
 from .config import DEFAULTS
-from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution
+from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution, broken_constraint
 
 __all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
            "write_samples_csv", "MODES", "METHODS", "default_colony_size"]
@@ -71,6 +71,24 @@ class PlanResult:
         check's samples (computed once); None without obstacles or collision geometry."""
         samples = self.solution.dense.samples
         return collision.exact_clearance(self.problem.arm, self.problem.obstacles, samples.q[0], samples.t[0])
+
+    @functools.cached_property
+    def infeasibility(self) -> tuple[dict, ...]:
+        """Each constraint the plan breaks: the dense check's, and coal's where the URDF's collision
+        geometry enters an obstacle (it can where the links were planned as lines)."""
+        exact = self.exact_clearance
+        if exact is None or exact.clearance_m > 0:
+            return self.solution.infeasibility
+        obstacle = self.problem.obstacles[exact.obstacle]
+        where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
+        return (*self.solution.infeasibility,
+                broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"))
+
+    @property
+    def feasible(self) -> bool:
+        """Torque and joint limits kept and every link clear of every obstacle at the dense check,
+        and coal finds the URDF's collision geometry clear of them too."""
+        return not self.infeasibility
 
 
 def plan(
@@ -417,8 +435,8 @@ def result_dict(result: PlanResult) -> dict:
             "swept_clearance": _finite_or_none(solution.swept_clearance_m),
             "exact_clearance": None if result.exact_clearance is None else result.exact_clearance.as_dict(),
             "peak_torque": solution.peak_torque_Nm.tolist(),
-            "feasible": solution.feasible,
-            "infeasibility": [dict(item) for item in solution.infeasibility],
+            "feasible": result.feasible,
+            "infeasibility": [dict(item) for item in result.infeasibility],
         },
         "samples": {
             "t": dense.samples.t[0].tolist(),

@@ -468,7 +468,8 @@ class PlanningProblem:
         for j, limit in enumerate(self.torque_limits_Nm):
             k = int(tau[:, j].argmax())
             if np.isfinite(limit) and tau[k, j] > limit:
-                found.append(_broken("torque", f"joint {arm.joint_names[j]}", t[k], tau[k, j] - limit, limit, "N·m"))
+                found.append(broken_constraint("torque", f"joint {arm.joint_names[j]}", t[k], tau[k, j] - limit,
+                                               limit, "N·m"))
         q = dense.samples.q[0]
         for j in np.flatnonzero(arm.position_limits_given):
             lower, upper = arm.position_lower_rad[j], arm.position_upper_rad[j]
@@ -476,7 +477,8 @@ class PlanningProblem:
             k = int(over.argmax())
             if over[k] > 0:
                 limit = upper if q[k, j] > upper else lower
-                found.append(_broken("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k], limit, "rad"))
+                found.append(broken_constraint("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k],
+                                               limit, "rad"))
         if self.obstacles:
             clear = dense.gaps_m[0] + self.margin_m  # (N, L, M) against the true obstacles
             swept = dense.swept_gaps_m[0] + self.margin_m  # never above the sampled gaps
@@ -485,10 +487,11 @@ class PlanningProblem:
                     continue
                 k, link = np.unravel_index(int(clear[:, :, m].argmin()), clear.shape[:2])
                 where = f"obstacle {m + 1} ({obstacle.describe()}), link {link + 1}"
-                found.append(_broken("obstacle", where, t[k], -float(swept[m]), obstacle.size_m, "m"))
+                found.append(broken_constraint("obstacle", where, t[k], -float(swept[m]), obstacle.size_m, "m"))
         return found
 
 
-def _broken(constraint: str, where: str, time_s: float, amount: float, limit: float, unit: str) -> dict:
+def broken_constraint(constraint: str, where: str, time_s: float, amount: float, limit: float, unit: str) -> dict:
+    """One entry of a plan's ``infeasibility``: which constraint, where, when, by how much."""
     return {"constraint": constraint, "where": where, "time_s": float(time_s), "amount": float(amount),
             "limit": float(limit), "unit": unit}

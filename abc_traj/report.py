@@ -65,8 +65,9 @@ def format_report(result: PlanResult) -> str:
         lines.append(f"  {name:6s} {value:12.6g} {term.unit:4s} {term.description}"
                      f"  (weight {problem.term_weights[name]:g})")
     lines.append(f"  segments       {', '.join(f'{v:.4g}' for v in s.segment_times_s)} s")
-    lines.append(f"  feasible       {'yes' if s.feasible else 'NO'}  (dense check, {DENSE_FACTOR}x samples)")
-    for broken in s.infeasibility:
+    coal = "" if result.exact_clearance is None else "; coal on the URDF's collision geometry"
+    lines.append(f"  feasible       {'yes' if result.feasible else 'NO'}  (dense check, {DENSE_FACTOR}x samples{coal})")
+    for broken in result.infeasibility:
         lines.append(f"    {_reason(broken)}")
     if problem.obstacles:
         links = "capsule links" if np.any(problem.link_radii_m) else "line links"
@@ -79,11 +80,8 @@ def format_report(result: PlanResult) -> str:
         else:
             lines.append(f"  min clearance  {exact.describe()}")
             lines.append(f"                 {optimised}")
-            if exact.clearance_m <= 0:
-                lines.append(f"    {exact.link}'s collision geometry reaches {-exact.clearance_m * 1000:.2f} mm into "
-                             f"obstacle {exact.obstacle + 1}"
-                             + (": line links leave out its thickness (--link-radius urdf counts it)"
-                                if problem.link_radius == "none" else ""))
+            if exact.clearance_m <= 0 and problem.link_radius == "none":
+                lines.append("    line links leave out the links' thickness: --link-radius urdf counts it")
     else:
         lines.append("  min clearance  - (no obstacles)")
     torques = []

@@ -245,7 +245,8 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
         f"  f_c {_number(fitness.get('f_c'), 'm')}  t_T {_number(fitness.get('t_T'), 's')}",
     ]
     if "feasible" in fitness:
-        lines.append(f"feasible {'yes' if fitness['feasible'] else 'NO'} (dense check)")
+        checks = "dense check, coal" if isinstance(fitness.get("exact_clearance"), dict) else "dense check"
+        lines.append(f"feasible {'yes' if fitness['feasible'] else 'NO'} ({checks})")
     lines += ["  " + describe_infeasibility(item) for item in fitness.get("infeasibility") or []]
     if document.get("scenario", {}).get("obstacles"):
         clearance = fitness.get("min_clearance")

@@ -6,7 +6,7 @@ import pytest
 from conftest import HUMAN_ARM, PLANAR_2R, SCENES, broken_2r
 
 from abc_traj.collision import exact_clearance, urdf_link_radii_m
-from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle, clearance
+from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Obstacle, Rectangle, clearance
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
 
@@ -80,7 +80,10 @@ def test_no_obstacles_or_no_collision_geometry_leave_nothing_to_check(tmp_path, 
     assert exact_clearance(arm2, [], np.zeros((1, 2)), np.zeros(1)) is None
     bare = PlanarArm(broken_2r(tmp_path, ("link/collision", None, None)))
     assert exact_clearance(bare, [Circle((0.3, 0.2), 0.05)], np.zeros((1, 2)), np.zeros(1)) is None
-    unknown = object()  # stands for a user's shape that has no coal form
+    class NoCoalForm(Circle):  # a user's shape that keeps the interface's default: no coal form
+        coal_geometry = Obstacle.coal_geometry
+
+    unknown = NoCoalForm((0.3, -0.3), 0.05)
     assert exact_clearance(arm2, [Circle((0.3, 0.2), 0.05), unknown], np.zeros((1, 2)), np.zeros(1)) is None
 
 
@@ -116,6 +119,28 @@ def test_coal_confirms_the_clearance_of_every_shipped_scene(planned_scene, scene
     chain = arm.chain_points(np.array(document["samples"]["q"]))[None]
     capsules = float(clearance(chain, obstacles_from(scenario["obstacles"]), urdf_link_radii_m(arm))[0])
     assert exact["clearance_m"] >= capsules - 1e-9
-    if scenario["link_radius"] == "urdf":  # planned with those capsules: clear of the real arm too
-        assert fitness["min_clearance"] == pytest.approx(capsules, abs=1e-12)
-        assert exact["clearance_m"] > 0
+    assert scenario["link_radius"] == "urdf"  # planned with those capsules: clear of the real arm too
+    assert fitness["min_clearance"] == pytest.approx(capsules, abs=1e-12)
+    assert exact["clearance_m"] > 0
+
+
+def test_a_plan_whose_real_links_enter_an_obstacle_is_not_feasible(arm2):
+    # Line links keep the margin of 10 mm from the obstacle, but the rods are 12.5 mm thick: the
+    # best plan rides the margin, so coal finds the real link2 inside the circle.
+    from abc_traj.planner import plan, result_dict
+    from abc_traj.report import format_report
+
+    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[Circle((0.3, -0.3), 0.05)],
+                              link_radius="none")
+    result = plan(problem, max_evals=3000, seed=0)
+    assert result.solution.feasible  # the lines pass the dense check
+    exact = result.exact_clearance
+    assert -ROD_RADIUS_M < exact.clearance_m < 0 and exact.link == "link2"
+    assert not result.feasible
+    (broken,) = result.infeasibility
+    assert broken["constraint"] == "obstacle" and "link2's collision geometry (coal)" in broken["where"]
+    assert broken["amount"] == pytest.approx(-exact.clearance_m) and broken["time_s"] == exact.time_s
+    fitness = result_dict(result)["fitness"]
+    assert fitness["feasible"] is False and fitness["infeasibility"] == [broken]
+    report = format_report(result)
+    assert "feasible       NO" in report and "line links leave out the links' thickness" in report

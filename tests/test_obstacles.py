@@ -6,7 +6,6 @@ import json
 import numpy as np
 import pytest
 
-from abc_traj.collision import coal_obstacle
 from abc_traj.obstacles import SHAPES as REGISTERED_SHAPES
 from abc_traj.obstacles import (
     Capsule,
@@ -62,19 +61,19 @@ def test_degenerate_segment_is_a_point():
         assert shape.link_gaps(point)[0] == pytest.approx(shape.link_gaps(nudged)[0], abs=1e-9)
 
 
-def _coal(shape_and_pose):
-    """coal's shape and pose of a (shape, pinocchio.SE3) pair."""
+def _coal(obstacle):
+    """coal's shape and pose of an obstacle (a prism 1 m deep)."""
     import coal
 
-    shape, pose = shape_and_pose
-    return shape, coal.Transform3s(pose.rotation, pose.translation)
+    shape, pose = obstacle.coal_geometry(1.0)
+    return shape, coal.Transform3s(pose[:3, :3], pose[:3, 3])
 
 
 @pytest.mark.parametrize("name", SHAPES)
 def test_gaps_agree_with_coal_where_apart_and_on_contact(name):
     import coal  # ships with the Pinocchio wheel, so wherever the project runs
     obstacle = SHAPES[name]
-    shape, pose = _coal(coal_obstacle(obstacle, 1.0))
+    shape, pose = _coal(obstacle)
     request = coal.DistanceRequest()
     request.gjk_tolerance = 1e-13
     request.enable_signed_distance = True
@@ -82,7 +81,7 @@ def test_gaps_agree_with_coal_where_apart_and_on_contact(name):
     ours = obstacle.link_gaps(chains, radii[:, None])[:, 0]
     apart = inside = 0
     for chain, radius, gap in zip(chains, radii, ours, strict=False):
-        link, link_pose = _coal(coal_obstacle(Capsule(tuple(chain[0]), tuple(chain[1]), radius), 1.0))
+        link, link_pose = _coal(Capsule(tuple(chain[0]), tuple(chain[1]), radius))
         theirs = coal.distance(shape, pose, link, link_pose, request, coal.DistanceResult())
         if gap > 1e-6:
             assert theirs == pytest.approx(gap, abs=1e-9)

@@ -122,6 +122,6 @@ def test_the_shipped_paper_scenes_are_the_papers_cases():
         given = dict(arguments)
         assert [float(v) for v in given["--start"]] == list(case.start), name
         assert [float(v) for v in given["--goal"]] == list(case.goal), name
-        assert given["--link-radius"] == ["none"], name  # the paper's line links, as the cases have them
+        assert "--link-radius" not in given, name  # the links as thick as the URDF's geometry
         assert [tuple(float(v) for v in values) for option, values in arguments if option == "--obstacle"] == \
             [tuple(o) for o in case.obstacles]

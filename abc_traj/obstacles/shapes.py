@@ -58,6 +58,14 @@ def _prism(outline: np.ndarray, height_m: float):
     return mg.TriangularMeshGeometry(np.vstack([bottom, top]), np.array(faces))
 
 
+def _plane_pose(rotation_2d: Sequence[Sequence[float]], center: Sequence[float]) -> np.ndarray:
+    """4×4 pose in plane coordinates of a shape turned by ``rotation_2d`` about the normal."""
+    pose = np.eye(4)
+    pose[:2, :2] = rotation_2d
+    pose[:2, 3] = center
+    return pose
+
+
 def _finite(values: Sequence[float], size: int, what: str) -> np.ndarray:
     array = np.asarray(values, float).ravel()
     if array.size != size or not np.all(np.isfinite(array)):
@@ -204,6 +212,12 @@ class Obstacle(ABC):
         and its 4×4 pose in plane coordinates (x, y in the plane, z along the normal)."""
         return _prism(self.outline(arc_points=48), height_m), np.eye(4)
 
+    def coal_geometry(self, height_m: float):
+        """The obstacle as an exact coal shape, a prism ``height_m`` deep along the plane normal
+        (a capsule lying in the plane), and its 4×4 pose in plane coordinates; None for a shape
+        with no coal form (then only the planner's own check stands)."""
+        return None
+
     def extent(self) -> np.ndarray:
         """(2, 2) lower and upper corners of the bounding box, m."""
         points = self.outline()
@@ -265,6 +279,11 @@ class Circle(Obstacle):
         pose[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # meshcat's cylinder axis, local y, along z
         pose[:2, 3] = self.center
         return mg.Cylinder(height_m, float(self.radius)), pose
+
+    def coal_geometry(self, height_m):
+        import coal
+
+        return coal.Cylinder(self.radius, height_m), _plane_pose(np.eye(2), self.center)
 
 
 @dataclass(frozen=True)
@@ -329,6 +348,15 @@ class ConvexPolygon(Obstacle):
             points.append(corner + margin_m * np.column_stack([np.cos(angles), np.sin(angles)]))
         return np.vstack(points)
 
+    def coal_geometry(self, height_m):
+        import coal
+
+        corners = coal.StdVec_Vec3s()
+        for x, y in self._ccw:
+            for z in (-0.5 * height_m, 0.5 * height_m):
+                corners.append(np.array([x, y, z]))
+        return coal.ConvexBase.convexHull(corners, False, ""), np.eye(4)
+
     def describe(self) -> str:
         corners = ", ".join(f"({x:g}, {y:g})" for x, y in self.vertices)
         return f"polygon {corners} m"
@@ -369,6 +397,15 @@ class Rectangle(ConvexPolygon):
         half = 0.5 * np.array([self.width, self.height])
         return np.add(self.center, (signs * half) @ axes)
 
+    def coal_geometry(self, height_m):
+        import coal
+
+        return coal.Box(self.width, self.height, height_m), self._pose()
+
+    def _pose(self) -> np.ndarray:
+        turn = math.radians(self.angle_deg)
+        return _plane_pose([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]], self.center)
+
     def describe(self) -> str:
         return (f"rectangle at ({self.center[0]:g}, {self.center[1]:g}) m, {self.width:g} × {self.height:g} m, "
                 f"turned {self.angle_deg:g}°")
@@ -376,11 +413,7 @@ class Rectangle(ConvexPolygon):
     def meshcat_geometry(self, height_m):
         import meshcat.geometry as mg
 
-        turn = math.radians(self.angle_deg)
-        pose = np.eye(4)
-        pose[:2, :2] = [[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]]
-        pose[:2, 3] = self.center
-        return mg.Box([float(self.width), float(self.height), float(height_m)]), pose
+        return mg.Box([float(self.width), float(self.height), float(height_m)]), self._pose()
 
 
 @dataclass(frozen=True)
@@ -442,6 +475,19 @@ class Capsule(Obstacle):
             angles = first + np.linspace(0.0, np.pi, steps)
             halves.append(centre + radius * np.column_stack([np.cos(angles), np.sin(angles)]))
         return np.vstack(halves)
+
+    def coal_geometry(self, height_m):
+        import coal
+
+        start, end = np.asarray(self.start, float), np.asarray(self.end, float)
+        length = float(np.linalg.norm(end - start))
+        if length == 0:  # a capsule with equal ends is a disc
+            return Circle(self.start, self.radius).coal_geometry(height_m)
+        along = np.append(end - start, 0.0) / length  # coal's capsule axis is its local z
+        pose = np.eye(4)
+        pose[:3, :3] = np.column_stack([[0.0, 0.0, 1.0], np.cross(along, [0.0, 0.0, 1.0]), along])
+        pose[:2, 3] = 0.5 * (start + end)
+        return coal.Capsule(self.radius, length), pose
 
     def describe(self) -> str:
         return (f"capsule ({self.start[0]:g}, {self.start[1]:g}) to ({self.end[0]:g}, {self.end[1]:g}) m, "
