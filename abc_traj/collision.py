@@ -9,7 +9,8 @@ Two uses of the URDF's ``<collision>`` elements:
   ``pinocchio.buildGeomFromUrdf`` builds and every obstacle, over the samples of a finished plan.
   Each obstacle is its :meth:`~abc_traj.obstacles.Obstacle.coal_geometry`, a prism normal to the
   plane that spans the arm's depth along that normal (circle → cylinder, rectangle → box,
-  polygon → convex hull, capsule → capsule lying in the plane), so the distance is the in-plane one. This runs once per plan, not while optimising.
+  polygon → convex hull, capsule → capsule lying in the plane), so the distance is the in-plane
+  one. This runs once per plan, not while optimising.
 
 Since a link's geometry lies inside its capsule, coal's distance is never below the capsule's
 gap; a cylinder with flat ends along its link is farther from an obstacle beyond the end.
@@ -57,8 +58,8 @@ class ExactClearance:
 
 # -------------------------------------------------------------------------- link radii
 def urdf_link_radii_m(arm: PlanarArm) -> np.ndarray:
-    """(n,) radius in m of each link as a capsule around its segment; 0 for a link without
-    collision geometry.
+    """(n,) radius in m of each link as a capsule around its segment that holds its collision
+    geometry and that of the links fixed to it (a gripper, a tool); 0 for a link without any.
 
     A cylinder is its axis grown by its radius, a sphere its centre grown by its radius, a box
     or mesh its vertices: the radius is the largest in-plane distance of those points from the
@@ -68,19 +69,29 @@ def urdf_link_radii_m(arm: PlanarArm) -> np.ndarray:
     """
     robot, resolve = urdf_geometry(arm.urdf_path)
     data = arm.model.createData()  # the arm's own data stays as it is
-    pin.forwardKinematics(arm.model, data, pin.neutral(arm.model))
+    pin.framesForwardKinematics(arm.model, data, pin.neutral(arm.model))
     chain = np.vstack([np.zeros(2), np.cumsum(arm.link_offsets_m, axis=0)])  # the segments at q = 0
     radii = np.zeros(arm.n)
     for k, joint in enumerate(arm.joint_names):
-        link = child_link(robot, joint)
-        cores = [element_core(e, resolve) for e in (link.collisions if link is not None else ())]
-        placement = data.oMi[k + 1]
-        for points, radius in (c for c in cores if c is not None):
-            world = points @ placement.rotation.T + placement.translation
-            in_plane = arm.plane.to_plane(world)
-            distances = segment_distances(chain[k : k + 2], in_plane)[0]
-            radii[k] = max(radii[k], float(distances.max()) + radius)
+        for link in _carried_links(robot, child_link(robot, joint)):
+            placement = data.oMf[arm.model.getFrameId(link.name, pin.FrameType.BODY)]
+            cores = (element_core(e, resolve) for e in link.collisions)
+            for points, radius in (c for c in cores if c is not None):
+                in_plane = arm.plane.to_plane(points @ placement.rotation.T + placement.translation)
+                distances = segment_distances(chain[k : k + 2], in_plane)[0]
+                radii[k] = max(radii[k], float(distances.max()) + radius)
     return radii
+
+
+def _carried_links(robot, link) -> list:
+    """The yourdfpy ``link`` and every link fixed to it through fixed joints: they move together,
+    and Pinocchio gives their collision objects to the same joint."""
+    carried, stack = [], [] if link is None else [link]
+    while stack:
+        carried.append(stack.pop())
+        stack += [robot.link_map[j.child] for j in robot.robot.joints
+                  if j.type == "fixed" and j.parent == carried[-1].name]
+    return carried
 
 
 def collision_geometry(arm: PlanarArm) -> pin.GeometryModel:

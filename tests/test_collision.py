@@ -34,6 +34,20 @@ def test_a_box_along_its_link_gives_half_its_width_and_a_longer_one_its_far_corn
     assert radii[1] == pytest.approx(np.hypot(0.05, 0.02), abs=1e-12)
 
 
+def test_geometry_on_a_link_fixed_to_the_last_counts_for_its_radius(tmp_path):
+    # a 0.02 m sphere on the fixed tip link, 0.05 m to the side of link 2's end
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(PLANAR_2R)
+    tip = tree.getroot().find("link[@name='tip']")
+    ET.SubElement(ET.SubElement(tip, "collision"), "origin", xyz="0 0.05 0")
+    ET.SubElement(ET.SubElement(tip.find("collision"), "geometry"), "sphere", radius="0.02")
+    gripper = tmp_path / "gripper.urdf"
+    tree.write(gripper)
+    # the joints turn about the links' z axes, so the sphere's centre lies in the plane, 0.05 m off
+    np.testing.assert_allclose(urdf_link_radii_m(PlanarArm(gripper)), [ROD_RADIUS_M, 0.05 + 0.02], atol=1e-12)
+
+
 def test_a_link_without_collision_geometry_stays_a_line(tmp_path):
     bare = broken_2r(tmp_path, ("link[@name='link2']/collision", None, None))
     arm = PlanarArm(bare)

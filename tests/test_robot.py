@@ -365,6 +365,27 @@ def test_a_tip_on_the_last_axis_moves_to_the_far_end_of_the_last_links_mesh():
     assert not PlanarArm("erd:double_pendulum", tip="link2").tip_from_geometry
 
 
+def test_the_double_pendulum_by_name_plans_with_its_tip_at_the_meshs_far_end(tmp_path):
+    import json
+
+    import trimesh
+
+    from abc_traj.cli import main
+
+    mesh = trimesh.load(ERD_ROBOTS / "double_pendulum_description/meshes/link2.stl", force="mesh")
+    axis = _joint_axis(PlanarArm("erd:double_pendulum").urdf_path, "joint2")
+    vertices = np.asarray(mesh.vertices)
+    reach = np.linalg.norm(vertices - np.outer(vertices @ axis, axis), axis=1).max()
+    out = tmp_path / "out"
+    assert main(["erd:double_pendulum", "--start", "0.1", "0.2", "--goal", "-0.2", "0.1", "--evals", "300",
+                 "--no-replay", "--quiet", "--out", str(out)]) == 0
+    document = json.loads((out / "result.json").read_text())
+    arm = PlanarArm(document["robot"]["urdf"])
+    elbow = arm.chain_points(np.array(document["samples"]["q"]))[:, 1]  # joint 2's axis in the plane
+    tip = np.array(document["samples"]["tip"])
+    np.testing.assert_allclose(np.linalg.norm(tip - elbow, axis=1), reach, rtol=1e-9)
+
+
 def _joint_axis(urdf_path, name):
     import xml.etree.ElementTree as ET
 
