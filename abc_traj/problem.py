@@ -24,6 +24,8 @@ from .trajectory import Samples, ViaPointTrajectory
 __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII"]
 
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
+# Rounding of the polynomials, not a motion: a start or goal on a limit leaves it by ~1e-13 rad.
+JOINT_LIMIT_TOLERANCE_RAD = 1e-9
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
 # How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
@@ -450,10 +452,11 @@ class PlanningProblem:
 
     def dense_excess(self, X: np.ndarray) -> np.ndarray:
         """(B,) torque and joint-limit excess at the dense re-check, against the true limits (0
-        where both hold)."""
+        where both hold, joint limits to within the rounding tolerance)."""
         dense = self.evaluate_batch(X, self.dense_samples_per_segment)
-        return self._limit_excess(dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad,
-                                  self.arm.position_upper_rad)
+        tolerance = JOINT_LIMIT_TOLERANCE_RAD
+        return self._limit_excess(dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad - tolerance,
+                                  self.arm.position_upper_rad + tolerance)
 
     @property
     def dense_samples_per_segment(self) -> int:
@@ -475,7 +478,7 @@ class PlanningProblem:
             lower, upper = arm.position_lower_rad[j], arm.position_upper_rad[j]
             over = np.maximum(q[:, j] - upper, lower - q[:, j])
             k = int(over.argmax())
-            if over[k] > 0:
+            if over[k] > JOINT_LIMIT_TOLERANCE_RAD:
                 limit = upper if q[k, j] > upper else lower
                 found.append(broken_constraint("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k],
                                                limit, "rad"))

@@ -219,6 +219,19 @@ def test_joint_limits_are_kept_a_margin_inside_at_the_samples_but_judged_at_the_
         PlanningProblem(arm2, start_q=(0, 0), goal_q=(1, 0), joint_margin_rad=-0.1)
 
 
+def test_a_start_on_a_limit_left_by_rounding_alone_is_feasible(arm2):
+    # The elbow starts folded at its lower limit and turns inward; the polynomial's first dense
+    # sample comes out 2.3e-13 rad beyond the limit from rounding, which is not a motion.
+    problem = PlanningProblem(arm2, start_q=(-1.6974697850541165, -np.pi), goal_q=(-0.83, -2.265))
+    x = np.array([-1.1163229434053608, -3.0618185273769023, 0.7853981633974483, 0.07686209022758983,
+                  4.1540169498002735, 0.5062839849956479])
+    solution = problem.decode(x)
+    beyond = -np.pi - solution.dense.samples.q[0, :, 1]
+    assert 0 < beyond.max() < 1e-12
+    assert solution.feasible, solution.infeasibility
+    assert problem.dense_excess(x)[0] == 0  # so the timing repair leaves it alone
+
+
 def test_angles_solved_from_points_take_the_short_way_round_and_given_angles_are_kept():
     from abc_traj.robot import PlanarArm
 
