@@ -10,7 +10,8 @@ budget) and writes, under its output folder::
 ``<key>`` is a hash of the task's fields, so a re-run finds the plans it already has and skips
 them (resumable); a plan that failed is recorded with its error, does not stop the others, and is
 tried again on a re-run. Every file is written by the client, whole and then renamed into place,
-so workers need no shared file system and an interrupted run leaves no half-written file.
+so workers need no shared file system and an interrupted run leaves no half-written file
+(:mod:`abc_traj.outputs` writes them).
 
 Tasks come from a CSV (:func:`tasks_from_csv`, one row per start/goal/obstacle set, times seeds,
 times methods) or are built in Python; :mod:`abc_traj.batch_cli` is ``abc-traj batch``. A task is
@@ -24,19 +25,18 @@ import functools
 import hashlib
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from . import methods
 from .config import DEFAULTS
 from .dask_engine import BadBatchInput, map_tasks
+from .outputs import atomic_path, write_csv, write_json, write_text
 
 __all__ = [
-    "METHODS",
     "PlanTask",
     "BatchSummary",
     "BadBatchInput",
@@ -47,16 +47,6 @@ __all__ = [
     "run_batch",
     "read_table",
 ]
-
-# Named optimiser settings a task can ask for: keyword arguments of abc_traj.planner.plan.
-METHODS: dict[str, dict[str, Any]] = {
-    "hybrid": {"method": "hybrid"},  # the planner's default
-    "paper": {"method": "paper"},  # the paper's ABC: penalty fitness, batch update, no polish
-    "feasibility": {"method": "paper", "mode": "feasibility"},  # the paper's ABC under Deb's rules
-    "polish": {"method": "paper", "polish": True},  # its last 10 % of the budget on a Nelder-Mead
-    "sequential": {"method": "paper", "update": "sequential"},
-}
-
 
 # --------------------------------------------------------------------------- plan tasks
 Point = tuple[float, float]
@@ -69,7 +59,8 @@ class PlanTask:
     Give the start as a tip point (m, plane coordinates) or as joint angles (rad), and likewise
     the goal; obstacles are (cx, cy, r) circles in m, or (shape, numbers...) for any shape of
     :data:`abc_traj.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
-    is a URDF path that the workers can read. ``method`` is a key of :data:`METHODS`.
+    is a URDF path that the workers can read. ``method`` is any name of
+    :func:`abc_traj.methods.names`; ``colony`` sets the colony of the bee colony methods only.
     """
 
     robot: str
@@ -91,11 +82,14 @@ class PlanTask:
 
         if self.link_radius not in LINK_RADII:
             raise BadBatchInput(f"unknown link_radius {self.link_radius!r}; choose from {', '.join(LINK_RADII)}")
-        if self.method not in METHODS:
-            raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(METHODS)}")
+        if self.method not in methods.names():
+            raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(methods.names())}")
+        if methods.requirement(self.method):
+            raise BadBatchInput(f"the method {self.method!r} needs the Python module "
+                                f"{methods.requirement(self.method)}, which is not installed")
         if self.colony is not None and (self.colony < 4 or self.colony % 2):
             raise BadBatchInput(f"the colony must be an even number of at least 4, got {self.colony}")
-        if self.evals < (self.colony or default_colony_size(METHODS[self.method]["method"])) // 2:
+        if self.evals < (self.colony or default_colony_size(self.method)) // 2:
             raise BadBatchInput(f"the budget must be at least half the colony in evaluations, got {self.evals}")
         if (self.start is None) == (self.start_q is None) or (self.goal is None) == (self.goal_q is None):
             raise BadBatchInput(
@@ -133,8 +127,8 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
                                   goal_q=task.goal_q, obstacles=[_obstacle(o) for o in task.obstacles],
                                   link_radius=task.link_radius)
-        result = plan(problem, colony_size=task.colony, max_evals=task.evals, seed=task.seed,
-                      **METHODS[task.method])
+        colony = task.colony if methods.runs_colony(task.method) else None
+        result = plan(problem, method=task.method, colony_size=colony, max_evals=task.evals, seed=task.seed)
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
         row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
         return row, None
@@ -299,15 +293,6 @@ class BatchSummary:
     wall_time_s: float  # from submitting the plans to the last result (cluster start-up excluded)
 
 
-def _write_whole(path: Path, text: str) -> None:
-    """Write a file completely under a temporary name, then rename it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(handle, "w") as stream:
-        stream.write(text)
-    os.replace(temporary, path)
-
-
 def _finished_row(out: Path, task: PlanTask) -> dict | None:
     try:
         row = json.loads((out / "plans" / task.key / "row.json").read_text())
@@ -319,27 +304,21 @@ def _finished_row(out: Path, task: PlanTask) -> dict | None:
 def _record(out: Path, row: dict, document: dict | None) -> None:
     folder = out / "plans" / row["key"]
     if document is not None:
-        _write_whole(folder / "result.json", json.dumps(document, indent=1))
+        write_json(folder / "result.json", document)
         row["result"] = str(Path("plans") / row["key"] / "result.json")
-    _write_whole(folder / "row.json", json.dumps(row))  # last: marks the plan finished
+    write_text(folder / "row.json", json.dumps(row))  # last: marks the plan finished
 
 
 def _write_table(path: Path, rows: list[dict]) -> None:
-    columns = list(rows[0])
     if path.suffix == ".parquet":
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pylist(rows)
-        with tempfile.NamedTemporaryFile(prefix=f".{path.name}.", dir=path.parent, delete=False) as handle:
-            pq.write_table(table, handle.name)
-        os.replace(handle.name, path)
+        with atomic_path(path) as temporary:
+            pq.write_table(pa.Table.from_pylist(rows), temporary)
         return
-    with tempfile.NamedTemporaryFile("w", newline="", prefix=f".{path.name}.", dir=path.parent, delete=False) as handle:
-        writer = csv.DictWriter(handle, columns)
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(handle.name, path)
+    columns = list(rows[0])
+    write_csv(path, columns, ([row.get(column) for column in columns] for row in rows))
 
 
 def read_table(path: Path) -> list[dict]:

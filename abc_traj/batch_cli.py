@@ -8,7 +8,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .batch import METHODS, run_batch, tasks_from_csv
+from . import methods
+from .batch import run_batch, tasks_from_csv
 from .config import DEFAULTS
 from .dask_engine import BadBatchInput
 
@@ -33,13 +34,13 @@ def _seeds(text: str) -> list[int]:
 
 
 def _methods(text: str) -> list[str]:
-    methods = [m.strip() for m in text.split(",") if m.strip()]
-    unknown = [m for m in methods if m not in METHODS]
-    if unknown or not methods:
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in methods.names()]
+    if unknown or not names:
         raise argparse.ArgumentTypeError(
-            f"unknown method(s) {', '.join(unknown) or text!r}; choose from {', '.join(METHODS)}"
+            f"unknown method(s) {', '.join(unknown) or text!r}; choose from {', '.join(methods.names())}"
         )
-    return methods
+    return names
 
 
 class _Parser(argparse.ArgumentParser):
@@ -58,13 +59,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=_seeds, default=[0], metavar="S",
                    help="seeds, as numbers and ranges: 0-29 or 0,5,7-9 (default 0)")
     p.add_argument("--methods", type=_methods, default=[DEFAULTS.method], metavar="M",
-                   help=f"comma list of methods from {', '.join(METHODS)} (default {DEFAULTS.method}, the "
-                        "planner's default)")
+                   help=f"comma list of methods from {', '.join(methods.names())} (default {DEFAULTS.method}, "
+                        "the planner's default)")
     p.add_argument("--evals", type=int, default=DEFAULTS.max_evals, metavar="N",
                    help=f"evaluations per plan (default {DEFAULTS.max_evals})")
     p.add_argument("--colony", type=int, metavar="N",
-                   help=f"colony size, even (default: the method's, {default_colony_size('hybrid')} for hybrid and "
-                        f"{default_colony_size('paper')} for the paper's ABC)")
+                   help=f"colony size of the bee colony methods, even (default: the method's, "
+                        f"{default_colony_size('hybrid')} for hybrid and {default_colony_size('paper')} for the "
+                        "paper's ABC; the other optimisers have none)")
     p.add_argument("--out", type=Path, default=Path("batch"), metavar="DIR", help="output folder (default batch/)")
     p.add_argument("--table", default="plans.csv", metavar="FILE",
                    help="table file name in --out, .csv or .parquet (default plans.csv)")

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 # before the slow imports (numpy, Pinocchio), which happen inside main().
 from .cli_args import PROG, build_parser, build_problem, with_scene_file
 from .inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, tolerate_terminal_encoding
-from .outputs import Interrupted, SignalGuard, check_output_folder, strict_json, write_folder
+from .outputs import Interrupted, SignalGuard, check_output_folder, write_folder, write_json, write_samples_csv
 from .report import format_joint_angles, format_report, format_time_optimal
 
 if TYPE_CHECKING:
@@ -53,7 +53,7 @@ def _write_outputs(
 
     check()
     from . import plots, replay  # matplotlib and meshcat: a second or more to import
-    from .planner import result_dict, write_samples_csv, write_trajectory_csv
+    from .planner import result_dict, write_trajectory_csv
     from .retime import TimeOptimal
     from .saved import panel_lines
 
@@ -81,8 +81,8 @@ def _write_outputs(
                                        "tip": r.chain_m[:, -1].tolist()}
 
         def write_trajectory() -> None:
-            write_samples_csv(r.t_s, r.q_rad, r.qd_rad_s, r.qdd_rad_s2, r.tau_Nm, r.chain_m[:, -1],
-                              arm.joint_names, staging / "trajectory.csv")
+            write_samples_csv(staging / "trajectory.csv", arm.joint_names, r.t_s, r.q_rad, r.qd_rad_s,
+                              r.qdd_rad_s2, r.tau_Nm, r.chain_m[:, -1])
 
         segment_times = []  # the segments' times are those of the plan's timing, not this one's
     else:
@@ -91,7 +91,7 @@ def _write_outputs(
 
     scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
     steps = [
-        lambda: (staging / "result.json").write_text(strict_json(document), encoding="utf-8"),
+        lambda: write_json(staging / "result.json", document),
         write_trajectory,
         lambda: plots.plot_plan(
             run, staging, joint_names=arm.joint_names, torque_limits_Nm=problem.torque_limits_Nm,
@@ -117,14 +117,15 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     guard.check()
     arm, problem, notes = build_problem(args)
     check_output_folder(args.out)
-    from .planner import METHODS, default_colony_size, plan
+    from .methods import runs_colony
+    from .planner import default_colony_size, plan
 
     guard.check()
     print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
           f"reach {arm.reach_m[1]:.4g} m)")
     for note in notes:
         print(note)
-    colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if args.method in METHODS else ""
+    colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if runs_colony(args.method) else ""
     print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, "
           f"{args.evals} evaluations, seed {args.seed}", flush=True)
 

@@ -60,12 +60,12 @@ def shape_number(unit: str) -> Callable[[str], float]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import optimisers
+    from . import methods
     from .abc import DEFAULT_POLISH_SHARE
     from .config import DEFAULTS
     from .cost import PAPER_WEIGHTS
     from .obstacles import SHAPES
-    from .planner import METHODS, MODES, default_colony_size
+    from .planner import MODES, default_colony_size
     from .problem import DENSE_FACTOR, LINK_RADII
 
     p = ArgumentParser(
@@ -132,12 +132,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f"samples per segment for the cost (default {DEFAULTS.samples_per_segment}); the result "
                             f"is re-checked at {DENSE_FACTOR}x")
     opt = p.add_argument_group("optimiser")
-    others = [name for name in optimisers.names() if name not in METHODS]
-    opt.add_argument("--method", choices=(*METHODS, *others), default=DEFAULTS.method,
+    others = [name for name in methods.names() if name not in methods.PRESETS]
+    opt.add_argument("--method", choices=methods.names(), default=DEFAULTS.method,
                      help="hybrid: bee colony, then CMA-ES refinement of its best sources, then the timing "
                           "stretched where the dense check finds a torque over its limit; paper: the paper's plain "
-                          f"ABC (penalty), as it is; or any optimiser of abc_traj.optimisers ({', '.join(others)}) "
-                          f"on the paper's penalised fitness (default {DEFAULTS.method})")
+                          "ABC (penalty), as it is; feasibility, polish, sequential: the paper's ABC with --mode "
+                          "feasibility, --polish or --update sequential; or any optimiser of abc_traj.optimisers "
+                          f"({', '.join(others)}) on the paper's penalised fitness (default {DEFAULTS.method})")
     opt.add_argument("--colony", type=COLONY, default=None, metavar="N",
                      help=f"ABC colony size, even (default {default_colony_size('hybrid')} for hybrid, "
                           f"{default_colony_size('paper')} for paper)")
@@ -170,17 +171,17 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
     """Load the robot and set up the problem; every failure is a BadInput line."""
     import numpy as np
 
-    from . import optimisers
+    from . import methods
     from .abc import DEFAULT_POLISH_SHARE as POLISH_SHARE
-    from .planner import METHODS, default_colony_size
+    from .planner import default_colony_size
     from .problem import PlanningProblem
     from .robot import PlanarArm, RobotModelError, UnreachableError
 
-    if args.method not in METHODS and args.method not in optimisers.available():
-        raise BadInput(f"--method {args.method} needs the Python module {optimisers.requirement(args.method)}, "
+    if methods.requirement(args.method):
+        raise BadInput(f"--method {args.method} needs the Python module {methods.requirement(args.method)}, "
                        "which is not installed (it comes with the bench extra)")
-    if args.method not in METHODS and args.colony is not None:
-        raise BadInput(f"--colony sets the bee colony of --method hybrid or paper, not of --method {args.method}")
+    if not methods.runs_colony(args.method) and args.colony is not None:
+        raise BadInput(f"--colony sets the bee colony of the ABC methods, not of --method {args.method}")
     if args.colony is not None and args.colony % 2:
         raise BadInput(f"--colony must be an even number, got {args.colony}")
     colony = args.colony or default_colony_size(args.method)
@@ -188,7 +189,8 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
         raise BadInput(f"--evals must be at least colony/2 = {colony // 2}, got {args.evals}")
     if args.method != "paper" and (args.mode or args.update != "batch" or args.polish):
         raise BadInput("--mode, --update and --polish choose variants of the paper's ABC: add --method paper")
-    if args.polish and args.evals - round(POLISH_SHARE * args.evals) < colony // 2:
+    polish = args.polish or methods.plan_arguments(args.method).get("polish", False)
+    if polish and args.evals - round(POLISH_SHARE * args.evals) < colony // 2:
         needed = next(e for e in range(args.evals, 2 * colony) if e - round(POLISH_SHARE * e) >= colony // 2)
         raise BadInput(f"--polish leaves {1 - POLISH_SHARE:.0%} of --evals to the ABC, which needs at least "
                        f"colony/2 = {colony // 2}: give --evals {needed} or more")

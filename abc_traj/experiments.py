@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.optimize import minimize as local_minimize
 
-from . import optimisers
+from . import methods, optimisers
 from .dask_engine import map_tasks
 from .planner import plan
 from .problem import PlanningProblem, Solution
@@ -80,17 +80,20 @@ PAPER_TABLE_1 = {
     "obstacle": {"t_T": 2.1078, "f_q": 6.6167, "f_c": 3.2623, "f": 16.4495},
 }
 
-# Optimisers compared at equal budget. ABC variants: (mode, update, polish, limit factor).
+# Optimisers compared at equal budget. The paper's ABC and its variants: keyword arguments of
+# plan(), from the methods' presets; a "limit_factor" sets the scout limit to that many times SN·D.
+_PRESETS = methods.PRESETS
 ABC_VARIANTS = {
-    "ABC batch, penalty (paper)": ("penalty", "batch", False, None),
-    "ABC sequential, penalty": ("penalty", "sequential", False, None),
-    "ABC batch, feasibility": ("feasibility", "batch", False, None),
-    "ABC sequential, feasibility": ("feasibility", "sequential", False, None),
-    "ABC batch, penalty, limit 4·SN·D": ("penalty", "batch", False, 4),
-    "ABC batch, penalty + polish": ("penalty", "batch", True, None),
-    "ABC batch, feasibility + polish": ("feasibility", "batch", True, None),
+    "ABC batch, penalty (paper)": _PRESETS["paper"],
+    "ABC sequential, penalty": _PRESETS["sequential"],
+    "ABC batch, feasibility": _PRESETS["feasibility"],
+    "ABC sequential, feasibility": {**_PRESETS["sequential"], **_PRESETS["feasibility"]},
+    "ABC batch, penalty, limit 4·SN·D": {**_PRESETS["paper"], "limit_factor": 4},
+    "ABC batch, penalty + polish": _PRESETS["polish"],
+    "ABC batch, feasibility + polish": {**_PRESETS["feasibility"], **_PRESETS["polish"]},
 }
 DEFAULT_OPTIMISER = "hybrid (default)"
+_COLONY_RUNS = {DEFAULT_OPTIMISER: _PRESETS["hybrid"], **ABC_VARIANTS}
 PEERS = tuple(name for name in optimisers.names() if name != "ABC")  # our ABC is in ABC_VARIANTS
 OPTIMISERS = (DEFAULT_OPTIMISER,) + tuple(ABC_VARIANTS) + PEERS
 PAPER_OPTIMISER = "ABC batch, penalty (paper)"
@@ -186,14 +189,11 @@ def run_task(task: tuple[str, str, int, int]) -> RunRecord:
     problem = problem_of(case)
     started = time.perf_counter()
     extra = {}
-    if optimiser in ABC_VARIANTS or optimiser == DEFAULT_OPTIMISER:
-        if optimiser == DEFAULT_OPTIMISER:
-            result = plan(problem, max_evals=budget, seed=seed)
-        else:
-            mode, update, polish, limit_factor = ABC_VARIANTS[optimiser]
-            limit = None if limit_factor is None else limit_factor * 5 * problem.dim
-            result = plan(problem, method="paper", max_evals=budget, seed=seed, mode=mode, update=update,
-                          polish=polish, limit=limit)
+    if optimiser in _COLONY_RUNS:
+        arguments = dict(_COLONY_RUNS[optimiser])
+        limit_factor = arguments.pop("limit_factor", None)
+        limit = None if limit_factor is None else limit_factor * 5 * problem.dim
+        result = plan(problem, max_evals=budget, seed=seed, limit=limit, **arguments)
         x, nfev = result.solution.x, int(result.optimizer.nfev)
         history = result.optimizer.history_fun
         extra = {"nscout": int(result.optimizer.nscout), "polish_nfev": int(result.optimizer.polish_nfev)}

@@ -1,5 +1,9 @@
-"""Writing results so that nothing is ever half-written: strict JSON, signals, atomic folders.
+"""Every file the package writes is written here, so that nothing is ever half-written.
 
+* :func:`write_text`, :func:`write_json` (strict JSON), :func:`write_csv` and
+  :func:`write_samples_csv` (a motion's samples) write one file all or nothing; a library that
+  writes a file itself (matplotlib's ``savefig``, pyarrow) writes into the temporary path that
+  :func:`atomic_path` gives it.
 * :func:`strict_json`: JSON with no ``NaN`` or ``Infinity`` tokens (they are not JSON); a value
   that is not finite is written as ``null``.
 * :class:`SignalGuard`: SIGINT and SIGTERM are recorded and end the command, as an
@@ -9,11 +13,15 @@
   at any instant leaves either the earlier files untouched or the complete new set, never a
   mix and never a staging folder.
 
-Only the standard library is imported here (see :mod:`abc_traj.inputs`).
+Only the standard library is imported here (see :mod:`abc_traj.inputs`): the writers take plain
+numbers and sequences, numpy arrays among them.
 """
 
 from __future__ import annotations
 
+import contextlib
+import csv
+import io
 import json
 import math
 import os
@@ -21,7 +29,8 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Callable
+import uuid
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 
 from .inputs import BadInput
@@ -30,6 +39,11 @@ __all__ = [
     "Interrupted",
     "SignalGuard",
     "strict_json",
+    "atomic_path",
+    "write_text",
+    "write_json",
+    "write_csv",
+    "write_samples_csv",
     "check_output_folder",
     "write_folder",
 ]
@@ -106,6 +120,71 @@ def _json_ready(value):
 def strict_json(document) -> str:
     """``document`` as JSON text; NaN and ±inf become ``null`` (JSON has no token for them)."""
     return json.dumps(_json_ready(document), indent=1, allow_nan=False)
+
+
+@contextlib.contextmanager
+def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path next to ``target`` for one writer to fill; when the block ends, the file
+    is flushed to disk and renamed over ``target`` in one step, so that a reader finds the earlier
+    file or the complete new one, never a part. On an error or an interruption the temporary file
+    is removed and ``target`` is left as it was. The folder is made if it is missing; the
+    temporary name ends like ``target`` (writers that choose the format by the suffix)."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = target.with_name(f".{target.name}.{uuid.uuid4().hex}{target.suffix}")
+    try:
+        yield temporary
+        descriptor = os.open(temporary, os.O_RDONLY)
+        try:
+            os.fsync(descriptor)  # the data is on disk before the name points to it
+        finally:
+            os.close(descriptor)
+        os.replace(temporary, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            temporary.unlink()
+        raise
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` in UTF-8, all or nothing (:func:`atomic_path`); line ends are
+    written as they are in ``text``."""
+    with atomic_path(path) as temporary, open(temporary, "x", encoding="utf-8", newline="") as handle:
+        handle.write(text)
+    return Path(path)
+
+
+def write_json(path: str | os.PathLike, document) -> Path:
+    """Write ``document`` (a result.json document, say) as strict JSON (:func:`strict_json`)."""
+    return write_text(path, strict_json(document))
+
+
+def write_csv(path: str | os.PathLike, header: Sequence[str], rows: Iterable[Sequence]) -> Path:
+    """Write a CSV table: the header row, then ``rows`` (``None`` cells are empty), with the csv
+    module's default dialect (CR LF line ends)."""
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(header)
+    writer.writerows(rows)
+    return write_text(path, text.getvalue())
+
+
+_SAMPLE_COLUMNS = (("q", "rad"), ("qd", "rad_s"), ("qdd", "rad_s2"), ("tau", "Nm"))  # per joint, after t_s
+
+
+def write_samples_csv(
+    path: str | os.PathLike, joint_names: Sequence[str], t_s: Sequence[float], q_rad: Sequence[Sequence[float]],
+    qd_rad_s: Sequence[Sequence[float]], qdd_rad_s2: Sequence[Sequence[float]], tau_Nm: Sequence[Sequence[float]],
+    tip_m: Sequence[Sequence[float]],
+) -> Path:
+    """A motion's samples as CSV, one row per sample: t (N,) in s; q, q̇, q̈, τ (N, n), one column
+    per joint and quantity, in rad, rad/s, rad/s², N·m; the tip (N, 2), x and y in m. Numbers
+    have 10 significant digits; the header names every column with its unit."""
+    header = ["t_s", *(f"{label}_{name}_{unit}" for label, unit in _SAMPLE_COLUMNS for name in joint_names),
+              "tip_x_m", "tip_y_m"]
+    rows = ([t, *q, *qd, *qdd, *tau, *tip] for t, q, qd, qdd, tau, tip in
+            zip(t_s, q_rad, qd_rad_s, qdd_rad_s2, tau_Nm, tip_m, strict=True))
+    return write_csv(path, header, ([f"{value:.10g}" for value in row] for row in rows))
 
 
 def check_output_folder(out: Path, option: str = "--out") -> None:

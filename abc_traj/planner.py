@@ -10,7 +10,6 @@ This is the library entry point that the command line and the scripts share::
 
 from __future__ import annotations
 
-import csv
 import functools
 import math
 import time
@@ -21,15 +20,14 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from . import abc, abc_rules, collision, optimisers, refine
+from . import abc, abc_rules, collision, methods, optimisers, outputs, refine
 from .config import DEFAULTS
 from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution, broken_constraint
 
-__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv",
-           "write_samples_csv", "MODES", "METHODS", "default_colony_size"]
+__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv", "MODES",
+           "default_colony_size"]
 
 MODES = ("penalty", "feasibility")
-METHODS = ("hybrid", "paper")
 
 # The default method's settings (docs/METHOD.md, "The default planner"), measured by
 # scripts/study_planner.py on random arms and scenes.
@@ -116,10 +114,12 @@ def plan(
         refines its best distinct food sources one by one, then the best of them until the
         budget is spent; where the dense re-check then finds a torque over its limit, the same
         path is slowed down just enough. Every evaluation counts against ``max_evals``.
-        ``"paper"``: the paper's plain ABC, as it is. Any other name registered in
-        :mod:`abc_traj.optimisers` (``"scipy DE"``, ``"CMA-ES"``, ...), or any scipy-style
-        minimiser ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises
-        the paper's penalised fitness f / f_ob.
+        ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and
+        ``"sequential"`` are its variants of :data:`abc_traj.methods.PRESETS` (the result names
+        ``"paper"`` and the variant's settings). Any name registered in :mod:`abc_traj.optimisers`
+        (``"scipy DE"``, ``"CMA-ES"``, ...), or any scipy-style minimiser
+        ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises the paper's
+        penalised fitness f / f_ob. :func:`abc_traj.methods.names` lists every name.
     colony_size, max_evals, limit
         ABC settings (see :func:`abc_traj.abc.minimize`); default colony 20 for the hybrid and
         the paper's 10 for the paper's method.
@@ -132,11 +132,16 @@ def plan(
     progress
         Called after every ABC cycle and every refinement with (evaluations so far, best f).
     """
-    if not callable(method) and method not in METHODS and method not in optimisers.names():
-        raise ValueError(f"method must be one of {METHODS + tuple(optimisers.names())} or a minimiser, got {method!r}")
+    if not callable(method):
+        preset = methods.plan_arguments(method)  # a ValueError naming every method
+        if len(preset) > 1 and (mode is not None or update != "batch" or polish):
+            raise ValueError(f"method {method!r} is a variant of the paper's ABC already: give mode, update and "
+                             "polish with method='paper'")
+        method = preset.pop("method")
+        mode, update, polish = preset.get("mode", mode), preset.get("update", update), preset.get("polish", polish)
     if method != "paper" and (mode not in (None, "feasibility") or update != "batch" or polish):
         raise ValueError("mode, update and polish choose variants of the paper's ABC: use them with method='paper'")
-    if method not in METHODS:
+    if method not in methods.COLONY_METHODS:
         if colony_size is not None or limit is not None:
             raise ValueError("colony_size and limit are settings of the bee colony methods, 'hybrid' and 'paper'")
         return _with_minimiser(problem, method, max_evals, seed, progress)
@@ -453,30 +458,5 @@ def result_dict(result: PlanResult) -> dict:
 def write_trajectory_csv(solution: Solution, joint_names: list[str], path: Path) -> Path:
     """Dense samples as CSV: t, q, q̇, q̈, τ per joint, tip x y (SI units in the header)."""
     dense = solution.dense
-    return write_samples_csv(dense.samples.t[0], dense.samples.q[0], dense.samples.qd[0], dense.samples.qdd[0],
-                             dense.tau_Nm[0], dense.chain_m[0, :, -1], joint_names, path)
-
-
-def write_samples_csv(
-    t_s: np.ndarray, q_rad: np.ndarray, qd_rad_s: np.ndarray, qdd_rad_s2: np.ndarray, tau_Nm: np.ndarray,
-    tip_m: np.ndarray, joint_names: list[str], path: Path,
-) -> Path:
-    """Samples as CSV: t (N,) s; q, q̇, q̈, τ (N, n) per joint; tip (N, 2) x y in m."""
-    columns = [np.asarray(t_s)[:, None]]
-    header = ["t_s"]
-    for label, unit, values in (
-        ("q", "rad", q_rad),
-        ("qd", "rad_s", qd_rad_s),
-        ("qdd", "rad_s2", qdd_rad_s2),
-        ("tau", "Nm", tau_Nm),
-    ):
-        columns.append(values)
-        header += [f"{label}_{name}_{unit}" for name in joint_names]
-    columns.append(tip_m)
-    header += ["tip_x_m", "tip_y_m"]
-    table = np.hstack(columns)
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows(np.char.mod("%.10g", table).tolist())
-    return Path(path)
+    return outputs.write_samples_csv(path, joint_names, dense.samples.t[0], dense.samples.q[0], dense.samples.qd[0],
+                                     dense.samples.qdd[0], dense.tau_Nm[0], dense.chain_m[0, :, -1])

@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .obstacles import Capsule, Obstacle
+from .outputs import atomic_path
 
 __all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion", "plot_plan"]
 
@@ -34,7 +35,8 @@ class Run:
 
 def _save(fig: Figure, path: Path) -> Path:
     path = Path(path)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    with atomic_path(path) as temporary:  # matplotlib writes the file; outputs puts it in place
+        fig.savefig(temporary, dpi=120, bbox_inches="tight")
     return path
 
 

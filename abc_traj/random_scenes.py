@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .obstacles import link_gaps
+from .outputs import write_text
 from .problem import PlanningProblem
 from .robot import PlanarArm
 
@@ -111,7 +112,7 @@ def random_scene(seed: int, folder: Path) -> RandomScene:
             centre = middle * rng.uniform(0.4, 1.1) + rng.normal(0, 0.1 * reach, 2)
             circles.append((*np.round(centre, 4).tolist(), round(float(rng.uniform(0.03, 0.12) * reach), 4)))
         path = Path(folder) / f"random_arm_{seed}.urdf"
-        path.write_text(text)
+        write_text(path, text)
         scene = RandomScene(f"random {seed} ({links} links, {'vertical' if vertical else 'horizontal'}, "
                             f"{len(circles)} circles)", path, tuple(start), tuple(goal), tuple(circles))
         try:

@@ -28,6 +28,7 @@ from .experiments import (
     problem_of,
     solution_of,
 )
+from .outputs import write_text
 from .problem import DENSE_FACTOR
 from .retime import RetimeError, time_optimal
 
@@ -259,9 +260,7 @@ def write_results(
 
     add(_explanation(records, best))
     lines += ["", time_optimal_section(time_optimal_rows(records), command)]
-    path = out_dir / "RESULTS.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return write_text(out_dir / "RESULTS.md", "\n".join(lines) + "\n")
 
 
 def feasible_reference(records: Sequence[RunRecord], best: dict[str, BestKnown], case: str) -> float:
@@ -277,7 +276,7 @@ def _write_best_known(best: dict[str, BestKnown], path: Path) -> None:
     """The best-known points in full precision, so that anyone can decode and check them."""
     cases = {c: {"f": b.f, "feasible": b.feasible, "origin": b.origin, "names": problem_of(c).names,
                  "x": b.x.tolist()} for c, b in best.items()}
-    path.write_text(json.dumps(cases, indent=1) + "\n")
+    write_text(path, json.dumps(cases, indent=1) + "\n")
 
 
 def _median(records, case: str, optimiser: str, key: str = "f") -> float:
@@ -417,9 +416,7 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
         g = np.array(summary[m]["gaps"])
         lines.append(f"| {m} | {100 * np.median(g):+.2f} % | {100 * g.max():+.2f} % | "
                      f"{summary[m]['feasible']}/{summary[m]['runs']} | {np.median(summary[m]['walls']):.1f} s |")
-    path = Path(path)
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return write_text(path, "\n".join(lines) + "\n")
 
 
 # ------------------------------------------------------------ time-optimal reference (toppra)

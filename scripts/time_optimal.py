@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
 from abc_traj.experiments import CASES, PAPER_OPTIMISER, cpu_count, run_tasks
+from abc_traj.outputs import write_text
 from abc_traj.results import FIGURE_TITLES, figures_of, replace_section, time_optimal_rows, time_optimal_section
 
 REPO = Path(__file__).resolve().parents[1]
@@ -50,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     command = "python scripts/time_optimal.py" + ("" if argv is None else " " + shlex.join(argv))
     section = time_optimal_section(time_optimal_rows(records), command)
-    results.write_text(replace_section(results.read_text(), section))
+    write_text(results, replace_section(results.read_text(), section))
     figures = args.docs / "figures"
     for robot_key, title in FIGURE_TITLES.items():
         figures_of(records, robot_key, title, figures, args.evals)

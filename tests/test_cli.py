@@ -439,10 +439,23 @@ def test_every_registered_optimiser_is_a_method_and_a_missing_dependency_is_one_
     optimisers.register("pattern search", requires="no_module_of_this_name")(optimisers.get("random search"))
     parser = build_parser()
     (method,) = [action for action in parser._actions if action.dest == "method"]
-    assert list(method.choices) == ["hybrid", "paper", *optimisers.names()]
+    assert list(method.choices) == ["hybrid", "paper", "feasibility", "polish", "sequential", *optimisers.names()]
     args = parser.parse_args([str(PLANAR_2R), "--method", "pattern search"])
     with pytest.raises(BadInput, match="--method pattern search needs the Python module no_module_of_this_name"):
         build_problem(args)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--method", "polish", "--update", "sequential"], "--mode, --update and --polish choose variants"),
+    (["--method", "scipy DE", "--colony", "20"], "--colony sets the bee colony of the ABC methods"),
+    (["--method", "polish", "--colony", "20", "--evals", "10"], "--polish leaves 90% of --evals to the ABC"),
+])
+def test_a_named_variant_is_refused_with_settings_that_contradict_it(argv, message):
+    from abc_traj.cli_args import build_parser, build_problem
+    from abc_traj.inputs import BadInput
+
+    with pytest.raises(BadInput, match=message):
+        build_problem(build_parser().parse_args([str(PLANAR_2R), *argv]))
 
 
 @pytest.mark.slow

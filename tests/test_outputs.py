@@ -8,7 +8,18 @@ import numpy as np
 import pytest
 
 from abc_traj.inputs import BadInput
-from abc_traj.outputs import Interrupted, SignalGuard, check_output_folder, strict_json, write_folder
+from abc_traj.outputs import (
+    Interrupted,
+    SignalGuard,
+    atomic_path,
+    check_output_folder,
+    strict_json,
+    write_csv,
+    write_folder,
+    write_json,
+    write_samples_csv,
+    write_text,
+)
 
 
 def strict_load(text: str):
@@ -111,3 +122,49 @@ def test_output_folder_problems_are_one_sentence(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling", "file", "loop"]
     check_output_folder(tmp_path / "new")  # fine, and leaves nothing behind
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling", "file", "loop"]
+
+
+def test_a_file_is_replaced_whole_or_left_as_it_was(tmp_path):
+    target = tmp_path / "page.html"
+    write_text(target, "earlier")
+    with pytest.raises(RuntimeError), atomic_path(target) as temporary:
+        temporary.write_text("half of the new")
+        raise RuntimeError("the writer failed")
+    assert target.read_text() == "earlier" and [p.name for p in tmp_path.iterdir()] == ["page.html"]
+    with atomic_path(target) as temporary:
+        assert temporary.parent == tmp_path and temporary.suffix == ".html" and not temporary.exists()
+        temporary.write_text("new")
+        assert target.read_text() == "earlier"  # until the block ends
+    assert target.read_text() == "new" and [p.name for p in tmp_path.iterdir()] == ["page.html"]
+
+
+def test_written_files_have_the_usual_permissions_and_their_folder_is_made(tmp_path):
+    umask = os.umask(0o022)
+    try:
+        path = write_text(tmp_path / "new" / "folder" / "notes.txt", "a\r\nb\n")
+    finally:
+        os.umask(umask)
+    assert path.read_bytes() == b"a\r\nb\n"  # UTF-8, line ends as given
+    assert path.stat().st_mode & 0o777 == 0o644  # not the 0o600 of a private temporary file
+
+
+def test_json_documents_are_strict_and_tables_keep_empty_cells(tmp_path):
+    write_json(tmp_path / "result.json", {"f": float("nan"), "x": np.array([1.5, 2.0])})
+    assert strict_load((tmp_path / "result.json").read_text()) == {"f": None, "x": [1.5, 2.0]}
+    write_csv(tmp_path / "table.csv", ["a", "b"], [[1, None], ["x y", 2.5]])
+    assert (tmp_path / "table.csv").read_bytes() == b"a,b\r\n1,\r\nx y,2.5\r\n"
+
+
+def test_samples_are_one_row_each_with_every_column_named_with_its_unit(tmp_path):
+    t = [0.0, 0.5]
+    q, qd, qdd, tau = ([[1 / 3, -2.0], [k, 1e-12]] for k in (1.0, 2.0, 3.0, 4.0))
+    tip = np.array([[0.25, -0.5], [0.125, 0.0]])
+    write_samples_csv(tmp_path / "samples.csv", ["shoulder", "elbow"], t, q, qd, qdd, tau, tip)
+    header, first, second = (tmp_path / "samples.csv").read_text().splitlines()
+    assert header == ("t_s,q_shoulder_rad,q_elbow_rad,qd_shoulder_rad_s,qd_elbow_rad_s,qdd_shoulder_rad_s2,"
+                      "qdd_elbow_rad_s2,tau_shoulder_Nm,tau_elbow_Nm,tip_x_m,tip_y_m")
+    assert first == "0," + ",".join(["0.3333333333,-2"] * 4) + ",0.25,-0.5"  # 10 significant digits
+    assert second == "0.5,1,1e-12,2,1e-12,3,1e-12,4,1e-12,0.125,0"
+    with pytest.raises(ValueError):  # one row per sample in every quantity
+        write_samples_csv(tmp_path / "bad.csv", ["a"], [0.0], [[1.0], [2.0]], [[0.0]], [[0.0]], [[0.0]], [[0, 0]])
+    assert not (tmp_path / "bad.csv").exists()

@@ -128,7 +128,18 @@ def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
     assert "scipy DE" in optimisers.available() and "random search" in optimisers.names()
     with pytest.raises(ValueError, match="colony_size"):
         plan(problem, method="scipy DE", colony_size=10)
-    with pytest.raises(ValueError, match="method must be one of"):
+    with pytest.raises(ValueError, match="unknown method 'simplex'"):
         plan(problem, method="simplex")
     with pytest.raises(KeyError, match="no optimiser named"):
         optimisers.get("simplex")
+
+
+def test_a_named_variant_of_the_papers_abc_is_the_paper_with_its_settings(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    named = plan(problem, method="sequential", max_evals=300, seed=2)
+    spelled = plan(problem, method="paper", update="sequential", max_evals=300, seed=2)
+    assert (named.method, named.update, named.mode) == ("paper", "sequential", "penalty")
+    np.testing.assert_array_equal(named.solution.x, spelled.solution.x)
+    assert not np.array_equal(named.solution.x, plan(problem, method="paper", max_evals=300, seed=2).solution.x)
+    with pytest.raises(ValueError, match="'sequential' is a variant of the paper's ABC already"):
+        plan(problem, method="sequential", polish=True, max_evals=300)

@@ -16,11 +16,9 @@ connected to it.
 from __future__ import annotations
 
 import base64
-import contextlib
 import html
 import json
 import os
-import uuid
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -29,6 +27,7 @@ import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 from numpy.typing import ArrayLike
 
+from ..outputs import write_text
 from ..robot import PlanarArm
 from .arm import _rgb_int
 from .scene import (
@@ -362,24 +361,6 @@ def replay_html(
     return motions_html([motion], **options)
 
 
-def _write_atomically(target: Path, page: str) -> Path:
-    """Write ``page`` to a temporary file next to ``target`` and rename it over ``target``."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    temp = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(page)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            temp.unlink()
-        raise
-    return target
-
-
 def write_replay_html(
     path: str | os.PathLike,
     arm: PlanarArm,
@@ -404,10 +385,10 @@ def write_replay_html(
     Path
         ``path``.
     """
-    return _write_atomically(Path(path), replay_html(arm, times_s, q, **scene_options))
+    return write_text(Path(path), replay_html(arm, times_s, q, **scene_options))
 
 
 def write_motions_html(path: str | os.PathLike, motions: Sequence[Motion], **options) -> Path:
     """Write the self-contained page of several motions (see :func:`motions_html`) to ``path``,
     as :func:`write_replay_html` does."""
-    return _write_atomically(Path(path), motions_html(motions, **options))
+    return write_text(Path(path), motions_html(motions, **options))

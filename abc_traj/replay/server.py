@@ -45,8 +45,9 @@ from numpy.typing import ArrayLike
 from tornado.httpserver import HTTPServer
 from tornado.netutil import bind_sockets
 
+from ..outputs import write_text
 from ..robot import PlanarArm
-from .page import _LIVE_VIEWER, _controls_page, _describe, _page_config, _write_atomically
+from .page import _LIVE_VIEWER, _controls_page, _describe, _page_config
 from .scene import Motion, ReplayError, ReplayScene, _checked_motion, _one_motion, build_motions_scene
 
 LOCALHOST = "127.0.0.1"
@@ -257,7 +258,7 @@ class ReplayServer:
         scene = build_motions_scene(self.visualizer, motions, **options)
         title, caption = _describe(motions, scene)
         page = _controls_page(title, caption, _page_config(motions, scene), _LIVE_VIEWER)
-        _write_atomically(self._page_dir / "index.html", page)
+        write_text(self._page_dir / "index.html", page)
         self.scene = scene
         return scene
 
