@@ -60,7 +60,7 @@ class PlanTask:
     the goal; obstacles are (cx, cy, r) circles in m, or (shape, numbers...) for any shape of
     :data:`abc_traj.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
     is a URDF path that the workers can read. ``method`` is any name of
-    :func:`abc_traj.methods.names`; ``colony`` sets the colony of the bee colony methods only.
+    :func:`abc_traj.methods.names`; ``colony`` sets the colony of the bee colony methods only (None for the others).
     """
 
     robot: str
@@ -87,6 +87,8 @@ class PlanTask:
         if methods.requirement(self.method):
             raise BadBatchInput(f"the method {self.method!r} needs the Python module "
                                 f"{methods.requirement(self.method)}, which is not installed")
+        if not methods.runs_colony(self.method):  # a task list's colony is the bee colonies' alone
+            object.__setattr__(self, "colony", None)
         if self.colony is not None and (self.colony < 4 or self.colony % 2):
             raise BadBatchInput(f"the colony must be an even number of at least 4, got {self.colony}")
         if self.evals < (self.colony or default_colony_size(self.method)) // 2:
@@ -127,8 +129,7 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
                                   goal_q=task.goal_q, obstacles=[_obstacle(o) for o in task.obstacles],
                                   link_radius=task.link_radius)
-        colony = task.colony if methods.runs_colony(task.method) else None
-        result = plan(problem, method=task.method, colony_size=colony, max_evals=task.evals, seed=task.seed)
+        result = plan(problem, method=task.method, colony_size=task.colony, max_evals=task.evals, seed=task.seed)
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
         row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
         return row, None

@@ -102,6 +102,7 @@ def test_tasks_in_python_accept_joint_angles():
 def test_a_task_plans_with_a_registered_optimiser_as_the_planner_does(method):
     """The colony of a task list (--colony) is the bee colonies' alone: the optimiser plans without it."""
     task = PlanTask(str(PLANAR_2R), (0, -0.6096), (0.6096, 0), method=method, evals=EVALS, seed=4, colony=20)
+    assert task.colony is None  # its row says so
     row, document = batch.plan_task(task)
     assert row["status"] == "ok", row["error"]
     direct = plan(PlanningProblem(PlanarArm(PLANAR_2R), (0, -0.6096), (0.6096, 0)), method=method, max_evals=EVALS,
