@@ -60,7 +60,7 @@ class PlanTask:
     the goal; obstacles are (cx, cy, r) circles in m, or (shape, numbers...) for any shape of
     :data:`abc_traj.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
     is a URDF path that the workers can read. ``method`` is any name of
-    :func:`abc_traj.methods.names`; ``colony`` sets the colony of the bee colony methods only (None for the others).
+    :func:`abc_traj.methods.names`; ``colony`` is that of the bee colony methods (None for the others).
     """
 
     robot: str
