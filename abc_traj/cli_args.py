@@ -181,7 +181,8 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
         raise BadInput(f"--method {args.method} needs the Python module {methods.requirement(args.method)}, "
                        "which is not installed (it comes with the bench extra)")
     if not methods.runs_colony(args.method) and args.colony is not None:
-        raise BadInput(f"--colony sets the bee colony of the ABC methods, not of --method {args.method}")
+        raise BadInput(f"--colony sets the bee colony of --method hybrid, paper and its variants, not of "
+                       f"--method {args.method}")
     if args.colony is not None and args.colony % 2:
         raise BadInput(f"--colony must be an even number, got {args.colony}")
     colony = args.colony or default_colony_size(args.method)

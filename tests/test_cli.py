@@ -251,8 +251,10 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--tip", "hand"], "no frame 'hand'"),
         ([HUMAN_ARM, "--elbow", "up"], "2-link arms"),
         ([PLANAR_2R, "--mode", "greedy"], "invalid choice"),
-        ([PLANAR_2R, "--method", "simplex"], "invalid choice: 'simplex' (choose from 'hybrid', 'paper', 'ABC', "),
-        ([PLANAR_2R, "--method", "scipy DE", "--colony", 10], "--colony sets the bee colony of --method hybrid"),
+        ([PLANAR_2R, "--method", "simplex"],
+         "invalid choice: 'simplex' (choose from 'hybrid', 'paper', 'feasibility', 'polish', 'sequential', 'ABC', "),
+        ([PLANAR_2R, "--method", "scipy DE", "--colony", 10], "--colony sets the bee colony of --method hybrid, "
+         "paper and its variants, not of --method scipy DE"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, message):
@@ -447,7 +449,6 @@ def test_every_registered_optimiser_is_a_method_and_a_missing_dependency_is_one_
 
 @pytest.mark.parametrize("argv, message", [
     (["--method", "polish", "--update", "sequential"], "--mode, --update and --polish choose variants"),
-    (["--method", "scipy DE", "--colony", "20"], "--colony sets the bee colony of the ABC methods"),
     (["--method", "polish", "--colony", "20", "--evals", "10"], "--polish leaves 90% of --evals to the ABC"),
 ])
 def test_a_named_variant_is_refused_with_settings_that_contradict_it(argv, message):
