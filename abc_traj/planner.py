@@ -22,7 +22,8 @@ from scipy.optimize import OptimizeResult
 
 from . import abc, abc_rules, collision, methods, optimisers, outputs, refine
 from .config import DEFAULTS
-from .problem import DENSE_FACTOR, SEGMENT_TIME_BOUNDS_S, PlanningProblem, Solution, broken_constraint
+from .problem import PlanningProblem, Solution, broken_constraint
+from .timing_repair import stretch_timing
 
 __all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv", "MODES",
            "default_colony_size"]
@@ -34,9 +35,10 @@ MODES = ("penalty", "feasibility")
 HYBRID_COLONY = 20  # bees in the global phase
 HYBRID_GUIDANCE = 1.5  # C of the gbest-guided move
 HYBRID_GLOBAL_SHARE = 0.3  # share of the budget for the bee colony
-HYBRID_STARTS = 6  # distinct food sources refined one by one
+HYBRID_STARTS = 4  # distinct food sources refined one by one
 HYBRID_START_DISTANCE = 0.25  # how far apart they lie at least, share of the bounds' widths
-HYBRID_START_SHARE = 0.06  # share of the budget for each of them
+HYBRID_START_SHARE = 0.06  # share of the budget for each of them, and for each launch restart
+HYBRID_LAUNCH_VELOCITIES = (True, False)  # launch restarts: the best point's via velocity kept, then zero
 HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
 HYBRID_EPSILON_POWER = 3.0  # the colony's tolerance on violations shrinks as (1 − t/T)^3 ...
 HYBRID_EPSILON_SHARE = 0.8  # ... to 0 at this share of its budget
@@ -275,18 +277,25 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
     starts = refine.distinct_best(colony.population, values, violations, problem.bounds, HYBRID_STARTS,
                                   HYBRID_START_DISTANCE)
     per_start = int(HYBRID_START_SHARE * search_evals)
-    for x0 in [*starts, None]:  # each distinct source, then the best point found, to the end
-        left = search_evals - record.nfev
-        budget = min(per_start, left) if x0 is not None else left
+
+    def refine_from(x0: np.ndarray, budget: int, restarts: bool = False) -> bool:
+        nonlocal best
         try:
-            local = refine.cmaes(record, best[0] if x0 is None else x0, problem.bounds, max_evals=budget,
-                                 sigma0=HYBRID_SIGMA, restarts=x0 is None, rng=rng)
+            local = refine.cmaes(record, x0, problem.bounds, max_evals=budget, sigma0=HYBRID_SIGMA,
+                                 restarts=restarts, rng=rng)
         except ValueError:  # too few evaluations left for one generation
-            break
+            return False
         if abc.deb_better(local.fun, local.violation, best[1], best[2]):
             best = (local.x, local.fun, local.violation)
         if progress is not None:
             progress(record.nfev, best[1])
+        return True
+
+    refined = all(refine_from(x0, min(per_start, search_evals - record.nfev)) for x0 in starts)
+    for keep_velocity in HYBRID_LAUNCH_VELOCITIES if refined else ():
+        if not refine_from(_launched(problem, best[0], keep_velocity), min(per_start, search_evals - record.nfev)):
+            break
+    refine_from(best[0], search_evals - record.nfev, restarts=True)  # the best point, to the end
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
     history_f, history_v = record.history()
     optimizer = OptimizeResult(
@@ -297,6 +306,26 @@ def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: in
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev
+
+
+def _launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool) -> np.ndarray:
+    """``x`` with its first via point moved onto the start and the first segment at its shortest,
+    the second taking the time of both; the via velocity kept, or zero.
+
+    The first segment starts at rest with no acceleration (docs/METHOD.md §2), so a shortest one
+    that ends near the start hands the next segment a chosen acceleration: a family of motions
+    on a face of the bounds that the colony seldom samples and refinements from inside do not reach.
+    """
+    n, mp = problem.arm.n, problem.via_points
+    low, high = problem.bounds[:, 0], problem.bounds[:, 1]
+    first = 2 * mp * n  # index of T1
+    launched = np.array(x, float)
+    launched[:n] = problem.q_start
+    if not keep_velocity:
+        launched[mp * n : mp * n + n] = 0.0
+    launched[first + 1] += launched[first] - low[first]
+    launched[first] = low[first]
+    return np.clip(launched, low, high)
 
 
 class _EpsilonLevel:
@@ -316,42 +345,6 @@ class _EpsilonLevel:
         epsilon = self.epsilon0 * max(0.0, 1.0 - self.nfev / self.evals) ** self.power
         self.nfev += len(f)
         return f, np.maximum(v - epsilon, 0.0)
-
-
-def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> tuple[np.ndarray, float, int]:
-    """Slow the plan ``x`` down just enough that the dense re-check keeps every torque limit.
-
-    Torques from velocities and accelerations shrink as the timing stretches (the path stays
-    the same, see :meth:`PlanningProblem.time_scaled`); gravity's share does not. Scales are
-    tried in batches of 8 at the dense check, each candidate counted as ``DENSE_FACTOR``
-    evaluations, within ``max_evals``: first spread from 1.0001 to the slowest timing the
-    bounds allow, then between the last scale that failed and the first that held. Returns
-    (x, scale, evaluations): the smallest scale found that holds, or the input with scale 1
-    where none is needed or none holds.
-    """
-    if max_evals < DENSE_FACTOR or problem.dense_excess(x)[0] == 0:
-        return x, 1.0, min(DENSE_FACTOR, max_evals)
-    nfev, batch = DENSE_FACTOR, 8
-    times = problem.split(np.atleast_2d(x))[2][0]
-    slowest = SEGMENT_TIME_BOUNDS_S[1] / times.max()
-    if slowest <= 1.0:
-        return x, 1.0, nfev
-    failed, held = 1.0, None
-    scales = 1.0 + np.geomspace(1e-4, max(slowest - 1.0, 1e-4), batch)
-    while nfev + DENSE_FACTOR * batch <= max_evals:
-        holds = problem.dense_excess(problem.time_scaled(x, scales)) == 0
-        nfev += DENSE_FACTOR * batch
-        if not holds.any() and held is None:
-            break  # not even the slowest timing within the bounds holds
-        first = int(np.argmax(holds)) if holds.any() else batch
-        if first < batch:
-            held = scales[first]
-        if first > 0:
-            failed = scales[first - 1]
-        scales = np.linspace(failed, held, batch + 2)[1:-1]
-    if held is None:
-        return x, 1.0, nfev
-    return problem.time_scaled(x, [held])[0], float(held), nfev
 
 
 def _finite_or_none(value: float) -> float | None:

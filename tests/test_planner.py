@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 
-from abc_traj.planner import plan, stretch_timing
+from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 
 REACH_2R = 0.6096
-WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 
 
 @pytest.fixture(scope="module")
@@ -18,34 +17,6 @@ def horizontal_2r():
 
     # Gravity along the joint axes: the arm moves in a horizontal plane, only inertia costs torque.
     return PlanarArm(PLANAR_2R, gravity=np.array([0.0, -9.81, 0.0]))
-
-
-def test_stretching_the_timing_keeps_the_path_and_brings_the_torques_within_the_limits(arm2):
-    free = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
-    peak = free.decode(WAIT_THEN_TURN).peak_torque_Nm
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=0.8 * peak)
-    assert problem.dense_excess(WAIT_THEN_TURN)[0] > 0
-    x, scale, nfev = stretch_timing(problem, WAIT_THEN_TURN, 400)
-    assert 1.0 < scale < 1.5 and nfev <= 400
-    assert problem.dense_excess(x)[0] == 0  # within every limit at the dense check
-    np.testing.assert_allclose(x[4:], WAIT_THEN_TURN[4:] * scale)
-    # The same path: the stretched motion at time s·t is the original at t.
-    original = problem.decode(WAIT_THEN_TURN).trajectory
-    stretched = problem.decode(x).trajectory
-    t = np.linspace(0.0, 0.2, 41)
-    np.testing.assert_allclose(stretched.evaluate(scale * t)[0], original.evaluate(t)[0], atol=1e-9)
-    # and nearly the smallest such stretch: 0.1 % less fails
-    slower = problem.time_scaled(WAIT_THEN_TURN, [1 + 0.999 * (scale - 1)])
-    assert problem.dense_excess(slower)[0] > 0
-
-
-def test_stretching_is_not_done_when_nothing_is_broken_or_nothing_helps(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
-    assert stretch_timing(problem, WAIT_THEN_TURN, 400)[1:] == (1.0, 10)
-    # A limit below what gravity alone needs at the start: no timing can keep it.
-    held = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(1e-3, 1e-3))
-    x, scale, _ = stretch_timing(held, WAIT_THEN_TURN, 400)
-    assert scale == 1.0 and np.array_equal(x, WAIT_THEN_TURN)
 
 
 @pytest.mark.slow
@@ -88,6 +59,25 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     with pytest.raises(ValueError, match="method"):
         plan(problem, max_evals=200, **kwargs)
+
+
+@pytest.mark.parametrize("keep_velocity", [True, False])
+def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_one(arm2, keep_velocity):
+    from abc_traj.planner import _launched
+
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
+    launched = _launched(problem, x, keep_velocity)
+    v = x[2:4] if keep_velocity else np.zeros(2)
+    np.testing.assert_array_equal(launched[:4], [*problem.q_start, *v])
+    assert launched[4] == problem.bounds[4, 0] == 0.1 and launched[5] == pytest.approx(0.7 + 0.9 - 0.1)
+    samples = problem.decode(launched).dense.samples
+    at_via = int(np.argmin(np.abs(samples.t[0] - 0.1)))
+    assert samples.t[0, at_via] == pytest.approx(0.1) and samples.t[0, -1] == pytest.approx(1.6)
+    # q = a3 t³ + a4 t⁴ from rest with no acceleration, back at the start at T with velocity v:
+    # a3 = −v/T², a4 = v/T³, so the second segment starts with acceleration 6 v / T.
+    np.testing.assert_allclose(samples.q[0, at_via], problem.q_start, atol=1e-12)
+    np.testing.assert_allclose(samples.qdd[0, at_via], 6 * v / 0.1, atol=1e-9)
 
 
 def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
