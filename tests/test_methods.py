@@ -1,5 +1,7 @@
 """Every method by name, in one place: the planner, the command line and the batch offer the same."""
 
+import importlib.util
+
 import pytest
 from conftest import PLANAR_2R
 
@@ -44,7 +46,10 @@ def test_the_command_line_and_the_batch_offer_every_method(own_registry):
     assert batch_cli._methods("polish, scipy DE,hybrid") == ["polish", "scipy DE", "hybrid"]
     tasks = [PlanTask(str(PLANAR_2R), (0, -0.6), (0.6, 0), method=m) for m in methods.names()
              if not methods.requirement(m)]
-    assert [t.method for t in tasks] == [m for m in methods.names() if m != "pattern search"]
+    missing = {m for m in optimisers.names()  # cma and niapy come with the bench extra only
+               if optimisers.requirement(m) and importlib.util.find_spec(optimisers.requirement(m)) is None}
+    assert "pattern search" in missing and "scipy DE" not in missing
+    assert [t.method for t in tasks] == [m for m in methods.names() if m not in missing]
     with pytest.raises(BadBatchInput, match="'pattern search' needs the Python module no_module_of_this_name"):
         PlanTask(str(PLANAR_2R), (0, -0.6), (0.6, 0), method="pattern search")
     with pytest.raises(BadBatchInput, match="unknown method 'greedy'; choose from hybrid"):
