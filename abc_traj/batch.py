@@ -141,6 +141,7 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         feasible=bool(fitness["feasible"]),
         min_clearance_m=float(solution.min_clearance_m),
         swept_clearance_m=float(solution.swept_clearance_m),
+        exact_clearance_m=None if result.exact_clearance is None else result.exact_clearance.clearance_m,
         peak_torque_Nm=_numbers(solution.peak_torque_Nm),
         x=_numbers(solution.x),
         nfev=int(result.optimizer.nfev),
@@ -150,7 +151,7 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
 
 
 RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible", "min_clearance_m",
-                  "swept_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
+                  "swept_clearance_m", "exact_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
 TIMING_COLUMNS = ("wall_time_s",)  # the only columns that differ between two runs of a plan
 
 

@@ -164,6 +164,9 @@ def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
         document = json.loads((out / row["result"]).read_text())
         assert float(row["f"]) == document["fitness"]["f"]
         assert row["feasible"] == str(document["fitness"]["feasible"])
+        exact = document["fitness"]["exact_clearance"]  # coal's check: with obstacles only
+        assert row["exact_clearance_m"] == ("" if exact is None else repr(exact["clearance_m"]))
+        assert (exact is None) == (task.name == "free")
         assert int(row["nfev"]) == document["optimizer"]["nfev"] <= EVALS
         assert document["optimizer"]["seed"] == task.seed
 
