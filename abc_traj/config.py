@@ -4,7 +4,7 @@ The planning problem (:class:`~abc_traj.problem.PlanningProblem`), the planner
 (:func:`~abc_traj.planner.plan`), the command line (its defaults and their help), the batch
 runner, the experiments and the scripts take their defaults from here; the docs quote them. The
 paper's colony and budget are the bee colony's own defaults (:mod:`abc_traj.abc`); the default
-planner's colony is one of its tuned settings (:data:`abc_traj.planner.HYBRID_COLONY`).
+planner's colony is one of its tuned settings (:data:`abc_traj.hybrid.HYBRID`).
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from scipy.optimize import minimize as local_minimize
 
 from . import methods, optimisers
 from .dask_engine import map_tasks
+from .hybrid import HybridSettings
 from .planner import plan
 from .problem import PlanningProblem, Solution
 from .random_scenes import random_scene
@@ -39,6 +40,7 @@ __all__ = [
     "run_task",
     "run_tasks",
     "best_known",
+    "hybrid_variant",
     "CHECKPOINTS",
 ]
 
@@ -100,6 +102,21 @@ PAPER_OPTIMISER = "ABC batch, penalty (paper)"
 POLISHED_OPTIMISER = "ABC batch, penalty + polish"
 
 CHECKPOINTS = 200  # points of each convergence history kept
+_VARIANT = "hybrid ["  # label of the default planner with other settings: "hybrid [starts=6]"
+
+
+def hybrid_variant(settings: str) -> str:
+    """The optimiser label of the default planner with ``settings`` (in the form of
+    :meth:`HybridSettings.parse`; a ValueError if they are not settings)."""
+    label = HybridSettings.parse(settings).label()
+    return f"{_VARIANT}{label}]" if label else DEFAULT_OPTIMISER
+
+
+def _colony_arguments(optimiser: str) -> dict | None:
+    """plan()'s arguments of a bee-colony optimiser label, or None for another optimiser."""
+    if optimiser.startswith(_VARIANT) and optimiser.endswith("]"):
+        return {"method": "hybrid", "settings": HybridSettings.parse(optimiser[len(_VARIANT):-1])}
+    return dict(_COLONY_RUNS[optimiser]) if optimiser in _COLONY_RUNS else None
 
 
 @dataclass
@@ -189,8 +206,8 @@ def run_task(task: tuple[str, str, int, int]) -> RunRecord:
     problem = problem_of(case)
     started = time.perf_counter()
     extra = {}
-    if optimiser in _COLONY_RUNS:
-        arguments = dict(_COLONY_RUNS[optimiser])
+    arguments = _colony_arguments(optimiser)
+    if arguments is not None:
         limit_factor = arguments.pop("limit_factor", None)
         limit = None if limit_factor is None else limit_factor * 5 * problem.dim
         result = plan(problem, max_evals=budget, seed=seed, limit=limit, **arguments)

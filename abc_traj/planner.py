@@ -20,31 +20,17 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import OptimizeResult
 
-from . import abc, abc_rules, collision, methods, optimisers, outputs, refine
+from . import abc, collision, hybrid, methods, optimisers, outputs
 from .config import DEFAULTS
+from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder
 from .problem import PlanningProblem, Solution, broken_constraint
 from .timing_repair import stretch_timing
 
-__all__ = ["PlanResult", "plan", "stretch_timing", "endpoints", "result_dict", "write_trajectory_csv", "MODES",
+__all__ = ["PlanResult", "plan", "HybridSettings", "REPAIR_SHARE", "REPAIR_MIN_EVALS", "stretch_timing", "endpoints",
+           "result_dict", "write_trajectory_csv", "MODES",
            "default_colony_size"]
 
 MODES = ("penalty", "feasibility")
-
-# The default method's settings (docs/METHOD.md, "The default planner"), measured by
-# scripts/study_planner.py on random arms and scenes.
-HYBRID_COLONY = 20  # bees in the global phase
-HYBRID_GUIDANCE = 1.5  # C of the gbest-guided move
-HYBRID_GLOBAL_SHARE = 0.3  # share of the budget for the bee colony
-HYBRID_STARTS = 4  # distinct food sources refined one by one
-HYBRID_START_DISTANCE = 0.25  # how far apart they lie at least, share of the bounds' widths
-HYBRID_START_SHARE = 0.06  # share of the budget for each of them, and for each launch restart
-HYBRID_LAUNCH_VELOCITIES = (True, False)  # launch restarts: the best point's via velocity kept, then zero
-HYBRID_SIGMA = 0.05  # initial CMA-ES step, share of each bound's width
-HYBRID_EPSILON_POWER = 3.0  # the colony's tolerance on violations shrinks as (1 − t/T)^3 ...
-HYBRID_EPSILON_SHARE = 0.8  # ... to 0 at this share of its budget
-REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
-REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
-
 
 @dataclass(frozen=True)
 class PlanResult:
@@ -103,6 +89,7 @@ def plan(
     limit: int | None = None,
     polish: bool | float = False,
     progress: Callable[[int, float], object] | None = None,
+    settings: HybridSettings | None = None,
 ) -> PlanResult:
     """Optimise the via points and segment times of ``problem`` with the bee colony.
 
@@ -134,6 +121,8 @@ def plan(
         Seed of every random choice.
     progress
         Called after every ABC cycle and every refinement with (evaluations so far, best f).
+    settings
+        Only for ``method="hybrid"``: its settings (default :data:`abc_traj.hybrid.HYBRID`).
     """
     if not callable(method):
         preset = methods.plan_arguments(method)  # a ValueError naming every method
@@ -144,14 +133,17 @@ def plan(
         mode, update, polish = preset.get("mode", mode), preset.get("update", update), preset.get("polish", polish)
     if method != "paper" and (mode not in (None, "feasibility") or update != "batch" or polish):
         raise ValueError("mode, update and polish choose variants of the paper's ABC: use them with method='paper'")
+    if settings is not None and method != "hybrid":
+        raise ValueError("settings are those of the default planner: use them with method='hybrid'")
     if method not in methods.COLONY_METHODS:
         if colony_size is not None or limit is not None:
             raise ValueError("colony_size and limit are settings of the bee colony methods, 'hybrid' and 'paper'")
         return _with_minimiser(problem, method, max_evals, seed, progress)
-    colony_size = colony_size or default_colony_size(method)
+    settings = settings or hybrid.HYBRID
+    colony_size = colony_size or (settings.colony if method == "hybrid" else DEFAULTS.paper_colony_size)
     started = time.perf_counter()
     if method == "hybrid":
-        optimizer, x, scale, repair_nfev = _hybrid(problem, colony_size, max_evals, seed, limit, progress)
+        optimizer, x, scale, repair_nfev = hybrid.run(problem, settings, colony_size, max_evals, seed, limit, progress)
         mode = "feasibility"
     else:
         mode = mode or "penalty"
@@ -166,7 +158,7 @@ def plan(
             rng=seed,
             vectorized=True,
             update=update,
-            callback=_reporter(progress),
+            callback=hybrid.reporter(progress),
             polish=polish,
         )
         x, scale, repair_nfev = optimizer.x, 1.0, 0
@@ -193,7 +185,7 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
                     progress: Callable[[int, float], object] | None) -> PlanResult:
     """Plan with a registered or given scipy-style minimiser on the penalised fitness."""
     minimiser = optimisers.get(method) if isinstance(method, str) else method
-    record = _Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))))
+    record = Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))))
 
     def objective(X: np.ndarray) -> np.ndarray:
         f = record(np.atleast_2d(X))[0]
@@ -216,136 +208,7 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
 
 def default_colony_size(method: str) -> int:
     """Bees of the colony when none is given: the paper's 10, or the hybrid's 20."""
-    return HYBRID_COLONY if method == "hybrid" else DEFAULTS.paper_colony_size
-
-
-def _reporter(progress: Callable[[int, float], object] | None) -> Callable[[OptimizeResult], None] | None:
-    if progress is None:
-        return None
-    return lambda intermediate: progress(int(intermediate.nfev), float(intermediate.fun))
-
-
-class _Recorder:
-    """Counts every evaluation of a vectorised (f, violation) function and keeps them in order,
-    and the best point in Deb's order."""
-
-    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
-        self.func = func
-        self.values: list[np.ndarray] = []
-        self.violations: list[np.ndarray] = []
-        self.nfev = 0
-        self.best: tuple[np.ndarray | None, float, float] = (None, np.inf, np.inf)
-
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f, v = self.func(X)
-        self.values.append(f)
-        self.violations.append(v)
-        self.nfev += len(f)
-        b = int(refine.deb_order(f, v)[0])
-        if self.best[0] is None or abc.deb_better(f[b], v[b], self.best[1], self.best[2]):
-            self.best = (np.array(X[b], float), float(f[b]), float(v[b]))
-        return f, v
-
-    def history(self) -> tuple[np.ndarray, np.ndarray]:
-        """Best value and its violation after each evaluation, in Deb's order."""
-        f, v = np.concatenate(self.values), np.concatenate(self.violations)
-        best_f, best_v = np.empty_like(f), np.empty_like(v)
-        bf, bv = np.inf, np.inf
-        for i, (fi, vi) in enumerate(zip(f.tolist(), v.tolist(), strict=True)):
-            if abc_rules.better(fi, vi, bf, bv):
-                bf, bv = fi, vi
-            best_f[i], best_v[i] = bf, bv
-        return best_f, best_v
-
-
-def _hybrid(problem: PlanningProblem, colony_size: int, max_evals: int, seed: int | None, limit: int | None,
-            progress: Callable[[int, float], object] | None) -> tuple[OptimizeResult, np.ndarray, float, int]:
-    """The default method: explore with the bee colony, refine with CMA-ES, repair the timing."""
-    seeds = np.random.SeedSequence(seed).spawn(2)
-    record = _Recorder(problem.evaluate)
-    repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
-    search_evals = max_evals - repair_evals
-    colony_evals = max(int(HYBRID_GLOBAL_SHARE * search_evals), colony_size // 2)
-    colony = abc.minimize(
-        _EpsilonLevel(record, HYBRID_EPSILON_SHARE * colony_evals, HYBRID_EPSILON_POWER), problem.bounds,
-        colony_size=colony_size, max_evals=colony_evals, limit=limit, rng=seeds[0], vectorized=True,
-        guidance=HYBRID_GUIDANCE, callback=_reporter(progress),
-    )
-    rng = np.random.default_rng(seeds[1])
-    # The colony kept violations less a tolerance that has run out since: rank by the true ones.
-    values, violations = record(colony.population)
-    best = record.best
-    starts = refine.distinct_best(colony.population, values, violations, problem.bounds, HYBRID_STARTS,
-                                  HYBRID_START_DISTANCE)
-    per_start = int(HYBRID_START_SHARE * search_evals)
-
-    def refine_from(x0: np.ndarray, budget: int, restarts: bool = False) -> bool:
-        nonlocal best
-        try:
-            local = refine.cmaes(record, x0, problem.bounds, max_evals=budget, sigma0=HYBRID_SIGMA,
-                                 restarts=restarts, rng=rng)
-        except ValueError:  # too few evaluations left for one generation
-            return False
-        if abc.deb_better(local.fun, local.violation, best[1], best[2]):
-            best = (local.x, local.fun, local.violation)
-        if progress is not None:
-            progress(record.nfev, best[1])
-        return True
-
-    refined = all(refine_from(x0, min(per_start, search_evals - record.nfev)) for x0 in starts)
-    for keep_velocity in HYBRID_LAUNCH_VELOCITIES if refined else ():
-        if not refine_from(_launched(problem, best[0], keep_velocity), min(per_start, search_evals - record.nfev)):
-            break
-    refine_from(best[0], search_evals - record.nfev, restarts=True)  # the best point, to the end
-    x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
-    history_f, history_v = record.history()
-    optimizer = OptimizeResult(
-        x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
-        nit=colony.nit, nscout=colony.nscout, limit=colony.limit, polish_nfev=record.nfev - colony.nfev,
-        success=best[2] <= 0, message=f"bee colony {colony.nfev} evaluations, CMA-ES refinement "
-        f"{record.nfev - colony.nfev}, timing repair {repair_nfev}",
-        history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
-    )
-    return optimizer, x, scale, repair_nfev
-
-
-def _launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool) -> np.ndarray:
-    """``x`` with its first via point moved onto the start and the first segment at its shortest,
-    the second taking the time of both; the via velocity kept, or zero.
-
-    The first segment starts at rest with no acceleration (docs/METHOD.md §2), so a shortest one
-    that ends near the start hands the next segment a chosen acceleration: a family of motions
-    on a face of the bounds that the colony seldom samples and refinements from inside do not reach.
-    """
-    n, mp = problem.arm.n, problem.via_points
-    low, high = problem.bounds[:, 0], problem.bounds[:, 1]
-    first = 2 * mp * n  # index of T1
-    launched = np.array(x, float)
-    launched[:n] = problem.q_start
-    if not keep_velocity:
-        launched[mp * n : mp * n + n] = 0.0
-    launched[first + 1] += launched[first] - low[first]
-    launched[first] = low[first]
-    return np.clip(launched, low, high)
-
-
-class _EpsilonLevel:
-    """Deb's rules with a tolerance: violations up to ε count as none (Takahama and Sakai's
-    ε-constrained method). ε starts at the violation of the best fifth of the first batch and
-    shrinks as (1 − t/T)^power to 0 after T evaluations, so the colony can cross thin infeasible
-    walls between basins early and ends under the plain rules."""
-
-    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], evals: float, power: float):
-        self.func, self.evals, self.power = func, evals, power
-        self.nfev, self.epsilon0 = 0, None
-
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f, v = self.func(X)
-        if self.epsilon0 is None:
-            self.epsilon0 = float(np.quantile(v, 0.2, method="higher"))
-        epsilon = self.epsilon0 * max(0.0, 1.0 - self.nfev / self.evals) ** self.power
-        self.nfev += len(f)
-        return f, np.maximum(v - epsilon, 0.0)
+    return hybrid.HYBRID.colony if method == "hybrid" else DEFAULTS.paper_colony_size
 
 
 def _finite_or_none(value: float) -> float | None:

@@ -4,6 +4,8 @@
     python scripts/study_planner.py                    # 12 random scenes x 5 seeds x 4 methods, 20 000 evaluations
     python scripts/study_planner.py --paper-cases --out paper_cases.md   # the paper's four cases instead
     python scripts/study_planner.py --scenes 3 --seeds 2 --evals 2000 --out /tmp/study.md   # a smoke run
+    python scripts/study_planner.py --methods "hybrid (default)" --variant "starts=6" --out variants.md
+        # the default planner against itself with other settings (abc_traj.hybrid.HybridSettings)
 
 The scenes come from abc_traj.random_scenes; the runs from abc_traj.experiments.
 """
@@ -19,7 +21,16 @@ from pathlib import Path
 from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
-from abc_traj.experiments import CASES, DEFAULT_OPTIMISER, PAPER_OPTIMISER, cpu_count, random_cases, run_tasks
+from abc_traj.experiments import (
+    CASES,
+    DEFAULT_OPTIMISER,
+    OPTIMISERS,
+    PAPER_OPTIMISER,
+    cpu_count,
+    hybrid_variant,
+    random_cases,
+    run_tasks,
+)
 from abc_traj.results import write_study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -35,12 +46,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene-seed", type=int, default=2026, help="seed of the scene family (default 2026)")
     parser.add_argument("--paper-cases", action="store_true", help="the paper's four cases instead of random scenes")
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
+    parser.add_argument("--methods", default=", ".join(METHODS),
+                        help=f"methods compared, comma-separated (default {', '.join(METHODS)!r}; any of {OPTIMISERS})")
+    parser.add_argument("--variant", action="append", default=[], metavar="SETTINGS",
+                        help="also the default planner with these settings, e.g. 'starts=6, sigma=0.1' "
+                             "(abc_traj.hybrid.HybridSettings); repeat for several")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "PLANNER_STUDY.md", help="page to write")
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.seeds < 1 or args.evals < 200:
         parser.error("--scenes and --seeds must be >= 1 and --evals >= 200")
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    unknown = [m for m in methods if m not in OPTIMISERS]
+    if unknown or not methods + args.variant:
+        parser.error(f"--methods takes names of {OPTIMISERS}, not {unknown}")
+    try:
+        methods += [hybrid_variant(v) for v in args.variant]
+    except ValueError as exc:
+        parser.error(str(exc))
     cases = list(CASES) if args.paper_cases else random_cases(args.scenes, args.scene_seed)
-    tasks = [(case, method, seed, args.evals) for case in cases for method in METHODS for seed in range(args.seeds)]
+    tasks = [(case, method, seed, args.evals)
+             for case in cases for method in dict.fromkeys(methods) for seed in range(args.seeds)]
     started = time.perf_counter()
     with tqdm(total=len(tasks), unit="run", desc="runs") as bar:
         records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())

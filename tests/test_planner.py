@@ -63,7 +63,7 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
 
 @pytest.mark.parametrize("keep_velocity", [True, False])
 def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_one(arm2, keep_velocity):
-    from abc_traj.planner import _launched
+    from abc_traj.hybrid import launched as _launched
 
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
@@ -81,7 +81,7 @@ def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_
 
 
 def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
-    from abc_traj.planner import _EpsilonLevel
+    from abc_traj.hybrid import EpsilonLevel as _EpsilonLevel
 
     violations = np.array([0.0, 0.1, 0.2, 0.4, 0.8])
     level = _EpsilonLevel(lambda X: (np.ones(len(X)), violations[: len(X)].copy()), evals=20, power=2.0)

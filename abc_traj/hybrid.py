@@ -1,0 +1,266 @@
+"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, the timing is
+repaired at the dense check. Its settings are a :class:`HybridSettings`; :data:`HYBRID` holds the
+defaults, measured by ``scripts/study_planner.py`` on random arms and scenes, and
+``scripts/study_planner.py --variant`` compares other settings with them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import OptimizeResult
+
+from . import abc, abc_rules, refine
+from .problem import PlanningProblem
+from .timing_repair import stretch_timing
+
+__all__ = ["HybridSettings", "HYBRID", "Recorder", "LaunchFace", "launched", "run", "REPAIR_SHARE",
+           "REPAIR_MIN_EVALS", "reporter"]
+
+REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
+REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
+
+
+@dataclass(frozen=True)
+class HybridSettings:
+    """Settings of the default planner; shares are of the search budget (all but the repair's)."""
+
+    colony: int = 20  # bees in the global phase
+    guidance: float = 1.5  # C of the gbest-guided move
+    global_share: float = 0.3  # share for the bee colony
+    starts: int = 4  # distinct food sources refined one by one
+    start_distance: float = 0.25  # how far apart they lie at least, share of the bounds' widths
+    start_share: float = 0.06  # share for each of them, and for each launch restart
+    launch_velocities: tuple[bool, ...] = (True, False)  # launch restarts: via velocity kept, then zero
+    sigma: float = 0.05  # initial CMA-ES step, share of each bound's width
+    epsilon_power: float = 3.0  # the colony's tolerance on violations shrinks as (1 − t/T)^3 ...
+    epsilon_share: float = 0.8  # ... to 0 at this share of its budget
+    face_share: float = 0.0  # share for a second search on the launch face (0: none)
+    face_offset: float = 0.025  # the via's reach there, share of its bounds' widths (:class:`LaunchFace`)
+
+    def __post_init__(self) -> None:
+        shares = ("global_share", "start_share", "sigma", "epsilon_share", "face_offset")
+        bad = [name for name in shares if not 0 < getattr(self, name) <= 1]
+        bad += [name for name in ("start_distance", "face_share") if not 0 <= getattr(self, name) < 1]
+        bad += [name for name in ("colony", "starts") if getattr(self, name) < (2 if name == "colony" else 0)]
+        bad += [name for name in ("guidance", "epsilon_power") if not getattr(self, name) >= 0]
+        if bad:
+            raise ValueError(f"hybrid settings out of range: {', '.join(bad)}")
+
+    @classmethod
+    def parse(cls, text: str) -> HybridSettings:
+        """Settings from ``"name=value, ..."`` over the defaults, e.g. ``"starts=6, sigma=0.1"``;
+        a tuple is written with ``+`` between its items (``launch_velocities=true+false``, or empty)."""
+        fields = {field.name: field for field in dataclasses.fields(cls)}
+        changes: dict[str, object] = {}
+        for item in filter(None, (part.strip() for part in text.split(","))):
+            name, _, value = (part.strip() for part in item.partition("="))
+            if name not in fields or not _:
+                raise ValueError(f"not a hybrid setting: {item!r} (settings: {', '.join(fields)})")
+            default = getattr(HYBRID, name)
+            try:
+                if isinstance(default, tuple):
+                    changes[name] = tuple(_boolean(v) for v in filter(None, value.split("+")))
+                else:
+                    changes[name] = type(default)(value)
+            except ValueError:
+                kind = {int: "a whole number", float: "a number"}.get(type(default), "true or false, joined by +")
+                raise ValueError(f"hybrid setting {name} takes {kind}, not {value!r}") from None
+        return dataclasses.replace(HYBRID, **changes)
+
+    def label(self) -> str:
+        """The settings that differ from the defaults, in :meth:`parse`'s form ('' for none)."""
+        changed = [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)
+                   if getattr(self, f.name) != getattr(HYBRID, f.name)]
+        return ", ".join(f"{name}={'+'.join(str(v).lower() for v in value) if isinstance(value, tuple) else value}"
+                         for name, value in changed)
+
+
+def _boolean(text: str) -> bool:
+    if text.lower() not in ("true", "false"):
+        raise ValueError(text)
+    return text.lower() == "true"
+
+
+HYBRID = HybridSettings()
+
+
+class Recorder:
+    """Counts every evaluation of a vectorised (f, violation) function and keeps them in order,
+    and the best point in Deb's order."""
+
+    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
+        self.func = func
+        self.values: list[np.ndarray] = []
+        self.violations: list[np.ndarray] = []
+        self.nfev = 0
+        self.best: tuple[np.ndarray | None, float, float] = (None, np.inf, np.inf)
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, v = self.func(X)
+        self.values.append(f)
+        self.violations.append(v)
+        self.nfev += len(f)
+        b = int(refine.deb_order(f, v)[0])
+        if self.best[0] is None or abc.deb_better(f[b], v[b], self.best[1], self.best[2]):
+            self.best = (np.array(X[b], float), float(f[b]), float(v[b]))
+        return f, v
+
+    def history(self) -> tuple[np.ndarray, np.ndarray]:
+        """Best value and its violation after each evaluation, in Deb's order."""
+        f, v = np.concatenate(self.values), np.concatenate(self.violations)
+        best_f, best_v = np.empty_like(f), np.empty_like(v)
+        bf, bv = np.inf, np.inf
+        for i, (fi, vi) in enumerate(zip(f.tolist(), v.tolist(), strict=True)):
+            if abc_rules.better(fi, vi, bf, bv):
+                bf, bv = fi, vi
+            best_f[i], best_v[i] = bf, bv
+        return best_f, best_v
+
+
+class EpsilonLevel:
+    """Deb's rules with a tolerance: violations up to ε count as none (Takahama and Sakai's
+    ε-constrained method). ε starts at the violation of the best fifth of the first batch and
+    shrinks as (1 − t/T)^power to 0 after T evaluations, so the colony can cross thin infeasible
+    walls between basins early and ends under the plain rules."""
+
+    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], evals: float, power: float):
+        self.func, self.evals, self.power = func, evals, power
+        self.nfev, self.epsilon0 = 0, None
+
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, v = self.func(X)
+        if self.epsilon0 is None:
+            self.epsilon0 = float(np.quantile(v, 0.2, method="higher"))
+        epsilon = self.epsilon0 * max(0.0, 1.0 - self.nfev / self.evals) ** self.power
+        self.nfev += len(f)
+        return f, np.maximum(v - epsilon, 0.0)
+
+
+def launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool) -> np.ndarray:
+    """``x`` with its first via point moved onto the start and the first segment at its shortest,
+    the second taking the time of both; the via velocity kept, or zero.
+
+    The first segment starts at rest with no acceleration (docs/METHOD.md §2), so a shortest one
+    that ends near the start hands the next segment a chosen acceleration: a family of motions
+    on a face of the bounds that the colony seldom samples and refinements from inside do not reach.
+    """
+    n, mp = problem.arm.n, problem.via_points
+    low, high = problem.bounds[:, 0], problem.bounds[:, 1]
+    first = 2 * mp * n  # index of T1
+    out = np.array(x, float)
+    out[:n] = problem.q_start
+    if not keep_velocity:
+        out[mp * n : mp * n + n] = 0.0
+    out[first + 1] += out[first] - low[first]
+    out[first] = low[first]
+    return np.clip(out, low, high)
+
+
+class LaunchFace:
+    """The launch face (first segment at its shortest) in coordinates where it is smooth.
+
+    There the first via's angles set the acceleration a that the first segment, a quartic from
+    rest with no acceleration, hands the second: over T with end velocity v and end offset D from
+    the start, a = (6 v T − 12 D) / T² (docs/METHOD.md §6), so a small change of D is a large one
+    of a and of the rest of the motion. The face's coordinates are the decision vector without T1,
+    with a (rad/s²) in place of the first via's angles, boxed to ±12 s w / T² for a reach s of
+    each angle's bounds' width w; a point maps back to the decision vector with D = v T / 2 − a T² / 12,
+    clipped into its bounds.
+    """
+
+    def __init__(self, problem: PlanningProblem, reach: float):
+        n, mp = problem.arm.n, problem.via_points
+        self.q_start, self.n, self.mp = problem.q_start, n, mp
+        self.full_bounds = problem.bounds
+        self.t1 = 2 * mp * n
+        self.keep = np.delete(np.arange(len(problem.bounds)), self.t1)
+        self.shortest_s = problem.bounds[self.t1, 0]
+        widths = np.diff(problem.bounds[:n], axis=1)[:, 0]
+        reach_rad_s2 = 12 * reach * widths / self.shortest_s**2
+        self.bounds = problem.bounds[self.keep].copy()
+        self.bounds[:n] = np.column_stack([-reach_rad_s2, reach_rad_s2])
+
+    def to_x(self, Y: np.ndarray) -> np.ndarray:
+        """Face points (B, D − 1) → decision vectors (B, D)."""
+        n, mp, T = self.n, self.mp, self.shortest_s
+        X = np.empty((len(Y), len(self.full_bounds)))
+        X[:, self.keep] = Y
+        X[:, self.t1] = T
+        X[:, :n] = self.q_start + X[:, mp * n : mp * n + n] * T / 2 - Y[:, :n] * T**2 / 12
+        return np.clip(X, self.full_bounds[:, 0], self.full_bounds[:, 1])
+
+
+def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, max_evals: int, seed: int | None,
+        limit: int | None, progress: Callable[[int, float], object] | None
+        ) -> tuple[OptimizeResult, np.ndarray, float, int]:
+    """Plan ``problem``: returns (result, repaired x, time scale, repair evaluations)."""
+    record = Recorder(problem.evaluate)
+    repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
+    search_evals = max_evals - repair_evals
+    face_evals = int(settings.face_share * search_evals)
+    seeds = np.random.SeedSequence(seed).spawn(4 if face_evals else 2)
+    colony = _search(record, problem.bounds, search_evals - face_evals, settings, colony_size, limit, seeds[:2],
+                     progress, launch=lambda x, keep: launched(problem, x, keep))
+    if face_evals:
+        face, offset = LaunchFace(problem, settings.face_offset), record.nfev
+        _search(lambda Y: record(face.to_x(Y)), face.bounds, face_evals, settings, colony_size, limit, seeds[2:],
+                progress and (lambda nfev, _: progress(offset + nfev, record.best[1])), launch=None)
+    best = record.best
+    x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
+    history_f, history_v = record.history()
+    optimizer = OptimizeResult(
+        x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
+        nit=colony.nit, nscout=colony.nscout, limit=colony.limit, polish_nfev=record.nfev - colony.nfev,
+        success=best[2] <= 0, message=f"bee colony {colony.nfev} evaluations, CMA-ES refinement "
+        f"{record.nfev - colony.nfev}, timing repair {repair_nfev}",
+        history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
+    )
+    return optimizer, x, scale, repair_nfev
+
+
+def _search(func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds: np.ndarray, budget: int,
+            settings: HybridSettings, colony_size: int, limit: int | None, seeds: list[np.random.SeedSequence],
+            progress: Callable[[int, float], object] | None,
+            launch: Callable[[np.ndarray, bool], np.ndarray] | None) -> OptimizeResult:
+    """Colony, refinements of its distinct best, launches of the best, the best to the end:
+    ``budget`` evaluations of ``func`` in ``bounds``. Returns the colony's result."""
+    record = Recorder(func)
+    colony_evals = max(int(settings.global_share * budget), colony_size // 2)
+    colony = abc.minimize(
+        EpsilonLevel(record, settings.epsilon_share * colony_evals, settings.epsilon_power), bounds,
+        colony_size=colony_size, max_evals=colony_evals, limit=limit, rng=seeds[0], vectorized=True,
+        guidance=settings.guidance, callback=reporter(progress),
+    )
+    rng = np.random.default_rng(seeds[1])
+    # The colony kept violations less a tolerance that has run out since: rank by the true ones.
+    values, violations = record(colony.population)
+    starts = refine.distinct_best(colony.population, values, violations, bounds, settings.starts,
+                                  settings.start_distance)
+    per_start = int(settings.start_share * budget)
+
+    def refine_from(x0: np.ndarray, evals: int, restarts: bool = False) -> bool:
+        try:
+            refine.cmaes(record, x0, bounds, max_evals=evals, sigma0=settings.sigma, restarts=restarts, rng=rng)
+        except ValueError:  # too few evaluations left for one generation
+            return False
+        if progress is not None:
+            progress(record.nfev, record.best[1])
+        return True
+
+    refined = all(refine_from(x0, min(per_start, budget - record.nfev)) for x0 in starts)
+    for keep_velocity in settings.launch_velocities if refined and launch else ():
+        if not refine_from(launch(record.best[0], keep_velocity), min(per_start, budget - record.nfev)):
+            break
+    refine_from(record.best[0], budget - record.nfev, restarts=True)  # the best point, to the end
+    return colony
+
+
+def reporter(progress: Callable[[int, float], object] | None) -> Callable[[OptimizeResult], None] | None:
+    """The colony's callback that reports (evaluations, best f) to ``progress``."""
+    if progress is None:
+        return None
+    return lambda intermediate: progress(int(intermediate.nfev), float(intermediate.fun))
