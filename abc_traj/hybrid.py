@@ -169,13 +169,17 @@ class LaunchFace:
     of a and of the rest of the motion. The face's coordinates are the decision vector without T1,
     with a (rad/s²) in place of the first via's angles, boxed to ±12 s w / T² for a reach s of
     each angle's bounds' width w; a point maps back to the decision vector with D = v T / 2 − a T² / 12,
-    clipped into its bounds.
+    clipped into its bounds, and the first via's angles the joint margin inside the joint limits
+    (a via on a limit, moving out of the range, passes it between two samples).
     """
 
     def __init__(self, problem: PlanningProblem, reach: float):
         n, mp = problem.arm.n, problem.via_points
         self.q_start, self.n, self.mp = problem.q_start, n, mp
         self.full_bounds = problem.bounds
+        margin = problem.joint_margin_rad
+        inside = np.column_stack([problem.arm.position_lower_rad + margin, problem.arm.position_upper_rad - margin])
+        self.via_bounds = np.where(inside[:, :1] < inside[:, 1:], inside, problem.bounds[:n])
         self.t1 = 2 * mp * n
         self.keep = np.delete(np.arange(len(problem.bounds)), self.t1)
         self.shortest_s = problem.bounds[self.t1, 0]
@@ -190,7 +194,8 @@ class LaunchFace:
         X = np.empty((len(Y), len(self.full_bounds)))
         X[:, self.keep] = Y
         X[:, self.t1] = T
-        X[:, :n] = self.q_start + X[:, mp * n : mp * n + n] * T / 2 - Y[:, :n] * T**2 / 12
+        X[:, :n] = np.clip(self.q_start + X[:, mp * n : mp * n + n] * T / 2 - Y[:, :n] * T**2 / 12,
+                           self.via_bounds[:, 0], self.via_bounds[:, 1])
         return np.clip(X, self.full_bounds[:, 0], self.full_bounds[:, 1])
 
 

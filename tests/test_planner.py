@@ -61,41 +61,6 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
         plan(problem, max_evals=200, **kwargs)
 
 
-@pytest.mark.parametrize("keep_velocity", [True, False])
-def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_one(arm2, keep_velocity):
-    from abc_traj.hybrid import launched as _launched
-
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
-    x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
-    launched = _launched(problem, x, keep_velocity)
-    v = x[2:4] if keep_velocity else np.zeros(2)
-    np.testing.assert_array_equal(launched[:4], [*problem.q_start, *v])
-    assert launched[4] == problem.bounds[4, 0] == 0.1 and launched[5] == pytest.approx(0.7 + 0.9 - 0.1)
-    samples = problem.decode(launched).dense.samples
-    at_via = int(np.argmin(np.abs(samples.t[0] - 0.1)))
-    assert samples.t[0, at_via] == pytest.approx(0.1) and samples.t[0, -1] == pytest.approx(1.6)
-    # q = a3 t³ + a4 t⁴ from rest with no acceleration, back at the start at T with velocity v:
-    # a3 = −v/T², a4 = v/T³, so the second segment starts with acceleration 6 v / T.
-    np.testing.assert_allclose(samples.q[0, at_via], problem.q_start, atol=1e-12)
-    np.testing.assert_allclose(samples.qdd[0, at_via], 6 * v / 0.1, atol=1e-9)
-
-
-def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
-    from abc_traj.hybrid import EpsilonLevel as _EpsilonLevel
-
-    violations = np.array([0.0, 0.1, 0.2, 0.4, 0.8])
-    level = _EpsilonLevel(lambda X: (np.ones(len(X)), violations[: len(X)].copy()), evals=20, power=2.0)
-    _, first = level(np.zeros((5, 1)))
-    epsilon0 = violations[1]  # the best fifth of five: the second best
-    np.testing.assert_allclose(first, np.maximum(violations - epsilon0, 0.0))
-    assert first[1] == 0.0  # within the tolerance: counts as feasible
-    _, second = level(np.zeros((5, 1)))  # after 5 of 20 evaluations: ε0 (1 − 1/4)²
-    np.testing.assert_allclose(second, np.maximum(violations - epsilon0 * 0.75**2, 0.0))
-    for _ in range(3):
-        _, last = level(np.zeros((5, 1)))
-    np.testing.assert_array_equal(last, violations)  # after 20 evaluations: the plain rules
-
-
 def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
     from scipy.optimize import OptimizeResult
 

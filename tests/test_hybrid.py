@@ -1,0 +1,116 @@
+"""The default planner's parts: its settings, launches, the launch face and the ε level."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from abc_traj.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched
+from abc_traj.planner import plan
+from abc_traj.problem import PlanningProblem
+
+REACH_2R = 0.6096
+
+
+@pytest.mark.parametrize("keep_velocity", [True, False])
+def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_one(arm2, keep_velocity):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
+    moved = launched(problem, x, keep_velocity)
+    v = x[2:4] if keep_velocity else np.zeros(2)
+    np.testing.assert_array_equal(moved[:4], [*problem.q_start, *v])
+    assert moved[4] == problem.bounds[4, 0] == 0.1 and moved[5] == pytest.approx(0.7 + 0.9 - 0.1)
+    samples = problem.decode(moved).dense.samples
+    at_via = int(np.argmin(np.abs(samples.t[0] - 0.1)))
+    assert samples.t[0, at_via] == pytest.approx(0.1) and samples.t[0, -1] == pytest.approx(1.6)
+    # q = a3 t³ + a4 t⁴ from rest with no acceleration, back at the start at T with velocity v:
+    # a3 = −v/T², a4 = v/T³, so the second segment starts with acceleration 6 v / T.
+    np.testing.assert_allclose(samples.q[0, at_via], problem.q_start, atol=1e-12)
+    np.testing.assert_allclose(samples.qdd[0, at_via], 6 * v / 0.1, atol=1e-9)
+
+
+def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
+    violations = np.array([0.0, 0.1, 0.2, 0.4, 0.8])
+    level = EpsilonLevel(lambda X: (np.ones(len(X)), violations[: len(X)].copy()), evals=20, power=2.0)
+    _, first = level(np.zeros((5, 1)))
+    epsilon0 = violations[1]  # the best fifth of five: the second best
+    np.testing.assert_allclose(first, np.maximum(violations - epsilon0, 0.0))
+    assert first[1] == 0.0  # within the tolerance: counts as feasible
+    _, second = level(np.zeros((5, 1)))  # after 5 of 20 evaluations: ε0 (1 − 1/4)²
+    np.testing.assert_allclose(second, np.maximum(violations - epsilon0 * 0.75**2, 0.0))
+    for _ in range(3):
+        _, last = level(np.zeros((5, 1)))
+    np.testing.assert_array_equal(last, violations)  # after 20 evaluations: the plain rules
+
+
+
+def test_a_point_of_the_launch_face_hands_the_second_segment_its_acceleration(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    face = LaunchFace(problem, reach=0.025)
+    assert face.bounds.shape == (5, 2)
+    np.testing.assert_allclose(face.bounds[:2, 1], 12 * 0.025 * 2 * np.pi / 0.1**2)  # ±12 s w / T²
+    a, v = np.array([40.0, -25.0]), np.array([0.3, -0.5])
+    x = face.to_x(np.array([[*a, *v, 0.8]]))[0]
+    assert x[4] == problem.bounds[4, 0] == 0.1 and x[5] == 0.8
+    samples = problem.decode(x).dense.samples
+    at_via = int(np.argmin(np.abs(samples.t[0] - 0.1)))
+    assert samples.t[0, at_via] == pytest.approx(0.1)
+    # q = q0 + a3 t³ + a4 t⁴ from rest with no acceleration: v = 3 a3 T² + 4 a4 T³ and
+    # a = 6 a3 T + 12 a4 T² give D = q(T) − q0 = a3 T³ + a4 T⁴ = v T / 2 − a T² / 12.
+    np.testing.assert_allclose(samples.q[0, at_via], problem.q_start + v * 0.05 - a * 0.01 / 12, atol=1e-12)
+    np.testing.assert_allclose(samples.qd[0, at_via], v, atol=1e-9)
+    np.testing.assert_allclose(samples.qdd[0, at_via], a, atol=1e-7)
+
+
+def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
+    # The free 2R optimum waits 0.1 s at the start (docs/RESULTS.md): a point of the face with a = v = 0.
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    result = plan(problem, max_evals=4000, seed=1, settings=HybridSettings(face_share=0.5))
+    assert result.optimizer.nfev <= 4000 and result.feasible
+    assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
+    history = result.optimizer.history_fun
+    assert len(history) == result.optimizer.nfev - result.repair_nfev and np.all(np.diff(history) <= 0)
+
+
+def test_settings_parse_from_text_and_name_what_differs():
+    settings = HybridSettings.parse("starts=6, sigma=0.1, launch_velocities=false")
+    assert (settings.starts, settings.sigma, settings.launch_velocities) == (6, 0.1, (False,))
+    assert settings.label() == "starts=6, launch_velocities=false, sigma=0.1"
+    assert HybridSettings.parse(settings.label()) == settings
+    assert HybridSettings.parse("launch_velocities=").launch_velocities == ()
+    assert HybridSettings.parse("") == HYBRID and HYBRID.label() == ""
+
+
+@pytest.mark.parametrize("text, message", [
+    ("stars=6", "not a hybrid setting: 'stars=6'"),
+    ("starts", "not a hybrid setting"),
+    ("starts=six", "starts takes a whole number, not 'six'"),
+    ("launch_velocities=yes", "true or false"),
+    ("face_share=1", "out of range: face_share"),
+    ("colony=1, sigma=0", "out of range: sigma, colony"),
+])
+def test_settings_that_cannot_be_are_refused_by_name(text, message):
+    with pytest.raises(ValueError, match=message):
+        HybridSettings.parse(text)
+
+
+def test_settings_belong_to_the_default_planner(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    with pytest.raises(ValueError, match="method='hybrid'"):
+        plan(problem, method="paper", max_evals=200, settings=HYBRID)
+
+
+def test_the_study_script_compares_the_default_with_a_variant(tmp_path):
+    from conftest import REPO
+
+    page = tmp_path / "study.md"
+    command = [sys.executable, str(REPO / "scripts" / "study_planner.py"), "--scenes", "1", "--seeds", "1",
+               "--evals", "400", "--processes", "1", "--methods", "hybrid (default)", "--out", str(page)]
+    done = subprocess.run([*command, "--variant", "starts=2, face_share=0.3"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    rows = [line for line in page.read_text().splitlines() if line.startswith("| hybrid")]
+    assert [row.split(" | ")[0] for row in rows] == ["| hybrid (default)", "| hybrid [starts=2, face_share=0.3]"]
+    refused = subprocess.run([*command, "--variant", "stars=2"], capture_output=True, text=True)
+    assert refused.returncode == 2 and "not a hybrid setting: 'stars=2'" in refused.stderr
+    assert "Traceback" not in refused.stderr
