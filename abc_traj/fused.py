@@ -11,7 +11,8 @@ computes them in three or four calls:
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
 2. ``pinocchio.rneaInParallel``: every torque;
 3. :func:`cost_terms`: plane kinematics, link–circle distances at the samples, the fitness terms,
-   f and the torque/joint-limit excess, one pass over the samples with nothing stored;
+   f and the torque/joint-limit excess, one pass over the samples with nothing stored, then in
+   numpy the joint-limit excess between the samples (:func:`abc_traj.trajectory.between_samples_range`);
 4. only for the violation with obstacles, :func:`swept_excess`: the sampled depths and the swept
    lower bound on every link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
 
@@ -28,6 +29,9 @@ from typing import TYPE_CHECKING
 import numba
 import numpy as np
 import pinocchio as pin
+
+from .infeasibility import joint_excess_between
+from .trajectory import between_samples_range
 
 if TYPE_CHECKING:
     from .problem import PlanningProblem
@@ -333,6 +337,10 @@ class FusedEvaluator:
         f, excess = np.empty(batch), np.empty(batch)
         cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
                    self.radii, self.link_radii, self.weights, self.gain, f, excess)
+        n, k, mp = arm.n, len(self.fractions), self.mp
+        steps = np.repeat(X[:, 2 * mp * n : 2 * mp * n + mp + 1] / (k - 1), k - 1, axis=1)
+        low, high = between_samples_range(q.reshape(batch, -1, n), qd.reshape(batch, -1, n), steps)
+        excess += joint_excess_between(arm, low.min(axis=1), high.max(axis=1))
         if violation and len(self.radii):
             swept = np.empty(batch)
             swept_excess(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,

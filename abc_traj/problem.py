@@ -17,15 +17,14 @@ import numpy as np
 from .collision import urdf_link_radii_m
 from .config import DEFAULTS
 from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
+from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint, broken_constraints, joint_excess_between
 from .obstacles import Circle, Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
-from .trajectory import Samples, ViaPointTrajectory
+from .trajectory import Samples, ViaPointTrajectory, between_samples_range
 
-__all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII"]
+__all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII", "broken_constraint"]
 
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
-# Rounding of the polynomials, not a motion: a start or goal on a limit leaves it by ~1e-13 rad.
-JOINT_LIMIT_TOLERANCE_RAD = 1e-9
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
 # How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
@@ -357,7 +356,7 @@ class PlanningProblem:
         motion = Motion(tau, self.torque_limits_Nm, samples.q, samples.qd, chain[:, :, -1], trajectory.duration_s)
         terms = combine(evaluate_terms(motion, self.term_weights), depth.max(axis=1, initial=0.0), self.term_weights,
                         self.penetration_gain_per_m)
-        limit_excess = self._limit_excess(samples.q, tau, *self._kept_limits_rad)
+        limit_excess = self._limit_excess(samples.q, tau, *self._kept_limits_rad) + self._excess_between(samples)
         if self.obstacles:
             k = samples_per_segment or self.samples_per_segment
             bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
@@ -381,6 +380,12 @@ class PlanningProblem:
         over = np.maximum(q.max(axis=1) - upper_rad, lower_rad - q.min(axis=1))
         joints = np.where(arm.position_limits_given, over / span, 0.0)
         return np.maximum(torque, 0.0).sum(axis=1) + np.maximum(joints, 0.0).sum(axis=1)
+
+    def _excess_between(self, samples: Samples) -> np.ndarray:
+        """Joint-limit excess between the samples (B,), each relative to the joint's range: the
+        true limits (within the rounding tolerance) against the angles' range over each interval."""
+        low, high = between_samples_range(samples.q, samples.qd, np.diff(samples.t, axis=1))
+        return joint_excess_between(self.arm, low.min(axis=1), high.max(axis=1))
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors.
@@ -417,7 +422,7 @@ class PlanningProblem:
         coarse = self.evaluate_batch(x)
         dense = self.evaluate_batch(x, self.dense_samples_per_segment)
         via_q, via_qd, times, z = self.split(x)
-        problems = tuple(self._infeasibility(dense))
+        problems = tuple(broken_constraints(self, dense))
         return Solution(
             x=x[0].copy(),
             q_start=self.q_start.copy(),
@@ -462,39 +467,3 @@ class PlanningProblem:
     def dense_samples_per_segment(self) -> int:
         """Samples per segment of the dense re-check; its grid contains the optimisation's."""
         return DENSE_FACTOR * (self.samples_per_segment - 1) + 1
-
-    def _infeasibility(self, dense: Evaluation) -> list[dict]:
-        """Every constraint a decoded plan breaks at the dense check: what, where, when, how much."""
-        arm, t = self.arm, dense.samples.t[0]
-        found = []
-        tau = np.abs(dense.tau_Nm[0])
-        for j, limit in enumerate(self.torque_limits_Nm):
-            k = int(tau[:, j].argmax())
-            if np.isfinite(limit) and tau[k, j] > limit:
-                found.append(broken_constraint("torque", f"joint {arm.joint_names[j]}", t[k], tau[k, j] - limit,
-                                               limit, "N·m"))
-        q = dense.samples.q[0]
-        for j in np.flatnonzero(arm.position_limits_given):
-            lower, upper = arm.position_lower_rad[j], arm.position_upper_rad[j]
-            over = np.maximum(q[:, j] - upper, lower - q[:, j])
-            k = int(over.argmax())
-            if over[k] > JOINT_LIMIT_TOLERANCE_RAD:
-                limit = upper if q[k, j] > upper else lower
-                found.append(broken_constraint("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k],
-                                               limit, "rad"))
-        if self.obstacles:
-            clear = dense.gaps_m[0] + self.margin_m  # (N, L, M) against the true obstacles
-            swept = dense.swept_gaps_m[0] + self.margin_m  # never above the sampled gaps
-            for m, obstacle in enumerate(self.obstacles):
-                if swept[m] > 0:
-                    continue
-                k, link = np.unravel_index(int(clear[:, :, m].argmin()), clear.shape[:2])
-                where = f"obstacle {m + 1} ({obstacle.describe()}), link {link + 1}"
-                found.append(broken_constraint("obstacle", where, t[k], -float(swept[m]), obstacle.size_m, "m"))
-        return found
-
-
-def broken_constraint(constraint: str, where: str, time_s: float, amount: float, limit: float, unit: str) -> dict:
-    """One entry of a plan's ``infeasibility``: which constraint, where, when, by how much."""
-    return {"constraint": constraint, "where": where, "time_s": float(time_s), "amount": float(amount),
-            "limit": float(limit), "unit": unit}

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ViaPointTrajectory", "Samples", "IntervalBounds"]
+__all__ = ["ViaPointTrajectory", "Samples", "IntervalBounds", "between_samples_range"]
 
 _DEGREE = 5  # coefficients a0..a5 per segment; quartics have a5 = 0
 _POWERS = np.arange(_DEGREE + 1)
@@ -232,3 +232,28 @@ def _polynomial_values(coefficients: np.ndarray, t: np.ndarray, per_point: bool 
         values.append(product[..., 0, :] if per_point else product)
         c = c[..., 1:] * _POWERS[1 : _DEGREE + 1 - order]
     return tuple(values)
+
+
+def between_samples_range(q: np.ndarray, qd: np.ndarray, step_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest and highest angle (B, N − 1, n) over each interval between consecutive samples.
+
+    ``q`` (rad) and ``qd`` (rad/s) are (B, N, n) samples, ``step_s`` (B, N − 1) the intervals.
+    Each interval's motion is taken as the cubic through its end angles and velocities (Hermite),
+    whose extremes are in closed form. The cubic is within h⁴/384 · max|q⁗| of the motion: at 50
+    samples per segment about 1e-9 rad on a 0.1 s segment and up to 1e-4 rad on an 8 s one, where
+    the samples alone miss a turn between them entirely.
+    """
+    h = step_s[..., None]
+    q0, q1, v0, v1 = q[:, :-1], q[:, 1:], qd[:, :-1] * h, qd[:, 1:] * h
+    c = 3 * (q1 - q0) - 2 * v0 - v1  # H(u) = q0 + v0 u + c u² + d u³ for u ∈ [0, 1]
+    d = 2 * (q0 - q1) + v0 + v1
+    root = np.sqrt(np.maximum(c * c - 3 * d * v0, 0.0))
+    pivot = -(c + np.copysign(root, c))  # roots of H' = v0 + 2 c u + 3 d u², without cancellation
+    with np.errstate(divide="ignore", invalid="ignore"):
+        turns = [pivot / (3 * d), v0 / pivot]
+    low, high = np.minimum(q0, q1), np.maximum(q0, q1)
+    for u in turns:
+        u = np.where(np.isfinite(u) & (u > 0) & (u < 1), u, 0.0)
+        value = q0 + u * (v0 + u * (c + u * d))
+        low, high = np.minimum(low, value), np.maximum(high, value)
+    return low, high

@@ -243,3 +243,20 @@ def test_angles_solved_from_points_take_the_short_way_round_and_given_angles_are
     assert abs(q_goal[0] - problem.q_start[0]) == pytest.approx(np.pi / 2, abs=1e-6)  # a quarter turn, not 3/4
     given = PlanningProblem(arm, start_q=(np.pi, 0.0), goal_q=(-np.pi / 2, 0.0))
     assert given.q_start[0] == np.pi and given.q_goal(np.zeros((1, 0)))[0, 0] == -np.pi / 2
+
+
+def test_a_joint_that_turns_past_its_limit_between_two_samples_is_a_violation(arm2):
+    # The elbow starts on its lower limit (the joint margin cannot apply to a fixed start) and the
+    # via lies there too, moving out of the range: the motion turns back between two samples.
+    problem = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0))
+    x = np.array([0.67, -np.pi, 0.069, -0.048, 6.545, 0.122])
+    coarse = problem.evaluate_batch(x[None])
+    assert coarse.samples.q[0, :, 1].min() >= -np.pi - 1e-12  # every sample keeps the limit
+    solution = problem.decode(x)
+    assert not solution.feasible
+    assert [item["constraint"] for item in solution.infeasibility] == ["joint_limit"]
+    past = solution.infeasibility[0]["amount"]  # found by the dense samples, in rad
+    # seen between the coarse samples (their violation is relative to the joint's range)
+    assert coarse.violation[0] * 2 * np.pi == pytest.approx(past, rel=0.01)
+    fused = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0), fused=True)
+    np.testing.assert_allclose(fused.evaluate(x[None])[1], coarse.violation, rtol=1e-9, atol=1e-15)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-from abc_traj.trajectory import ViaPointTrajectory
+from abc_traj.trajectory import ViaPointTrajectory, between_samples_range
 
 
 def random_batch(rng, batch=6, mp=3, n=2):
@@ -130,3 +130,33 @@ def test_bad_arguments_raise():
         ViaPointTrajectory.from_via_points(q_start, via_q, via_qd[:, :, :1], q_goal, times)
     with pytest.raises(ValueError, match="at least 2"):
         ViaPointTrajectory.from_via_points(q_start, via_q, via_qd, q_goal, times).sample(1)
+
+
+def test_range_between_samples_is_exact_for_a_cubic():
+    # q = t³ − t on [0, 1]: q(0) = q(1) = 0, q̇(0) = −1, q̇(1) = 2; lowest at t = 1/√3, −2/(3√3).
+    q, qd = np.array([[[0.0], [0.0]]]), np.array([[[-1.0], [2.0]]])
+    low, high = between_samples_range(q, qd, np.array([[1.0]]))
+    assert low[0, 0, 0] == pytest.approx(-2 / (3 * np.sqrt(3)), abs=1e-15) and high[0, 0, 0] == 0.0
+    # Rising straight through: the ends are the extremes, on an interval of any length.
+    low, high = between_samples_range(np.array([[[0.0], [2.0]]]), np.array([[[4.0], [4.0]]]), np.array([[0.5]]))
+    assert (low[0, 0, 0], high[0, 0, 0]) == (0.0, 2.0)
+
+
+def test_range_between_samples_holds_the_motion_within_the_cubics_error(batch):
+    _, trajectory = batch
+    samples = trajectory.sample(50)
+    steps = np.diff(samples.t, axis=1)
+    low, high = between_samples_range(samples.q, samples.qd, steps)
+    fine = trajectory.sample(50 * 40 - 39)  # 40 points per interval of the coarse grid
+    q = fine.q[:, :-1].reshape(low.shape[0], low.shape[1], 40, -1)
+    q = np.concatenate([q, samples.q[:, 1:, None]], axis=2)  # each interval with both of its ends
+    # Hermite's error: h⁴/384 · max|q⁗|, with q⁗ = 24 a4 + 120 a5 t linear over each segment.
+    a4, a5, T = trajectory.coefficients[..., 4], trajectory.coefficients[..., 5], trajectory.segment_times_s
+    fourth = np.maximum(np.abs(24 * a4), np.abs(24 * a4 + 120 * a5 * T[..., None]))  # (B, S, n)
+    error = steps[..., None] ** 4 / 384 * np.repeat(fourth, 49, axis=1) + 1e-12
+    assert np.all(q.min(axis=2) >= low - error) and np.all(q.max(axis=2) <= high + error)
+    # and a turn between the samples is found, not only the samples' own range
+    turns = q.min(axis=2) < np.minimum(samples.q[:, :-1], samples.q[:, 1:]) - 1e-3
+    assert turns.any()
+    ends = np.minimum(samples.q[:, :-1], samples.q[:, 1:])
+    np.testing.assert_array_less((low - q.min(axis=2))[turns], 0.01 * (ends - q.min(axis=2))[turns])
