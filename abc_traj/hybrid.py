@@ -38,7 +38,7 @@ class HybridSettings:
     sigma: float = 0.05  # initial CMA-ES step, share of each bound's width
     epsilon_power: float = 3.0  # the colony's tolerance on violations shrinks as (1 − t/T)^3 ...
     epsilon_share: float = 0.8  # ... to 0 at this share of its budget
-    face_share: float = 0.0  # share for a second search on the launch face (0: none)
+    face_share: float = 0.5  # share for a second search, on the launch face (0: none)
     face_offset: float = 0.025  # the via's reach there, share of its bounds' widths (:class:`LaunchFace`)
 
     def __post_init__(self) -> None:

@@ -101,9 +101,10 @@ def plan(
         ``"hybrid"`` (default): the bee colony with gbest-guided moves under Deb's feasibility
         rules on the problem's constraints (the swept obstacle check included) explores; CMA-ES
         refines its best distinct food sources one by one, then two launches of the best point
-        (its first segment at its shortest, docs/METHOD.md §6), then the best point until the
-        budget is spent; where the dense re-check then finds a torque over its limit, the same
-        path is slowed down just enough. Every evaluation counts against ``max_evals``.
+        (its first segment at its shortest, docs/METHOD.md §6), then the best point; the other
+        half of the budget does the same on that launch face; where the dense re-check then
+        finds a torque over its limit, the same path is slowed down just enough. Every
+        evaluation counts against ``max_evals``.
         ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and
         ``"sequential"`` are its variants of :data:`abc_traj.methods.PRESETS` (the result names
         ``"paper"`` and the variant's settings). Any name registered in :mod:`abc_traj.optimisers`

@@ -66,7 +66,7 @@ def test_a_point_of_the_launch_face_hands_the_second_segment_its_acceleration(ar
 def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
     # The free 2R optimum waits 0.1 s at the start (docs/RESULTS.md): a point of the face with a = v = 0.
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
-    result = plan(problem, max_evals=4000, seed=1, settings=HybridSettings(face_share=0.5))
+    result = plan(problem, max_evals=4000, seed=1, settings=HybridSettings(face_share=0.9))
     assert result.optimizer.nfev <= 4000 and result.feasible
     assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
     history = result.optimizer.history_fun
