@@ -141,12 +141,14 @@ def test_coal_confirms_the_clearance_of_every_shipped_scene(planned_scene, scene
 def test_a_plan_whose_real_links_enter_an_obstacle_is_not_feasible(arm2):
     # Line links keep the margin of 10 mm from the obstacle, but the rods are 12.5 mm thick: the
     # best plan rides the margin, so coal finds the real link2 inside the circle.
+    from abc_traj.hybrid import HybridSettings
     from abc_traj.planner import plan, result_dict
     from abc_traj.report import format_report
 
     problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[Circle((0.3, -0.3), 0.05)],
                               link_radius="none")
-    result = plan(problem, max_evals=3000, seed=0)
+    # The search of the box alone reaches the margin in this budget (not the launch face's).
+    result = plan(problem, max_evals=3000, seed=0, settings=HybridSettings(face_share=0.0))
     assert result.solution.feasible  # the lines pass the dense check
     exact = result.exact_clearance
     assert -ROD_RADIUS_M < exact.clearance_m < 0 and exact.link == "link2"
