@@ -207,6 +207,8 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
     search_evals = max_evals - repair_evals
     face_evals = int(settings.face_share * search_evals)
+    if min(face_evals, search_evals - face_evals) < colony_size:  # too small to halve: the box alone
+        face_evals = 0
     seeds = np.random.SeedSequence(seed).spawn(4 if face_evals else 2)
     colony = _search(record, problem.bounds, search_evals - face_evals, settings, colony_size, limit, seeds[:2],
                      progress, launch=lambda x, keep: launched(problem, x, keep))
@@ -241,10 +243,12 @@ def _search(func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds:
         guidance=settings.guidance, callback=reporter(progress),
     )
     rng = np.random.default_rng(seeds[1])
-    # The colony kept violations less a tolerance that has run out since: rank by the true ones.
-    values, violations = record(colony.population)
-    starts = refine.distinct_best(colony.population, values, violations, bounds, settings.starts,
-                                  settings.start_distance)
+    starts = []
+    if budget - record.nfev >= len(colony.population):  # not in the smallest budgets
+        # The colony kept violations less a tolerance that has run out since: rank by the true ones.
+        values, violations = record(colony.population)
+        starts = refine.distinct_best(colony.population, values, violations, bounds, settings.starts,
+                                      settings.start_distance)
     per_start = int(settings.start_share * budget)
 
     def refine_from(x0: np.ndarray, evals: int, restarts: bool = False) -> bool:
@@ -260,7 +264,8 @@ def _search(func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds:
     for keep_velocity in settings.launch_velocities if refined and launch else ():
         if not refine_from(launch(record.best[0], keep_velocity), min(per_start, budget - record.nfev)):
             break
-    refine_from(record.best[0], budget - record.nfev, restarts=True)  # the best point, to the end
+    if budget > record.nfev:
+        refine_from(record.best[0], budget - record.nfev, restarts=True)  # the best point, to the end
     return colony
 
 

@@ -27,8 +27,7 @@ from .problem import PlanningProblem, Solution, broken_constraint
 from .timing_repair import stretch_timing
 
 __all__ = ["PlanResult", "plan", "HybridSettings", "REPAIR_SHARE", "REPAIR_MIN_EVALS", "stretch_timing", "endpoints",
-           "result_dict", "write_trajectory_csv", "MODES",
-           "default_colony_size"]
+           "result_dict", "write_trajectory_csv", "MODES", "default_colony_size"]
 
 MODES = ("penalty", "feasibility")
 
@@ -141,7 +140,7 @@ def plan(
             raise ValueError("colony_size and limit are settings of the bee colony methods, 'hybrid' and 'paper'")
         return _with_minimiser(problem, method, max_evals, seed, progress)
     settings = settings or hybrid.HYBRID
-    colony_size = colony_size or (settings.colony if method == "hybrid" else DEFAULTS.paper_colony_size)
+    colony_size = colony_size or (settings.colony if method == "hybrid" else default_colony_size(method))
     started = time.perf_counter()
     if method == "hybrid":
         optimizer, x, scale, repair_nfev = hybrid.run(problem, settings, colony_size, max_evals, seed, limit, progress)

@@ -114,3 +114,10 @@ def test_the_study_script_compares_the_default_with_a_variant(tmp_path):
     refused = subprocess.run([*command, "--variant", "stars=2"], capture_output=True, text=True)
     assert refused.returncode == 2 and "not a hybrid setting: 'stars=2'" in refused.stderr
     assert "Traceback" not in refused.stderr
+
+
+@pytest.mark.parametrize("max_evals", [12, 60, 300, 1000])
+def test_small_budgets_are_kept_with_or_without_the_face(arm2, max_evals):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
+    result = plan(problem, max_evals=max_evals, seed=0)
+    assert result.optimizer.nfev <= max_evals and len(result.optimizer.history_fun) <= max_evals
