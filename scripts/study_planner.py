@@ -46,8 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene-seed", type=int, default=2026, help="seed of the scene family (default 2026)")
     parser.add_argument("--paper-cases", action="store_true", help="the paper's four cases instead of random scenes")
     parser.add_argument("--processes", type=int, default=cpu_count(), help="worker processes (default: cores)")
-    parser.add_argument("--methods", default=", ".join(METHODS),
-                        help=f"methods compared, comma-separated (default {', '.join(METHODS)!r}; any of {OPTIMISERS})")
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), metavar="NAME",
+                        help=f"methods compared (default {list(METHODS)}; any of {list(OPTIMISERS)})")
     parser.add_argument("--variant", action="append", default=[], metavar="SETTINGS",
                         help="also the default planner with these settings, e.g. 'starts=6, sigma=0.1' "
                              "(abc_traj.hybrid.HybridSettings); repeat for several")
@@ -55,10 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.seeds < 1 or args.evals < 200:
         parser.error("--scenes and --seeds must be >= 1 and --evals >= 200")
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    methods = list(args.methods)
     unknown = [m for m in methods if m not in OPTIMISERS]
-    if unknown or not methods + args.variant:
-        parser.error(f"--methods takes names of {OPTIMISERS}, not {unknown}")
+    if unknown:
+        parser.error(f"--methods takes names of {list(OPTIMISERS)}, not {unknown}")
     try:
         methods += [hybrid_variant(v) for v in args.variant]
     except ValueError as exc:

@@ -114,6 +114,9 @@ def test_the_study_script_compares_the_default_with_a_variant(tmp_path):
     refused = subprocess.run([*command, "--variant", "stars=2"], capture_output=True, text=True)
     assert refused.returncode == 2 and "not a hybrid setting: 'stars=2'" in refused.stderr
     assert "Traceback" not in refused.stderr
+    unknown = subprocess.run([*command, "--methods", "ABC batch, penalty (paper)", "simplex"],
+                             capture_output=True, text=True)
+    assert unknown.returncode == 2 and "not ['simplex']" in unknown.stderr
 
 
 @pytest.mark.parametrize("max_evals", [12, 60, 300, 1000])
