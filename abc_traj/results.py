@@ -377,7 +377,7 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
     about = ("The paper's four cases (docs/METHOD.md §7)." if paper else
              "Each scene comes from `abc_traj.random_scenes` (2 to 4 uniform rods in a vertical or "
              "horizontal plane, random lengths, masses and torque limits, start and goal in reach, 0 to 3 "
-             "circles); none of them was used to choose the planner's settings.")
+             "circles); docs/METHOD.md §6 says on which families the planner's settings were chosen.")
     lines = [
         f"# The planner on {'the paper' + chr(39) + 's cases' if paper else 'random arms and scenes'}\n",
         f"Regenerate this page with `{command}`. Last run: {datetime.date.today().isoformat()}, "
