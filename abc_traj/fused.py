@@ -11,8 +11,8 @@ computes them in three or four calls:
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
 2. ``pinocchio.rneaInParallel``: every torque;
 3. :func:`cost_terms`: plane kinematics, link–circle distances at the samples, the fitness terms,
-   f and the torque/joint-limit excess, one pass over the samples with nothing stored, then in
-   numpy the joint-limit excess between the samples (:func:`abc_traj.trajectory.between_samples_range`);
+   f and the torque/joint-limit excess, one pass over the samples with nothing stored, and
+   :func:`joint_excess_between`: the joint-limit excess between the samples;
 4. only for the violation with obstacles, :func:`swept_excess`: the sampled depths and the swept
    lower bound on every link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
 
@@ -30,13 +30,12 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from .infeasibility import joint_excess_between
-from .trajectory import between_samples_range
+from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD
 
 if TYPE_CHECKING:
     from .problem import PlanningProblem
 
-__all__ = ["FusedEvaluator", "sample_motions", "cost_terms", "swept_excess"]
+__all__ = ["FusedEvaluator", "sample_motions", "cost_terms", "swept_excess", "joint_excess_between"]
 
 SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
@@ -196,6 +195,48 @@ def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, link_radii, weig
         limit_excess[b] = excess
 
 
+@_jit
+def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance, excess):
+    """Add to ``excess`` (B,) the joint-limit excess between the samples, as
+    :func:`abc_traj.trajectory.between_samples_range` and
+    :func:`abc_traj.infeasibility.joint_excess_between` have it; true_limits (3, n): lower and upper
+    limits and span, rad. Intervals whose cubic cannot reach a limit (its extremes lie within
+    4/27 · h (|q̇0| + |q̇1|) of its ends) are skipped."""
+    batch, n = X.shape[0], q.shape[1]
+    times0 = 2 * mp * n
+    for b in range(batch):
+        first = b * per
+        for j in range(n):
+            if not arm[3, j]:
+                continue
+            lower, upper = true_limits[0, j], true_limits[1, j]
+            low, high = np.inf, -np.inf
+            for r in range(first, first + per - 1):
+                h = X[b, times0 + (r - first) // (k_count - 1)] / (k_count - 1)
+                q0, q1, v0, v1 = q[r, j], q[r + 1, j], qd[r, j] * h, qd[r + 1, j] * h
+                reach = 4.0 / 27.0 * (abs(v0) + abs(v1))
+                if min(q0, q1) - reach > lower and max(q0, q1) + reach < upper:
+                    continue
+                lo, hi = min(q0, q1), max(q0, q1)
+                c = 3 * (q1 - q0) - 2 * v0 - v1
+                d = 2 * (q0 - q1) + v0 + v1
+                root = math.sqrt(max(c * c - 3 * d * v0, 0.0))
+                pivot = -(c + math.copysign(root, c))
+                for k in range(2):
+                    if k == 0:
+                        u = pivot / (3 * d) if d != 0.0 else np.inf
+                    else:
+                        u = v0 / pivot if pivot != 0.0 else np.inf
+                    if not (math.isfinite(u) and 0.0 < u < 1.0):
+                        u = 0.0
+                    value = q0 + u * (v0 + u * (c + u * d))
+                    lo, hi = min(lo, value), max(hi, value)
+                low, high = min(low, lo), max(high, hi)
+            if low <= high:
+                over = max(high - upper, lower - low)
+                excess[b] += max(over - tolerance, 0.0) / true_limits[2, j]
+
+
 _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
 
 
@@ -303,6 +344,8 @@ class FusedEvaluator:
                                    arm.position_limits_given], float)
         self.limits = np.array([problem.torque_limits_Nm, *problem._kept_limits_rad,
                                 arm.position_upper_rad - arm.position_lower_rad], float)
+        self.true_limits = np.array([arm.position_lower_rad, arm.position_upper_rad,
+                                     arm.position_upper_rad - arm.position_lower_rad], float)
         self.centers = np.array([c.center for c in problem.obstacles], float).reshape(-1, 2)
         self.true_radii = np.array([c.radius for c in problem.obstacles], float)
         self.margin = float(problem.margin_m)
@@ -337,10 +380,8 @@ class FusedEvaluator:
         f, excess = np.empty(batch), np.empty(batch)
         cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
                    self.radii, self.link_radii, self.weights, self.gain, f, excess)
-        n, k, mp = arm.n, len(self.fractions), self.mp
-        steps = np.repeat(X[:, 2 * mp * n : 2 * mp * n + mp + 1] / (k - 1), k - 1, axis=1)
-        low, high = between_samples_range(q.reshape(batch, -1, n), qd.reshape(batch, -1, n), steps)
-        excess += joint_excess_between(arm, low.min(axis=1), high.max(axis=1))
+        joint_excess_between(X, q, qd, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
+                             self.true_limits, JOINT_LIMIT_TOLERANCE_RAD, excess)
         if violation and len(self.radii):
             swept = np.empty(batch)
             swept_excess(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
