@@ -384,8 +384,17 @@ class PlanningProblem:
     def _excess_between(self, samples: Samples) -> np.ndarray:
         """Joint-limit excess between the samples (B,), each relative to the joint's range: the
         true limits (within the rounding tolerance) against the angles' range over each interval."""
-        low, high = between_samples_range(samples.q, samples.qd, np.diff(samples.t, axis=1))
-        return joint_excess_between(self.arm, low.min(axis=1), high.max(axis=1))
+        arm, steps = self.arm, np.diff(samples.t, axis=1)
+        # The cubic passes its ends' range by at most 4/27 · h (|q̇0| + |q̇1|): only candidates with
+        # a joint that close to a limit need it (as in abc_traj.fused.joint_excess_between).
+        reach = 8 / 27 * np.abs(samples.qd).max(axis=1) * steps.max(axis=1)[:, None]
+        near = ((samples.q.min(axis=1) - reach <= arm.position_lower_rad)
+                | (samples.q.max(axis=1) + reach >= arm.position_upper_rad)).any(axis=1)
+        excess = np.zeros(len(steps))
+        if near.any():
+            low, high = between_samples_range(samples.q[near], samples.qd[near], steps[near])
+            excess[near] = joint_excess_between(arm, low.min(axis=1), high.max(axis=1))
+        return excess
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors.
