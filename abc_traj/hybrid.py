@@ -212,18 +212,22 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     seeds = np.random.SeedSequence(seed).spawn(4 if face_evals else 2)
     colony = _search(record, problem.bounds, search_evals - face_evals, settings, colony_size, limit, seeds[:2],
                      progress, launch=lambda x, keep: launched(problem, x, keep))
+    colonies = [colony]
     if face_evals:
         face, offset = LaunchFace(problem, settings.face_offset), record.nfev
-        _search(lambda Y: record(face.to_x(Y)), face.bounds, face_evals, settings, colony_size, limit, seeds[2:],
-                progress and (lambda nfev, _: progress(offset + nfev, record.best[1])), launch=None)
+        face_progress = progress and (lambda nfev, _: progress(offset + nfev, record.best[1]))
+        colonies.append(_search(lambda Y: record(face.to_x(Y)), face.bounds, face_evals, settings, colony_size,
+                                limit, seeds[2:], face_progress, launch=None))
+    colony_nfev = sum(c.nfev for c in colonies)
     best = record.best
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
     history_f, history_v = record.history()
     optimizer = OptimizeResult(
         x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
-        nit=colony.nit, nscout=colony.nscout, limit=colony.limit, polish_nfev=record.nfev - colony.nfev,
-        success=best[2] <= 0, message=f"bee colony {colony.nfev} evaluations, CMA-ES refinement "
-        f"{record.nfev - colony.nfev}, timing repair {repair_nfev}",
+        nit=sum(c.nit for c in colonies), nscout=sum(c.nscout for c in colonies), limit=colony.limit,
+        polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
+        message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev}, "
+        f"timing repair {repair_nfev}",
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev

@@ -51,7 +51,6 @@ def broken_constraints(problem: PlanningProblem, dense: Evaluation) -> list[dict
     return found
 
 
-
 def broken_constraint(constraint: str, where: str, time_s: float, amount: float, limit: float, unit: str) -> dict:
     """One entry of a plan's ``infeasibility``: which constraint, where, when, by how much."""
     return {"constraint": constraint, "where": where, "time_s": float(time_s), "amount": float(amount),

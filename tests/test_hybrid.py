@@ -71,6 +71,10 @@ def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
     assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
     history = result.optimizer.history_fun
     assert len(history) == result.optimizer.nfev - result.repair_nfev and np.all(np.diff(history) <= 0)
+    # Both colonies count as colony, not as refinement: 30 % of each search's budget (the box gets
+    # 10 % of the 3750 left after the repair's 250, the face 90 %).
+    colonies = result.optimizer.nfev - result.repair_nfev - result.optimizer.polish_nfev
+    assert int(0.3 * 375) + int(0.3 * 3375) - 20 <= colonies <= int(0.3 * 375) + int(0.3 * 3375)
 
 
 def test_settings_parse_from_text_and_name_what_differs():
