@@ -40,13 +40,19 @@ class HybridSettings:
     epsilon_share: float = 0.8  # ... to 0 at this share of its budget
     face_share: float = 0.5  # share for a second search, on the launch face (0: none)
     face_offset: float = 0.025  # the via's reach there, share of its bounds' widths (:class:`LaunchFace`)
+    converged_step: float = 1e-9  # a refinement has converged when its largest step is below this share of widths
+    population_growth: float = 1.0  # the last one restarts then with this many times the candidates (2: IPOP)
+    own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
+    # the search with the better plan then (1: each search to its end, 0: all to the better one)
 
     def __post_init__(self) -> None:
         shares = ("global_share", "start_share", "sigma", "epsilon_share", "face_offset")
         bad = [name for name in shares if not 0 < getattr(self, name) <= 1]
         bad += [name for name in ("start_distance", "face_share") if not 0 <= getattr(self, name) < 1]
+        bad += [name for name in ("own_finish",) if not 0 <= getattr(self, name) <= 1]
         bad += [name for name in ("colony", "starts") if getattr(self, name) < (2 if name == "colony" else 0)]
         bad += [name for name in ("guidance", "epsilon_power") if not getattr(self, name) >= 0]
+        bad += [name for name in ("converged_step", "population_growth") if not getattr(self, name) > 0]
         if bad:
             raise ValueError(f"hybrid settings out of range: {', '.join(bad)}")
 
@@ -209,68 +215,81 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     face_evals = int(settings.face_share * search_evals)
     if min(face_evals, search_evals - face_evals) < colony_size:  # too small to halve: the box alone
         face_evals = 0
-    seeds = np.random.SeedSequence(seed).spawn(4 if face_evals else 2)
-    colony = _search(record, problem.bounds, search_evals - face_evals, settings, colony_size, limit, seeds[:2],
-                     progress, launch=lambda x, keep: launched(problem, x, keep))
-    colonies = [colony]
+    own_finish = settings.own_finish if face_evals else 0.0  # alone, the box search gets the rest anyway
+    seeds = np.random.SeedSequence(seed).spawn(5)
+    searches = [_Search("box", record, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
+                        seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep), own_finish=own_finish)]
+    overall = progress and (lambda *_: progress(record.nfev, record.best[1]))
     if face_evals:
-        face, offset = LaunchFace(problem, settings.face_offset), record.nfev
-        face_progress = progress and (lambda nfev, _: progress(offset + nfev, record.best[1]))
-        colonies.append(_search(lambda Y: record(face.to_x(Y)), face.bounds, face_evals, settings, colony_size,
-                                limit, seeds[2:], face_progress, launch=None))
-    colony_nfev = sum(c.nfev for c in colonies)
+        face = LaunchFace(problem, settings.face_offset)
+        searches.append(_Search("launch face", lambda Y: record(face.to_x(Y)), face.bounds, face_evals, settings,
+                                colony_size, limit, seeds[2:4], overall, launch=None, own_finish=own_finish))
+    # The rest of the search budget to the search with the better plan, in its coordinates.
+    box, last = searches[0], searches[-1]
+    winner = last if abc.deb_better(*last.record.best[1:], *box.record.best[1:]) else box
+    winner.progress = overall if face_evals else progress
+    winner.refine_from(winner.record.best[0], search_evals - record.nfev, np.random.default_rng(seeds[4]),
+                       restarts=True)
+    colony_nfev = sum(search.colony_nfev for search in searches)
+    colony = searches[0].colony
     best = record.best
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
     history_f, history_v = record.history()
     optimizer = OptimizeResult(
         x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
-        nit=sum(c.nit for c in colonies), nscout=sum(c.nscout for c in colonies), limit=colony.limit,
-        polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
+        nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
+        limit=colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
         message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev}, "
-        f"timing repair {repair_nfev}",
+        f"timing repair {repair_nfev}", search_nfev={search.name: search.record.nfev for search in searches},
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev
 
 
-def _search(func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds: np.ndarray, budget: int,
-            settings: HybridSettings, colony_size: int, limit: int | None, seeds: list[np.random.SeedSequence],
-            progress: Callable[[int, float], object] | None,
-            launch: Callable[[np.ndarray, bool], np.ndarray] | None) -> OptimizeResult:
-    """Colony, refinements of its distinct best, launches of the best, the best to the end:
-    ``budget`` evaluations of ``func`` in ``bounds``. Returns the colony's result."""
-    record = Recorder(func)
-    colony_evals = max(int(settings.global_share * budget), colony_size // 2)
-    colony = abc.minimize(
-        EpsilonLevel(record, settings.epsilon_share * colony_evals, settings.epsilon_power), bounds,
-        colony_size=colony_size, max_evals=colony_evals, limit=limit, rng=seeds[0], vectorized=True,
-        guidance=settings.guidance, callback=reporter(progress),
-    )
-    rng = np.random.default_rng(seeds[1])
-    starts = []
-    if budget - record.nfev >= len(colony.population):  # not in the smallest budgets
-        # The colony kept violations less a tolerance that has run out since: rank by the true ones.
-        values, violations = record(colony.population)
-        starts = refine.distinct_best(colony.population, values, violations, bounds, settings.starts,
-                                      settings.start_distance)
-    per_start = int(settings.start_share * budget)
+class _Search:
+    """Colony, refinements of its distinct best, launches of the best, and the best to the end:
+    ``budget`` evaluations of ``func`` in ``bounds``, of which this last refinement runs ``own_finish``."""
 
-    def refine_from(x0: np.ndarray, evals: int, restarts: bool = False) -> bool:
+    def __init__(self, name: str, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds: np.ndarray,
+                 budget: int, settings: HybridSettings, colony_size: int, limit: int | None,
+                 seeds: list[np.random.SeedSequence], progress: Callable[[int, float], object] | None,
+                 launch: Callable[[np.ndarray, bool], np.ndarray] | None, own_finish: float):
+        self.name, self.bounds, self.settings, self.progress = name, bounds, settings, progress
+        self.record = record = Recorder(func)
+        colony_evals = max(int(settings.global_share * budget), colony_size // 2)
+        self.colony = abc.minimize(
+            EpsilonLevel(record, settings.epsilon_share * colony_evals, settings.epsilon_power), bounds,
+            colony_size=colony_size, max_evals=colony_evals, limit=limit, rng=seeds[0], vectorized=True,
+            guidance=settings.guidance, callback=reporter(progress),
+        )
+        self.colony_nfev = self.colony.nfev
+        rng = np.random.default_rng(seeds[1])
+        starts = []
+        if budget - record.nfev >= len(self.colony.population):  # not in the smallest budgets
+            # The colony kept violations less a tolerance that has run out since: rank by the true ones.
+            values, violations = record(self.colony.population)
+            starts = refine.distinct_best(self.colony.population, values, violations, bounds, settings.starts,
+                                          settings.start_distance)
+        per_start = int(settings.start_share * budget)
+        refined = all(self.refine_from(x0, min(per_start, budget - record.nfev), rng) for x0 in starts)
+        for keep_velocity in settings.launch_velocities if refined and launch else ():
+            if not self.refine_from(launch(record.best[0], keep_velocity), min(per_start, budget - record.nfev), rng):
+                break
+        if budget > record.nfev:  # the best point, to the end
+            self.refine_from(record.best[0], int(own_finish * (budget - record.nfev)), rng, restarts=True)
+
+    def refine_from(self, x0: np.ndarray, evals: int, rng: np.random.Generator, restarts: bool = False) -> bool:
+        """CMA-ES from ``x0`` for ``evals``; False where too few are left for one generation."""
+        settings = self.settings
         try:
-            refine.cmaes(record, x0, bounds, max_evals=evals, sigma0=settings.sigma, restarts=restarts, rng=rng)
-        except ValueError:  # too few evaluations left for one generation
+            refine.cmaes(self.record, x0, self.bounds, max_evals=evals, sigma0=settings.sigma,
+                         restarts=restarts, tol_step=settings.converged_step,
+                         population_growth=settings.population_growth, rng=rng)
+        except ValueError:
             return False
-        if progress is not None:
-            progress(record.nfev, record.best[1])
+        if self.progress is not None:
+            self.progress(self.record.nfev, self.record.best[1])
         return True
-
-    refined = all(refine_from(x0, min(per_start, budget - record.nfev)) for x0 in starts)
-    for keep_velocity in settings.launch_velocities if refined and launch else ():
-        if not refine_from(launch(record.best[0], keep_velocity), min(per_start, budget - record.nfev)):
-            break
-    if budget > record.nfev:
-        refine_from(record.best[0], budget - record.nfev, restarts=True)  # the best point, to the end
-    return colony
 
 
 def reporter(progress: Callable[[int, float], object] | None) -> Callable[[OptimizeResult], None] | None:

@@ -63,6 +63,7 @@ def cmaes(
     sigma0: float = 0.05,
     restarts: bool = True,
     tol_step: float = 1e-9,
+    population_growth: float = 1.0,
     rng: Any = None,
 ) -> OptimizeResult:
     """Refine ``x0`` with CMA-ES inside ``bounds``, ranking by Deb's rules.
@@ -84,6 +85,9 @@ def cmaes(
         Begin again at the best point when a run has converged, until the budget is spent.
     tol_step
         A run has converged when its largest step (share of the width) is below this.
+    population_growth
+        Each restart samples this many times the previous run's candidates per generation
+        (2: Auger and Hansen's IPOP-CMA-ES, whose larger populations smooth a rugged landscape).
     rng
         Seed or generator of every random draw.
 
@@ -97,16 +101,7 @@ def cmaes(
     dim = len(low)
     rng = np.random.default_rng(rng)
     record = _Record(func)
-    lam = 4 + int(3 * np.log(dim))
-    mu = lam // 2
-    weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
-    weights /= weights.sum()
-    mueff = 1.0 / (weights**2).sum()
-    cc = (4 + mueff / dim) / (dim + 4 + 2 * mueff / dim)
-    cs = (mueff + 2) / (dim + mueff + 5)
-    c1 = 2 / ((dim + 1.3) ** 2 + mueff)
-    cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((dim + 2) ** 2 + mueff))
-    damps = 1 + 2 * max(0.0, np.sqrt((mueff - 1) / (dim + 1)) - 1) + cs
+    lam = first_lam = 4 + int(3 * np.log(dim))
     chi_n = np.sqrt(dim) * (1 - 1 / (4 * dim) + 1 / (21 * dim * dim))
 
     start = (np.clip(np.asarray(x0, float), low, low + span) - low) / span
@@ -115,6 +110,17 @@ def cmaes(
         runs += 1
         if record.best_x is not None:
             start = (record.best_x - low) / span
+            # IPOP: a larger population for each restart, as far as the budget allows
+            lam = max(first_lam, min(int(first_lam * population_growth ** (runs - 1)), max_evals - record.nfev))
+        mu = lam // 2
+        weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+        weights /= weights.sum()
+        mueff = 1.0 / (weights**2).sum()
+        cc = (4 + mueff / dim) / (dim + 4 + 2 * mueff / dim)
+        cs = (mueff + 2) / (dim + mueff + 5)
+        c1 = 2 / ((dim + 1.3) ** 2 + mueff)
+        cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((dim + 2) ** 2 + mueff))
+        damps = 1 + 2 * max(0.0, np.sqrt((mueff - 1) / (dim + 1)) - 1) + cs
         mean, sigma = start.copy(), float(sigma0)
         cov, axes, scales = np.eye(dim), np.eye(dim), np.ones(dim)
         path_c, path_s = np.zeros(dim), np.zeros(dim)

@@ -77,6 +77,22 @@ def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
     assert int(0.3 * 375) + int(0.3 * 3375) - 20 <= colonies <= int(0.3 * 375) + int(0.3 * 3375)
 
 
+@pytest.mark.parametrize("own_finish", [0.0, 0.5, 1.0])
+def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, own_finish):
+    # The free 2R optimum lies on the launch face (a = v = 0), so the face search has the better plan.
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    result = plan(problem, max_evals=4000, seed=0, settings=HybridSettings(own_finish=own_finish))
+    spent = result.optimizer.search_nfev
+    assert sum(spent.values()) == result.optimizer.nfev - result.repair_nfev
+    half = (4000 - 250) // 2  # each search's budget, once the repair's 250 are kept
+    if own_finish == 1:  # each search to its own end; the face gets at most what the box leaves unspent
+        assert spent["box"] <= half and spent["launch face"] <= half + (half - spent["box"])
+    else:  # the box's last refinement is a third of its half: it gives (1 − own_finish) of it away
+        assert spent["box"] < half - (1 - own_finish) * 0.3 * half < half + (1 - own_finish) * 0.3 * half
+        assert spent["launch face"] > half + (1 - own_finish) * 0.3 * half
+    assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
+
+
 def test_settings_parse_from_text_and_name_what_differs():
     settings = HybridSettings.parse("starts=6, sigma=0.1, launch_velocities=false")
     assert (settings.starts, settings.sigma, settings.launch_velocities) == (6, 0.1, (False,))
@@ -92,6 +108,7 @@ def test_settings_parse_from_text_and_name_what_differs():
     ("starts=six", "starts takes a whole number, not 'six'"),
     ("launch_velocities=yes", "true or false"),
     ("face_share=1", "out of range: face_share"),
+    ("own_finish=1.5", "out of range: own_finish"),
     ("colony=1, sigma=0", "out of range: sigma, colony"),
 ])
 def test_settings_that_cannot_be_are_refused_by_name(text, message):

@@ -42,6 +42,22 @@ def test_budget_bounds_and_seed():
         cmaes(func, [0, 0, 0], [(-1, 3)] * 3, max_evals=3)
 
 
+@pytest.mark.parametrize("growth, sizes", [(1.0, {8}), (2.0, {8, 16, 32, 64, 128})])
+def test_restarts_grow_the_population_as_ipop_does(growth, sizes):
+    # A sphere in 5-D converges to a step of 1e-3 quickly, so there are many restarts, each (IPOP)
+    # with growth times the candidates of the one before (λ = 4 + ⌊3 ln 5⌋ = 8 at first).
+    calls = []
+
+    def sphere(X):
+        calls.append(len(X))
+        return (X**2).sum(axis=1)
+
+    result = cmaes(sphere, [0.5] * 5, [(-1, 1)] * 5, max_evals=3000, tol_step=1e-3, population_growth=growth, rng=0)
+    assert result.nrestart >= 3 and result.nfev == sum(calls) <= 3000
+    assert calls == sorted(calls) and set(calls) == sizes
+    assert result.fun < 1e-5
+
+
 def test_distinct_best_skips_near_duplicates_in_debs_order():
     points = np.array([[0.0, 0.0], [0.05, 0.0], [1.0, 1.0], [2.0, 2.0], [5.0, 5.0]])
     values = np.array([1.0, 0.5, 2.0, 0.1, 0.0])
