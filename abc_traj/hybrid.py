@@ -31,7 +31,7 @@ class HybridSettings:
     colony: int = 20  # bees in the global phase
     guidance: float = 1.5  # C of the gbest-guided move
     global_share: float = 0.3  # share for the bee colony
-    starts: int = 4  # distinct food sources refined one by one
+    starts: int = 2  # distinct food sources refined one by one
     start_distance: float = 0.25  # how far apart they lie at least, share of the bounds' widths
     start_share: float = 0.06  # share for each of them, and for each launch restart
     launch_velocities: tuple[bool, ...] = (True, False)  # launch restarts: via velocity kept, then zero
@@ -40,8 +40,8 @@ class HybridSettings:
     epsilon_share: float = 0.8  # ... to 0 at this share of its budget
     face_share: float = 0.5  # share for a second search, on the launch face (0: none)
     face_offset: float = 0.025  # the via's reach there, share of its bounds' widths (:class:`LaunchFace`)
-    converged_step: float = 1e-9  # a refinement has converged when its largest step is below this share of widths
-    population_growth: float = 1.0  # the last one restarts then with this many times the candidates (2: IPOP)
+    converged_step: float = 1e-6  # a refinement has converged when its largest step is below this share of widths
+    population_growth: float = 2.0  # the last one restarts then with this many times the candidates (2: IPOP)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
     # the search with the better plan then (1: each search to its end, 0: all to the better one)
 

@@ -100,8 +100,9 @@ def plan(
         ``"hybrid"`` (default): the bee colony with gbest-guided moves under Deb's feasibility
         rules on the problem's constraints (the swept obstacle check included) explores; CMA-ES
         refines its best distinct food sources one by one, then two launches of the best point
-        (its first segment at its shortest, docs/METHOD.md §6), then the best point; the other
-        half of the budget does the same on that launch face; where the dense re-check then
+        (its first segment at its shortest, docs/METHOD.md §6); the other half of the budget
+        does the same on that launch face; the rest of both goes to refining the better search's
+        best point, restarted with a growing population (IPOP); where the dense re-check then
         finds a torque over its limit, the same path is slowed down just enough. Every
         evaluation counts against ``max_evals``.
         ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and

@@ -128,10 +128,10 @@ def test_the_study_script_compares_the_default_with_a_variant(tmp_path):
     page = tmp_path / "study.md"
     command = [sys.executable, str(REPO / "scripts" / "study_planner.py"), "--scenes", "1", "--seeds", "1",
                "--evals", "400", "--processes", "1", "--methods", "hybrid (default)", "--out", str(page)]
-    done = subprocess.run([*command, "--variant", "starts=2, face_share=0.3"], capture_output=True, text=True)
+    done = subprocess.run([*command, "--variant", "starts=3, face_share=0.3"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     rows = [line for line in page.read_text().splitlines() if line.startswith("| hybrid")]
-    assert [row.split(" | ")[0] for row in rows] == ["| hybrid (default)", "| hybrid [starts=2, face_share=0.3]"]
+    assert [row.split(" | ")[0] for row in rows] == ["| hybrid (default)", "| hybrid [starts=3, face_share=0.3]"]
     refused = subprocess.run([*command, "--variant", "stars=2"], capture_output=True, text=True)
     assert refused.returncode == 2 and "not a hybrid setting: 'stars=2'" in refused.stderr
     assert "Traceback" not in refused.stderr
