@@ -87,9 +87,10 @@ def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, ow
     half = (4000 - 250) // 2  # each search's budget, once the repair's 250 are kept
     if own_finish == 1:  # each search to its own end; the face gets at most what the box leaves unspent
         assert spent["box"] <= half and spent["launch face"] <= half + (half - spent["box"])
-    else:  # the box's last refinement is a third of its half: it gives (1 − own_finish) of it away
-        assert spent["box"] < half - (1 - own_finish) * 0.3 * half < half + (1 - own_finish) * 0.3 * half
-        assert spent["launch face"] > half + (1 - own_finish) * 0.3 * half
+    else:  # the box's last refinement is over 30 % of its half (colony 30 %, four refinements of 6 % before it):
+        # it gives (1 − own_finish) of that away
+        given = (1 - own_finish) * 0.3 * half
+        assert spent["box"] < half - given and spent["launch face"] > half + given
     assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
 
 
