@@ -76,7 +76,7 @@ def _assert_same_to_1e12_or_the_references_rounding(problem, X, fused, reference
     # The rest are candidates whose polynomials sum terms of 1e4..1e5 to angles of order 1, where
     # the numpy matrix product and the compiled sum round differently; there the reference itself
     # moves by about as much when its input moves by one ulp.
-    f_noise, violation_noise = _one_ulp_sensitivity(problem, X[~strict])
+    f_noise, violation_noise = _one_ulp_sensitivity(problem, X[~strict]) if not strict.all() else (0.0, 0.0)
     assert np.all(np.abs(f - f_ref)[~strict] <= 1e-12 * np.abs(f_ref[~strict]) + 20 * f_noise)
     close = np.abs(violation - violation_ref) <= 1e-12 * np.maximum(1, violation_ref)
     assert close.mean() >= 0.95
