@@ -214,10 +214,10 @@ def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance
             for r in range(first, first + per - 1):
                 h = X[b, times0 + (r - first) // (k_count - 1)] / (k_count - 1)
                 q0, q1, v0, v1 = q[r, j], q[r + 1, j], qd[r, j] * h, qd[r + 1, j] * h
-                reach = 4.0 / 27.0 * (abs(v0) + abs(v1))
-                if min(q0, q1) - reach > lower and max(q0, q1) + reach < upper:
-                    continue
                 lo, hi = min(q0, q1), max(q0, q1)
+                reach = 4.0 / 27.0 * (abs(v0) + abs(v1))
+                if lo - reach > lower and hi + reach < upper:
+                    continue
                 c = 3 * (q1 - q0) - 2 * v0 - v1
                 d = 2 * (q0 - q1) + v0 + v1
                 root = math.sqrt(max(c * c - 3 * d * v0, 0.0))

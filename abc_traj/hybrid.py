@@ -227,18 +227,17 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     # The rest of the search budget to the search with the better plan, in its coordinates.
     box, last = searches[0], searches[-1]
     winner = last if abc.deb_better(*last.record.best[1:], *box.record.best[1:]) else box
-    winner.progress = overall if face_evals else progress
+    winner.progress = overall  # the whole run's count, not the winner's own
     winner.refine_from(winner.record.best[0], search_evals - record.nfev, np.random.default_rng(seeds[4]),
                        restarts=True)
-    colony_nfev = sum(search.colony_nfev for search in searches)
-    colony = searches[0].colony
+    colony_nfev = sum(search.colony.nfev for search in searches)
     best = record.best
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
     history_f, history_v = record.history()
     optimizer = OptimizeResult(
         x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
         nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
-        limit=colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
+        limit=searches[0].colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
         message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev}, "
         f"timing repair {repair_nfev}", search_nfev={search.name: search.record.nfev for search in searches},
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
@@ -262,7 +261,6 @@ class _Search:
             colony_size=colony_size, max_evals=colony_evals, limit=limit, rng=seeds[0], vectorized=True,
             guidance=settings.guidance, callback=reporter(progress),
         )
-        self.colony_nfev = self.colony.nfev
         rng = np.random.default_rng(seeds[1])
         starts = []
         if budget - record.nfev >= len(self.colony.population):  # not in the smallest budgets
