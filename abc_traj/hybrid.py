@@ -42,6 +42,7 @@ class HybridSettings:
     face_offset: float = 0.025  # the via's reach there, share of its bounds' widths (:class:`LaunchFace`)
     converged_step: float = 1e-6  # a refinement has converged when its largest step is below this share of widths
     population_growth: float = 2.0  # the last one restarts then with this many times the candidates (2: IPOP)
+    penalty: float = 1000.0  # refinements rank by f + penalty·|best f so far|·violation (0: by Deb's rules)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
     # the search with the better plan then (1: each search to its end, 0: all to the better one)
 
@@ -51,7 +52,7 @@ class HybridSettings:
         bad += [name for name in ("start_distance", "face_share") if not 0 <= getattr(self, name) < 1]
         bad += [name for name in ("own_finish",) if not 0 <= getattr(self, name) <= 1]
         bad += [name for name in ("colony", "starts") if getattr(self, name) < (2 if name == "colony" else 0)]
-        bad += [name for name in ("guidance", "epsilon_power") if not getattr(self, name) >= 0]
+        bad += [name for name in ("guidance", "epsilon_power", "penalty") if not getattr(self, name) >= 0]
         bad += [name for name in ("converged_step", "population_growth") if not getattr(self, name) > 0]
         if bad:
             raise ValueError(f"hybrid settings out of range: {', '.join(bad)}")
@@ -95,11 +96,11 @@ HYBRID = HybridSettings()
 
 
 class Recorder:
-    """Counts every evaluation of a vectorised (f, violation) function and keeps them in order,
-    and the best point in Deb's order."""
+    """Counts every evaluation of a vectorised (f, violation) function, keeps the best point in
+    Deb's order and, with ``history``, every value in order."""
 
-    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
-        self.func = func
+    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], history: bool = True):
+        self.func, self.keeps_history = func, history
         self.values: list[np.ndarray] = []
         self.violations: list[np.ndarray] = []
         self.nfev = 0
@@ -107,8 +108,9 @@ class Recorder:
 
     def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         f, v = self.func(X)
-        self.values.append(f)
-        self.violations.append(v)
+        if self.keeps_history:
+            self.values.append(f)
+            self.violations.append(v)
         self.nfev += len(f)
         b = int(refine.deb_order(f, v)[0])
         if self.best[0] is None or abc.deb_better(f[b], v[b], self.best[1], self.best[2]):
@@ -117,6 +119,8 @@ class Recorder:
 
     def history(self) -> tuple[np.ndarray, np.ndarray]:
         """Best value and its violation after each evaluation, in Deb's order."""
+        if not self.keeps_history:
+            raise ValueError("this recorder keeps no history (history=False)")
         f, v = np.concatenate(self.values), np.concatenate(self.violations)
         best_f, best_v = np.empty_like(f), np.empty_like(v)
         bf, bv = np.inf, np.inf
@@ -254,7 +258,7 @@ class _Search:
                  seeds: list[np.random.SeedSequence], progress: Callable[[int, float], object] | None,
                  launch: Callable[[np.ndarray, bool], np.ndarray] | None, own_finish: float):
         self.name, self.bounds, self.settings, self.progress = name, bounds, settings, progress
-        self.record = record = Recorder(func)
+        self.record = record = Recorder(func, history=False)  # the run's record keeps the values
         colony_evals = max(int(settings.global_share * budget), colony_size // 2)
         self.colony = abc.minimize(
             EpsilonLevel(record, settings.epsilon_share * colony_evals, settings.epsilon_power), bounds,
@@ -279,10 +283,14 @@ class _Search:
     def refine_from(self, x0: np.ndarray, evals: int, rng: np.random.Generator, restarts: bool = False) -> bool:
         """CMA-ES from ``x0`` for ``evals``; False where too few are left for one generation."""
         settings = self.settings
+        penalty = None
+        if settings.penalty:  # scaled by the best f so far, so that it does not depend on f's units
+            best_f = self.record.best[1]
+            penalty = settings.penalty * (abs(best_f) if np.isfinite(best_f) and best_f else 1.0)
         try:
             refine.cmaes(self.record, x0, self.bounds, max_evals=evals, sigma0=settings.sigma,
                          restarts=restarts, tol_step=settings.converged_step,
-                         population_growth=settings.population_growth, rng=rng)
+                         population_growth=settings.population_growth, penalty=penalty, rng=rng)
         except ValueError:
             return False
         if self.progress is not None:

@@ -1,4 +1,4 @@
-"""Local refinement after a global search: a compact CMA-ES that ranks by Deb's rules.
+"""Local refinement after a global search: a compact CMA-ES that ranks by Deb's rules or a penalty.
 
 Generic like :mod:`abc_traj.abc` (numpy and scipy's ``OptimizeResult`` only; nothing of robots):
 the default planner hands it the best food sources of the bee colony. It is the (μ/μ_w, λ)
@@ -6,7 +6,11 @@ CMA-ES of Hansen's tutorial ("The CMA Evolution Strategy: A Tutorial", 2016), ru
 box of the bounds, with two changes for this use:
 
 * candidates are ranked by Deb's feasibility rules (feasible by value, then infeasible by
-  violation), so no penalty weight is needed and a feasible start stays feasible;
+  violation), so no penalty weight is needed and a feasible start stays feasible; or, with
+  ``penalty``, by f + penalty · violation, a steep exact penalty: under Deb's rules a candidate a
+  hair outside a constraint that the optimum rides ranks below every feasible one, which pushes
+  the distribution off that boundary and lets its step collapse short of the optimum, while under
+  the penalty the candidates straddle it. Either way the point kept is the best in Deb's order;
 * candidates outside the box are projected onto it, and the projected steps update the
   distribution (the search stays local, so the bias this brings is small).
 
@@ -64,6 +68,7 @@ def cmaes(
     restarts: bool = True,
     tol_step: float = 1e-9,
     population_growth: float = 1.0,
+    penalty: float | None = None,
     rng: Any = None,
 ) -> OptimizeResult:
     """Refine ``x0`` with CMA-ES inside ``bounds``, ranking by Deb's rules.
@@ -88,6 +93,9 @@ def cmaes(
     population_growth
         Each restart samples this many times the previous run's candidates per generation
         (2: Auger and Hansen's IPOP-CMA-ES, whose larger populations smooth a rugged landscape).
+    penalty
+        Rank candidates by ``f + penalty · violation`` instead of Deb's rules; the best point
+        kept and returned is still the best in Deb's order.
     rng
         Seed or generator of every random draw.
 
@@ -131,7 +139,8 @@ def cmaes(
             steps = rng.standard_normal((lam, dim)) @ (axes * scales).T
             Z = np.clip(mean + sigma * steps, 0.0, 1.0)
             f, v = record(low + span * Z)
-            chosen = (Z[deb_order(f, v)[:mu]] - mean) / sigma  # projected steps
+            order = deb_order(f, v) if penalty is None else np.argsort(f + penalty * v, kind="stable")
+            chosen = (Z[order[:mu]] - mean) / sigma  # projected steps
             step = weights @ chosen
             mean = mean + sigma * step
             whitened = axes @ ((axes.T @ step) / scales)

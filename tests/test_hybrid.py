@@ -110,6 +110,7 @@ def test_settings_parse_from_text_and_name_what_differs():
     ("launch_velocities=yes", "true or false"),
     ("face_share=1", "out of range: face_share"),
     ("own_finish=1.5", "out of range: own_finish"),
+    ("penalty=-1", "out of range: penalty"),
     ("colony=1, sigma=0", "out of range: sigma, colony"),
 ])
 def test_settings_that_cannot_be_are_refused_by_name(text, message):

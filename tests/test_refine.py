@@ -26,6 +26,17 @@ def test_constrained_optimum_on_the_boundary_stays_feasible():
     assert result.fun == pytest.approx(-np.sqrt(2), abs=1e-4)
 
 
+def test_penalty_ranking_rides_the_constraint_and_returns_the_feasible_best():
+    # The same problem ranked by f + 100·violation: candidates just outside the circle rank by
+    # value too, the search straddles the boundary, and the point returned is still feasible.
+    def func(X):
+        return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
+
+    result = cmaes(func, [0.5, 0.5], [(-2, 2)] * 2, max_evals=3000, penalty=100.0, rng=1)
+    assert result.feasible and result.violation == 0.0
+    assert result.fun == pytest.approx(-np.sqrt(2), abs=1e-4)
+
+
 def test_budget_bounds_and_seed():
     calls = []
 
