@@ -71,7 +71,7 @@ def cmaes(
     penalty: float | None = None,
     rng: Any = None,
 ) -> OptimizeResult:
-    """Refine ``x0`` with CMA-ES inside ``bounds``, ranking by Deb's rules.
+    """Refine ``x0`` with CMA-ES inside ``bounds``, ranking by Deb's rules or by a penalty.
 
     Parameters
     ----------
