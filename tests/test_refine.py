@@ -16,23 +16,15 @@ def test_follows_a_narrow_curved_valley_to_the_optimum():
     assert result.fun < 1e-8 and result.nfev <= 12_000
 
 
-def test_constrained_optimum_on_the_boundary_stays_feasible():
-    # min x1 + x2 subject to x1² + x2² <= 1: optimum at −(1, 1)/√2 on the circle.
+@pytest.mark.parametrize("penalty", [None, 100.0])
+def test_constrained_optimum_on_the_boundary_stays_feasible(penalty):
+    # min x1 + x2 subject to x1² + x2² <= 1: optimum at −(1, 1)/√2 on the circle. Ranked by
+    # f + 100·violation, candidates just outside the circle rank by value too and the search
+    # straddles the boundary; either way the point returned is feasible.
     def func(X):
         return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
 
-    result = cmaes(func, [0.5, 0.5], [(-2, 2)] * 2, max_evals=3000, rng=1)
-    assert result.feasible and result.violation == 0.0
-    assert result.fun == pytest.approx(-np.sqrt(2), abs=1e-4)
-
-
-def test_penalty_ranking_rides_the_constraint_and_returns_the_feasible_best():
-    # The same problem ranked by f + 100·violation: candidates just outside the circle rank by
-    # value too, the search straddles the boundary, and the point returned is still feasible.
-    def func(X):
-        return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
-
-    result = cmaes(func, [0.5, 0.5], [(-2, 2)] * 2, max_evals=3000, penalty=100.0, rng=1)
+    result = cmaes(func, [0.5, 0.5], [(-2, 2)] * 2, max_evals=3000, penalty=penalty, rng=1)
     assert result.feasible and result.violation == 0.0
     assert result.fun == pytest.approx(-np.sqrt(2), abs=1e-4)
 
