@@ -36,6 +36,7 @@ from abc_traj.replay import (
     write_motions_html,
     write_replay_html,
 )
+from abc_traj.replay.scene import emptiest_corner
 from abc_traj.robot import PlanarArm
 
 DOUBLE_PENDULUM = ERD_ROBOTS / "double_pendulum_description" / "urdf" / "double_pendulum.urdf"
@@ -517,9 +518,26 @@ def test_controls_pause_at_a_set_time_and_show_the_arm_there(browser, tmp_path, 
                 near, covered = lies_along(mask, screen_point(scene, a), screen_point(scene, b))
                 assert near > 0.95 and covered > 0.6, f"a link is not where q({t_set} s) puts it"
         assert "f 1.234" in page.inner_text("#replay-panel") and "feasible yes" in page.inner_text("#replay-panel")
+        box = page.locator("#replay-panel").bounding_box()
     finally:
         page.close()
     assert page.errors == []
+    # A quarter turn from hanging down to pointing along +x sweeps a quarter disc: the view's
+    # bottom-right corner, outside it, is the one empty corner, and the numbers go there.
+    assert scene.panel_corner == "bottom-right"
+    assert box["x"] > VIEWPORT["width"] / 2 and box["y"] > VIEWPORT["height"] / 2
+    sweep = [screen_point(scene, p) for pose in q for p in arm2.chain_points(pose)]
+    inside = [(box["x"] <= x <= box["x"] + box["width"]) and (box["y"] <= y <= box["y"] + box["height"])
+              for x, y in sweep]
+    assert not any(inside), "the numbers panel covers a joint of the motion"
+
+
+def test_the_panel_goes_to_the_emptiest_corner():
+    top_right_empty = np.array([[-0.9, 0.9], [-0.8, -0.7], [0.9, -0.9], [0.6, 0.4]])  # (0.6, 0.4): not far enough up
+    assert emptiest_corner(top_right_empty) == "top-right"
+    assert emptiest_corner(np.zeros((3, 2))) == "top-left"  # a tie: the first
+    crowded = np.array([[-0.9, 0.9], [-0.7, 0.8], [0.7, 0.7], [0.7, -0.7], [-0.7, -0.7]])
+    assert emptiest_corner(crowded) == "top-right"  # one point each but top-left's two: the first of the rest
 
 
 def test_controls_change_the_speed_and_play_on(browser, replay_page):
@@ -577,7 +595,8 @@ def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2,
         page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         shot = screenshot(page)
         box = page.locator("#replay-panel").bounding_box()
-        shot[: int(box["y"] + box["height"]) + 1, : int(box["x"] + box["width"]) + 1] = 255  # not the legend's swatches
+        shot[int(box["y"]) : int(box["y"] + box["height"]) + 1,
+             int(box["x"]) : int(box["x"] + box["width"]) + 1] = 255  # not the legend's swatches
         legend = page.inner_text("#replay-panel")
         swatches = page.eval_on_selector_all(".replay-swatch",
                                              "els => els.map(e => getComputedStyle(e).backgroundColor)")

@@ -100,7 +100,9 @@ def _draw_arm(
     chain = arm.chain_points(q_frames)  # (F, n + 1, 2)
     visual_model = _load_visual_model(arm) if colour is None else None
     skeleton = visual_model is None or visual_model.ngeoms == 0
-    out = _ArmTracks({}, {}, [chain.reshape(-1, 2)], [np.zeros(1)], skeleton)
+    # the joints and points along the links: the framing needs the joints, the panel's corner the links too
+    along = chain[:, :-1, None] + np.array([0.25, 0.5, 0.75])[:, None] * np.diff(chain, axis=1)[:, :, None]
+    out = _ArmTracks({}, {}, [chain.reshape(-1, 2), along.reshape(-1, 2)], [np.zeros(1)], skeleton)
     if not skeleton:
         configs = arm.configuration(q_frames)  # (F, nq)
         viz = MeshcatVisualizer(arm.model, None, visual_model)

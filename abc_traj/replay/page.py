@@ -141,7 +141,7 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
 #replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
 #replay-speed {{ width: 110px; }}
 #replay-speed-note {{ color: #555; white-space: nowrap; }}
-#replay-panel {{ position: absolute; left: 10px; top: 10px; max-width: 46vw; padding: 4px 8px;
+#replay-panel {{ position: absolute; max-width: 46vw; max-height: 40vh; overflow: auto; padding: 4px 8px;
   background: rgba(255, 255, 255, 0.75); border: 1px solid #bbb; border-radius: 4px;
   font: 11px monospace; white-space: pre; }}
 #replay-panel summary {{ font: 12px sans-serif; cursor: pointer; }}
@@ -213,6 +213,10 @@ _CONTROLS_JS = r"""
   speed.value = config.speed;
   $("replay-speed-note").textContent = config.speed_note;
   var panel = $("replay-panel");
+  // in the corner with the least of the motion; a bottom one clears the caption and controls
+  var corner = (config.panel_corner || "top-left").split("-");
+  panel.style[corner[0]] = corner[0] === "top" ? "10px" : "70px";
+  panel.style[corner[1]] = "10px";
   var numbers = config.panels.some(function (p) { return p.lines.length > 0; });
   if (!numbers && config.panels.length < 2) { panel.style.display = "none"; }
   config.panels.forEach(function (p, i) {
@@ -293,7 +297,8 @@ def _page_config(motions: Sequence[Motion], scene: ReplayScene) -> dict:
         for i, m in enumerate(motions)
     ]
     return {"hold_s": scene.hold_s, "motion_s": scene.motion_duration_s, "speed": speed,
-            "min_speed": MIN_SPEED, "max_speed": MAX_SPEED, "speed_note": note, "panels": panels}
+            "min_speed": MIN_SPEED, "max_speed": MAX_SPEED, "speed_note": note, "panels": panels,
+            "panel_corner": scene.panel_corner}
 
 
 def _controls_page(title: str, caption: str, config: dict, viewer: str) -> str:

@@ -86,6 +86,10 @@ class ReplayScene:
         Distance (m) of the camera from that point, along the plane normal.
     view_center_plane : (2,) array
         Plane point (m) at the centre of the view.
+    panel_corner : str
+        The corner of the view (``"top-left"``, ``"top-right"``, ``"bottom-right"`` or
+        ``"bottom-left"``) where the fewest of the scene's points lie: the page puts its numbers
+        panel there, so that it hides as little of the motion as it can.
     """
 
     animation: Animation
@@ -99,6 +103,7 @@ class ReplayScene:
     camera_target: np.ndarray = field(default_factory=lambda: np.zeros(3))
     camera_distance_m: float = 1.0
     view_center_plane: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    panel_corner: str = "top-left"
 
 
 def _check_motion(
@@ -400,7 +405,21 @@ def build_motions_scene(
         camera_target=target,
         camera_distance_m=float(distance),
         view_center_plane=center_plane,
+        panel_corner=emptiest_corner((pts - center_plane) / half),
     )
+
+
+# (sign of the view's x, sign of its y) of each corner, in the order a tie is broken
+_CORNERS = {"top-left": (-1, 1), "top-right": (1, 1), "bottom-right": (1, -1), "bottom-left": (-1, -1)}
+
+
+def emptiest_corner(view_points: np.ndarray) -> str:
+    """The corner of the view whose outer quarter (beyond half the half-width from both axes)
+    holds the fewest of ``view_points`` ((P, 2), in units of the view's half-width from its
+    centre, y up); ties go to the first of top-left, top-right, bottom-right, bottom-left."""
+    counts = {name: int(np.count_nonzero((sx * view_points[:, 0] > 0.5) & (sy * view_points[:, 1] > 0.5)))
+              for name, (sx, sy) in _CORNERS.items()}
+    return min(counts, key=counts.__getitem__)
 
 
 def _one_motion(arm, times_s, q, label: str, panel: Sequence[str], scene_options: dict) -> tuple[Motion, dict]:
