@@ -38,9 +38,9 @@ class HybridSettings:
     sigma: float = 0.05  # initial CMA-ES step, share of each bound's width
     epsilon_power: float = 3.0  # the colony's tolerance on violations shrinks as (1 − t/T)^3 ...
     epsilon_share: float = 0.8  # ... to 0 at this share of its budget
-    face_share: float = 0.5  # share for a second search, on the launch face (0: none)
+    face_share: float = 0.6  # share for a second search, on the launch face (0: none)
     face_offset: float = 0.025  # the via's reach there, share of its bounds' widths (:class:`LaunchFace`)
-    converged_step: float = 1e-6  # a refinement has converged when its largest step is below this share of widths
+    converged_step: float = 1e-4  # a refinement has converged when its largest step is below this share of widths
     population_growth: float = 2.0  # the last one restarts then with this many times the candidates (2: IPOP)
     penalty: float = 1000.0  # refinements rank by f + penalty·|best f so far|·violation (0: by Deb's rules)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to

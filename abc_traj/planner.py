@@ -100,7 +100,7 @@ def plan(
         ``"hybrid"`` (default): the bee colony with gbest-guided moves under Deb's feasibility
         rules on the problem's constraints (the swept obstacle check included) explores; CMA-ES
         refines its best distinct food sources one by one, then two launches of the best point
-        (its first segment at its shortest, docs/METHOD.md §6); the other half of the budget
+        (its first segment at its shortest, docs/METHOD.md §6); 60 % of the budget
         does the same on that launch face; the rest of both goes to refining the better search's
         best point, restarted with a growing population (IPOP); where the dense re-check then
         finds a torque over its limit, the same path is slowed down just enough. Every

@@ -84,13 +84,14 @@ def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, ow
     result = plan(problem, max_evals=4000, seed=0, settings=HybridSettings(own_finish=own_finish))
     spent = result.optimizer.search_nfev
     assert sum(spent.values()) == result.optimizer.nfev - result.repair_nfev
-    half = (4000 - 250) // 2  # each search's budget, once the repair's 250 are kept
+    face = int(HYBRID.face_share * (4000 - 250))  # each search's budget, once the repair's 250 are kept
+    box = 4000 - 250 - face
     if own_finish == 1:  # each search to its own end; the face gets at most what the box leaves unspent
-        assert spent["box"] <= half and spent["launch face"] <= half + (half - spent["box"])
-    else:  # the box's last refinement is over 30 % of its half (colony 30 %, four refinements of 6 % before it):
-        # it gives (1 − own_finish) of that away
-        given = (1 - own_finish) * 0.3 * half
-        assert spent["box"] < half - given and spent["launch face"] > half + given
+        assert spent["box"] <= box and spent["launch face"] <= face + (box - spent["box"])
+    else:  # the box's last refinement is over 30 % of its budget (colony 30 %, four refinements of 6 % before
+        # it): it gives (1 − own_finish) of that away
+        given = (1 - own_finish) * 0.3 * box
+        assert spent["box"] < box - given and spent["launch face"] > face + given
     assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
 
 
@@ -147,3 +148,4 @@ def test_small_budgets_are_kept_with_or_without_the_face(arm2, max_evals):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
     result = plan(problem, max_evals=max_evals, seed=0)
     assert result.optimizer.nfev <= max_evals and len(result.optimizer.history_fun) <= max_evals
+
