@@ -204,7 +204,8 @@ class PlanningProblem:
             candidates = [arm.ik_two_link(self.goal_point, b) for b in branches]
             distances = [np.linalg.norm(wrap_angle(c - self.q_start)) for c in candidates]
             nearest_first = sorted(range(len(candidates)), key=distances.__getitem__)
-            open_ = [i for i in nearest_first if not self._walled_off(candidates[i])]
+            walled = self._walled_off(candidates) if len(candidates) > 1 else [False]
+            open_ = [i for i in nearest_first if not walled[i]]
             self._q_goal_fixed = candidates[(open_ or nearest_first)[0]]
         else:
             self._q_goal_fixed = None
@@ -235,19 +236,19 @@ class PlanningProblem:
             )
         return q
 
-    def _walled_off(self, q_goal: np.ndarray, cells: int = 241) -> bool:
-        """Whether the obstacles wall a 2-link arm's ``q_goal`` off from its start: the two poses
-        lie in different connected parts of the collision-free joint box, seen on a grid of
-        ``cells`` per joint (False where a limit is infinite or a pose's own cell is not free)."""
+    def _walled_off(self, q_goals: Sequence[np.ndarray], cells: int = 241) -> list[bool]:
+        """For each of a 2-link arm's ``q_goals``, whether the obstacles wall it off from the start:
+        the two poses lie in different connected parts of the collision-free joint box, seen on one
+        grid of ``cells`` per joint (False where a limit is infinite or a pose's own cell is not free)."""
         lower, upper = self.arm.position_lower_rad, self.arm.position_upper_rad
         if not self.obstacles or not np.all(np.isfinite(lower) & np.isfinite(upper)):
-            return False
+            return [False] * len(q_goals)
         grid = np.stack(np.meshgrid(*np.linspace(lower, upper, cells).T, indexing="ij"), axis=-1)
         gaps = link_gaps(self.arm.chain_points(grid.reshape(-1, 2)), self.obstacles, self.margin_m, self.link_radii_m)
         parts, _ = ndimage.label(gaps.min(axis=(1, 2)).reshape(cells, cells) > 0, structure=np.ones((3, 3)))
-        start, goal = (parts[tuple(np.rint((q - lower) / (upper - lower) * (cells - 1)).astype(int))]
-                       for q in (self.q_start, q_goal))
-        return bool(start and goal and start != goal)
+        start, *goals = (parts[tuple(np.rint((q - lower) / (upper - lower) * (cells - 1)).astype(int))]
+                         for q in (self.q_start, *q_goals))
+        return [bool(start and goal and start != goal) for goal in goals]
 
     def _shortest_way_round(self, start_free: bool, goal_free: bool) -> tuple[np.ndarray, np.ndarray]:
         """Start and goal angles, those solved from points moved by whole turns within the joint

@@ -148,4 +148,3 @@ def test_small_budgets_are_kept_with_or_without_the_face(arm2, max_evals):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
     result = plan(problem, max_evals=max_evals, seed=0)
     assert result.optimizer.nfev <= max_evals and len(result.optimizer.history_fun) <= max_evals
-

@@ -273,7 +273,7 @@ def test_a_goal_branch_walled_off_from_the_start_gives_way_to_the_other(tmp_path
     arm, q_start = problem.arm, problem.q_start
     nearer, other = sorted((arm.ik_two_link(problem.goal_point, b) for b in (1, -1)),
                            key=lambda q: np.linalg.norm(wrap_angle(q - q_start)))
-    assert problem._walled_off(nearer) and not problem._walled_off(other)
+    assert problem._walled_off([nearer, other]) == [True, False]
     np.testing.assert_allclose(problem.q_goal(np.zeros((1, 0)))[0], other)
     without_circles = PlanningProblem(arm, scene.start, scene.goal)
     np.testing.assert_allclose(without_circles.q_goal(np.zeros((1, 0)))[0], nearer)
