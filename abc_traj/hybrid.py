@@ -1,7 +1,7 @@
-"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, the timing is
-repaired at the dense check. Its settings are a :class:`HybridSettings`; :data:`HYBRID` holds the
-defaults, measured by ``scripts/study_planner.py`` on random arms and scenes, and
-``scripts/study_planner.py --variant`` compares other settings with them.
+"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, Nelder–Mead
+polishes, the timing is repaired at the dense check. Its settings are a :class:`HybridSettings`;
+:data:`HYBRID` holds the defaults, measured by ``scripts/study_planner.py`` on random arms and
+scenes, and ``scripts/study_planner.py --variant`` compares other settings with them.
 """
 
 from __future__ import annotations
@@ -43,6 +43,8 @@ class HybridSettings:
     converged_step: float = 1e-4  # a refinement has converged when its largest step is below this share of widths
     population_growth: float = 2.0  # the last one restarts then with this many times the candidates (2: IPOP)
     penalty: float = 1000.0  # refinements rank by f + penalty·|best f so far|·violation (0: by Deb's rules)
+    polish_generations: int = 20  # the finish restarts only while this many generations fit; then a
+    # Nelder–Mead polish of its best point takes the rest (0: restarts to the end, no polish)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
     # the search with the better plan then (1: each search to its end, 0: all to the better one)
 
@@ -51,7 +53,8 @@ class HybridSettings:
         bad = [name for name in shares if not 0 < getattr(self, name) <= 1]
         bad += [name for name in ("start_distance", "face_share") if not 0 <= getattr(self, name) < 1]
         bad += [name for name in ("own_finish",) if not 0 <= getattr(self, name) <= 1]
-        bad += [name for name in ("colony", "starts") if getattr(self, name) < (2 if name == "colony" else 0)]
+        bad += [name for name in ("colony", "starts", "polish_generations")
+                if getattr(self, name) < (2 if name == "colony" else 0)]
         bad += [name for name in ("guidance", "epsilon_power", "penalty") if not getattr(self, name) >= 0]
         bad += [name for name in ("converged_step", "population_growth") if not getattr(self, name) > 0]
         if bad:
@@ -233,7 +236,9 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     winner = last if abc.deb_better(*last.record.best[1:], *box.record.best[1:]) else box
     winner.progress = overall  # the whole run's count, not the winner's own
     winner.refine_from(winner.record.best[0], search_evals - record.nfev, np.random.default_rng(seeds[4]),
-                       restarts=True)
+                       restarts=True, restart_generations=max(settings.polish_generations, 1))
+    unspent = settings.polish_generations and search_evals > record.nfev
+    polish_nfev = winner.polish(search_evals - record.nfev) if unspent else 0
     colony_nfev = sum(search.colony.nfev for search in searches)
     best = record.best
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
@@ -242,8 +247,9 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
         x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
         nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
         limit=searches[0].colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
-        message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev}, "
-        f"timing repair {repair_nfev}", search_nfev={search.name: search.record.nfev for search in searches},
+        message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev - polish_nfev},"
+        f" Nelder–Mead polish {polish_nfev}, timing repair {repair_nfev}",
+        search_nfev={search.name: search.record.nfev for search in searches}, nelder_mead_nfev=polish_nfev,
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev
@@ -280,17 +286,32 @@ class _Search:
         if budget > record.nfev:  # the best point, to the end
             self.refine_from(record.best[0], int(own_finish * (budget - record.nfev)), rng, restarts=True)
 
-    def refine_from(self, x0: np.ndarray, evals: int, rng: np.random.Generator, restarts: bool = False) -> bool:
+    def polish(self, evals: int) -> int:
+        """Nelder–Mead from the best point for ``evals``, ranking as the refinements do; returns
+        the evaluations made."""
+        result = refine.nelder_mead(self.record, self.record.best[0], self.bounds, max_evals=evals,
+                                    penalty=self._penalty())
+        if self.progress is not None:
+            self.progress(self.record.nfev, self.record.best[1])
+        return int(result.nfev)
+
+    def _penalty(self) -> float | None:
+        """The refinements' penalty weight, scaled by the best f so far so that it does not depend
+        on f's units (None: Deb's rules)."""
+        if not self.settings.penalty:
+            return None
+        best_f = self.record.best[1]
+        return self.settings.penalty * (abs(best_f) if np.isfinite(best_f) and best_f else 1.0)
+
+    def refine_from(self, x0: np.ndarray, evals: int, rng: np.random.Generator, restarts: bool = False,
+                    restart_generations: int = 1) -> bool:
         """CMA-ES from ``x0`` for ``evals``; False where too few are left for one generation."""
-        settings = self.settings
-        penalty = None
-        if settings.penalty:  # scaled by the best f so far, so that it does not depend on f's units
-            best_f = self.record.best[1]
-            penalty = settings.penalty * (abs(best_f) if np.isfinite(best_f) and best_f else 1.0)
+        settings, penalty = self.settings, self._penalty()
         try:
             refine.cmaes(self.record, x0, self.bounds, max_evals=evals, sigma0=settings.sigma,
                          restarts=restarts, tol_step=settings.converged_step,
-                         population_growth=settings.population_growth, penalty=penalty, rng=rng)
+                         population_growth=settings.population_growth, penalty=penalty,
+                         restart_generations=restart_generations, rng=rng)
         except ValueError:
             return False
         if self.progress is not None:

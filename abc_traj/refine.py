@@ -26,10 +26,11 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import OptimizeResult
+from scipy.optimize import minimize as local_minimize
 
 from .abc import deb_better
 
-__all__ = ["cmaes", "distinct_best", "deb_order"]
+__all__ = ["cmaes", "nelder_mead", "distinct_best", "deb_order"]
 
 
 class _Record:
@@ -69,6 +70,7 @@ def cmaes(
     tol_step: float = 1e-9,
     population_growth: float = 1.0,
     penalty: float | None = None,
+    restart_generations: int = 1,
     rng: Any = None,
 ) -> OptimizeResult:
     """Refine ``x0`` with CMA-ES inside ``bounds``, ranking by Deb's rules or by a penalty.
@@ -96,6 +98,11 @@ def cmaes(
     penalty
         Rank candidates by ``f + penalty · violation`` instead of Deb's rules; the best point
         kept and returned is still the best in Deb's order.
+    restart_generations
+        Restart only while the budget left allows this many generations of the restart's
+        population, and leave the rest unspent: a restart cut off after a few generations has not
+        yet narrowed its step, so it seldom betters the point it began at (the caller can polish
+        that point with the rest instead).
     rng
         Seed or generator of every random draw.
 
@@ -120,6 +127,9 @@ def cmaes(
             start = (record.best_x - low) / span
             # IPOP: a larger population for each restart, as far as the budget allows
             lam = max(first_lam, min(int(first_lam * population_growth ** (runs - 1)), max_evals - record.nfev))
+            if record.nfev + restart_generations * lam > max_evals:
+                runs -= 1
+                break
         mu = lam // 2
         weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
         weights /= weights.sum()
@@ -164,6 +174,55 @@ def cmaes(
         x=record.best_x, fun=record.best_f, violation=record.best_v, feasible=record.best_v <= 0,
         nfev=record.nfev, nit=generations, nrestart=runs - 1,
     )
+
+
+class _BudgetSpent(Exception):
+    """Raised inside the Nelder–Mead objective when its evaluations are used."""
+
+
+def nelder_mead(
+    func: Callable[[np.ndarray], Any], x0: Sequence[float], bounds: Any, *, max_evals: int, step: float = 1e-3,
+    penalty: float | None = None,
+) -> OptimizeResult:
+    """Polish ``x0`` with scipy's bounded, dimension-adapted Nelder–Mead, restarted from its own
+    result until ``max_evals`` evaluations of ``func`` (as in :func:`cmaes`) are spent.
+
+    The simplex minimises f + ``penalty`` · violation, or without ``penalty`` the value among
+    feasible points (others count as +inf) from a feasible start and the violation otherwise.
+    It converges in a narrow valley along an active constraint or bound, where a sampled search's
+    steps shrink before its mean reaches the optimum. Each run's first simplex steps ``step`` of
+    each bound's width from the best point, inwards (scipy's default steps 5 % of each coordinate's
+    value, which says nothing of its range). The point returned is the best in Deb's order.
+    """
+    bounds = np.asarray(bounds, float)
+    low, high = bounds[:, 0], bounds[:, 1]
+    steps = np.diag(step * (high - low))
+    record = _Record(func)
+    x = np.clip(np.asarray(x0, float), low, high)
+    _, start_violation = record(x[None])
+    feasible_start = bool(start_violation[0] <= 0)
+
+    def value(z: np.ndarray) -> float:
+        if record.nfev >= max_evals:
+            raise _BudgetSpent
+        f, v = record(np.asarray(z, float)[None])
+        if penalty is not None:
+            return float(f[0] + penalty * v[0])
+        return (float(f[0]) if v[0] <= 0 else np.inf) if feasible_start else float(v[0])
+
+    runs = 0
+    try:
+        while record.nfev < max_evals:
+            runs += 1
+            x = record.best_x
+            simplex = np.vstack([x, np.where(x + steps <= high, x + steps, x - steps)])
+            local_minimize(value, x.copy(), method="Nelder-Mead", bounds=bounds,
+                           options={"maxfev": max_evals - record.nfev, "xatol": 1e-12, "fatol": 0.0, "adaptive": True,
+                                    "initial_simplex": simplex})
+    except _BudgetSpent:
+        pass
+    return OptimizeResult(x=record.best_x, fun=record.best_f, violation=record.best_v, feasible=record.best_v <= 0,
+                          nfev=record.nfev, nrestart=runs - 1)
 
 
 def distinct_best(

@@ -89,7 +89,7 @@ def format_report(result: PlanResult) -> str:
         torques.append(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)"))
     lines.append("  peak torque    " + ", ".join(torques))
     opt = result.optimizer
-    local = "CMA-ES refinement" if result.method == "hybrid" else "polish"
+    local = "CMA-ES refinement and polish" if result.method == "hybrid" else "polish"
     polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
     if result.time_scale != 1.0:
         lines.append(f"  timing         stretched x{result.time_scale:.6g} "

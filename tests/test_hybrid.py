@@ -95,6 +95,20 @@ def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, ow
     assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
 
 
+@pytest.mark.parametrize("generations", [0, 20])
+def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, generations):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
+    result = plan(problem, max_evals=6000, seed=0, settings=HybridSettings(polish_generations=generations))
+    optimizer = result.optimizer
+    search_evals = 6000 - 250
+    if generations:  # the polish has what the restarts left: less than 20 generations of the next one
+        assert 0 < optimizer.nelder_mead_nfev < 20 * 9 * 2 ** 6
+        assert sum(optimizer.search_nfev.values()) == search_evals
+    else:  # restarts to the end, the last one cut short by the budget
+        assert optimizer.nelder_mead_nfev == 0 and sum(optimizer.search_nfev.values()) > search_evals - 9 * 2**6
+    assert result.feasible and f"Nelder–Mead polish {optimizer.nelder_mead_nfev}," in optimizer.message
+
+
 def test_settings_parse_from_text_and_name_what_differs():
     settings = HybridSettings.parse("starts=6, sigma=0.1, launch_velocities=false")
     assert (settings.starts, settings.sigma, settings.launch_velocities) == (6, 0.1, (False,))
@@ -112,6 +126,7 @@ def test_settings_parse_from_text_and_name_what_differs():
     ("face_share=1", "out of range: face_share"),
     ("own_finish=1.5", "out of range: own_finish"),
     ("penalty=-1", "out of range: penalty"),
+    ("polish_generations=-1", "out of range: polish_generations"),
     ("colony=1, sigma=0", "out of range: sigma, colony"),
 ])
 def test_settings_that_cannot_be_are_refused_by_name(text, message):

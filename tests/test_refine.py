@@ -1,9 +1,10 @@
-"""The CMA-ES refinement: local convergence, Deb's ranking, the budget, distinct starts."""
+"""The CMA-ES refinement and the Nelder–Mead polish: local convergence, Deb's ranking, the budget,
+distinct starts."""
 
 import numpy as np
 import pytest
 
-from abc_traj.refine import cmaes, distinct_best
+from abc_traj.refine import cmaes, distinct_best, nelder_mead
 
 
 def rosenbrock(X):
@@ -18,13 +19,9 @@ def test_follows_a_narrow_curved_valley_to_the_optimum():
 
 @pytest.mark.parametrize("penalty", [None, 100.0])
 def test_constrained_optimum_on_the_boundary_stays_feasible(penalty):
-    # min x1 + x2 subject to x1² + x2² <= 1: optimum at −(1, 1)/√2 on the circle. Ranked by
-    # f + 100·violation, candidates just outside the circle rank by value too and the search
-    # straddles the boundary; either way the point returned is feasible.
-    def func(X):
-        return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
-
-    result = cmaes(func, [0.5, 0.5], [(-2, 2)] * 2, max_evals=3000, penalty=penalty, rng=1)
+    # Ranked by f + 100·violation, candidates just outside the circle rank by value too and the
+    # search straddles the boundary; either way the point returned is feasible.
+    result = cmaes(circle_constrained, [0.5, 0.5], [(-2, 2)] * 2, max_evals=3000, penalty=penalty, rng=1)
     assert result.feasible and result.violation == 0.0
     assert result.fun == pytest.approx(-np.sqrt(2), abs=1e-4)
 
@@ -59,6 +56,60 @@ def test_restarts_grow_the_population_as_ipop_does(growth, sizes):
     assert result.nrestart >= 3 and result.nfev == sum(calls) <= 3000
     assert calls == sorted(calls) and set(calls) == sizes
     assert result.fun < 1e-5
+
+
+def test_restarts_stop_where_the_budget_left_is_too_short_for_one():
+    # With restart_generations = 20, a restart begins only if 20 generations of its population
+    # fit; the rest is left for the caller.
+    calls = []
+
+    def sphere(X):
+        calls.append(len(X))
+        return (X**2).sum(axis=1)
+
+    result = cmaes(sphere, [0.5] * 5, [(-1, 1)] * 5, max_evals=3000, tol_step=1e-3, population_growth=2.0,
+                   restart_generations=20, rng=0)
+    assert result.nrestart >= 2 and result.nfev == sum(calls) < 3000
+    assert result.nfev + 20 * 2 * max(calls) > 3000  # the next restart, twice the population, did not fit
+
+
+def circle_constrained(X):
+    """min x1 + x2 subject to x1² + x2² <= 1: optimum −(1, 1)/√2, on the circle."""
+    return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
+
+
+@pytest.mark.parametrize("penalty", [None, 100.0])
+def test_nelder_mead_polish_reaches_an_optimum_on_a_constraint(penalty):
+    calls = []
+
+    def func(X):
+        calls.append(len(X))
+        return circle_constrained(X)
+
+    # A polish: from a point inside the circle, 10° round it from the optimum, as a sampled
+    # search leaves one whose steps collapsed near the boundary.
+    angle = np.radians(235.0)
+    start = 0.98 * np.array([np.cos(angle), np.sin(angle)])
+    result = nelder_mead(func, start, [(-2, 2)] * 2, max_evals=400, penalty=penalty)
+    assert result.feasible and result.nfev == sum(calls) <= 400
+    assert result.fun == pytest.approx(-np.sqrt(2), abs=1e-8)
+
+
+def test_nelder_mead_from_an_infeasible_start_first_seeks_feasibility():
+    # Without a penalty an infeasible start minimises the violation alone: it ends on the circle
+    # (violation 0), not at the lower value outside it.
+    result = nelder_mead(circle_constrained, [1.5, 1.5], [(-2, 2)] * 2, max_evals=300)
+    assert result.violation == 0.0 and result.feasible
+
+
+def test_nelder_mead_keeps_to_the_bounds_and_the_budget():
+    def func(X):
+        assert np.all((X >= 0.5) & (X <= 3))
+        return (X**2).sum(axis=1)
+
+    result = nelder_mead(func, [2.0, 2.0, 2.0], [(0.5, 3)] * 3, max_evals=150)
+    assert result.nfev == 150  # restarted until the budget is spent
+    np.testing.assert_allclose(result.x, [0.5, 0.5, 0.5], atol=1e-6)
 
 
 def test_distinct_best_skips_near_duplicates_in_debs_order():
