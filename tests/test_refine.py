@@ -17,6 +17,11 @@ def test_follows_a_narrow_curved_valley_to_the_optimum():
     assert result.fun < 1e-8 and result.nfev <= 12_000
 
 
+def circle_constrained(X):
+    """min x1 + x2 subject to x1² + x2² <= 1: optimum −(1, 1)/√2, on the circle."""
+    return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
+
+
 @pytest.mark.parametrize("penalty", [None, 100.0])
 def test_constrained_optimum_on_the_boundary_stays_feasible(penalty):
     # Ranked by f + 100·violation, candidates just outside the circle rank by value too and the
@@ -71,11 +76,6 @@ def test_restarts_stop_where_the_budget_left_is_too_short_for_one():
                    restart_generations=20, rng=0)
     assert result.nrestart >= 2 and result.nfev == sum(calls) < 3000
     assert result.nfev + 20 * 2 * max(calls) > 3000  # the next restart, twice the population, did not fit
-
-
-def circle_constrained(X):
-    """min x1 + x2 subject to x1² + x2² <= 1: optimum −(1, 1)/√2, on the circle."""
-    return X.sum(axis=1), np.maximum(0.0, (X**2).sum(axis=1) - 1.0)
 
 
 @pytest.mark.parametrize("penalty", [None, 100.0])
