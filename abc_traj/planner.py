@@ -102,7 +102,8 @@ def plan(
         refines its best distinct food sources one by one, then two launches of the best point
         (its first segment at its shortest, docs/METHOD.md §6); 60 % of the budget
         does the same on that launch face; the rest of both goes to refining the better search's
-        best point, restarted with a growing population (IPOP); where the dense re-check then
+        best point, restarted with a growing population (IPOP) while a restart has room to run, then
+        polished by Nelder–Mead; where the dense re-check then
         finds a torque over its limit, the same path is slowed down just enough. Every
         evaluation counts against ``max_evals``.
         ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and

@@ -122,14 +122,13 @@ def cmaes(
     start = (np.clip(np.asarray(x0, float), low, low + span) - low) / span
     generations = runs = 0
     while record.nfev + lam <= max_evals:
-        runs += 1
         if record.best_x is not None:
             start = (record.best_x - low) / span
             # IPOP: a larger population for each restart, as far as the budget allows
-            lam = max(first_lam, min(int(first_lam * population_growth ** (runs - 1)), max_evals - record.nfev))
+            lam = max(first_lam, min(int(first_lam * population_growth**runs), max_evals - record.nfev))
             if record.nfev + restart_generations * lam > max_evals:
-                runs -= 1
                 break
+        runs += 1
         mu = lam // 2
         weights = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
         weights /= weights.sum()
