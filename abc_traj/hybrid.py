@@ -1,5 +1,5 @@
-"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, Nelder–Mead
-polishes, the timing is repaired at the dense check. Its settings are a :class:`HybridSettings`;
+"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, SLSQP and
+Nelder–Mead polish, the timing is repaired at the dense check. Its settings are a :class:`HybridSettings`;
 :data:`HYBRID` holds the defaults, measured by ``scripts/study_planner.py`` on random arms and
 scenes, and ``scripts/study_planner.py --variant`` compares other settings with them.
 """
@@ -44,7 +44,9 @@ class HybridSettings:
     population_growth: float = 2.0  # the last one restarts then with this many times the candidates (2: IPOP)
     penalty: float = 1000.0  # refinements rank by f + penalty·|best f so far|·violation (0: by Deb's rules)
     polish_generations: int = 20  # the finish restarts only while this many generations fit; then a
-    # Nelder–Mead polish of its best point takes the rest (0: restarts to the end, no polish)
+    # Nelder–Mead polish of its best point takes the rest (0: restarts to the end)
+    slsqp_steps: int = 5  # the finish keeps steps·(D + 1) evaluations for SLSQP on the constraints' slacks,
+    # first in the polish (0: Nelder–Mead alone)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
     # the search with the better plan then (1: each search to its end, 0: all to the better one)
 
@@ -53,7 +55,7 @@ class HybridSettings:
         bad = [name for name in shares if not 0 < getattr(self, name) <= 1]
         bad += [name for name in ("start_distance", "face_share") if not 0 <= getattr(self, name) < 1]
         bad += [name for name in ("own_finish",) if not 0 <= getattr(self, name) <= 1]
-        bad += [name for name in ("colony", "starts", "polish_generations")
+        bad += [name for name in ("colony", "starts", "polish_generations", "slsqp_steps")
                 if getattr(self, name) < (2 if name == "colony" else 0)]
         bad += [name for name in ("guidance", "epsilon_power", "penalty") if not getattr(self, name) >= 0]
         bad += [name for name in ("converged_step", "population_growth") if not getattr(self, name) > 0]
@@ -109,8 +111,9 @@ class Recorder:
         self.nfev = 0
         self.best: tuple[np.ndarray | None, float, float] = (None, np.inf, np.inf)
 
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f, v = self.func(X)
+    def __call__(self, X: np.ndarray, **options: object) -> tuple[np.ndarray, ...]:
+        out = self.func(X, **options)
+        f, v = out[:2]
         if self.keeps_history:
             self.values.append(f)
             self.violations.append(v)
@@ -118,7 +121,7 @@ class Recorder:
         b = int(refine.deb_order(f, v)[0])
         if self.best[0] is None or abc.deb_better(f[b], v[b], self.best[1], self.best[2]):
             self.best = (np.array(X[b], float), float(f[b]), float(v[b]))
-        return f, v
+        return out
 
     def history(self) -> tuple[np.ndarray, np.ndarray]:
         """Best value and its violation after each evaluation, in Deb's order."""
@@ -229,16 +232,19 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     overall = progress and (lambda *_: progress(record.nfev, record.best[1]))
     if face_evals:
         face = LaunchFace(problem, settings.face_offset)
-        searches.append(_Search("launch face", lambda Y: record(face.to_x(Y)), face.bounds, face_evals, settings,
-                                colony_size, limit, seeds[2:4], overall, launch=None, own_finish=own_finish))
+        searches.append(_Search("launch face", lambda Y, **options: record(face.to_x(Y), **options), face.bounds,
+                                face_evals, settings, colony_size, limit, seeds[2:4], overall, launch=None,
+                                own_finish=own_finish))
     # The rest of the search budget to the search with the better plan, in its coordinates.
     box, last = searches[0], searches[-1]
     winner = last if abc.deb_better(*last.record.best[1:], *box.record.best[1:]) else box
     winner.progress = overall  # the whole run's count, not the winner's own
-    winner.refine_from(winner.record.best[0], search_evals - record.nfev, np.random.default_rng(seeds[4]),
+    slsqp_evals = settings.slsqp_steps * (len(winner.bounds) + 1)  # kept for the polish's first step
+    winner.refine_from(winner.record.best[0], search_evals - record.nfev - slsqp_evals, np.random.default_rng(seeds[4]),
                        restarts=True, restart_generations=max(settings.polish_generations, 1))
-    unspent = settings.polish_generations and search_evals > record.nfev
-    polish_nfev = winner.polish(search_evals - record.nfev) if unspent else 0
+    unspent = (settings.polish_generations or settings.slsqp_steps) and search_evals > record.nfev
+    slsqp_nfev, nelder_mead_nfev = winner.polish(search_evals - record.nfev, slsqp_evals) if unspent else (0, 0)
+    polish_nfev = slsqp_nfev + nelder_mead_nfev
     colony_nfev = sum(search.colony.nfev for search in searches)
     best = record.best
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
@@ -248,8 +254,9 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
         nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
         limit=searches[0].colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
         message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev - polish_nfev},"
-        f" Nelder–Mead polish {polish_nfev}, timing repair {repair_nfev}",
-        search_nfev={search.name: search.record.nfev for search in searches}, nelder_mead_nfev=polish_nfev,
+        f" polish by SLSQP {slsqp_nfev} and Nelder–Mead {nelder_mead_nfev}, timing repair {repair_nfev}",
+        search_nfev={search.name: search.record.nfev for search in searches}, slsqp_nfev=slsqp_nfev,
+        nelder_mead_nfev=nelder_mead_nfev,
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev
@@ -286,14 +293,22 @@ class _Search:
         if budget > record.nfev:  # the best point, to the end
             self.refine_from(record.best[0], int(own_finish * (budget - record.nfev)), rng, restarts=True)
 
-    def polish(self, evals: int) -> int:
-        """Nelder–Mead from the best point for ``evals``, ranking as the refinements do; returns
-        the evaluations made."""
-        result = refine.nelder_mead(self.record, self.record.best[0], self.bounds, max_evals=evals,
-                                    penalty=self._penalty())
+    def polish(self, evals: int, slsqp_evals: int) -> tuple[int, int]:
+        """SLSQP on the slacks from the best point for up to ``slsqp_evals`` of ``evals``, then
+        Nelder–Mead from the best point for the rest, ranking as the refinements do; returns the
+        evaluations each made."""
+        slsqp_evals = min(evals, slsqp_evals)
+        if slsqp_evals > len(self.bounds):  # one gradient at least
+            slsqp_evals = int(refine.slsqp(self.record, self.record.best[0], self.bounds, max_evals=slsqp_evals).nfev)
+        else:
+            slsqp_evals = 0
+        nelder_mead_evals = 0
+        if evals > slsqp_evals:
+            nelder_mead_evals = int(refine.nelder_mead(self.record, self.record.best[0], self.bounds,
+                                                       max_evals=evals - slsqp_evals, penalty=self._penalty()).nfev)
         if self.progress is not None:
             self.progress(self.record.nfev, self.record.best[1])
-        return int(result.nfev)
+        return slsqp_evals, nelder_mead_evals
 
     def _penalty(self) -> float | None:
         """The refinements' penalty weight, scaled by the best f so far so that it does not depend

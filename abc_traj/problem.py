@@ -414,16 +414,43 @@ class PlanningProblem:
             excess[near] = joint_excess_between(arm, low.min(axis=1), high.max(axis=1))
         return excess
 
-    def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors.
+    def evaluate(self, X: np.ndarray, slacks: bool = False) -> tuple[np.ndarray, ...]:
+        """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors;
+        with ``slacks`` also their :meth:`constraint_slacks` (B, C) and f without its penalties
+        (B,): f_f less the excess torque, which equals f wherever the slacks hold and, unlike f,
+        has no kink where one of them reaches 0.
 
         With ``fused=True`` the same numbers (to rounding, see :mod:`abc_traj.fused`) come from
-        compiled kernels; by default from :meth:`evaluate_batch`, exactly.
+        compiled kernels; by default, and always with ``slacks``, from :meth:`evaluate_batch`, exactly.
         """
-        if self.fused:
+        if self.fused and not slacks:
             return self._fused_evaluator()(X, violation=True)
         evaluation = self.evaluate_batch(X)
+        if slacks:
+            terms = evaluation.terms
+            unpenalised = terms.f_f - self.term_weights.get("f_ot", 0.0) * terms.values.get("f_ot", 0.0)
+            return terms.f, evaluation.violation, self.constraint_slacks(evaluation), unpenalised
         return evaluation.terms.f, evaluation.violation
+
+    def constraint_slacks(self, evaluation: Evaluation) -> np.ndarray:
+        """(B, C) slack of each constraint that the violation sums, ≥ 0 where it is kept, each
+        relative to its limit's size as there: every limited torque and limited joint (both ways)
+        at every sample, every link's gap to every inflated obstacle at every sample, and every
+        obstacle's swept gap. They are smooth in x where the violation's maxima are not, so a
+        local solver can linearise them (docs/METHOD.md §6). The joint-limit excess between the
+        samples has no slack here; the violation still counts it."""
+        batch = len(evaluation.tau_Nm)
+        limits = self.torque_limits_Nm
+        given = ~np.isnan(limits)
+        torque = 1.0 - np.abs(evaluation.tau_Nm[..., given]) / limits[given]
+        arm, (lower_rad, upper_rad) = self.arm, self._kept_limits_rad
+        limited = arm.position_limits_given
+        span = (arm.position_upper_rad - arm.position_lower_rad)[limited]
+        q = evaluation.samples.q[..., limited]
+        joints = np.concatenate([(upper_rad[limited] - q) / span, (q - lower_rad[limited]) / span], axis=1)
+        gaps = evaluation.gaps_m / self._inflated_sizes_m
+        swept = (evaluation.swept_gaps_m + self.margin_m) / self._sizes_m
+        return np.concatenate([part.reshape(batch, -1) for part in (torque, joints, gaps, swept)], axis=1)
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """Fitness f (B,) alone: the paper's penalty formulation."""

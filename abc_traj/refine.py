@@ -17,6 +17,9 @@ box of the bounds, with two changes for this use:
 A run stops when the step size has shrunk below ``tol_step`` or grown past the box; with
 ``restarts`` it begins again at the best point with the initial step size, until the budget is
 spent. Every candidate batch is one vectorised call.
+
+Two polishes follow a refinement: :func:`slsqp` on the constraints' slacks, for an optimum on a
+vertex of them, and :func:`nelder_mead`, a bounded simplex ranked like the refinement.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from scipy.optimize import minimize as local_minimize
 
 from .abc import deb_better
 
-__all__ = ["cmaes", "nelder_mead", "distinct_best", "deb_order"]
+__all__ = ["cmaes", "nelder_mead", "slsqp", "distinct_best", "deb_order"]
 
 
 class _Record:
@@ -42,16 +45,16 @@ class _Record:
         self.best_x: np.ndarray | None = None
         self.best_f, self.best_v = np.inf, np.inf
 
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out = self.func(X)
-        f, v = out if isinstance(out, tuple) else (out, np.zeros(len(X)))
+    def __call__(self, X: np.ndarray, **options: Any) -> tuple[np.ndarray, ...]:
+        out = self.func(X, **options)
+        (f, v), rest = (out[:2], out[2:]) if isinstance(out, tuple) else ((out, np.zeros(len(X))), ())
         f = np.where(np.isnan(f), np.inf, np.asarray(f, float))
         v = np.where(np.isnan(v), np.inf, np.maximum(np.asarray(v, float), 0.0))
         self.nfev += len(X)
         b = deb_order(f, v)[0]
         if self.best_x is None or deb_better(f[b], v[b], self.best_f, self.best_v):
             self.best_x, self.best_f, self.best_v = X[b].copy(), float(f[b]), float(v[b])
-        return f, v
+        return (f, v, *rest)
 
 
 def deb_order(f: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -222,6 +225,64 @@ def nelder_mead(
         pass
     return OptimizeResult(x=record.best_x, fun=record.best_f, violation=record.best_v, feasible=record.best_v <= 0,
                           nfev=record.nfev, nrestart=runs - 1)
+
+
+def slsqp(
+    func: Callable[..., Any], x0: Sequence[float], bounds: Any, *, max_evals: int, slack_margin: float = 1e-8,
+    step: float = 1e-7,
+) -> OptimizeResult:
+    """Polish ``x0`` with scipy's SLSQP on the constraints' slacks, gradients by forward
+    differences (one batch of D candidates), until it converges or ``max_evals`` are spent.
+
+    ``func(X, slacks=True)`` returns (values (B,), violations (B,), slacks (B, C), objective
+    (B,)): each slack ≥ 0 where its constraint is kept, and the objective equal to the values
+    wherever they all are, but smooth across their zeros (the values without their penalties,
+    whose kink there would spoil the differences). A sampled search, or a simplex, slows to a crawl where the
+    optimum sits on a vertex of active constraints (f rises linearly away from it); the linearised
+    constraints find that vertex in a step or two. SLSQP keeps each slack at least
+    ``slack_margin``, so that its solution, kept to that tolerance only, stays feasible. The
+    difference steps are ``step`` of each bound's width, inwards at the bounds. The point
+    returned is the best in Deb's order of all evaluated (x0 first).
+    """
+    bounds = np.asarray(bounds, float)
+    low, high = bounds[:, 0], bounds[:, 1]
+    steps = step * (high - low)
+    record = _Record(func)
+    values: dict[bytes, tuple[float, np.ndarray]] = {}
+    gradients: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def at(x: np.ndarray) -> tuple[float, np.ndarray]:
+        key = x.tobytes()
+        if key not in values:
+            if record.nfev >= max_evals:
+                raise _BudgetSpent
+            _, _, slack, objective = record(x[None], slacks=True)
+            values[key] = (float(objective[0]), slack[0] - slack_margin)
+        return values[key]
+
+    def gradient(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if key not in gradients:
+            f0, slack0 = at(x)
+            if record.nfev + len(x) > max_evals:
+                raise _BudgetSpent
+            h = np.where(x + steps <= high, steps, -steps)
+            _, _, slack, f = record(x + np.diag(h), slacks=True)
+            gradients.clear()
+            gradients[key] = ((f - f0) / h, (slack - slack_margin - slack0).T / h)
+        return gradients[key]
+
+    x = np.clip(np.asarray(x0, float), low, high)
+    try:
+        local_minimize(lambda z: at(z)[0], x, jac=lambda z: gradient(z)[0], method="SLSQP", bounds=bounds,
+                       constraints=[{"type": "ineq", "fun": lambda z: at(z)[1], "jac": lambda z: gradient(z)[1]}],
+                       options={"maxiter": max_evals, "ftol": 1e-12})
+    except _BudgetSpent:
+        pass
+    if record.best_x is None:
+        raise ValueError(f"max_evals = {max_evals} is below one evaluation")
+    return OptimizeResult(x=record.best_x, fun=record.best_f, violation=record.best_v, feasible=record.best_v <= 0,
+                          nfev=record.nfev)
 
 
 def distinct_best(

@@ -98,7 +98,8 @@ def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, ow
 @pytest.mark.parametrize("generations", [0, 20])
 def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, generations):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
-    result = plan(problem, max_evals=6000, seed=0, settings=HybridSettings(polish_generations=generations))
+    result = plan(problem, max_evals=6000, seed=0,
+                  settings=HybridSettings(polish_generations=generations, slsqp_steps=0))
     optimizer = result.optimizer
     search_evals = 6000 - 250
     if generations:  # the polish has what the restarts left: less than 20 generations of the next one
@@ -106,7 +107,21 @@ def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, genera
         assert sum(optimizer.search_nfev.values()) == search_evals
     else:  # restarts to the end, the last one cut short by the budget
         assert optimizer.nelder_mead_nfev == 0 and sum(optimizer.search_nfev.values()) > search_evals - 9 * 2**6
-    assert result.feasible and f"Nelder–Mead polish {optimizer.nelder_mead_nfev}," in optimizer.message
+    assert result.feasible and optimizer.slsqp_nfev == 0
+    assert f"polish by SLSQP 0 and Nelder–Mead {optimizer.nelder_mead_nfev}," in optimizer.message
+
+
+def test_the_polish_brings_the_2r_obstacle_plan_onto_its_optimum_vertex(arm2):
+    # At the best-known optimum (docs/RESULTS.md) three bounds and the clearance at one sample are
+    # active and f rises linearly away from it; the finish's CMA-ES stops 1e-5 above it.
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)], link_radius="none")
+    result = plan(problem, max_evals=20_000, seed=1)
+    optimizer = result.optimizer
+    assert 7 < optimizer.slsqp_nfev <= 5 * (problem.dim + 1)  # a gradient at least, within its share
+    assert f"polish by SLSQP {optimizer.slsqp_nfev} and Nelder–Mead {optimizer.nelder_mead_nfev}," in optimizer.message
+    assert sum(optimizer.search_nfev.values()) == 20_000 - 400  # all but the timing repair's 2 %
+    # feasible at the dense check with the links as lines, as the paper's case plans them
+    assert result.solution.feasible and result.solution.terms.f == pytest.approx(14.67805003, abs=1e-6)
 
 
 def test_settings_parse_from_text_and_name_what_differs():

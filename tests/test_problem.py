@@ -87,6 +87,27 @@ def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
     assert solution.min_clearance_m == pytest.approx(-0.05 - 0.0125, abs=2e-3)
 
 
+def test_slacks_hold_exactly_where_the_violation_is_zero_and_measure_each_constraint(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE], torque_limits_Nm=(5.0, 20.0))
+    X = np.random.default_rng(2).uniform(*problem.bounds.T, (200, problem.dim))
+    f, violation, slacks, unpenalised = problem.evaluate(X, slacks=True)
+    assert ((slacks.min(axis=1) >= 0) == (violation == 0)).all() and 0 < (violation == 0).sum() < 200
+    # f without its penalties: f_f less the excess torque, f itself wherever the slacks hold
+    terms = problem.evaluate_batch(X).terms
+    np.testing.assert_allclose(unpenalised, terms.f_f - terms.f_ot, rtol=1e-12)
+    np.testing.assert_allclose(unpenalised[violation == 0], f[violation == 0], rtol=1e-12)
+    # The turn through the circle: each slack is its constraint's margin relative to its size.
+    evaluation = problem.evaluate_batch(WAIT_THEN_TURN)
+    slacks = problem.constraint_slacks(evaluation)[0]
+    tau, q, n = evaluation.tau_Nm[0], evaluation.samples.q[0], evaluation.samples.q.shape[1]
+    torque, joints = slacks[: 2 * n], slacks[2 * n : 6 * n]
+    np.testing.assert_allclose(torque, (1 - np.abs(tau) / [5.0, 20.0]).ravel(), atol=1e-12)
+    assert joints.min() == pytest.approx((np.pi - problem.joint_margin_rad - np.abs(q).max()) / (2 * np.pi))
+    gaps, swept = slacks[6 * n : -1], slacks[-1]
+    assert gaps.min() == pytest.approx(-evaluation.terms.penetration_m[0] / 0.06)
+    assert swept == pytest.approx((evaluation.swept_gaps_m[0, 0] + 0.01) / 0.05)
+
+
 def test_decode_gives_the_trajectory_and_a_dense_check(arm2):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=20)
     solution = problem.decode(WAIT_THEN_TURN)

@@ -1,10 +1,10 @@
-"""The CMA-ES refinement and the Nelder–Mead polish: local convergence, Deb's ranking, the budget,
-distinct starts."""
+"""The CMA-ES refinement and the SLSQP and Nelder–Mead polish: local convergence, Deb's ranking,
+the budget, distinct starts."""
 
 import numpy as np
 import pytest
 
-from abc_traj.refine import cmaes, distinct_best, nelder_mead
+from abc_traj.refine import cmaes, distinct_best, nelder_mead, slsqp
 
 
 def rosenbrock(X):
@@ -110,6 +110,56 @@ def test_nelder_mead_keeps_to_the_bounds_and_the_budget():
     result = nelder_mead(func, [2.0, 2.0, 2.0], [(0.5, 3)] * 3, max_evals=150)
     assert result.nfev == 150  # restarted until the budget is spent
     np.testing.assert_allclose(result.x, [0.5, 0.5, 0.5], atol=1e-6)
+
+
+def circle_with_slacks(X, slacks=False):
+    """circle_constrained, and with ``slacks`` also its slack 1 − x1² − x2² (B, 1) and its
+    objective x1 + x2, smooth across the circle where the values are not (a kink as a penalty has)."""
+    f, v = circle_constrained(X)
+    penalised = f + 10.0 * v
+    if not slacks:
+        return penalised, v
+    return penalised, v, 1.0 - (X**2).sum(axis=1, keepdims=True), f
+
+
+def test_slsqp_reaches_a_vertex_of_active_constraints_in_a_few_gradients():
+    # min x1 + x2 on the disc and above the line x2 = −0.5: the optimum is a vertex, where f rises
+    # linearly every way round it (sampled searches and simplices crawl there).
+    def func(X, slacks=False):
+        out = circle_with_slacks(X, slacks)
+        below = np.maximum(0.0, -0.5 - X[:, 1])
+        if not slacks:
+            return out[0] + 10.0 * below, out[1] + below
+        return out[0] + 10.0 * below, out[1] + below, np.column_stack([out[2], X[:, 1] + 0.5]), out[3]
+
+    vertex = np.array([-np.sqrt(0.75), -0.5])
+    result = slsqp(func, [0.3, 0.2], [(-2, 2)] * 2, max_evals=60)
+    assert result.feasible and result.violation == 0.0 and result.nfev <= 60
+    np.testing.assert_allclose(result.x, vertex, atol=1e-7)
+
+
+def test_slsqp_keeps_its_solution_feasible_a_margin_inside():
+    result = slsqp(circle_with_slacks, [0.5, 0.5], [(-2, 2)] * 2, max_evals=100, slack_margin=1e-6)
+    assert result.feasible and result.violation == 0.0
+    # the optimum on the circle of radius √(1 − 1e-6): f = −√2 · √(1 − 1e-6)
+    assert result.fun == pytest.approx(-np.sqrt(2 * (1 - 1e-6)), abs=1e-9)
+
+
+def test_slsqp_keeps_to_the_bounds_and_the_budget():
+    # The optimum is the corner (0.5, 0.5) of the bounds; the difference steps there go inwards.
+    calls = []
+
+    def func(X, slacks=False):
+        assert np.all((X >= 0.5) & (X <= 3))
+        calls.append(len(X))
+        f = (X**2).sum(axis=1)
+        return (f, np.zeros(len(X)), np.ones((len(X), 1)), f) if slacks else (f, np.zeros(len(X)))
+
+    result = slsqp(func, [3.0, 3.0, 3.0], [(0.5, 3)] * 3, max_evals=9)
+    assert result.nfev == sum(calls) <= 9  # one gradient (4) and what its line search affords
+    result = slsqp(func, [3.0, 3.0, 3.0], [(0.5, 3)] * 3, max_evals=200)
+    np.testing.assert_allclose(result.x, [0.5, 0.5, 0.5], atol=1e-8)
+    assert result.nfev < 200  # converged before the budget
 
 
 def test_distinct_best_skips_near_duplicates_in_debs_order():
