@@ -203,6 +203,19 @@ def write_results(
             cells.append(f"{m:.4f} ({_gap(m, reference_f)}), {_share(runs)} feasible, {wall:.1f} s")
         add(f"| {c} | {reference_f:.5f} | " + " | ".join(cells) + " |")
     add("")
+    peers = [o for o in ("scipy DE", "CMA-ES") if o in head]
+    if DEFAULT_OPTIMISER in head and peers:
+        closer = []
+        for c in CASES:
+            medians = {o: float(np.median([r.f for r in _select(records, c, o)])) for o in [DEFAULT_OPTIMISER] + peers
+                       if _select(records, c, o)}
+            rivals = {o: m for o, m in medians.items() if o != DEFAULT_OPTIMISER}
+            if DEFAULT_OPTIMISER in medians and rivals:
+                rival = min(rivals, key=rivals.get)
+                closer.append(f"{c} {medians[DEFAULT_OPTIMISER]:.8f} against {rival}'s {rivals[rival]:.8f}")
+        rivals_named = " and ".join(f"{o}'s" for o in peers)
+        add(f"The default's median against the lower of {rivals_named} medians, to eight decimals: "
+            + "; ".join(closer) + ".\n")
 
     # ---- comparison
     comparison_case = "2R obstacle"

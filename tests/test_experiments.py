@@ -8,6 +8,7 @@ import pytest
 
 from abc_traj.experiments import (
     CASES,
+    DEFAULT_OPTIMISER,
     PAPER_OPTIMISER,
     POLISHED_OPTIMISER,
     best_known,
@@ -28,7 +29,7 @@ COMPARED = (PAPER_OPTIMISER, POLISHED_OPTIMISER, "ABC sequential, feasibility", 
 @pytest.fixture(scope="module")
 def records():
     tasks = [(case, o, 0, BUDGET) for case in CASES for o in (PAPER_OPTIMISER, POLISHED_OPTIMISER)]
-    tasks += [("2R obstacle", o, 0, BUDGET) for o in COMPARED[2:]]
+    tasks += [("2R obstacle", o, 0, BUDGET) for o in COMPARED[2:] + (DEFAULT_OPTIMISER,)]
     return run_tasks(tasks, processes=1)
 
 
@@ -80,3 +81,7 @@ def test_results_page_has_the_tables_and_figures(records, tmp_path):
     for image in images:
         assert (tmp_path / image).stat().st_size > 10_000
     assert "11.2367" in text and "16.4495" in text  # the paper's numbers beside ours
+    # the default against the better of its peers (here scipy DE alone), to the digits where they differ
+    default, de = (next(r.f for r in records if r.case == "2R obstacle" and r.optimiser == o)
+                   for o in (DEFAULT_OPTIMISER, "scipy DE"))
+    assert f"2R obstacle {default:.8f} against scipy DE's {de:.8f}" in text
