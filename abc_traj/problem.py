@@ -15,13 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from . import constraints
 from .collision import urdf_link_radii_m
 from .config import DEFAULTS
 from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
-from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint, broken_constraints, joint_excess_between
+from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint, broken_constraints
 from .obstacles import Circle, Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
-from .trajectory import Samples, ViaPointTrajectory, between_samples_range
+from .trajectory import Samples, ViaPointTrajectory
 
 __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII", "broken_constraint"]
 
@@ -374,7 +375,8 @@ class PlanningProblem:
         motion = Motion(tau, self.torque_limits_Nm, samples.q, samples.qd, chain[:, :, -1], trajectory.duration_s)
         terms = combine(evaluate_terms(motion, self.term_weights), depth.max(axis=1, initial=0.0), self.term_weights,
                         self.penetration_gain_per_m)
-        limit_excess = self._limit_excess(samples.q, tau, *self._kept_limits_rad) + self._excess_between(samples)
+        limit_excess = (constraints.limit_excess(self, samples.q, tau, *self._kept_limits_rad)
+                        + constraints.excess_between(self.arm, samples))
         if self.obstacles:
             k = samples_per_segment or self.samples_per_segment
             bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
@@ -386,33 +388,6 @@ class PlanningProblem:
         between = np.maximum(0.0, -(swept + self.margin_m)) / self._sizes_m
         violation = limit_excess + (depth / self._inflated_sizes_m + between).sum(axis=1)
         return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
-
-    def _limit_excess(self, q: np.ndarray, tau: np.ndarray, lower_rad: np.ndarray, upper_rad: np.ndarray) -> np.ndarray:
-        """Sum of torque and joint-limit excesses over the samples, each relative to its limit's
-        size (B,); the joints are held within ``lower_rad``, ``upper_rad`` (n,)."""
-        limits = self.torque_limits_Nm
-        given = ~np.isnan(limits)
-        torque = (np.abs(tau[..., given]).max(axis=1) - limits[given]) / limits[given]
-        arm = self.arm
-        span = arm.position_upper_rad - arm.position_lower_rad
-        over = np.maximum(q.max(axis=1) - upper_rad, lower_rad - q.min(axis=1))
-        joints = np.where(arm.position_limits_given, over / span, 0.0)
-        return np.maximum(torque, 0.0).sum(axis=1) + np.maximum(joints, 0.0).sum(axis=1)
-
-    def _excess_between(self, samples: Samples) -> np.ndarray:
-        """Joint-limit excess between the samples (B,), each relative to the joint's range: the
-        true limits (within the rounding tolerance) against the angles' range over each interval."""
-        arm, steps = self.arm, np.diff(samples.t, axis=1)
-        # The cubic passes its ends' range by at most 4/27 · h (|q̇0| + |q̇1|): only candidates with
-        # a joint that close to a limit need it (as in abc_traj.fused.joint_excess_between).
-        reach = 8 / 27 * np.abs(samples.qd).max(axis=1) * steps.max(axis=1)[:, None]
-        near = ((samples.q.min(axis=1) - reach <= arm.position_lower_rad)
-                | (samples.q.max(axis=1) + reach >= arm.position_upper_rad)).any(axis=1)
-        excess = np.zeros(len(steps))
-        if near.any():
-            low, high = between_samples_range(samples.q[near], samples.qd[near], steps[near])
-            excess[near] = joint_excess_between(arm, low.min(axis=1), high.max(axis=1))
-        return excess
 
     def evaluate(self, X: np.ndarray, slacks: bool = False) -> tuple[np.ndarray, ...]:
         """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors;
@@ -433,24 +408,8 @@ class PlanningProblem:
         return evaluation.terms.f, evaluation.violation
 
     def constraint_slacks(self, evaluation: Evaluation) -> np.ndarray:
-        """(B, C) slack of each constraint that the violation sums, ≥ 0 where it is kept, each
-        relative to its limit's size as there: every limited torque and limited joint (both ways)
-        at every sample, every link's gap to every inflated obstacle at every sample, and every
-        obstacle's swept gap. They are smooth in x where the violation's maxima are not, so a
-        local solver can linearise them (docs/METHOD.md §6). The joint-limit excess between the
-        samples has no slack here; the violation still counts it."""
-        batch = len(evaluation.tau_Nm)
-        limits = self.torque_limits_Nm
-        given = ~np.isnan(limits)
-        torque = 1.0 - np.abs(evaluation.tau_Nm[..., given]) / limits[given]
-        arm, (lower_rad, upper_rad) = self.arm, self._kept_limits_rad
-        limited = arm.position_limits_given
-        span = (arm.position_upper_rad - arm.position_lower_rad)[limited]
-        q = evaluation.samples.q[..., limited]
-        joints = np.concatenate([(upper_rad[limited] - q) / span, (q - lower_rad[limited]) / span], axis=1)
-        gaps = evaluation.gaps_m / self._inflated_sizes_m
-        swept = (evaluation.swept_gaps_m + self.margin_m) / self._sizes_m
-        return np.concatenate([part.reshape(batch, -1) for part in (torque, joints, gaps, swept)], axis=1)
+        """(B, C) slack of each constraint that the violation sums (:func:`abc_traj.constraints.slacks`)."""
+        return constraints.slacks(self, evaluation)
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """Fitness f (B,) alone: the paper's penalty formulation."""
@@ -514,7 +473,7 @@ class PlanningProblem:
         where both hold, joint limits to within the rounding tolerance)."""
         dense = self.evaluate_batch(X, self.dense_samples_per_segment)
         tolerance = JOINT_LIMIT_TOLERANCE_RAD
-        return self._limit_excess(dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad - tolerance,
+        return constraints.limit_excess(self, dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad - tolerance,
                                   self.arm.position_upper_rad + tolerance)
 
     @property
