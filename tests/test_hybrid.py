@@ -113,7 +113,7 @@ def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, genera
 
 def test_the_polish_brings_the_2r_obstacle_plan_onto_its_optimum_vertex(arm2):
     # At the best-known optimum (docs/RESULTS.md) three bounds and the clearance at one sample are
-    # active and f rises linearly away from it; the finish's CMA-ES stops 1e-5 above it.
+    # active and f rises linearly away from it; the finish's CMA-ES stops 1e-5 to 1e-4 above it.
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)], link_radius="none")
     result = plan(problem, max_evals=20_000, seed=1)
     optimizer = result.optimizer
@@ -142,6 +142,7 @@ def test_settings_parse_from_text_and_name_what_differs():
     ("own_finish=1.5", "out of range: own_finish"),
     ("penalty=-1", "out of range: penalty"),
     ("polish_generations=-1", "out of range: polish_generations"),
+    ("slsqp_steps=-1", "out of range: slsqp_steps"),
     ("colony=1, sigma=0", "out of range: sigma, colony"),
 ])
 def test_settings_that_cannot_be_are_refused_by_name(text, message):
