@@ -297,18 +297,16 @@ class _Search:
         """SLSQP on the slacks from the best point for up to ``slsqp_evals`` of ``evals``, then
         Nelder–Mead from the best point for the rest, ranking as the refinements do; returns the
         evaluations each made."""
-        slsqp_evals = min(evals, slsqp_evals)
-        if slsqp_evals > len(self.bounds):  # one gradient at least
-            slsqp_evals = int(refine.slsqp(self.record, self.record.best[0], self.bounds, max_evals=slsqp_evals).nfev)
-        else:
-            slsqp_evals = 0
-        nelder_mead_evals = 0
-        if evals > slsqp_evals:
-            nelder_mead_evals = int(refine.nelder_mead(self.record, self.record.best[0], self.bounds,
-                                                       max_evals=evals - slsqp_evals, penalty=self._penalty()).nfev)
+        slsqp_budget = min(evals, slsqp_evals)
+        slsqp_used = nelder_mead_used = 0
+        if slsqp_budget > len(self.bounds):  # one gradient at least
+            slsqp_used = int(refine.slsqp(self.record, self.record.best[0], self.bounds, max_evals=slsqp_budget).nfev)
+        if evals > slsqp_used:
+            nelder_mead_used = int(refine.nelder_mead(self.record, self.record.best[0], self.bounds,
+                                                      max_evals=evals - slsqp_used, penalty=self._penalty()).nfev)
         if self.progress is not None:
             self.progress(self.record.nfev, self.record.best[1])
-        return slsqp_evals, nelder_mead_evals
+        return slsqp_used, nelder_mead_used
 
     def _penalty(self) -> float | None:
         """The refinements' penalty weight, scaled by the best f so far so that it does not depend

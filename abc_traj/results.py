@@ -207,12 +207,10 @@ def write_results(
     if DEFAULT_OPTIMISER in head and peers:
         closer = []
         for c in CASES:
-            medians = {o: float(np.median([r.f for r in _select(records, c, o)])) for o in [DEFAULT_OPTIMISER] + peers
-                       if _select(records, c, o)}
-            rivals = {o: m for o, m in medians.items() if o != DEFAULT_OPTIMISER}
-            if DEFAULT_OPTIMISER in medians and rivals:
+            rivals = {o: _median(records, c, o) for o in peers if _select(records, c, o)}
+            if rivals and _select(records, c, DEFAULT_OPTIMISER):
                 rival = min(rivals, key=rivals.get)
-                closer.append(f"{c} {medians[DEFAULT_OPTIMISER]:.8f} against {rival}'s {rivals[rival]:.8f}")
+                closer.append(f"{c} {_median(records, c, DEFAULT_OPTIMISER):.8f} against {rival}'s {rivals[rival]:.8f}")
         rivals_named = " and ".join(f"{o}'s" for o in peers)
         add(f"The default's median against the lower of {rivals_named} medians, to eight decimals: "
             + "; ".join(closer) + ".\n")
