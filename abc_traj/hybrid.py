@@ -17,7 +17,7 @@ from . import abc, abc_rules, refine
 from .problem import PlanningProblem
 from .timing_repair import stretch_timing
 
-__all__ = ["HybridSettings", "HYBRID", "Recorder", "LaunchFace", "launched", "run", "REPAIR_SHARE",
+__all__ = ["HybridSettings", "HYBRID", "Recorder", "LaunchFace", "launched", "waits", "run", "REPAIR_SHARE",
            "REPAIR_MIN_EVALS", "reporter"]
 
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
@@ -47,6 +47,8 @@ class HybridSettings:
     # Nelder–Mead polish of its best point takes the rest (0: restarts to the end)
     slsqp_steps: int = 5  # the finish keeps steps·(D + 1) evaluations for SLSQP on the constraints' slacks,
     # first in the polish (0: Nelder–Mead alone)
+    wait_snaps: bool = True  # the polish first tries the box search's best with its first segment a wait
+    # (:func:`waits`)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
     # the search with the better plan then (1: each search to its end, 0: all to the better one)
 
@@ -76,10 +78,13 @@ class HybridSettings:
             try:
                 if isinstance(default, tuple):
                     changes[name] = tuple(_boolean(v) for v in filter(None, value.split("+")))
+                elif isinstance(default, bool):
+                    changes[name] = _boolean(value)
                 else:
                     changes[name] = type(default)(value)
             except ValueError:
-                kind = {int: "a whole number", float: "a number"}.get(type(default), "true or false, joined by +")
+                kind = {int: "a whole number", float: "a number", bool: "true or false"}.get(type(default),
+                                                                                    "true or false, joined by +")
                 raise ValueError(f"hybrid setting {name} takes {kind}, not {value!r}") from None
         return dataclasses.replace(HYBRID, **changes)
 
@@ -87,8 +92,14 @@ class HybridSettings:
         """The settings that differ from the defaults, in :meth:`parse`'s form ('' for none)."""
         changed = [(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)
                    if getattr(self, f.name) != getattr(HYBRID, f.name)]
-        return ", ".join(f"{name}={'+'.join(str(v).lower() for v in value) if isinstance(value, tuple) else value}"
-                         for name, value in changed)
+        return ", ".join(f"{name}={_text(value)}" for name, value in changed)
+
+
+def _text(value: object) -> str:
+    """A setting's value as :meth:`HybridSettings.parse` reads it."""
+    if isinstance(value, tuple):
+        return "+".join(_text(item) for item in value)
+    return str(value).lower() if isinstance(value, bool) else str(value)
 
 
 def _boolean(text: str) -> bool:
@@ -156,9 +167,9 @@ class EpsilonLevel:
         return f, np.maximum(v - epsilon, 0.0)
 
 
-def launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool) -> np.ndarray:
+def launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool, shift_time: bool = True) -> np.ndarray:
     """``x`` with its first via point moved onto the start and the first segment at its shortest,
-    the second taking the time of both; the via velocity kept, or zero.
+    the second taking the time of both (or its own, without ``shift_time``); the via velocity kept, or zero.
 
     The first segment starts at rest with no acceleration (docs/METHOD.md §2), so a shortest one
     that ends near the start hands the next segment a chosen acceleration: a family of motions
@@ -171,9 +182,22 @@ def launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool) -> np
     out[:n] = problem.q_start
     if not keep_velocity:
         out[mp * n : mp * n + n] = 0.0
-    out[first + 1] += out[first] - low[first]
+    if shift_time:
+        out[first + 1] += out[first] - low[first]
     out[first] = low[first]
     return np.clip(out, low, high)
+
+
+def waits(problem: PlanningProblem, x: np.ndarray) -> np.ndarray:
+    """Three snaps of ``x`` onto a first segment that waits at the start for its shortest time:
+    launched at rest, launched with its via velocity, and at rest with the second segment's time
+    unchanged (rows of a (3, D) array).
+
+    Where the best plan waits first (the free 2R case's does), the joint travel has a kink at
+    the first via and f is nearly flat around it, so refinements end close to the wait but not
+    on it; one evaluation of each snap lands there exactly (docs/METHOD.md §6).
+    """
+    return np.array([launched(problem, x, False), launched(problem, x, True), launched(problem, x, False, False)])
 
 
 class LaunchFace:
@@ -228,13 +252,14 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     own_finish = settings.own_finish if face_evals else 0.0  # alone, the box search gets the rest anyway
     seeds = np.random.SeedSequence(seed).spawn(5)
     searches = [_Search("box", record, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
-                        seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep), own_finish=own_finish)]
+                        seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep), own_finish=own_finish,
+                        snaps=(lambda x: waits(problem, x)) if settings.wait_snaps else None)]
     overall = progress and (lambda *_: progress(record.nfev, record.best[1]))
     if face_evals:
         face = LaunchFace(problem, settings.face_offset)
         searches.append(_Search("launch face", lambda Y, **options: record(face.to_x(Y), **options), face.bounds,
                                 face_evals, settings, colony_size, limit, seeds[2:4], overall, launch=None,
-                                own_finish=own_finish))
+                                own_finish=own_finish, snaps=None))
     # The rest of the search budget to the search with the better plan, in its coordinates.
     box, last = searches[0], searches[-1]
     winner = last if abc.deb_better(*last.record.best[1:], *box.record.best[1:]) else box
@@ -243,8 +268,9 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     winner.refine_from(winner.record.best[0], search_evals - record.nfev - slsqp_evals, np.random.default_rng(seeds[4]),
                        restarts=True, restart_generations=max(settings.polish_generations, 1))
     unspent = (settings.polish_generations or settings.slsqp_steps) and search_evals > record.nfev
-    slsqp_nfev, nelder_mead_nfev = winner.polish(search_evals - record.nfev, slsqp_evals) if unspent else (0, 0)
-    polish_nfev = slsqp_nfev + nelder_mead_nfev
+    snap_nfev, slsqp_nfev, nelder_mead_nfev = (winner.polish(search_evals - record.nfev, slsqp_evals) if unspent
+                                               else (0, 0, 0))
+    polish_nfev = snap_nfev + slsqp_nfev + nelder_mead_nfev
     colony_nfev = sum(search.colony.nfev for search in searches)
     best = record.best
     x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
@@ -254,9 +280,10 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
         nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
         limit=searches[0].colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
         message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev - polish_nfev},"
-        f" polish by SLSQP {slsqp_nfev} and Nelder–Mead {nelder_mead_nfev}, timing repair {repair_nfev}",
-        search_nfev={search.name: search.record.nfev for search in searches}, slsqp_nfev=slsqp_nfev,
-        nelder_mead_nfev=nelder_mead_nfev,
+        f" polish by wait snaps {snap_nfev}, SLSQP {slsqp_nfev} and Nelder–Mead {nelder_mead_nfev},"
+        f" timing repair {repair_nfev}",
+        search_nfev={search.name: search.record.nfev for search in searches}, snap_nfev=snap_nfev,
+        slsqp_nfev=slsqp_nfev, nelder_mead_nfev=nelder_mead_nfev,
         history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
     )
     return optimizer, x, scale, repair_nfev
@@ -269,8 +296,10 @@ class _Search:
     def __init__(self, name: str, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds: np.ndarray,
                  budget: int, settings: HybridSettings, colony_size: int, limit: int | None,
                  seeds: list[np.random.SeedSequence], progress: Callable[[int, float], object] | None,
-                 launch: Callable[[np.ndarray, bool], np.ndarray] | None, own_finish: float):
+                 launch: Callable[[np.ndarray, bool], np.ndarray] | None, own_finish: float,
+                 snaps: Callable[[np.ndarray], np.ndarray] | None):
         self.name, self.bounds, self.settings, self.progress = name, bounds, settings, progress
+        self.snaps = snaps
         self.record = record = Recorder(func, history=False)  # the run's record keeps the values
         colony_evals = max(int(settings.global_share * budget), colony_size // 2)
         self.colony = abc.minimize(
@@ -293,12 +322,18 @@ class _Search:
         if budget > record.nfev:  # the best point, to the end
             self.refine_from(record.best[0], int(own_finish * (budget - record.nfev)), rng, restarts=True)
 
-    def polish(self, evals: int, slsqp_evals: int) -> tuple[int, int]:
-        """SLSQP on the slacks from the best point for up to ``slsqp_evals`` of ``evals``, then
-        Nelder–Mead from the best point for the rest, ranking as the refinements do; returns the
-        evaluations each made."""
+    def polish(self, evals: int, slsqp_evals: int) -> tuple[int, int, int]:
+        """One batch of the best point's snaps, SLSQP on the slacks from the best point for up to
+        ``slsqp_evals`` of ``evals``, then Nelder–Mead from the best point for the rest, ranking
+        as the refinements do; returns the evaluations each made."""
+        snaps_used = slsqp_used = nelder_mead_used = 0
+        if self.snaps is not None:
+            snapped = self.snaps(self.record.best[0])
+            if len(snapped) <= evals:
+                self.record(snapped)
+                snaps_used = len(snapped)
+        evals -= snaps_used
         slsqp_budget = min(evals, slsqp_evals)
-        slsqp_used = nelder_mead_used = 0
         if slsqp_budget > len(self.bounds):  # one gradient at least
             slsqp_used = int(refine.slsqp(self.record, self.record.best[0], self.bounds, max_evals=slsqp_budget).nfev)
         if evals > slsqp_used:
@@ -306,7 +341,7 @@ class _Search:
                                                       max_evals=evals - slsqp_used, penalty=self._penalty()).nfev)
         if self.progress is not None:
             self.progress(self.record.nfev, self.record.best[1])
-        return slsqp_used, nelder_mead_used
+        return snaps_used, slsqp_used, nelder_mead_used
 
     def _penalty(self) -> float | None:
         """The refinements' penalty weight, scaled by the best f so far so that it does not depend

@@ -210,10 +210,12 @@ def write_results(
             rivals = {o: _median(records, c, o) for o in peers if _select(records, c, o)}
             if rivals and _select(records, c, DEFAULT_OPTIMISER):
                 rival = min(rivals, key=rivals.get)
-                closer.append(f"{c} {_median(records, c, DEFAULT_OPTIMISER):.8f} against {rival}'s {rivals[rival]:.8f}")
+                ours = _select(records, c, DEFAULT_OPTIMISER)
+                closer.append(f"{c} {_median(records, c, DEFAULT_OPTIMISER):.8f} ({_share(ours)} feasible) against"
+                              f" {rival}'s {rivals[rival]:.8f} ({_share(_select(records, c, rival))})")
         rivals_named = " and ".join(f"{o}'s" for o in peers)
-        add(f"The default's median against the lower of {rivals_named} medians, to eight decimals: "
-            + "; ".join(closer) + ".\n")
+        add(f"The default's median against the lower of {rivals_named} medians, to eight decimals, with the runs"
+            " feasible at the dense check: " + "; ".join(closer) + ".\n")
 
     # ---- comparison
     comparison_case = "2R obstacle"

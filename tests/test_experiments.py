@@ -84,4 +84,6 @@ def test_results_page_has_the_tables_and_figures(records, tmp_path):
     # the default against the better of its peers (here scipy DE alone), to the digits where they differ
     default, de = (next(r.f for r in records if r.case == "2R obstacle" and r.optimiser == o)
                    for o in (DEFAULT_OPTIMISER, "scipy DE"))
-    assert f"2R obstacle {default:.8f} against scipy DE's {de:.8f}" in text
+    shares = (f"{sum(r.feasible for r in records if r.case == '2R obstacle' and r.optimiser == o)}/1"
+              for o in (DEFAULT_OPTIMISER, "scipy DE"))
+    assert f"2R obstacle {default:.8f} ({next(shares)} feasible) against scipy DE's {de:.8f} ({next(shares)})" in text

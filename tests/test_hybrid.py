@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from abc_traj.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched
+from abc_traj.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched, waits
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 
@@ -28,6 +28,17 @@ def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_
     # a3 = −v/T², a4 = v/T³, so the second segment starts with acceleration 6 v / T.
     np.testing.assert_allclose(samples.q[0, at_via], problem.q_start, atol=1e-12)
     np.testing.assert_allclose(samples.qdd[0, at_via], 6 * v / 0.1, atol=1e-9)
+
+
+def test_the_wait_snaps_put_the_first_via_on_the_start_for_the_shortest_first_segment(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
+    at_rest, moving, unshifted = waits(problem, x)
+    np.testing.assert_array_equal(at_rest, launched(problem, x, False))
+    np.testing.assert_array_equal(moving, launched(problem, x, True))
+    # the third: at rest, and the second segment keeps its own 0.9 s instead of taking T1's 0.6 s more
+    np.testing.assert_array_equal(unshifted, [*problem.q_start, 0, 0, 0.1, 0.9])
+    assert problem.decode(unshifted).dense.samples.t[0, -1] == pytest.approx(1.0)
 
 
 def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
@@ -108,7 +119,7 @@ def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, genera
     else:  # restarts to the end, the last one cut short by the budget
         assert optimizer.nelder_mead_nfev == 0 and sum(optimizer.search_nfev.values()) > search_evals - 9 * 2**6
     assert result.feasible and optimizer.slsqp_nfev == 0
-    assert f"polish by SLSQP 0 and Nelder–Mead {optimizer.nelder_mead_nfev}," in optimizer.message
+    assert f"SLSQP 0 and Nelder–Mead {optimizer.nelder_mead_nfev}," in optimizer.message
 
 
 def test_the_polish_brings_the_2r_obstacle_plan_onto_its_optimum_vertex(arm2):
@@ -118,10 +129,23 @@ def test_the_polish_brings_the_2r_obstacle_plan_onto_its_optimum_vertex(arm2):
     result = plan(problem, max_evals=20_000, seed=1)
     optimizer = result.optimizer
     assert 7 < optimizer.slsqp_nfev <= 5 * (problem.dim + 1)  # a gradient at least, within its share
-    assert f"polish by SLSQP {optimizer.slsqp_nfev} and Nelder–Mead {optimizer.nelder_mead_nfev}," in optimizer.message
+    assert f"SLSQP {optimizer.slsqp_nfev} and Nelder–Mead {optimizer.nelder_mead_nfev}," in optimizer.message
     assert sum(optimizer.search_nfev.values()) == 20_000 - 400  # all but the timing repair's 2 %
     # feasible at the dense check with the links as lines, as the paper's case plans them
     assert result.solution.feasible and result.solution.terms.f == pytest.approx(14.67805003, abs=1e-6)
+
+
+def test_the_polish_snaps_the_free_2r_plan_onto_its_waiting_optimum(arm2):
+    # The optimum (docs/RESULTS.md) waits at the start for the shortest first segment and turns the
+    # shoulder alone in the shortest second: x = [−π/2, 0, 0, 0, 0.1, 0.1]. Around it f is nearly
+    # flat (the joint travel has a kink at the via), and without the snaps this run ends 6e-9 above.
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), link_radius="none")
+    snapped = plan(problem, max_evals=20_000, seed=0)
+    assert snapped.optimizer.snap_nfev == 3 and "polish by wait snaps 3, SLSQP" in snapped.optimizer.message
+    np.testing.assert_allclose(snapped.solution.x, [-np.pi / 2, 0, 0, 0, 0.1, 0.1], atol=1e-12)
+    unsnapped = plan(problem, max_evals=20_000, seed=0, settings=HybridSettings(wait_snaps=False))
+    assert unsnapped.optimizer.snap_nfev == 0
+    assert unsnapped.solution.terms.f > snapped.solution.terms.f
 
 
 def test_settings_parse_from_text_and_name_what_differs():
@@ -131,6 +155,8 @@ def test_settings_parse_from_text_and_name_what_differs():
     assert HybridSettings.parse(settings.label()) == settings
     assert HybridSettings.parse("launch_velocities=").launch_velocities == ()
     assert HybridSettings.parse("") == HYBRID and HYBRID.label() == ""
+    unsnapped = HybridSettings.parse("wait_snaps=False")
+    assert not unsnapped.wait_snaps and unsnapped.label() == "wait_snaps=false"
 
 
 @pytest.mark.parametrize("text, message", [
@@ -138,6 +164,7 @@ def test_settings_parse_from_text_and_name_what_differs():
     ("starts", "not a hybrid setting"),
     ("starts=six", "starts takes a whole number, not 'six'"),
     ("launch_velocities=yes", "true or false"),
+    ("wait_snaps=yes", "wait_snaps takes true or false, not 'yes'"),
     ("face_share=1", "out of range: face_share"),
     ("own_finish=1.5", "out of range: own_finish"),
     ("penalty=-1", "out of range: penalty"),
