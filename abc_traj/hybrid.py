@@ -1,4 +1,4 @@
-"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, SLSQP and
+"""The default planner (docs/METHOD.md §6): a bee colony explores, CMA-ES refines, wait snaps, SLSQP and
 Nelder–Mead polish, the timing is repaired at the dense check. Its settings are a :class:`HybridSettings`;
 :data:`HYBRID` holds the defaults, measured by ``scripts/study_planner.py`` on random arms and
 scenes, and ``scripts/study_planner.py --variant`` compares other settings with them.

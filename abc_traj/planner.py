@@ -103,7 +103,8 @@ def plan(
         (its first segment at its shortest, docs/METHOD.md §6); 60 % of the budget
         does the same on that launch face; the rest of both goes to refining the better search's
         best point, restarted with a growing population (IPOP) while a restart has room to run, then
-        polished by SLSQP on the constraints' slacks and by Nelder–Mead; where the dense re-check then
+        polished by snaps onto a first segment that waits, SLSQP on the constraints' slacks and
+        Nelder–Mead; where the dense re-check then
         finds a torque over its limit, the same path is slowed down just enough. Every
         evaluation counts against ``max_evals``.
         ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and
