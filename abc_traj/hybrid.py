@@ -83,8 +83,8 @@ class HybridSettings:
                 else:
                     changes[name] = type(default)(value)
             except ValueError:
-                kind = {int: "a whole number", float: "a number", bool: "true or false"}.get(type(default),
-                                                                                    "true or false, joined by +")
+                kind = {bool: "true or false", int: "a whole number", float: "a number",
+                        tuple: "true or false, joined by +"}[type(default)]
                 raise ValueError(f"hybrid setting {name} takes {kind}, not {value!r}") from None
         return dataclasses.replace(HYBRID, **changes)
 

@@ -208,9 +208,9 @@ def write_results(
         closer = []
         for c in CASES:
             rivals = {o: _median(records, c, o) for o in peers if _select(records, c, o)}
-            if rivals and _select(records, c, DEFAULT_OPTIMISER):
+            ours = _select(records, c, DEFAULT_OPTIMISER)
+            if rivals and ours:
                 rival = min(rivals, key=rivals.get)
-                ours = _select(records, c, DEFAULT_OPTIMISER)
                 closer.append(f"{c} {_median(records, c, DEFAULT_OPTIMISER):.8f} ({_share(ours)} feasible) against"
                               f" {rival}'s {rivals[rival]:.8f} ({_share(_select(records, c, rival))})")
         rivals_named = " and ".join(f"{o}'s" for o in peers)

@@ -82,8 +82,7 @@ def test_results_page_has_the_tables_and_figures(records, tmp_path):
         assert (tmp_path / image).stat().st_size > 10_000
     assert "11.2367" in text and "16.4495" in text  # the paper's numbers beside ours
     # the default against the better of its peers (here scipy DE alone), to the digits where they differ
-    default, de = (next(r.f for r in records if r.case == "2R obstacle" and r.optimiser == o)
+    default, de = (next(r for r in records if r.case == "2R obstacle" and r.optimiser == o)
                    for o in (DEFAULT_OPTIMISER, "scipy DE"))
-    shares = (f"{sum(r.feasible for r in records if r.case == '2R obstacle' and r.optimiser == o)}/1"
-              for o in (DEFAULT_OPTIMISER, "scipy DE"))
-    assert f"2R obstacle {default:.8f} ({next(shares)} feasible) against scipy DE's {de:.8f} ({next(shares)})" in text
+    assert (f"2R obstacle {default.f:.8f} ({int(default.feasible)}/1 feasible) against scipy DE's {de.f:.8f}"
+            f" ({int(de.feasible)}/1)") in text
