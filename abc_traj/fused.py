@@ -10,32 +10,40 @@ computes them in three or four calls:
    :class:`abc_traj.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
 2. ``pinocchio.rneaInParallel``: every torque;
-3. :func:`cost_terms`: plane kinematics, link–circle distances at the samples, the fitness terms,
-   f and the torque/joint-limit excess, one pass over the samples with nothing stored, and
-   :func:`joint_excess_between`: the joint-limit excess between the samples;
-4. only for the violation with obstacles, :func:`swept_excess`: the sampled depths and the swept
-   lower bound on every link–circle gap between samples (:func:`abc_traj.obstacles.swept_gaps`).
+3. :func:`cost_terms`: plane kinematics, the links' gaps to every obstacle at the samples, the
+   fitness terms, f and the torque/joint-limit excess and, for the violation with obstacles, the
+   swept lower bound on every gap between samples (:func:`abc_traj.obstacles.swept_gaps`), one
+   pass over the samples with nothing stored, and :func:`joint_excess_between`: the joint-limit
+   excess between the samples.
 
+Every shipped obstacle shape is a convex core (a point, a segment or a polygon) grown by its
+curvature radius (:meth:`Obstacle.compiled_core <abc_traj.obstacles.Obstacle.compiled_core>`),
+and the kernels compute that core's signed distance to each link, a capsule of the link's radius.
 The arithmetic follows the numpy evaluation term by term; ``tests/test_fused.py`` checks f and
-the violation against it on random and on near-feasible candidates. The kernels know circles
-only: :class:`~abc_traj.problem.PlanningProblem` refuses ``fused=True`` with other shapes.
+the violation against it on random and on near-feasible candidates for every shape, with line
+and capsule links. A shape or cost term of the user's without a compiled form is evaluated with
+numpy (:func:`missing_compiled_form` says why).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 import pinocchio as pin
 
+from .cost import PAPER_TERMS
 from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD
+from .obstacles import Obstacle
 
 if TYPE_CHECKING:
     from .problem import PlanningProblem
 
-__all__ = ["FusedEvaluator", "sample_motions", "cost_terms", "swept_excess", "joint_excess_between"]
+__all__ = ["FusedEvaluator", "missing_compiled_form", "compiled_obstacles", "sample_motions", "cost_terms",
+           "joint_excess_between"]
 
 SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
@@ -117,82 +125,75 @@ def _chain(q, r, arm, px, py):
 
 
 @_jit
-def _squared_distance(px, py, j, cx, cy):
-    """Squared distance (m²) from (cx, cy) to link j, from px[j], py[j] to px[j + 1], py[j + 1]."""
-    ax, ay = px[j + 1] - px[j], py[j + 1] - py[j]
-    length_sq = ax * ax + ay * ay
-    along = (cx - px[j]) * ax + (cy - py[j]) * ay
-    # The clipped fraction along the link, dividing only when it is inside (0, 1).
+def _point_distance(ax, ay, bx, by, cx, cy):
+    """Distance (m) from the point (cx, cy) to the segment a → b, as
+    :func:`abc_traj.obstacles.geometry.segment_distances` computes it."""
+    ux, uy = bx - ax, by - ay
+    length_sq = ux * ux + uy * uy
+    along = (cx - ax) * ux + (cy - ay) * uy
+    # The clipped fraction along the segment, dividing only when it is inside (0, 1).
     if along <= 0 or not length_sq > 0:
         fraction = 0.0
     elif along >= length_sq:
         fraction = 1.0
     else:
         fraction = along / length_sq
-    dx, dy = cx - (px[j] + fraction * ax), cy - (py[j] + fraction * ay)
-    return dx * dx + dy * dy
+    dx, dy = cx - (ax + fraction * ux), cy - (ay + fraction * uy)
+    return math.sqrt(dx * dx + dy * dy)
 
 
 @_jit
-def cost_terms(X, q, tau, per, mp, arm, limits, centers, radii, link_radii, weights, gain, f, limit_excess):
-    """f (B,) and the torque and joint-limit excess (B,) from the samples q (B·N, n) and the
-    torques tau (n, B·N).
+def _largest_height(ax, ay, bx, by, normals, offsets, count, s):
+    """The largest signed distance to a polygon's edge lines of the point at fraction s of a → b."""
+    largest = -np.inf
+    for e in range(count):
+        h0 = ax * normals[e, 0] + ay * normals[e, 1] - offsets[e]
+        h1 = bx * normals[e, 0] + by * normals[e, 1] - offsets[e]
+        largest = max(largest, h0 + s * (h1 - h0))
+    return largest
 
-    arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
-    are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
-    kept while optimising and the true limits' span, rad; centers (M, 2), radii (M,) inflated by
-    the safety margin, m; link_radii (n,) the links' capsule radii, m; weights β1..β4; gain κ.
-    """
-    batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
-    times0 = 2 * mp * arm.shape[1]
-    px = np.empty(n + 1)
-    py = np.empty(n + 1)
-    gaps = np.empty((circles, n))
-    for b in range(batch):
-        first = b * per
-        # f_ot and the torque part of the limit excess
-        f_ot, excess = 0.0, 0.0
-        for j in range(n):
-            peak = 0.0
-            for r in range(first, first + per):
-                peak = max(peak, abs(tau[j, r]))
-            limit = limits[0, j]
-            if not math.isnan(limit):
-                f_ot += max(0.0, peak - limit)
-                excess += max((peak - limit) / limit, 0.0)
-        # f_q and the joint-limit part
-        f_q = 0.0
-        for j in range(n):
-            low, high = q[first, j], q[first, j]
-            for r in range(first + 1, first + per):
-                f_q += abs(q[r, j] - q[r - 1, j])
-                low, high = min(low, q[r, j]), max(high, q[r, j])
-            if arm[3, j]:
-                excess += max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
-        # chain points, f_c and the smallest gap to each inflated circle
-        for m in range(circles):
-            for j in range(n):
-                gaps[m, j] = np.inf
-        f_c, tip_x, tip_y = 0.0, 0.0, 0.0
-        for r in range(first, first + per):
-            _chain(q, r, arm, px, py)
-            x, y = px[n], py[n]
-            if r > first:
-                f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
-            tip_x, tip_y = x, y
-            for m in range(circles):
-                for j in range(n):  # squared distances: one root per circle and link below
-                    gaps[m, j] = min(gaps[m, j], _squared_distance(px, py, j, centers[m, 0], centers[m, 1]))
-        penetration = 0.0
-        for m in range(circles):
-            for j in range(n):
-                penetration = max(penetration, max(0.0, -(math.sqrt(gaps[m, j]) - radii[m] - link_radii[j])))
-        t_total = 0.0
-        for i in range(mp + 1):
-            t_total += X[b, times0 + i]
-        f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
-        f[b] = f_f / (1.0 / (1.0 + gain * penetration))
-        limit_excess[b] = excess
+
+@_jit
+def _core_gap(ax, ay, bx, by, core, count, normals, offsets):
+    """Signed distance (m) from the link segment a → b to a convex core (negative inside): a point
+    (``count`` 1), a segment (2) or a counter-clockwise polygon (≥ 3) of ``core`` (V, 2), whose
+    edges have the outward unit ``normals`` (V, 2) and ``offsets`` (V,). The same cases as the
+    shapes' numpy gaps (:mod:`abc_traj.obstacles.geometry`)."""
+    if count == 1:
+        return _point_distance(ax, ay, bx, by, core[0, 0], core[0, 1])
+    distance = np.inf
+    for v in range(count):
+        distance = min(distance, _point_distance(ax, ay, bx, by, core[v, 0], core[v, 1]))
+    edges = 1 if count == 2 else count
+    for e in range(edges):
+        w = (e + 1) % count
+        sx, sy, ex, ey = core[e, 0], core[e, 1], core[w, 0], core[w, 1]
+        distance = min(distance, _point_distance(sx, sy, ex, ey, ax, ay), _point_distance(sx, sy, ex, ey, bx, by))
+    if count == 2:  # a segment core: 0 where the link crosses it at one interior point
+        sx, sy, ex, ey = core[0, 0], core[0, 1], core[1, 0], core[1, 1]
+        cx, cy, lx, ly = ex - sx, ey - sy, bx - ax, by - ay
+        sides_link = (cx * (ay - sy) - cy * (ax - sx)) * (cx * (by - sy) - cy * (bx - sx))
+        sides_core = (lx * (sy - ay) - ly * (sx - ax)) * (lx * (ey - ay) - ly * (ex - ax))
+        return 0.0 if sides_link < 0 and sides_core < 0 else distance
+    # A polygon: inside, the deepest point of the link, where the largest of the edge lines'
+    # signed distances is least (at an end or where two edges' lines cross); an edge line with
+    # both ends outside it keeps the link out.
+    for e in range(count):
+        if (ax * normals[e, 0] + ay * normals[e, 1] - offsets[e] > 0
+                and bx * normals[e, 0] + by * normals[e, 1] - offsets[e] > 0):
+            return distance
+    deepest = min(_largest_height(ax, ay, bx, by, normals, offsets, count, 0.0),
+                  _largest_height(ax, ay, bx, by, normals, offsets, count, 1.0))
+    for first in range(count):
+        h0_first = ax * normals[first, 0] + ay * normals[first, 1] - offsets[first]
+        slope_first = bx * normals[first, 0] + by * normals[first, 1] - offsets[first] - h0_first
+        for second in range(first + 1, count):
+            h0_second = ax * normals[second, 0] + ay * normals[second, 1] - offsets[second]
+            slope_second = bx * normals[second, 0] + by * normals[second, 1] - offsets[second] - h0_second
+            s = (h0_second - h0_first) / (slope_first - slope_second) if slope_first != slope_second else 0.0
+            s = min(max(s, 0.0), 1.0) if math.isfinite(s) else 0.0
+            deepest = min(deepest, _largest_height(ax, ay, bx, by, normals, offsets, count, s))
+    return deepest if deepest < 0 else distance
 
 
 @_jit
@@ -241,91 +242,179 @@ _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
 
 
 @_jit
-def swept_excess(X, q, coefficients, per, mp, k_count, arm, centers, radii, true_radii, link_radii, margin, excess):
-    """The obstacle part of the violation (B,) into ``excess``: for each circle, the deepest
-    sampled depth in the inflated circle over its inflated radius, plus the swept depth in the
-    true circle over its true radius (``radii`` inflated by ``margin``, ``true_radii`` not; the
-    links are capsules of ``link_radii``).
+def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement, speed, acceleration):
+    """Bounds over the interval [start, start + h] of segment i of candidate b (s) on how far,
+    how fast and how sharply any point of each link moves (m, m/s, m/s²) into ``movement``,
+    ``speed``, ``acceleration`` (n,): the Taylor terms of the plane angles at the interval's
+    start (:meth:`ViaPointTrajectory.interval_bounds` and :meth:`PlanarArm.link_motion_bounds`)."""
+    n = movement.shape[0]
+    for link in range(n):  # Taylor terms of the plane angle of this link at the start
+        for p in range(6):
+            theta[p] = 0.0
+            for j in range(link + 1):
+                theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        for order in range(1, 6):
+            value = 0.0
+            for p in range(order, 6):
+                # order-th derivative coefficient of s^(p − order), rising powers
+                scale = 1.0
+                for e in range(p - order + 1, p + 1):
+                    scale *= e
+                value += theta[p] * scale * start ** (p - order)
+            taylor[link, order] = abs(value) / _FACTORIALS[order]
+    total_movement, total_speed, total_acceleration = 0.0, 0.0, 0.0
+    for link in range(n):
+        variation, rate, bend = 0.0, 0.0, 0.0
+        for order in range(1, 6):
+            variation += taylor[link, order] * h**order
+            rate += taylor[link, order] * order * h ** (order - 1)
+            if order >= 2:
+                bend += taylor[link, order] * order * (order - 1) * h ** (order - 2)
+        total_movement += arm[2, link] * variation
+        total_speed += arm[2, link] * rate
+        total_acceleration += arm[2, link] * (bend + rate**2)
+        movement[link], speed[link], acceleration[link] = total_movement, total_speed, total_acceleration
 
-    The swept gap is :func:`abc_traj.obstacles.swept_gaps` of the samples: over each interval
-    between two samples, bounds on every link's movement, speed and acceleration from the Taylor
-    terms of the plane angles (:meth:`ViaPointTrajectory.interval_bounds` and
-    :meth:`PlanarArm.link_motion_bounds`), and the larger of the first- and second-order lower
-    bounds on each gap, never above the sampled gaps.
+
+@_jit
+def _swept_low(g0, g1, movement, speed, acceleration, reach, h):
+    """Lower bound (m) on a link's gap over an interval of length h (s) from its gaps g0, g1 at the
+    ends, its motion bounds and its obstacle's inflated curvature radius ``reach`` plus the link's
+    radius (:func:`abc_traj.obstacles.swept_gaps`)."""
+    first_order = 0.5 * (g0 + g1 - movement)
+    nearest = reach + first_order
+    curvature = acceleration + speed**2 / nearest if nearest > 0 else np.inf
+    chord_low = min(g0, g1)
+    if not math.isfinite(curvature):
+        second_order = -np.inf
+    elif curvature > 0:
+        lowest_at = min(max(0.5 * h - (g1 - g0) / (curvature * h), 0.0), h)
+        second_order = g0 + (g1 - g0) * lowest_at / h - 0.5 * curvature * lowest_at * (h - lowest_at)
+    else:
+        second_order = chord_low
+    return max(first_order, min(second_order, chord_low))
+
+
+@_jit
+def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, link_radii, weights, gain, margin,
+               with_swept, f, limit_excess, obstacle_excess):
+    """f (B,), the torque and joint-limit excess (B,) and, with ``with_swept``, the obstacle part
+    of the violation (B,) from the samples q (B·N, n), the torques tau (n, B·N) and the segments'
+    coefficients (B, mp + 1, n, 6).
+
+    arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
+    are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
+    kept while optimising and the true limits' span, rad; ``shapes`` the obstacles' compiled
+    form (:func:`compiled_obstacles`); link_radii (n,) the links' capsule radii, m; weights
+    β1..β4; gain κ; margin the safety margin, m.
+
+    The obstacle part is, for each obstacle, the deepest sampled depth in the inflated obstacle
+    over its inflated size, plus the swept depth in the true obstacle over its size: over each
+    interval between two samples, bounds on every link's movement, speed and acceleration and
+    the larger of the first- and second-order lower bounds on each gap, never above the sampled
+    gaps (:func:`abc_traj.obstacles.swept_gaps`).
     """
-    batch, n, circles = X.shape[0], q.shape[1], centers.shape[0]
-    times0 = 2 * mp * n
+    core, counts, normals, offsets, reach, inflated_sizes, sizes = shapes
+    batch, n, count = X.shape[0], q.shape[1], counts.shape[0]
+    times0 = 2 * mp * arm.shape[1]
     px, py = np.empty(n + 1), np.empty(n + 1)
-    gaps_before, gaps_now = np.empty((n, circles)), np.empty((n, circles))
-    swept, sampled = np.empty(circles), np.empty(circles)
-    theta = np.empty(6)  # one plane angle's coefficients
-    taylor = np.empty((n, 6))
+    gaps_before, gaps_now = np.empty((n, count)), np.empty((n, count))
+    sampled, swept = np.empty(count), np.empty(count)
+    theta, taylor = np.empty(6), np.empty((n, 6))
     movement, speed, acceleration = np.empty(n), np.empty(n), np.empty(n)
     for b in range(batch):
         first = b * per
-        for m in range(circles):
-            swept[m], sampled[m] = np.inf, np.inf
+        # f_ot and the torque part of the limit excess
+        f_ot, excess = 0.0, 0.0
+        for j in range(n):
+            peak = 0.0
+            for r in range(first, first + per):
+                peak = max(peak, abs(tau[j, r]))
+            limit = limits[0, j]
+            if not math.isnan(limit):
+                f_ot += max(0.0, peak - limit)
+                excess += max((peak - limit) / limit, 0.0)
+        # f_q and the joint-limit part
+        f_q = 0.0
+        for j in range(n):
+            low, high = q[first, j], q[first, j]
+            for r in range(first + 1, first + per):
+                f_q += abs(q[r, j] - q[r - 1, j])
+                low, high = min(low, q[r, j]), max(high, q[r, j])
+            if arm[3, j]:
+                excess += max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
+        # chain points, f_c, the gaps to each inflated obstacle and, between samples, the swept bound
+        for m in range(count):
+            sampled[m], swept[m] = np.inf, np.inf
+        f_c, tip_x, tip_y = 0.0, 0.0, 0.0
         for r in range(first, first + per):
             _chain(q, r, arm, px, py)
+            x, y = px[n], py[n]
+            if r > first:
+                f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
+            tip_x, tip_y = x, y
             for j in range(n):
-                for m in range(circles):
-                    gap = (math.sqrt(_squared_distance(px, py, j, centers[m, 0], centers[m, 1])) - radii[m]
-                           - link_radii[j])
+                for m in range(count):
+                    gap = (_core_gap(px[j], py[j], px[j + 1], py[j + 1], core[m], counts[m], normals[m], offsets[m])
+                           - reach[m] - link_radii[j])
                     gaps_now[j, m] = gap
                     sampled[m] = min(sampled[m], gap)
-            if r > first:
+            if with_swept and count and r > first:
                 interval = r - 1 - first
                 i, kk = interval // (k_count - 1), interval % (k_count - 1)
                 h = X[b, times0 + i] / (k_count - 1)
-                start = h * kk
-                for link in range(n):  # Taylor terms of the plane angle of this link at the start
-                    for p in range(6):
-                        theta[p] = 0.0
-                        for j in range(link + 1):
-                            theta[p] += arm[0, j] * coefficients[b, i, j, p]
-                    for order in range(1, 6):
-                        value = 0.0
-                        for p in range(order, 6):
-                            # order-th derivative coefficient of s^(p − order), rising powers
-                            scale = 1.0
-                            for e in range(p - order + 1, p + 1):
-                                scale *= e
-                            value += theta[p] * scale * start ** (p - order)
-                        taylor[link, order] = abs(value) / _FACTORIALS[order]
-                total_movement, total_speed, total_acceleration = 0.0, 0.0, 0.0
-                for link in range(n):
-                    variation, rate, bend = 0.0, 0.0, 0.0
-                    for order in range(1, 6):
-                        variation += taylor[link, order] * h**order
-                        rate += taylor[link, order] * order * h ** (order - 1)
-                        if order >= 2:
-                            bend += taylor[link, order] * order * (order - 1) * h ** (order - 2)
-                    total_movement += arm[2, link] * variation
-                    total_speed += arm[2, link] * rate
-                    total_acceleration += arm[2, link] * (bend + rate**2)
-                    movement[link], speed[link], acceleration[link] = total_movement, total_speed, total_acceleration
+                _interval_motion(coefficients, b, i, h * kk, h, arm, theta, taylor, movement, speed, acceleration)
                 for j in range(n):
-                    for m in range(circles):
-                        g0, g1 = gaps_before[j, m], gaps_now[j, m]
-                        first_order = 0.5 * (g0 + g1 - movement[j])
-                        nearest = radii[m] + link_radii[j] + first_order
-                        curvature = acceleration[j] + speed[j] ** 2 / nearest if nearest > 0 else np.inf
-                        chord_low = min(g0, g1)
-                        if not math.isfinite(curvature):
-                            second_order = -np.inf
-                        elif curvature > 0:
-                            lowest_at = min(max(0.5 * h - (g1 - g0) / (curvature * h), 0.0), h)
-                            second_order = (g0 + (g1 - g0) * lowest_at / h
-                                            - 0.5 * curvature * lowest_at * (h - lowest_at))
-                        else:
-                            second_order = chord_low
-                        swept[m] = min(swept[m], max(first_order, min(second_order, chord_low)))
+                    for m in range(count):
+                        swept[m] = min(swept[m], _swept_low(gaps_before[j, m], gaps_now[j, m], movement[j], speed[j],
+                                                            acceleration[j], reach[m] + link_radii[j], h))
             gaps_before, gaps_now = gaps_now, gaps_before
-        total = 0.0
-        for m in range(circles):
-            swept[m] = min(swept[m], sampled[m])  # never above the sampled gaps
-            total += max(0.0, -sampled[m]) / radii[m] + max(0.0, -(swept[m] + margin)) / true_radii[m]
-        excess[b] = total
+        penetration, obstacles = 0.0, 0.0
+        for m in range(count):
+            penetration = max(penetration, max(0.0, -sampled[m]))
+            obstacles += max(0.0, -sampled[m]) / inflated_sizes[m]
+            # the swept bound is never above the sampled gaps; the margin is kept at the samples only
+            obstacles += max(0.0, -(min(swept[m], sampled[m]) + margin)) / sizes[m]
+        t_total = 0.0
+        for i in range(mp + 1):
+            t_total += X[b, times0 + i]
+        f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
+        f[b] = f_f / (1.0 / (1.0 + gain * penetration))
+        limit_excess[b] = excess
+        obstacle_excess[b] = obstacles
+
+
+def missing_compiled_form(problem: PlanningProblem) -> str | None:
+    """Why the compiled kernels cannot evaluate ``problem`` (a cost term or an obstacle shape they
+    do not know), or None where they can."""
+    others = [name for name in problem.term_weights if name not in PAPER_TERMS]
+    if others:
+        return f"the cost term {others[0]!r} has no compiled form"
+    for obstacle in problem.obstacles:
+        if obstacle.compiled_core() is None:
+            return f"the obstacle shape {type(obstacle).__name__} has no compiled form"
+    return None
+
+
+def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[np.ndarray, ...]:
+    """The obstacles as the kernels read them, each a convex core grown by its curvature radius
+    (:meth:`Obstacle.compiled_core <abc_traj.obstacles.Obstacle.compiled_core>`): the cores'
+    vertices (M, V, 2), padded, and their counts (M,), the polygon edges' outward unit normals
+    (M, V, 2) and offsets (M, V), the curvature radii inflated by ``margin_m`` (M,), and the
+    inflated and true sizes that make depths relative (M,), m."""
+    cores = [np.asarray(o.compiled_core(), float).reshape(-1, 2) for o in obstacles]
+    most = max((len(c) for c in cores), default=1)
+    vertices = np.zeros((len(cores), most, 2))
+    normals, offsets = np.zeros((len(cores), most, 2)), np.zeros((len(cores), most))
+    for m, core in enumerate(cores):
+        vertices[m, : len(core)] = core
+        if len(core) >= 3:  # as abc_traj.obstacles.geometry.polygon_gaps has them
+            edges = np.roll(core, -1, axis=0) - core
+            unit = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
+            normals[m, : len(core)], offsets[m, : len(core)] = unit, np.sum(unit * core, axis=1)
+    sizes = np.array([o.size_m for o in obstacles], float)
+    reach = np.array([o.curvature_radius_m for o in obstacles], float) + margin_m
+    return (vertices, np.array([len(c) for c in cores], np.int64), normals, offsets, reach, sizes + margin_m, sizes)
 
 
 class FusedEvaluator:
@@ -346,10 +435,8 @@ class FusedEvaluator:
                                 arm.position_upper_rad - arm.position_lower_rad], float)
         self.true_limits = np.array([arm.position_lower_rad, arm.position_upper_rad,
                                      arm.position_upper_rad - arm.position_lower_rad], float)
-        self.centers = np.array([c.center for c in problem.obstacles], float).reshape(-1, 2)
-        self.true_radii = np.array([c.radius for c in problem.obstacles], float)
         self.margin = float(problem.margin_m)
-        self.radii = self.true_radii + self.margin
+        self.shapes = compiled_obstacles(problem.obstacles, self.margin)
         self.link_radii = np.ascontiguousarray(problem.link_radii_m, float)
         self.weights = np.array(problem.weights, float)
         self.gain = float(problem.penetration_gain_per_m)
@@ -377,16 +464,15 @@ class FusedEvaluator:
         config = arm.configuration(q) if self.continuous else q
         # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
         tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
-        f, excess = np.empty(batch), np.empty(batch)
-        cost_terms(X, q, tau, self.per_candidate, self.mp, self.arm_table, self.limits, self.centers,
-                   self.radii, self.link_radii, self.weights, self.gain, f, excess)
+        f, excess, obstacle_excess = np.empty(batch), np.empty(batch), np.empty(batch)
+        with_swept = bool(violation and len(problem.obstacles))
+        cost_terms(X, q, tau, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
+                   self.limits, self.shapes, self.link_radii, self.weights, self.gain, self.margin, with_swept, f,
+                   excess, obstacle_excess)
         joint_excess_between(X, q, qd, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
                              self.true_limits, JOINT_LIMIT_TOLERANCE_RAD, excess)
-        if violation and len(self.radii):
-            swept = np.empty(batch)
-            swept_excess(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
-                         self.centers, self.radii, self.true_radii, self.link_radii, self.margin, swept)
-            excess += swept
+        if with_swept:
+            excess += obstacle_excess
         return f, excess
 
     def _buffers(self, batch: int) -> tuple[np.ndarray, ...]:

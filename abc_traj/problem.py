@@ -19,8 +19,9 @@ from . import constraints
 from .collision import urdf_link_radii_m
 from .config import DEFAULTS
 from .cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
+from .fused import FusedEvaluator, missing_compiled_form
 from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint, broken_constraints
-from .obstacles import Circle, Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
+from .obstacles import Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from .robot import PlanarArm, wrap_angle
 from .trajectory import Samples, ViaPointTrajectory
 
@@ -124,9 +125,11 @@ class PlanningProblem:
         segment); "none": every link is a segment, as in the paper.
     fused
         Evaluate :meth:`evaluate` and :meth:`fitness` with the compiled kernels of
-        :mod:`abc_traj.fused` (about 5× faster; equal to the numpy evaluation to 1e-12 on most
-        candidates, to rounding on the rest). Off by default, so that every published result is
-        reproduced exactly. Circles only: ValueError with other shapes.
+        :mod:`abc_traj.fused` (several times faster; equal to the numpy evaluation to 1e-12 on
+        most candidates, to rounding on the rest). None (default): wherever they can, that is for
+        every shipped obstacle shape and the paper's cost terms; a shape or term of the user's
+        without a compiled form is evaluated with numpy, and :attr:`numpy_reason` says why.
+        True: always (ValueError where they cannot); False: never.
     """
 
     def __init__(
@@ -146,7 +149,7 @@ class PlanningProblem:
         joint_margin_rad: float = DEFAULTS.joint_margin_rad,
         elbow: int | None = None,
         penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
-        fused: bool = False,
+        fused: bool | None = None,
         link_radius: str = DEFAULTS.link_radius,
     ) -> None:
         self.arm = arm
@@ -213,12 +216,11 @@ class PlanningProblem:
         if self._q_goal_fixed is not None and (start_q is None or goal_q is None):
             self.q_start, self._q_goal_fixed = self._shortest_way_round(start_q is None, goal_q is None)
         self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
-        self.fused = bool(fused)
-        if self.fused and set(self.term_weights) - set(PAPER_TERMS):
-            raise ValueError(f"the fused evaluation computes the paper's terms only ({', '.join(PAPER_TERMS)}); "
-                             "plan other cost terms with fused=False")
-        if self.fused and not all(isinstance(o, Circle) for o in self.obstacles):
-            raise ValueError("the fused evaluation handles circles only; use fused=False with other obstacle shapes")
+        # why the compiled kernels cannot evaluate this problem (None: they can)
+        self.numpy_reason = missing_compiled_form(self)
+        if fused and self.numpy_reason:
+            raise ValueError(f"the compiled evaluation cannot be used: {self.numpy_reason}; plan with fused=False")
+        self.fused = self.numpy_reason is None if fused is None else bool(fused)
         self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
@@ -418,9 +420,7 @@ class PlanningProblem:
         return self.evaluate_batch(X).terms.f
 
     def _fused_evaluator(self):
-        if self._fused is None:
-            from .fused import FusedEvaluator
-
+        if self._fused is None:  # its kernels compile (or load from numba's cache) on first use
             self._fused = FusedEvaluator(self)
         return self._fused
 

@@ -5,11 +5,19 @@ import pytest
 from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
 
 from abc_traj import fused
+from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
 from abc_traj.planner import plan
 from abc_traj.problem import PlanningProblem
 from abc_traj.robot import PlanarArm
 
 OBSTACLE = (0.30, -0.30, 0.05)
+SHAPES = {  # each where a good share of the random motions pass through it
+    "circle": Circle((0.3, -0.3), 0.05),
+    "rectangle": Rectangle((0.3, 0.25), 0.2, 0.1, 30.0),
+    "polygon": ConvexPolygon(((-0.3, 0.1), (-0.1, 0.2), (-0.2, 0.4))),
+    "capsule": Capsule((-0.4, -0.2), (-0.1, -0.4), 0.04),
+    "capsule with equal ends": Capsule((0.4, 0.4), (0.4, 0.4), 0.03),
+}
 CANDIDATES = 2000
 
 
@@ -39,9 +47,10 @@ def arms():
     return {"2R": PlanarArm(PLANAR_2R, num_threads=1), "3R": PlanarArm(HUMAN_ARM, num_threads=1)}
 
 
-def _problem(arms, name, obstacles):
+def _problem(arms, name, obstacles, link_radius="urdf"):
     reach = arms[name].reach_m[1]
-    return PlanningProblem(arms[name], (0, -reach), (reach, 0), obstacles=obstacles, fused=True)
+    return PlanningProblem(arms[name], (0, -reach), (reach, 0), obstacles=obstacles, fused=True,
+                           link_radius=link_radius)
 
 
 @pytest.mark.slow
@@ -69,6 +78,21 @@ def test_obstacle_case_unchanged_to_1e12_or_within_the_references_own_rounding(a
     _assert_same_to_1e12_or_the_references_rounding(problem, X, (f, violation), (f_ref, violation_ref))
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("link_radius", ["none", "urdf"])
+@pytest.mark.parametrize("shape", SHAPES)
+def test_every_shape_with_line_and_capsule_links_unchanged_to_1e12_or_the_references_rounding(
+        arms, shape, link_radius):
+    problem = _problem(arms, "2R", [SHAPES[shape]], link_radius)
+    assert link_radius == "none" or problem.link_radii_m.min() > 0  # the 2R's links are capsules
+    X = _random(problem, seed=4)
+    f, violation = problem.evaluate(X)
+    reference = problem.evaluate_batch(X)
+    assert 0.2 < np.mean(reference.terms.f > reference.terms.f_f) < 0.98  # both through and past it
+    _assert_same_to_1e12_or_the_references_rounding(problem, X, (f, violation), (reference.terms.f,
+                                                                                 reference.violation))
+
+
 def _assert_same_to_1e12_or_the_references_rounding(problem, X, fused, reference):
     (f, violation), (f_ref, violation_ref) = fused, reference
     strict = np.abs(f - f_ref) <= 1e-12 * np.abs(f_ref)
@@ -84,7 +108,8 @@ def _assert_same_to_1e12_or_the_references_rounding(problem, X, fused, reference
                   + 20 * violation_noise)
 
 
-@pytest.mark.parametrize("name, obstacles", [("2R", [OBSTACLE]), ("3R", [OBSTACLE])])
+@pytest.mark.parametrize("name, obstacles", [("2R", [OBSTACLE]), ("3R", [OBSTACLE]),
+                                             ("2R", [SHAPES["rectangle"], SHAPES["capsule"]])])
 def test_swept_violation_near_feasible_motions(arms, name, obstacles):
     """Slow motions around a planned one: the swept bound between samples decides feasibility."""
     problem = _problem(arms, name, obstacles)

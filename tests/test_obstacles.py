@@ -362,7 +362,24 @@ def test_circles_keep_their_violation_exactly(arm2):
     assert evaluation.violation[0] == depth / (0.05 + 0.01) + (swept - 0.01) / 0.05
 
 
-def test_fused_evaluation_refuses_other_shapes(arm2):
-    with pytest.raises(ValueError, match="circles only"):
-        PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[SWEPT_SHAPES["rectangle"]], fused=True)
-    PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.3, -0.3, 0.05)], fused=True)  # circles: fine
+@pytest.mark.parametrize("name", SWEPT_SHAPES)
+def test_every_shipped_shape_has_a_compiled_form_and_is_compiled_by_default(arm2, name):
+    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[SWEPT_SHAPES[name]])
+    assert problem.fused and problem.numpy_reason is None
+
+
+def test_a_shape_with_its_own_gaps_runs_the_numpy_evaluation_and_says_so(arm2):
+    class Inset(Rectangle):  # a user's refinement with gaps of its own: no compiled form
+        def link_gaps(self, chain_points, link_radii_m=0.0):
+            return super().link_gaps(chain_points, link_radii_m) + 0.01
+
+    shape = Inset((0.0, 0.6), 0.12, 0.05, 25.0)
+    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[shape])
+    assert not problem.fused and "Inset has no compiled form" in problem.numpy_reason
+    compiled = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[SWEPT_SHAPES["rectangle"]])
+    X = np.random.default_rng(3).uniform(*problem.bounds.T, (200, problem.dim))
+    f, violation = problem.evaluate(X)
+    np.testing.assert_array_equal(f, problem.evaluate_batch(X).terms.f)  # exactly the numpy evaluation
+    assert np.any(f != compiled.evaluate(X)[0])  # with its own gaps
+    with pytest.raises(ValueError, match="Inset has no compiled form"):
+        PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[shape], fused=True)

@@ -212,6 +212,18 @@ class Obstacle(ABC):
         and its 4×4 pose in plane coordinates (x, y in the plane, z along the normal)."""
         return _prism(self.outline(arc_points=48), height_m), np.eye(4)
 
+    def compiled_core(self) -> np.ndarray | None:
+        """The convex core (V, 2) in m that the compiled evaluation (:mod:`abc_traj.fused`) grows by
+        :attr:`curvature_radius_m`: one point, a segment's two ends or a counter-clockwise polygon;
+        None for a shape it cannot evaluate (then the numpy evaluation is used)."""
+        return None
+
+    def _gaps_of(self, cls: type) -> bool:
+        """Whether this shape's gaps are those of the shipped ``cls`` (a subclass that computes its
+        own has no compiled form unless it gives one)."""
+        kind = type(self)
+        return kind.link_gaps is cls.link_gaps and kind.inflated_gaps is cls.inflated_gaps
+
     def coal_geometry(self, height_m: float):
         """The obstacle as an exact coal shape, a prism ``height_m`` deep along the plane normal
         (a capsule lying in the plane), and its 4×4 pose in plane coordinates; None for a shape
@@ -255,6 +267,9 @@ class Circle(Obstacle):
 
     def contains(self, points):
         return np.linalg.norm(np.asarray(points) - np.asarray(self.center), axis=-1) <= self.radius
+
+    def compiled_core(self):
+        return np.array([self.center], float) if self._gaps_of(Circle) else None
 
     @property
     def curvature_radius_m(self) -> float:
@@ -317,6 +332,9 @@ class ConvexPolygon(Obstacle):
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
         return polygon_gaps(np.asarray(chain_points, float), self._ccw) - link_radii_m
+
+    def compiled_core(self):
+        return self._ccw.copy() if self._gaps_of(ConvexPolygon) else None
 
     def contains(self, points):
         points = np.asarray(points, float)
@@ -450,6 +468,11 @@ class Capsule(Obstacle):
             )
             core = np.where(links_cross(chain_points, start, end), 0.0, core)
         return core - self.radius - link_radii_m
+
+    def compiled_core(self):
+        if not self._gaps_of(Capsule):
+            return None
+        return np.array([self.start] if self.start == self.end else [self.start, self.end], float)
 
     def contains(self, points):
         points = np.asarray(points, float)
