@@ -47,6 +47,7 @@ __all__ = ["FusedEvaluator", "missing_compiled_form", "compiled_obstacles", "sam
 
 SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+_inline = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
 
 
 @_jit
@@ -111,7 +112,7 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd, coefficients):
     return SAMPLED
 
 
-@_jit
+@_inline
 def _chain(q, r, arm, px, py):
     """Joint origins and tip (plane, m) of sample r into px, py (n + 1,)."""
     angle, x, y = 0.0, 0.0, 0.0
@@ -124,7 +125,7 @@ def _chain(q, r, arm, px, py):
         px[j + 1], py[j + 1] = x, y
 
 
-@_jit
+@_inline
 def _point_distance(ax, ay, bx, by, cx, cy):
     """Distance (m) from the point (cx, cy) to the segment a → b, as
     :func:`abc_traj.obstacles.geometry.segment_distances` computes it."""
@@ -142,7 +143,7 @@ def _point_distance(ax, ay, bx, by, cx, cy):
     return math.sqrt(dx * dx + dy * dy)
 
 
-@_jit
+@_inline
 def _largest_height(ax, ay, bx, by, normals, offsets, count, s):
     """The largest signed distance to a polygon's edge lines of the point at fraction s of a → b."""
     largest = -np.inf
@@ -153,12 +154,13 @@ def _largest_height(ax, ay, bx, by, normals, offsets, count, s):
     return largest
 
 
-@_jit
-def _core_gap(ax, ay, bx, by, core, count, normals, offsets):
+@_inline
+def _core_gap(ax, ay, bx, by, cores, counts, all_normals, all_offsets, m):
     """Signed distance (m) from the link segment a → b to a convex core (negative inside): a point
     (``count`` 1), a segment (2) or a counter-clockwise polygon (≥ 3) of ``core`` (V, 2), whose
     edges have the outward unit ``normals`` (V, 2) and ``offsets`` (V,). The same cases as the
     shapes' numpy gaps (:mod:`abc_traj.obstacles.geometry`)."""
+    core, count, normals, offsets = cores[m], counts[m], all_normals[m], all_offsets[m]
     if count == 1:
         return _point_distance(ax, ay, bx, by, core[0, 0], core[0, 1])
     distance = np.inf
@@ -277,6 +279,31 @@ def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement,
 
 
 @_jit
+def _segment_movement(coefficients, b, i, duration, h, arm, theta, most_movement):
+    """An upper bound (m) on :func:`_interval_motion`'s movement of each link over any interval of
+    length h (s) of segment i of candidate b, which lasts ``duration`` (s), into ``most_movement``
+    (n,): each Taylor term |θ⁽ᵏ⁾(s₀)| at most Σ_p |θ_p|·p!/(p − k)!·duration^(p − k)."""
+    total = 0.0
+    for link in range(most_movement.shape[0]):
+        for p in range(6):
+            theta[p] = 0.0
+            for j in range(link + 1):
+                theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        variation = 0.0
+        for order in range(1, 6):
+            bound = 0.0
+            for p in range(order, 6):
+                scale = 1.0
+                for e in range(p - order + 1, p + 1):
+                    scale *= e
+                bound += abs(theta[p]) * scale * duration ** (p - order)
+            variation += bound / _FACTORIALS[order] * h**order
+        total += arm[2, link] * variation
+        most_movement[link] = total
+    return most_movement
+
+
+@_jit
 def _swept_low(g0, g1, movement, speed, acceleration, reach, h):
     """Lower bound (m) on a link's gap over an interval of length h (s) from its gaps g0, g1 at the
     ends, its motion bounds and its obstacle's inflated curvature radius ``reach`` plus the link's
@@ -321,7 +348,7 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
     gaps_before, gaps_now = np.empty((n, count)), np.empty((n, count))
     sampled, swept = np.empty(count), np.empty(count)
     theta, taylor = np.empty(6), np.empty((n, 6))
-    movement, speed, acceleration = np.empty(n), np.empty(n), np.empty(n)
+    movement, speed, acceleration, most_movement = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for b in range(batch):
         first = b * per
         # f_ot and the torque part of the limit excess
@@ -355,7 +382,7 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
             tip_x, tip_y = x, y
             for j in range(n):
                 for m in range(count):
-                    gap = (_core_gap(px[j], py[j], px[j + 1], py[j + 1], core[m], counts[m], normals[m], offsets[m])
+                    gap = (_core_gap(px[j], py[j], px[j + 1], py[j + 1], core, counts, normals, offsets, m)
                            - reach[m] - link_radii[j])
                     gaps_now[j, m] = gap
                     sampled[m] = min(sampled[m], gap)
@@ -363,11 +390,21 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
                 interval = r - 1 - first
                 i, kk = interval // (k_count - 1), interval % (k_count - 1)
                 h = X[b, times0 + i] / (k_count - 1)
-                _interval_motion(coefficients, b, i, h * kk, h, arm, theta, taylor, movement, speed, acceleration)
+                if kk == 0:
+                    _segment_movement(coefficients, b, i, X[b, times0 + i], h, arm, theta, most_movement)
+                # Where even the segment's largest movement keeps a link out of the true obstacle
+                # (0.5·(g0 + g1 − V) ≥ −margin), its swept bound, which is never below that, adds
+                # nothing to the violation: the interval's Taylor bounds are needed elsewhere only.
+                needed = False
                 for j in range(n):
                     for m in range(count):
-                        swept[m] = min(swept[m], _swept_low(gaps_before[j, m], gaps_now[j, m], movement[j], speed[j],
-                                                            acceleration[j], reach[m] + link_radii[j], h))
+                        needed |= 0.5 * (gaps_before[j, m] + gaps_now[j, m] - most_movement[j]) < -margin
+                if needed:
+                    _interval_motion(coefficients, b, i, h * kk, h, arm, theta, taylor, movement, speed, acceleration)
+                    for j in range(n):
+                        for m in range(count):
+                            swept[m] = min(swept[m], _swept_low(gaps_before[j, m], gaps_now[j, m], movement[j],
+                                                                speed[j], acceleration[j], reach[m] + link_radii[j], h))
             gaps_before, gaps_now = gaps_now, gaps_before
         penetration, obstacles = 0.0, 0.0
         for m in range(count):
@@ -463,7 +500,7 @@ class FusedEvaluator:
             raise ValueError("segment times must be positive")
         config = arm.configuration(q) if self.continuous else q
         # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
-        tau = pin.rneaInParallel(min(arm.num_threads, len(q)), arm.pool, config.T, qd.T, qdd.T)
+        tau = pin.rneaInParallel(arm.rnea_threads(len(q)), arm.pool, config.T, qd.T, qdd.T)
         f, excess, obstacle_excess = np.empty(batch), np.empty(batch), np.empty(batch)
         with_swept = bool(violation and len(problem.obstacles))
         cost_terms(X, q, tau, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,

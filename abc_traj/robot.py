@@ -58,6 +58,9 @@ _CONTINUOUS = {
     "JointModelRevoluteUnboundedUnaligned",
 }
 _REACH_TOL = 1e-9  # m; points this far outside the reach are treated as on its border
+# Below this many samples per thread one RNEA thread is faster: a planner's batches (about 1 000
+# samples) on two threads took 10× as long on a busy machine, where the second thread waits for a core.
+RNEA_ROWS_PER_THREAD = 10_000
 
 
 class UnreachableError(ValueError):
@@ -107,7 +110,8 @@ class PlanarArm:
     gravity
         World gravity vector in m/s² (3,). Default Pinocchio's (0, 0, −9.81).
     num_threads
-        Threads for batched inverse dynamics. Default: the number of CPU cores.
+        The most threads for batched inverse dynamics (a batch gets one per
+        :data:`RNEA_ROWS_PER_THREAD` samples, :meth:`rnea_threads`). Default: the number of CPU cores.
 
     Attributes
     ----------
@@ -321,6 +325,12 @@ class PlanarArm:
         return out
 
     # ---------------------------------------------------------------------------- dynamics
+    def rnea_threads(self, rows: int) -> int:
+        """Threads for one ``rneaInParallel`` call on ``rows`` samples: one per
+        :data:`RNEA_ROWS_PER_THREAD`, at least one and at most ``num_threads``. Each sample's
+        torques are computed alone, so the count changes no result."""
+        return max(1, min(self.num_threads, rows // RNEA_ROWS_PER_THREAD))
+
     def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques τ = RNEA(q, q̇, q̈) for many states at once.
 
@@ -342,7 +352,7 @@ class PlanarArm:
         # Eigen reads column-major (nq, B) matrices: the transposes of C-ordered (B, nq) arrays
         # are exactly that, so no copy is made.
         tau = pin.rneaInParallel(
-            min(self.num_threads, rows),
+            self.rnea_threads(rows),
             self.pool,
             np.ascontiguousarray(config).T,
             np.ascontiguousarray(qd.reshape(rows, self.n)).T,

@@ -62,6 +62,7 @@ from abc_traj.trajectory import ViaPointTrajectory
 
 REPO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 PLANAR_2R = os.path.join(REPO, "robots", "planar_2r.urdf")
+HUMAN_ARM = os.path.join(REPO, "robots", "planar_3r_human_arm.urdf")
 REACH_2R = 0.6096
 OBSTACLE_2R = (0.30, -0.30, 0.05)
 
@@ -386,6 +387,89 @@ def section_run(args: argparse.Namespace) -> None:
 
 
 # ---------------------------------------------------------------------------
+# section "planner": the default planner on the problems plan.py builds
+# ---------------------------------------------------------------------------
+PLANNER_CASES = {  # plan.py's arguments: its own problem, links as thick as the URDF's collision geometry
+    "2R free": [PLANAR_2R],
+    "2R circle": [PLANAR_2R, "--obstacle", *map(str, OBSTACLE_2R)],
+    "2R rectangle + polygon + capsule": [PLANAR_2R, "--rectangle", "0.30", "-0.30", "0.10", "0.04", "45",
+                                         "--polygon", "-0.3", "0.3", "-0.2", "0.3", "-0.25", "0.4",
+                                         "--capsule", "0.35", "0.3", "0.45", "0.35", "0.03"],
+    "3R circle": [HUMAN_ARM, "--start", "0", "-0.76", "--goal", "0.76", "0", "--obstacle", *map(str, OBSTACLE_2R)],
+}
+
+
+def _cli_problem(argv: list[str]) -> PlanningProblem:
+    """The problem ``scripts/plan.py ARGV`` plans, with its robot as the command line loads it."""
+    from abc_traj.cli_args import build_parser, build_problem
+
+    return build_problem(build_parser().parse_args(argv))[1]
+
+
+class _BatchLog:
+    """Counts the rows of every batch a problem evaluates (wrapped around its methods)."""
+
+    def __init__(self, problem: PlanningProblem) -> None:
+        self.rows: list[int] = []
+        for name in ("evaluate", "fitness", "evaluate_batch"):
+            method = getattr(problem, name)
+            setattr(problem, name, partial(self._logged, method, problem))
+
+    def _logged(self, method, problem, X, *args, **kwargs):
+        samples = kwargs.get("samples_per_segment") or (args[0] if args and isinstance(args[0], int) else None)
+        per = (problem.via_points + 1) * ((samples or problem.samples_per_segment) - 1) + 1
+        self.rows.append(len(np.atleast_2d(X)) * per)
+        return method(X, *args, **kwargs)
+
+
+def _floor_of(arm: PlanarArm, rows: list[int]) -> float:
+    """Time in s that ``rneaInParallel`` alone takes for batches of these sample counts, as the
+    evaluation calls it (its thread count for each size), arrays prepared outside."""
+    sizes, counts = np.unique(rows, return_counts=True)
+    return sum(count * _rnea_floor(arm, int(size), arm.rnea_threads(int(size)), max(1, 2000 // count), rounds=3)
+               for size, count in zip(sizes, counts, strict=True))
+
+
+def _de_run(problem: PlanningProblem, budget: int, seed: int) -> tuple[float, float]:
+    """scipy's DE on the same fitness and budget, vectorized and without its polish: (wall s, best f)."""
+    popsize = 15
+    t0 = time.perf_counter()
+    result = differential_evolution(lambda X: problem.fitness(X.T), problem.bounds, popsize=popsize,
+                                    maxiter=budget // (popsize * problem.dim) - 1, tol=0.0, atol=0.0, polish=False,
+                                    vectorized=True, updating="deferred", rng=seed)
+    return time.perf_counter() - t0, float(result.fun)
+
+
+def section_planner(args: argparse.Namespace) -> None:
+    _header("Section planner: the default planner against the RNEA floor of its samples and against scipy DE")
+    budget = 4_000 if args.quick else DEFAULTS.max_evals
+    rows = []
+    for case, argv in PLANNER_CASES.items():
+        problem = _cli_problem(argv)
+        problem.evaluate(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
+        runs = [plan(problem, max_evals=budget, seed=0) for _ in range(3)]
+        wall = min(r.wall_time_s for r in runs)
+        log = _BatchLog(problem)  # the same seeded run again, to count its batches
+        plan(problem, max_evals=budget, seed=0)
+        floor = _floor_of(problem.arm, log.rows)
+        problem = _cli_problem(argv)  # unwrapped
+        de = [_de_run(problem, budget, 0) for _ in range(3)]
+        de_wall = min(w for w, _ in de)
+        rows.append([case, "compiled" if problem.fused else "numpy", f"{wall:.2f} s", f"{floor:.2f} s",
+                     f"{wall / floor:.2f}x", f"{de_wall:.2f} s", f"{wall / de_wall:.2f}x",
+                     f"{runs[0].solution.terms.f:.6g} ({'feasible' if runs[0].feasible else 'infeasible'})",
+                     f"{de[0][1]:.6g}"])
+    print(f"plan.py's problem for each case (links as thick as the URDF's collision geometry, default robot "
+          f"threads), the default method, {budget} evaluations, seed 0, best of 3 runs; the floor is "
+          "rneaInParallel alone on the samples of every batch the run evaluated (best of 3 rounds); scipy DE: "
+          f"differential_evolution(vectorized=True, polish=False, popsize 15) on the same fitness f and budget, "
+          "best of 3:\n")
+    print(_table(["case", "evaluation", "default run", "RNEA floor (its samples)", "run / floor", "scipy DE run",
+                  "default / DE", "default f", "DE f"], rows))
+    print()
+
+
+# ---------------------------------------------------------------------------
 # section "batch": many plans on the Dask engine
 # ---------------------------------------------------------------------------
 def _warm_up() -> None:
@@ -427,6 +511,7 @@ def section_batch(args: argparse.Namespace) -> None:
 SECTIONS: dict[str, Callable[[argparse.Namespace], None]] = {
     "eval": section_eval,
     "run": section_run,
+    "planner": section_planner,
     "batch": section_batch,
     "abc": section_abc,
 }

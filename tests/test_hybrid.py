@@ -142,7 +142,9 @@ def test_the_polish_snaps_the_free_2r_plan_onto_its_waiting_optimum(arm2):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), link_radius="none")
     snapped = plan(problem, max_evals=20_000, seed=0)
     assert snapped.optimizer.snap_nfev == 3 and "polish by wait snaps 3, SLSQP" in snapped.optimizer.message
-    np.testing.assert_allclose(snapped.solution.x, [-np.pi / 2, 0, 0, 0, 0.1, 0.1], atol=1e-12)
+    # Within 1e-9: f is so flat there that the last polish steps move by what rounding decides (the
+    # compiled evaluation and numpy's differ in the 12th digit), 1e-11..1e-10 from the optimum.
+    np.testing.assert_allclose(snapped.solution.x, [-np.pi / 2, 0, 0, 0, 0.1, 0.1], atol=1e-9)
     unsnapped = plan(problem, max_evals=20_000, seed=0, settings=HybridSettings(wait_snaps=False))
     assert unsnapped.optimizer.snap_nfev == 0
     assert unsnapped.solution.terms.f > snapped.solution.terms.f

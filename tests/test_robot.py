@@ -98,6 +98,17 @@ def test_batched_dynamics_and_kinematics_equal_pinocchio_row_by_row(urdf):
             np.testing.assert_allclose(world[-1], data.oMf[arm.tip_frame_id].translation, atol=1e-12)
 
 
+def test_a_batch_gets_one_rnea_thread_per_ten_thousand_samples_and_the_same_torques():
+    arm = PlanarArm(PLANAR_2R, num_threads=2)
+    assert [arm.rnea_threads(rows) for rows in (1, 9_999, 10_000, 19_999, 20_000, 10**6)] == [1, 1, 1, 1, 2, 2]
+    assert PlanarArm(PLANAR_2R, num_threads=1).rnea_threads(10**6) == 1
+    rng = np.random.default_rng(5)
+    q, qd, qdd = (rng.normal(size=(25_000, 2)) for _ in range(3))
+    single = np.vstack([arm.inverse_dynamics(q[i:i + 5_000], qd[i:i + 5_000], qdd[i:i + 5_000])
+                        for i in range(0, 25_000, 5_000)])
+    np.testing.assert_array_equal(arm.inverse_dynamics(q, qd, qdd), single)  # two threads, the same bits
+
+
 def test_plane_frame_of_the_2r():
     arm = PlanarArm(PLANAR_2R)
     # At q = 0 the arm points along +x, which is world X; up in the plane is world up.
