@@ -11,18 +11,22 @@ Sections are registered in ``SECTIONS`` (name -> function taking the parsed
 arguments); add a new one by writing a function and adding it there.
 
 Section ``eval``: evaluations per second of the 2R default problem (batch of 5 candidates, as
-one ABC phase with colony 10), fused (``PlanningProblem.fitness``) and numpy
+one ABC phase with colony 10), compiled (``PlanningProblem.fitness``, the default) and numpy
 (``PlanningProblem.evaluate_batch``), next to a plain baseline measured in the same run (one candidate
 at a time, ``pinocchio.rnea`` and ``forwardKinematics`` called per sample), and the floor: the
 time ``rneaInParallel`` alone takes for the same samples.
 
-Section ``run``: wall time of whole 20 000-evaluation runs of the 2R default (free and obstacle
-case), the RNEA floor for the same samples measured in the same process, the time of the first
-evaluation (numba compiles the fused kernels, or loads them from its cache; not in the run), and
-the same run with the one-at-a-time baseline.
+Sections ``run`` and ``planner``: on the problems ``scripts/plan.py`` builds (``PLANNER_CASES``:
+2R free, 2R with a circle, 2R with a rectangle, a polygon and a capsule, 3R with a circle; links as
+thick as the URDF's collision geometry, the robot's default threads), whole 20 000-evaluation
+runs of the paper's ABC (``run``) and of the default planner (``planner``) against the RNEA floor of
+their own samples (``rneaInParallel`` alone on the samples of every batch the run evaluated),
+and the default planner against scipy's ``differential_evolution`` (vectorized, no polish) on the
+same fitness and budget.
 
-Section ``batch``: plans per second of ``abc-traj batch`` (the Dask engine, embedded cluster) on
-1 and 2 worker processes, for eight 2R plans at the paper's budget.
+Section ``batch``: ``abc-traj batch`` (the Dask engine, embedded cluster) on 1 and 2 worker
+processes, for eight 2R plans of the default method, against the same plans one after the other
+in one process: the time per plan per worker against a single plan's.
 
 Section ``abc``: our ABC (batch and sequential updates) against niapy's
 ``ArtificialBeeColonyAlgorithm`` and scipy's ``differential_evolution`` on the
@@ -265,7 +269,7 @@ def section_abc(args: argparse.Namespace) -> None:
 # ---------------------------------------------------------------------------
 def _default_problem(arm: PlanarArm, obstacle: bool = False) -> PlanningProblem:
     # the paper's case, line links included, so that the best f stays comparable with earlier runs
-    return PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else (), fused=True,
+    return PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else (),
                            link_radius="none")
 
 
@@ -351,41 +355,6 @@ def section_eval(args: argparse.Namespace) -> None:
     print()
 
 
-def section_run(args: argparse.Namespace) -> None:
-    _header("Section run: whole 20 000-evaluation runs of the 2R default")
-    budget = 4_000 if args.quick else DEFAULTS.max_evals
-    rows = []
-    for obstacle in (False, True):
-        arm = PlanarArm(PLANAR_2R, num_threads=1)
-        problem = _default_problem(arm, obstacle)
-        t0 = time.perf_counter()
-        problem.fitness(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
-        t_first = time.perf_counter() - t0
-        # Best of 3 runs (each the same seeded run) against the best of 3 rounds of the floor.
-        result = min((plan(problem, method="paper", max_evals=budget, seed=0) for _ in range(3)),
-                     key=lambda r: r.wall_time_s)
-        per_candidate = problem.evaluate_batch(result.solution.x).samples.q.shape[1]
-        # The floor: rneaInParallel on the same samples, in the same batches of 5 candidates.
-        batches = budget // 5
-        t_floor = _rnea_floor(arm, 5 * per_candidate, 1, batches, rounds=3) * batches
-        t0 = time.perf_counter()
-        baseline = abc_minimize(partial(_baseline_fitness, problem), problem.bounds,
-                                colony_size=DEFAULTS.paper_colony_size, max_evals=budget, rng=0, update="sequential")
-        t_baseline = time.perf_counter() - t0
-        rows.append([
-            "obstacle" if obstacle else "free", f"{result.wall_time_s:.2f} s", f"{t_floor:.2f} s",
-            f"{result.wall_time_s / t_floor:.2f}x", f"{t_first:.2f} s", f"{t_baseline:.2f} s",
-            f"{t_baseline / result.wall_time_s:.1f}x", f"{result.solution.terms.f:.5g} / {baseline.fun:.5g}",
-        ])
-    print(f"One run of the paper's ABC: colony {DEFAULTS.paper_colony_size}, {budget} evaluations, seed 0, "
-          "batch update, 1 RNEA thread, "
-          "best of 3 runs against the best of 3 rounds of the floor; the baseline runs the sequential ABC on the "
-          "one-at-a-time evaluation (once):\n")
-    print(_table(["case", "our run", "RNEA floor (same samples)", "run / floor", "first call", "baseline run",
-                  "baseline / ours", "best f (ours / baseline)"], rows))
-    print()
-
-
 # ---------------------------------------------------------------------------
 # section "planner": the default planner on the problems plan.py builds
 # ---------------------------------------------------------------------------
@@ -440,6 +409,38 @@ def _de_run(problem: PlanningProblem, budget: int, seed: int) -> tuple[float, fl
     return time.perf_counter() - t0, float(result.fun)
 
 
+def _timed_runs(problem: PlanningProblem, budget: int, **options) -> tuple[list, float, float]:
+    """Three runs of ``plan(problem, **options)`` (the same seeded run each time), then the floor:
+    rneaInParallel alone on the samples of every batch that run evaluated. Returns the runs, the
+    best wall time and the floor, in s."""
+    runs = [plan(problem, max_evals=budget, seed=0, **options) for _ in range(3)]
+    log = _BatchLog(problem)  # the same seeded run again, to count its batches
+    plan(problem, max_evals=budget, seed=0, **options)
+    return runs, min(r.wall_time_s for r in runs), _floor_of(problem.arm, log.rows)
+
+
+def section_run(args: argparse.Namespace) -> None:
+    _header("Section run: whole 20 000-evaluation runs of the paper's ABC on the default evaluation")
+    budget = 4_000 if args.quick else DEFAULTS.max_evals
+    rows = []
+    for case, argv in PLANNER_CASES.items():
+        problem = _cli_problem(argv)
+        t0 = time.perf_counter()
+        problem.fitness(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
+        t_first = time.perf_counter() - t0
+        runs, wall, floor = _timed_runs(problem, budget, method="paper")
+        rows.append([case, "compiled" if problem.fused else "numpy", f"{wall:.2f} s", f"{floor:.2f} s",
+                     f"{wall / floor:.2f}x", f"{t_first:.2f} s", f"{runs[0].solution.terms.f:.6g}"])
+    print(f"plan.py's problem for each case (links as thick as the URDF's collision geometry, default robot "
+          f"threads); the paper's ABC: colony {DEFAULTS.paper_colony_size}, {budget} evaluations, seed 0, batch "
+          "update, best of 3 runs; the floor is rneaInParallel alone on the samples of every batch the run "
+          "evaluated (best of 3 rounds); first call: the first evaluation, where numba compiles the kernels or "
+          "loads them from its cache (not in the run):\n")
+    print(_table(["case", "evaluation", "run", "RNEA floor (its samples)", "run / floor", "first call", "best f"],
+                 rows))
+    print()
+
+
 def section_planner(args: argparse.Namespace) -> None:
     _header("Section planner: the default planner against the RNEA floor of its samples and against scipy DE")
     budget = 4_000 if args.quick else DEFAULTS.max_evals
@@ -447,11 +448,7 @@ def section_planner(args: argparse.Namespace) -> None:
     for case, argv in PLANNER_CASES.items():
         problem = _cli_problem(argv)
         problem.evaluate(problem.bounds.mean(axis=1))  # compiles the kernels, or loads them from numba's cache
-        runs = [plan(problem, max_evals=budget, seed=0) for _ in range(3)]
-        wall = min(r.wall_time_s for r in runs)
-        log = _BatchLog(problem)  # the same seeded run again, to count its batches
-        plan(problem, max_evals=budget, seed=0)
-        floor = _floor_of(problem.arm, log.rows)
+        runs, wall, floor = _timed_runs(problem, budget)
         problem = _cli_problem(argv)  # unwrapped
         de = [_de_run(problem, budget, 0) for _ in range(3)]
         de_wall = min(w for w, _ in de)
@@ -478,33 +475,42 @@ def _warm_up() -> None:
     from abc_traj.batch import _arm
 
     for obstacle in (False, True):
-        problem = _default_problem(_arm(os.path.abspath(PLANAR_2R)), obstacle)
+        arm = _arm(os.path.abspath(PLANAR_2R))
+        problem = PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else ())
         problem.evaluate(problem.bounds.mean(axis=1))
 
 
 def section_batch(args: argparse.Namespace) -> None:
     import tempfile
 
-    from abc_traj.batch import expand, run_batch
+    from abc_traj.batch import expand, plan_task, run_batch
 
-    _header("Section batch: plans per second of abc-traj batch on 1 and 2 workers")
+    _header("Section batch: abc-traj batch on 1 and 2 workers against single plans")
     budget = 4_000 if args.quick else DEFAULTS.max_evals
     scenes = [dict(robot=os.path.abspath(PLANAR_2R), start=(0.0, -REACH_2R), goal=(REACH_2R, 0.0), obstacles=o)
               for o in ((), (OBSTACLE_2R,))]
-    tasks = expand(scenes, range(4), ["paper"], evals=budget)
-    rows, rates = [], []
+    tasks = expand(scenes, range(4), [DEFAULTS.method], evals=budget)
+    _warm_up()
+    t0 = time.perf_counter()
+    for task in tasks:  # the same plans one after the other in this process, as a worker runs them
+        plan_task(task)
+    single = (time.perf_counter() - t0) / len(tasks)
+    rows = []
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as out:
             summary = run_batch(tasks, out, workers=workers, on_start=lambda client: client.run(_warm_up))
         if summary.failed:
             raise SystemExit(f"{summary.failed} plans failed in the batch benchmark")
-        rates.append(summary.planned / summary.wall_time_s)
-        rows.append([str(workers), str(summary.planned), f"{summary.wall_time_s:.2f} s", f"{rates[-1]:.2f}",
-                     f"{rates[-1] / rates[0]:.2f}x"])
-    print(f"{len(tasks)} plans (2R free and obstacle, seeds 0-3, {budget} evaluations each, paper method) on the "
-          "embedded LocalCluster, one thread per worker; timed from submitting the plans to the last result, "
-          "after the workers imported the planner:\n")
-    print(_table(["workers", "plans", "wall time", "plans/s", "against 1 worker"], rows))
+        per_plan_per_worker = summary.wall_time_s * workers / summary.planned
+        rows.append([str(workers), str(summary.planned), f"{summary.wall_time_s:.2f} s",
+                     f"{summary.planned / summary.wall_time_s:.2f}", f"{per_plan_per_worker:.2f} s",
+                     f"{per_plan_per_worker / single:.2f}x"])
+    print(f"{len(tasks)} plans (2R free and obstacle, seeds 0-3, {budget} evaluations each, the default method "
+          f"{DEFAULTS.method}) on the embedded LocalCluster, one thread per worker, timed from submitting the "
+          "plans to the last result, after the workers imported the planner; a single plan: the same plans "
+          f"one after the other in this process (batch.plan_task), {single:.2f} s each on average:\n")
+    print(_table(["workers", "plans", "wall time", "plans/s", "per plan per worker", "against a single plan"],
+                 rows))
     print()
 
 
