@@ -6,6 +6,7 @@ with a few dozen numpy calls, which for a batch of 5 candidates cost several tim
 itself. The optimiser only needs f and the constraint violation, so :class:`FusedEvaluator`
 computes them in three or four calls:
 
+0. for an arm whose goal posture is free, :func:`goal_postures`: the goal angles of every candidate;
 1. :func:`sample_motions`: the via-point polynomial coefficients (paper eqs. 4–17, the formulas of
    :class:`abc_traj.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
@@ -38,12 +39,13 @@ import pinocchio as pin
 from .cost import PAPER_TERMS
 from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD
 from .obstacles import Obstacle
+from .plane_geometry import annulus
 
 if TYPE_CHECKING:
     from .problem import PlanningProblem
 
-__all__ = ["FusedEvaluator", "missing_compiled_form", "compiled_obstacles", "sample_motions", "cost_terms",
-           "joint_excess_between"]
+__all__ = ["FusedEvaluator", "missing_compiled_form", "compiled_obstacles", "goal_postures", "sample_motions",
+           "cost_terms", "joint_excess_between"]
 
 SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
@@ -110,6 +112,47 @@ def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd, coefficients):
                     qd[r, j] = d1 + d2 * s + d3 * s2 + d4 * s3 + d5 * s4
                     qdd[r, j] = e2 + e3 * s + e4 * s2 + e5 * s3
     return SAMPLED
+
+
+@_jit
+def goal_postures(X, first, point, lengths, annuli, link_angles, axis_signs, q_goal):
+    """Goal joint angles (B, n) into ``q_goal`` of an arm with n ≥ 3 joints whose tip is at
+    ``point`` (2,), m, for the posture parameters X[:, first:] (B, n − 2), rad: the map of
+    :func:`abc_traj.plane_geometry.posture_angles` and :meth:`PlanarArm.ik_posture`, step by step.
+
+    lengths (n,) the link lengths, m; annuli (n, 2) the inner and outer reach of the first k
+    links in row k − 1, m; link_angles (n,) the links' plane angles at q = 0 and axis_signs (n,).
+    """
+    batch, n = q_goal.shape
+    absolute = np.empty(n)
+    for b in range(batch):
+        tx, ty, elbow = point[0], point[1], 1.0
+        for m in range(n, 2, -1):  # link m (1-based) from the outermost inwards
+            s = min(max(X[b, first + m - 3] / np.pi, -1.0), 1.0)
+            if m == 3:  # this parameter also chooses the elbow branch of links 1 and 2
+                elbow = 1.0 if abs(s) <= 0.5 else -1.0
+                s = 2.0 * s if abs(s) <= 0.5 else math.copysign(2.0 - 2.0 * abs(s), s)
+            length, inner, outer = lengths[m - 1], annuli[m - 2, 0], annuli[m - 2, 1]
+            rho = math.hypot(tx, ty)
+            denom = 2.0 * rho * length
+            cos_hi = (rho**2 + length**2 - inner**2) / denom if denom > 0 else 1.0
+            cos_lo = (rho**2 + length**2 - outer**2) / denom if denom > 0 else -1.0
+            psi_a = math.acos(min(max(cos_hi, -1.0), 1.0))
+            psi_b = math.acos(min(max(cos_lo, -1.0), 1.0))
+            psi = (1.0 if s >= 0 else -1.0) * (psi_a + abs(s) * (psi_b - psi_a))
+            absolute[m - 1] = math.atan2(ty, tx) + psi
+            tx, ty = tx - length * math.cos(absolute[m - 1]), ty - length * math.sin(absolute[m - 1])
+        l1, l2 = lengths[0], lengths[1]
+        bend = 0.0
+        if l1 > 0 and l2 > 0:  # else a zero-length link: the bend does not move the tip
+            bend = elbow * math.acos(min(max((tx**2 + ty**2 - l1**2 - l2**2) / (2.0 * l1 * l2), -1.0), 1.0))
+        absolute[0] = math.atan2(ty, tx) - math.atan2(l2 * math.sin(bend), l1 + l2 * math.cos(bend))
+        absolute[1] = absolute[0] + bend
+        before = 0.0
+        for j in range(n):  # joint angles wrapped to [−π, π)
+            cumulative = absolute[j] - link_angles[j]
+            q_goal[b, j] = (axis_signs[j] * (cumulative - before) + np.pi) % (2.0 * np.pi) - np.pi
+            before = cumulative
 
 
 @_inline
@@ -479,6 +522,9 @@ class FusedEvaluator:
         self.gain = float(problem.penetration_gain_per_m)
         self.continuous = bool(arm._is_continuous.any())
         self.fixed_goal = None if problem.num_posture_params else np.array(problem.q_goal(np.zeros((1, 0))), float)
+        if problem.num_posture_params:
+            self.goal_point = np.asarray(arm.check_reachable(problem.goal_point), float)
+            self.annuli = np.array([annulus(arm.link_lengths_m[:k]) for k in range(1, arm.n + 1)], float)
 
     def __call__(self, X: np.ndarray, violation: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(B, D) decision vectors → f (B,) and the torque/joint-limit excess (B,), or with
@@ -489,7 +535,9 @@ class FusedEvaluator:
             X = problem._as_batch(X)
         batch = X.shape[0]
         if problem.num_posture_params:
-            q_goal = np.ascontiguousarray(problem.q_goal(problem.split(X)[3]))
+            q_goal = np.empty((batch, arm.n))
+            goal_postures(X, problem.dim - problem.num_posture_params, self.goal_point, arm.link_lengths_m,
+                          self.annuli, arm._link_angles_rad, arm.axis_signs, q_goal)
         else:
             q_goal = self.fixed_goal
         q, qd, qdd, coefficients = self._buffers(batch)

@@ -180,3 +180,18 @@ def test_bad_candidates_are_refused_as_before(arms):
     with pytest.raises(ValueError, match="positive"):
         problem.fitness(X)
     assert problem.fitness(X[0].tolist()).shape == (1,)  # one vector, as a list
+
+
+@pytest.mark.parametrize("goal", [(0.76, 0.0), (0.2, 0.3), (-0.1, -0.05)])
+def test_the_compiled_goal_posture_map_gives_the_posture_maps_angles(arms, goal):
+    arm = arms["3R"]
+    problem = PlanningProblem(arm, (0, -0.76), goal)
+    assert problem.num_posture_params == 1 and problem.fused
+    X = _random(problem, seed=6)
+    X[:5, -1] = [0.0, np.pi / 2, -np.pi / 2, np.pi, -np.pi]  # where the map switches branch or ends
+    evaluator = problem._fused_evaluator()
+    compiled = np.empty((len(X), arm.n))
+    fused.goal_postures(X, problem.dim - 1, evaluator.goal_point, arm.link_lengths_m, evaluator.annuli,
+                        arm._link_angles_rad, arm.axis_signs, compiled)
+    np.testing.assert_allclose(compiled, problem.q_goal(problem.split(X)[3]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(arm.tip_position(compiled), np.broadcast_to(goal, (len(X), 2)), atol=1e-9)
