@@ -279,6 +279,9 @@ def result_dict(result: PlanResult) -> dict:
             "nfev": int(result.optimizer.nfev),
             "nit": int(result.optimizer.nit),
             "wall_time_s": result.wall_time_s,
+            # the compiled kernels, or numpy where a shape or cost term has no compiled form (and why)
+            "evaluation": "compiled" if result.problem.fused else "numpy",
+            "evaluation_note": result.problem.numpy_reason,
         },
         "solution": {
             "x": solution.x.tolist(),

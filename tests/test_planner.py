@@ -98,3 +98,22 @@ def test_a_named_variant_of_the_papers_abc_is_the_paper_with_its_settings(arm2):
     assert not np.array_equal(named.solution.x, plan(problem, method="paper", max_evals=300, seed=2).solution.x)
     with pytest.raises(ValueError, match="'sequential' is a variant of the paper's ABC already"):
         plan(problem, method="sequential", polish=True, max_evals=300)
+
+
+def test_the_result_says_which_evaluation_ran_and_why_not_the_compiled_one(arm2):
+    from abc_traj.cost import TERMS, CostTerm, register_term
+    from abc_traj.planner import result_dict
+
+    compiled = plan(PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)]),
+                    method="paper", max_evals=200, seed=0)
+    assert result_dict(compiled)["optimizer"]["evaluation"] == "compiled"
+    assert result_dict(compiled)["optimizer"]["evaluation_note"] is None
+    register_term(CostTerm("test_peak_speed", "rad/s", "peak joint speed", 0.0,
+                           lambda motion: np.abs(motion.qd_rad_s).max(axis=(1, 2))))
+    try:
+        problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), weights={"test_peak_speed": 0.5})
+        document = result_dict(plan(problem, method="paper", max_evals=200, seed=0))
+        assert document["optimizer"]["evaluation"] == "numpy"
+        assert document["optimizer"]["evaluation_note"] == "the cost term 'test_peak_speed' has no compiled form"
+    finally:
+        TERMS.pop("test_peak_speed")
