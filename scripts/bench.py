@@ -376,19 +376,25 @@ def _cli_problem(argv: list[str]) -> PlanningProblem:
 
 
 class _BatchLog:
-    """Counts the rows of every batch a problem evaluates (wrapped around its methods)."""
+    """Counts the samples of every batch a problem evaluates (wrapped around its methods; a call
+    made inside another, such as the slacks' numpy evaluation, is the outer call's batch)."""
 
     def __init__(self, problem: PlanningProblem) -> None:
         self.rows: list[int] = []
+        self.depth = 0
         for name in ("evaluate", "fitness", "evaluate_batch"):
-            method = getattr(problem, name)
-            setattr(problem, name, partial(self._logged, method, problem))
+            setattr(problem, name, partial(self._logged, getattr(problem, name), problem))
 
     def _logged(self, method, problem, X, *args, **kwargs):
-        samples = kwargs.get("samples_per_segment") or (args[0] if args and isinstance(args[0], int) else None)
-        per = (problem.via_points + 1) * ((samples or problem.samples_per_segment) - 1) + 1
-        self.rows.append(len(np.atleast_2d(X)) * per)
-        return method(X, *args, **kwargs)
+        if self.depth == 0:
+            samples = kwargs.get("samples_per_segment") or next((a for a in args if type(a) is int), None)
+            per = (problem.via_points + 1) * ((samples or problem.samples_per_segment) - 1) + 1
+            self.rows.append(len(np.atleast_2d(X)) * per)
+        self.depth += 1
+        try:
+            return method(X, *args, **kwargs)
+        finally:
+            self.depth -= 1
 
 
 def _floor_of(arm: PlanarArm, rows: list[int]) -> float:
