@@ -7,6 +7,7 @@ comparison of two candidates goes through :func:`better` and every one-dimension
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -71,8 +72,18 @@ def deb_better(f_a: Any, v_a: Any, f_b: Any, v_b: Any) -> np.ndarray | bool:
         Ties are not wins. ``NaN`` objective values and violations count as
         ``+inf``; negative violations count as 0.
     """
+    if all(isinstance(x, float) for x in (f_a, v_a, f_b, v_b)):  # scalars (numpy's too): no arrays
+        return bool(better(_clean_value(f_a), _clean_violation(v_a), _clean_value(f_b), _clean_violation(v_b)))
     out = better(clean_values(f_a), clean_violations(v_a), clean_values(f_b), clean_violations(v_b))
     return bool(out) if out.ndim == 0 else out
+
+
+def _clean_value(value: float) -> float:
+    return math.inf if math.isnan(value) else value
+
+
+def _clean_violation(violation: float) -> float:
+    return math.inf if math.isnan(violation) else max(violation, 0.0)
 
 
 def moved(x: Any, partner: Any, phi: Any, low: Any, high: Any) -> Any:

@@ -43,6 +43,17 @@ def test_deb_better_cleans_nan_and_negative_violations_before_the_comparison():
     np.testing.assert_array_equal(clean_violations([np.nan, -1.0, 2.0]), [np.inf, 0.0, 2.0])
 
 
+def test_deb_better_on_scalars_gives_what_it_gives_on_arrays():
+    special = (np.nan, -np.inf, -1.0, -0.0, 0.0, 1e-12, 2.5, np.inf)
+    cases = list(itertools.product(special, repeat=4))
+    on_arrays = deb_better(*(np.array(column) for column in zip(*cases, strict=True)))
+    on_floats = [deb_better(*case) for case in cases]
+    on_numpy_scalars = [deb_better(*map(np.float64, case)) for case in cases]
+    assert all(type(result) is bool for result in on_floats + on_numpy_scalars)
+    np.testing.assert_array_equal(on_floats, on_arrays)
+    np.testing.assert_array_equal(on_numpy_scalars, on_arrays)
+
+
 def test_the_move_is_karabogas_step_clamped_to_the_bounds():
     x, partner = np.array([0.2, 0.9, -0.9]), np.array([0.6, 0.1, 0.9])
     phi = np.array([0.5, 1.0, 0.9])
