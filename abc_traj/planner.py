@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import OptimizeResult
+from threadpoolctl import threadpool_limits
 
 from . import abc, collision, hybrid, methods, optimisers, outputs
 from .config import DEFAULTS
@@ -76,6 +77,21 @@ class PlanResult:
         return not self.infeasibility
 
 
+def _one_blas_thread(function: Callable) -> Callable:
+    """Run ``function`` with one BLAS thread. OpenBLAS splits larger products (the polish's least
+    squares over every sample's slack) across its threads in a way that changes their rounding, so
+    a plan's last bits depended on OMP_NUM_THREADS (which Dask's workers set to 1); with one
+    thread a plan is the same bits under any thread setting. Its products are small: no loss."""
+
+    @functools.wraps(function)
+    def one_thread(*args, **kwargs):
+        with threadpool_limits(limits=1, user_api="blas"):
+            return function(*args, **kwargs)
+
+    return one_thread
+
+
+@_one_blas_thread
 def plan(
     problem: PlanningProblem,
     *,

@@ -117,3 +117,24 @@ def test_the_result_says_which_evaluation_ran_and_why_not_the_compiled_one(arm2)
         assert document["optimizer"]["evaluation_note"] == "the cost term 'test_peak_speed' has no compiled form"
     finally:
         TERMS.pop("test_peak_speed")
+
+
+@pytest.mark.slow
+def test_a_plan_is_the_same_bits_whatever_the_blas_threads():
+    # Without one BLAS thread while planning this plan's x differed in its last bits between
+    # OPENBLAS_NUM_THREADS=1 and 2 (the polish's least squares are split across threads).
+    import os
+    import subprocess
+    import sys
+
+    from conftest import HUMAN_ARM
+
+    script = ("from abc_traj.robot import PlanarArm; from abc_traj.problem import PlanningProblem; "
+              "from abc_traj.planner import plan; "
+              f"arm = PlanarArm({str(HUMAN_ARM)!r}); "
+              "p = PlanningProblem(arm, (0, -0.76), (0.76, 0), obstacles=[(0.3, -0.3, 0.05)]); "
+              "print(plan(p, max_evals=4000, seed=0).solution.x.tobytes().hex())")
+    runs = [subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                           env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}).stdout
+            for threads in ("1", "2")]
+    assert runs[0] == runs[1] and len(runs[0].strip()) == 2 * 8 * 9  # nine float64s, bit for bit
