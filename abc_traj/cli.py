@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from .retime import RetimeError, TimeOptimal
 
 EXIT_FAILED = 1  # the run could not finish: writing the results or serving the replay failed
+EXIT_INFEASIBLE = 3  # the plan was written, but it is not feasible (its report says where, when, how much)
 
 
 def _replay_scene(result: PlanResult) -> dict:
@@ -214,7 +215,8 @@ def _list_robots() -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code.
 
-    Bad input: one line on stderr, exit code 2, nothing written. SIGINT or SIGTERM before the
+    A feasible plan written: exit code 0; a plan written that is not feasible: 3. Bad input: one
+    line on stderr, exit code 2, nothing written. SIGINT or SIGTERM before the
     results are in place: one line, exit code 130 or 143, nothing written; an earlier result in
     --out is left as it was. While the live replay is served, Ctrl-C or SIGTERM stops it (exit 0).
     """
@@ -242,14 +244,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_FAILED
         print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
         print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
+        # scripts can tell a feasible plan (0) from a written but infeasible one (3)
+        planned = 0 if document["fitness"]["feasible"] else EXIT_INFEASIBLE
+        if planned:
+            print(f"{PROG}: the plan written is not feasible (exit code {EXIT_INFEASIBLE}; see its report)",
+                  file=sys.stderr)
         if args.no_replay or guard.received:  # a signal as the files were moved: they are complete
-            return 0
+            return planned
         from . import replay
         from .saved import panel_lines
 
         scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
-        return _serve(PROG, lambda: replay.serve_until_interrupted(
+        served = _serve(PROG, lambda: replay.serve_until_interrupted(
             result.problem.arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document), **scene))
+        return served or planned
 
 
 # ------------------------------------------------------------------ saved results: replay, plot

@@ -156,8 +156,10 @@ def test_double_pendulum_runs_without_torque_limits(tmp_path):
     assert document["scenario"]["torque_limits"] == [None, None]
     assert document["fitness"]["f_ot"] == 0.0
     with_limits = run_plan(urdf, "--evals", 200, "--torque-limits", 0.5, 0.5, "--out", tmp_path / "limited")
-    assert with_limits.returncode == 0, with_limits.stderr
-    assert json.loads((tmp_path / "limited/result.json").read_text())["scenario"]["torque_limits"] == [0.5, 0.5]
+    limited = json.loads((tmp_path / "limited/result.json").read_text())
+    assert limited["scenario"]["torque_limits"] == [0.5, 0.5]
+    # 0 for a feasible plan, 3 for one that is not (so tight, it is not)
+    assert with_limits.returncode == (0 if limited["fitness"]["feasible"] else 3) == 3, with_limits.stderr
 
 
 def test_weights_by_name_change_the_defaults(tmp_path):
@@ -470,3 +472,11 @@ def test_a_registered_optimiser_plans_from_the_command_line_and_its_result_plans
     again = run_plan("--scene", out / "result.json", "--out", tmp_path / "again")
     assert again.returncode == 0, again.stderr
     assert load_result(tmp_path / "again")["solution"]["x"] == document["solution"]["x"]
+
+
+def test_a_plan_written_that_is_not_feasible_exits_with_3(tmp_path):
+    # Holding the 2R arm's goal pose against gravity alone needs 1.05 and 0.26 N·m: no motion keeps these.
+    proc = run_plan(PLANAR_2R, "--evals", 200, "--torque-limits", 0.5, 0.2, "--out", tmp_path / "out")
+    assert proc.returncode == 3, proc.stderr
+    assert "the plan written is not feasible (exit code 3" in proc.stderr and "Traceback" not in proc.stderr
+    assert load_result(tmp_path / "out")["fitness"]["feasible"] is False
