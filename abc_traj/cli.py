@@ -9,6 +9,7 @@ of ``plan`` and the problem they describe are :mod:`abc_traj.cli_args`, its prin
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -50,7 +51,6 @@ def _write_outputs(
     With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and
     ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples``.
     """
-    import numpy as np
 
     check()
     from . import plots, replay  # matplotlib and meshcat: a second or more to import
@@ -97,7 +97,7 @@ def _write_outputs(
         lambda: plots.plot_plan(
             run, staging, joint_names=arm.joint_names, torque_limits_Nm=problem.torque_limits_Nm,
             limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_times_s=segment_times,
-            history=(np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"])),
+            history=_history(document),
             obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
             robot=Path(arm.urdf_path).stem, link_radii_m=problem.link_radii_m,
         ),
@@ -142,7 +142,8 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
         guard.check()
         if bar is not None:
             bar.update(nfev - bar.n)
-            bar.set_postfix_str(f"best f {best:.6g}", refresh=False)
+            bar.set_postfix_str("no feasible plan yet" if math.isnan(best) else f"best feasible f {best:.6g}",
+                                refresh=False)
 
     try:
         result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
@@ -177,6 +178,18 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     written = write_folder(args.out, fill)
     (run, document), = shown
     return result, written, run, document
+
+
+def _history(document: dict) -> tuple:
+    """A result's convergence history as arrays: evaluations, best f and, where the file has it
+    (not in files of earlier versions), the best point's violation."""
+    import numpy as np
+
+    history = document.get("history", {})
+    columns = [np.asarray(history.get(key, []), float) for key in ("nfev", "best_f")]
+    if "best_violation" in history:
+        columns.append(np.asarray(history["best_violation"], float))
+    return tuple(columns)
 
 
 def _serve(prog: str, serve: Callable[[], object]) -> int:
@@ -326,18 +339,16 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
     except BadInput as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    import numpy as np
 
     from . import plots
 
     out.mkdir(parents=True, exist_ok=True)
-    history = r.document.get("history", {})
     arm = r.arm
     written = plots.plot_plan(
         plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), out, joint_names=arm.joint_names,
         torque_limits_Nm=r.torque_limits_Nm, limits_rad=(arm.position_lower_rad, arm.position_upper_rad),
         segment_times_s=[] if r.retimed else r.segment_times_s,
-        history=(np.asarray(history.get("nfev", []), float), np.asarray(history.get("best_f", []), float)),
+        history=_history(r.document),
         obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
         link_radii_m=r.link_radii_m,
     )

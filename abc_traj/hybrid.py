@@ -7,6 +7,7 @@ scenes, and ``scripts/study_planner.py --variant`` compares other settings with 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -254,7 +255,7 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     searches = [_Search("box", record, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
                         seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep), own_finish=own_finish,
                         snaps=(lambda x: waits(problem, x)) if settings.wait_snaps else None)]
-    overall = progress and (lambda *_: progress(record.nfev, record.best[1]))
+    overall = progress and (lambda *_: progress(record.nfev, feasible_value(*record.best[1:])))
     if face_evals:
         face = LaunchFace(problem, settings.face_offset)
         searches.append(_Search("launch face", lambda Y, **options: record(face.to_x(Y), **options), face.bounds,
@@ -340,7 +341,7 @@ class _Search:
             nelder_mead_used = int(refine.nelder_mead(self.record, self.record.best[0], self.bounds,
                                                       max_evals=evals - slsqp_used, penalty=self._penalty()).nfev)
         if self.progress is not None:
-            self.progress(self.record.nfev, self.record.best[1])
+            self.progress(self.record.nfev, feasible_value(*self.record.best[1:]))
         return snaps_used, slsqp_used, nelder_mead_used
 
     def _penalty(self) -> float | None:
@@ -363,12 +364,19 @@ class _Search:
         except ValueError:
             return False
         if self.progress is not None:
-            self.progress(self.record.nfev, self.record.best[1])
+            self.progress(self.record.nfev, feasible_value(*self.record.best[1:]))
         return True
 
 
+def feasible_value(f: float, violation: float) -> float:
+    """What a progress report shows of the best point so far (in Deb's order): its f where it is
+    feasible, NaN while no feasible point is known; so the shown value never rises."""
+    return float(f) if violation <= 0 else math.nan
+
+
 def reporter(progress: Callable[[int, float], object] | None) -> Callable[[OptimizeResult], None] | None:
-    """The colony's callback that reports (evaluations, best f) to ``progress``."""
+    """The colony's callback that reports (evaluations, best feasible f or NaN) to ``progress``."""
     if progress is None:
         return None
-    return lambda intermediate: progress(int(intermediate.nfev), float(intermediate.fun))
+    return lambda intermediate: progress(int(intermediate.nfev), feasible_value(intermediate.fun,
+                                                                                 intermediate.violation))

@@ -234,11 +234,11 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def _history_steps(nfev: np.ndarray, best: np.ndarray) -> tuple[list[int], list[float]]:
-    """Keep the evaluations where the best value changed, and the last one."""
-    changed = np.flatnonzero(np.diff(best, prepend=np.inf) != 0)
+def _history_steps(nfev: np.ndarray, best: np.ndarray, violation: np.ndarray) -> tuple[list, list, list]:
+    """Keep the evaluations where the best point's value or violation changed, and the last one."""
+    changed = np.flatnonzero((np.diff(best, prepend=np.inf) != 0) | (np.diff(violation, prepend=np.inf) != 0))
     keep = np.union1d(changed, [len(best) - 1])
-    return nfev[keep].astype(int).tolist(), best[keep].astype(float).tolist()
+    return nfev[keep].astype(int).tolist(), best[keep].astype(float).tolist(), violation[keep].astype(float).tolist()
 
 
 def endpoints(result: PlanResult) -> tuple[list[float], list[float]]:
@@ -254,7 +254,11 @@ def result_dict(result: PlanResult) -> dict:
     problem, solution, arm = result.problem, result.solution, result.problem.arm
     dense = solution.dense
     terms = solution.terms
-    nfev, best = _history_steps(result.optimizer.history_nfev, result.optimizer.history_fun)
+    optimizer = result.optimizer
+    violation = optimizer.get("history_violation")
+    nfev, best, best_violation = _history_steps(optimizer.history_nfev, optimizer.history_fun,
+                                                np.zeros(len(optimizer.history_fun)) if violation is None
+                                                else np.asarray(violation, float))
     start, goal = endpoints(result)
     return {
         "robot": {
@@ -330,7 +334,8 @@ def result_dict(result: PlanResult) -> dict:
             "tau": dense.tau_Nm[0].tolist(),
             "tip": dense.chain_m[0, :, -1].tolist(),
         },
-        "history": {"nfev": nfev, "best_f": best},
+        # the best point so far in Deb's order: its f, and its violation (0 once one is feasible)
+        "history": {"nfev": nfev, "best_f": best, "best_violation": best_violation},
     }
 
 

@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 from .obstacles import Capsule, Obstacle
 from .outputs import atomic_path
 
-__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion", "plot_plan"]
+__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_feasible_convergence", "plot_motion",
+           "plot_plan"]
 
 _LINE_STYLES = ("-", "--", ":", "-.")
 
@@ -158,6 +159,47 @@ def plot_convergence(
     return _save(fig, path)
 
 
+def plot_feasible_convergence(evals: np.ndarray, best_f: np.ndarray, best_violation: np.ndarray, path: Path,
+                              title: str = "Convergence") -> Path:
+    """One plan's convergence: the best point so far in Deb's order, as the best feasible f once
+    one is feasible and, before that, as its violation on an axis of its own; both only fall.
+
+    (The best point's f alone can rise while no point is feasible: a less violating one replaces it.)
+    """
+    feasible = np.asarray(best_violation) <= 0
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    label = "best f so far" if feasible.all() else "best feasible f so far"
+    if feasible.any():
+        line = ax.plot(evals[feasible], best_f[feasible], color="C0", label=label)[0]
+        ax.plot(evals[-1], best_f[-1], "o", color=line.get_color(), ms=4)
+        ax.annotate(f"{best_f[-1]:.6g}", (evals[-1], best_f[-1]), xytext=(-4, 5), textcoords="offset points",
+                    ha="right", fontsize=8, color=line.get_color())
+        if np.all(best_f[feasible] > 0):
+            ax.set_yscale("log")
+    ax.set_xlabel("function evaluations")
+    ax.set_ylabel(label if feasible.any() else "no feasible point found")
+    handles = ax.get_legend_handles_labels()
+    if not feasible.all():
+        twin = ax.twinx()
+        twin.plot(evals[~feasible], best_violation[~feasible], color="C3", ls="--", marker=".", ms=4,
+                  label="smallest violation so far (none feasible yet)")
+        if np.all(best_violation[~feasible] > 0):
+            twin.set_yscale("log")
+        twin.set_ylabel("violation (relative)", color="C3")
+        if feasible.any():
+            first = evals[np.argmax(feasible)]
+            ax.axvline(first, color="0.5", ls=":", lw=1)
+            ax.annotate(f"first feasible at {int(first)}", (first, 0.02), xycoords=("data", "axes fraction"),
+                        xytext=(3, 0), textcoords="offset points", fontsize=8, color="0.4")
+        twin_handles = twin.get_legend_handles_labels()
+        handles = (handles[0] + twin_handles[0], handles[1] + twin_handles[1])
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(*handles, fontsize=8)
+    return _save(fig, path)
+
+
 def plot_motion(
     run: Run,
     path: Path,
@@ -212,7 +254,7 @@ def plot_plan(
     torque_limits_Nm: np.ndarray,
     limits_rad: tuple[np.ndarray, np.ndarray],
     segment_times_s: Sequence[float],
-    history: tuple[np.ndarray, np.ndarray],
+    history: tuple[np.ndarray, ...],
     obstacles: Sequence[Obstacle] = (),
     margin_m: float = 0.0,
     start: np.ndarray | None = None,
@@ -221,8 +263,9 @@ def plot_plan(
     link_radii_m: np.ndarray | None = None,
 ) -> list[Path]:
     """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
-    segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f)) and
-    motion.png (links as capsules of ``link_radii_m``, m)."""
+    segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f) or
+    (evaluations, best f, its violation), see :func:`plot_feasible_convergence`) and motion.png
+    (links as capsules of ``link_radii_m``, m)."""
     out_dir = Path(out_dir)
     boundaries = [np.cumsum(segment_times_s)[:-1]]
     label = robot or run.label
@@ -230,7 +273,9 @@ def plot_plan(
         plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
                           segment_boundaries_s=boundaries, robot=robot),
         plot_torques([run], joint_names, torque_limits_Nm, out_dir / "torques.png", robot=robot),
-        plot_convergence([(label, *history)], out_dir / "convergence.png", title=f"Convergence: {label}"),
+        (plot_feasible_convergence(*history, out_dir / "convergence.png", title=f"Convergence: {label}")
+         if len(history) == 3 else
+         plot_convergence([(label, *history)], out_dir / "convergence.png", title=f"Convergence: {label}")),
         plot_motion(run, out_dir / "motion.png", obstacles=obstacles, margin_m=margin_m, start=start, goal=goal,
                     robot=robot, link_radii_m=link_radii_m),
     ]

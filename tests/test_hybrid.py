@@ -208,3 +208,16 @@ def test_small_budgets_are_kept_with_or_without_the_face(arm2, max_evals):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
     result = plan(problem, max_evals=max_evals, seed=0)
     assert result.optimizer.nfev <= max_evals and len(result.optimizer.history_fun) <= max_evals
+
+
+def test_progress_shows_the_best_feasible_f_and_nothing_while_none_is_feasible():
+    from scipy.optimize import OptimizeResult
+
+    from abc_traj.hybrid import feasible_value, reporter
+
+    seen = []
+    report = reporter(lambda nfev, best: seen.append((nfev, best)))
+    for nfev, fun, violation in ((10, 120.0, 0.5), (20, 130.0, 0.2), (30, 40.0, 0.0)):
+        report(OptimizeResult(nfev=nfev, fun=fun, violation=violation))
+    assert seen[2] == (30, 40.0) and all(np.isnan(best) for _, best in seen[:2])
+    assert feasible_value(5.0, 0.0) == 5.0 and np.isnan(feasible_value(5.0, 1e-9))

@@ -23,3 +23,31 @@ def test_links_with_a_radius_are_drawn_as_capsules_and_lines_as_lines(monkeypatc
     width = np.ptp(outline @ np.array([np.sin(1.5), np.cos(1.5)]))  # across link 1 at q1 = −1.5
     assert abs(width - 0.025) < 1e-3
     assert len(_drawn_links(monkeypatch, tmp_path, arm2, None)) == 0
+
+
+def test_the_convergence_of_a_plan_never_shows_a_best_that_rises(monkeypatch, tmp_path):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    # Deb's best point so far: while none is feasible its f rises (less violating, higher f points
+    # replace it); from evaluation 40 on it is feasible and its f falls.
+    evals = np.arange(1, 101, dtype=float)
+    violation = np.where(evals < 40, np.linspace(3.0, 0.1, 100), 0.0)
+    best_f = np.where(evals < 40, np.linspace(100.0, 120.0, 100), np.linspace(60.0, 20.0, 100))
+    plots.plot_feasible_convergence(evals, best_f, violation, tmp_path / "convergence.png")
+    (figure,) = figures
+    main, twin = figure.axes
+    (f_line,) = [line for line in main.get_lines() if line.get_label() == "best feasible f so far"]
+    (v_line,) = twin.get_lines()
+    assert np.all(f_line.get_xdata() >= 40)
+    assert np.all(np.diff(f_line.get_ydata()) <= 0) and np.all(np.diff(v_line.get_ydata()) <= 0)
+    np.testing.assert_array_equal(v_line.get_xdata(), evals[evals < 40])
+    assert any("first feasible at 40" in text.get_text() for text in main.texts)
+
+
+def test_a_history_that_is_feasible_throughout_is_one_falling_curve(monkeypatch, tmp_path):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    evals = np.arange(1, 11, dtype=float)
+    plots.plot_feasible_convergence(evals, np.linspace(9.0, 5.0, 10), np.zeros(10), tmp_path / "c.png")
+    (figure,) = figures
+    assert len(figure.axes) == 1 and figure.axes[0].get_lines()[0].get_label() == "best f so far"
