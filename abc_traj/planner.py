@@ -139,7 +139,8 @@ def plan(
     seed
         Seed of every random choice.
     progress
-        Called after every ABC cycle and every refinement with (evaluations so far, best f).
+        Called after every ABC cycle and every refinement with (evaluations so far, best feasible
+        f so far, or NaN while no feasible point is known), so that what it shows never rises.
     settings
         Only for ``method="hybrid"``: its settings (default :data:`abc_traj.hybrid.HYBRID`).
     """
