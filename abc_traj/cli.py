@@ -129,6 +129,8 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if runs_colony(args.method) else ""
     print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, "
           f"{args.evals} evaluations, seed {args.seed}", flush=True)
+    for reason in problem.no_feasible_motion:
+        print(f"note: no motion can be feasible: {reason}; planning the least infeasible one", flush=True)
     if problem.numpy_reason:
         print(f"evaluation: numpy, several times slower than the compiled one: {problem.numpy_reason}", flush=True)
 

@@ -326,6 +326,8 @@ def result_dict(result: PlanResult) -> dict:
             "peak_torque": solution.peak_torque_Nm.tolist(),
             "feasible": result.feasible,
             "infeasibility": [dict(item) for item in result.infeasibility],
+            # why no motion at all can be feasible (a pose that cannot be held), empty where one can
+            "no_feasible_motion": list(result.problem.no_feasible_motion),
         },
         "samples": {
             "t": dense.samples.t[0].tolist(),

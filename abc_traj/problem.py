@@ -225,6 +225,7 @@ class PlanningProblem:
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
         self._kept_limits_rad = self._limits_kept_inside()
+        self.no_feasible_motion = self._poses_that_cannot_be_held()
 
     # ------------------------------------------------------------------------ set-up
     def _checked_angles(self, values, what: str) -> np.ndarray:
@@ -282,6 +283,20 @@ class PlanningProblem:
         narrow = lower > upper  # a range narrower than twice the margin: keep its middle
         middle = 0.5 * (arm.position_lower_rad + arm.position_upper_rad)
         return np.where(narrow, middle, lower), np.where(narrow, middle, upper)
+
+    def _poses_that_cannot_be_held(self) -> tuple[str, ...]:
+        """Why no motion can be feasible, one sentence each: the motion starts and ends at rest, so
+        the start pose (and a goal pose given or solved in full) must be held against gravity alone
+        within the torque limits; empty where they can be."""
+        poses = [("start", self.q_start)] + ([("goal", self._q_goal_fixed)] if self._q_goal_fixed is not None else [])
+        held = self.arm.inverse_dynamics(np.array([q for _, q in poses]), np.zeros((len(poses), self.arm.n)),
+                                         np.zeros((len(poses), self.arm.n)))
+        reasons = []
+        for (what, _), torques in zip(poses, np.abs(held), strict=True):
+            for j in np.flatnonzero(torques > self.torque_limits_Nm):  # NaN, no limit, compares False
+                reasons.append(f"holding the {what} pose against gravity alone needs {torques[j]:.4g} N·m at joint "
+                               f"{self.arm.joint_names[j]}, above its limit {self.torque_limits_Nm[j]:.4g} N·m")
+        return tuple(reasons)
 
     def _check_obstacles_clear_of_endpoints(self) -> None:
         if not self.obstacles:

@@ -69,6 +69,8 @@ def format_report(result: PlanResult) -> str:
     lines.append(f"  feasible       {'yes' if result.feasible else 'NO'}  (dense check, {DENSE_FACTOR}x samples{coal})")
     for broken in result.infeasibility:
         lines.append(f"    {_reason(broken)}")
+    for reason in problem.no_feasible_motion:
+        lines.append(f"    no motion can be feasible: {reason}")
     if problem.obstacles:
         links = "capsule links" if np.any(problem.link_radii_m) else "line links"
         optimised = (f"{s.min_clearance_m * 1000:.2f} mm  (true obstacles, {links}; "

@@ -248,6 +248,7 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
         checks = "dense check, coal" if isinstance(fitness.get("exact_clearance"), dict) else "dense check"
         lines.append(f"feasible {'yes' if fitness['feasible'] else 'NO'} ({checks})")
     lines += ["  " + describe_infeasibility(item) for item in fitness.get("infeasibility") or []]
+    lines += [f"  no motion can be feasible: {reason}" for reason in fitness.get("no_feasible_motion") or []]
     if document.get("scenario", {}).get("obstacles"):
         clearance = fitness.get("min_clearance")
         lines.append("min clearance " + ("-" if clearance is None else f"{1000 * clearance:.2f} mm"))

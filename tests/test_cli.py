@@ -479,4 +479,6 @@ def test_a_plan_written_that_is_not_feasible_exits_with_3(tmp_path):
     proc = run_plan(PLANAR_2R, "--evals", 200, "--torque-limits", 0.5, 0.2, "--out", tmp_path / "out")
     assert proc.returncode == 3, proc.stderr
     assert "the plan written is not feasible (exit code 3" in proc.stderr and "Traceback" not in proc.stderr
-    assert load_result(tmp_path / "out")["fitness"]["feasible"] is False
+    fitness = load_result(tmp_path / "out")["fitness"]
+    assert fitness["feasible"] is False and len(fitness["no_feasible_motion"]) == 2
+    assert proc.stdout.count("no motion can be feasible: holding the goal pose against gravity alone") == 4

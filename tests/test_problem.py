@@ -300,3 +300,17 @@ def test_a_goal_branch_walled_off_from_the_start_gives_way_to_the_other(tmp_path
     np.testing.assert_allclose(without_circles.q_goal(np.zeros((1, 0)))[0], nearer)
     result = plan(problem, max_evals=6000, seed=0)
     assert result.solution.feasible
+
+
+def test_a_pose_that_cannot_be_held_against_gravity_is_said_before_planning(arm2):
+    # The goal holds both 0.175 kg, 0.3048 m rods stretched level: g·m·(l/2 + 3l/2) at the shoulder
+    # and g·m·l/2 at the elbow; hanging straight down, the start needs none.
+    g, m, length = 9.81, 0.175, 0.3048
+    shoulder, elbow = g * m * 2 * length, g * m * length / 2
+    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), torque_limits_Nm=(0.5, 0.2))
+    assert problem.no_feasible_motion == (
+        f"holding the goal pose against gravity alone needs {shoulder:.4g} N·m at joint shoulder, above its "
+        "limit 0.5 N·m",
+        f"holding the goal pose against gravity alone needs {elbow:.4g} N·m at joint elbow, above its limit 0.2 N·m")
+    assert PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), torque_limits_Nm=(1.1, 0.3)).no_feasible_motion == ()
+    assert PlanningProblem(arm2, (0, -0.6096), (0.6096, 0)).no_feasible_motion == ()
