@@ -358,7 +358,6 @@ def run_batch(
         raise BadBatchInput(f"the table must be a .csv or .parquet file name, got {table!r}")
     if out.exists() and not out.is_dir():
         raise BadBatchInput(f"the output folder {out} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
     rows: list[dict | None] = [_finished_row(out, t) for t in tasks]
     todo = [i for i, row in enumerate(rows) if row is None]
     if progress is not None:
@@ -369,6 +368,7 @@ def run_batch(
     started = []
 
     def start(client) -> None:
+        out.mkdir(parents=True, exist_ok=True)  # only once the cluster answers: nothing written before
         if on_start is not None:
             on_start(client)
         started.append(time.perf_counter())
@@ -387,5 +387,6 @@ def run_batch(
     wall = time.perf_counter() - started[0] if started else 0.0
     path = out / table
     if rows:
+        out.mkdir(parents=True, exist_ok=True)
         _write_table(path, rows)
     return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall)

@@ -145,7 +145,7 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
     assert code == 2
     assert err.startswith("abc-traj batch: error: ") and message in err
     assert len(err.strip().splitlines()) == 1
-    assert not out.exists() or not any(out.iterdir())
+    assert not out.exists()  # not even an empty folder
 
 
 # --------------------------------------------------------------------------- the embedded cluster
