@@ -139,8 +139,9 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         status="ok", error="",
         **{k: fitness[k] for k in ("f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
         feasible=bool(fitness["feasible"]),
-        min_clearance_m=float(solution.min_clearance_m),
-        swept_clearance_m=float(solution.swept_clearance_m),
+        # empty (None) without obstacles, as the README says, not inf (which row.json's JSON cannot hold)
+        min_clearance_m=_finite_or_none(solution.min_clearance_m),
+        swept_clearance_m=_finite_or_none(solution.swept_clearance_m),
         exact_clearance_m=None if result.exact_clearance is None else result.exact_clearance.clearance_m,
         peak_torque_Nm=_numbers(solution.peak_torque_Nm),
         x=_numbers(solution.x),
@@ -153,6 +154,10 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
 RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible", "min_clearance_m",
                   "swept_clearance_m", "exact_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
 TIMING_COLUMNS = ("wall_time_s",)  # the only columns that differ between two runs of a plan
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
 
 
 def _numbers(values: Iterable[float] | None) -> str:

@@ -49,6 +49,10 @@ def embedded(task_list, tmp_path_factory):
     return out, summary
 
 
+def _refuse(token: str):
+    raise ValueError(f"not JSON: {token}")
+
+
 def _results(rows: list[dict]) -> list[dict]:
     """Rows without the columns that time the run."""
     return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in rows]
@@ -167,6 +171,9 @@ def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
         exact = document["fitness"]["exact_clearance"]  # coal's check: with obstacles only
         assert row["exact_clearance_m"] == ("" if exact is None else repr(exact["clearance_m"]))
         assert (exact is None) == (task.name == "free")
+        # clearances are empty in free space, and every row.json is strict JSON
+        assert (row["min_clearance_m"] == row["swept_clearance_m"] == "") == (task.name == "free")
+        json.loads((out / "plans" / row["key"] / "row.json").read_text(), parse_constant=_refuse)
         assert int(row["nfev"]) == document["optimizer"]["nfev"] <= EVALS
         assert document["optimizer"]["seed"] == task.seed
 
