@@ -298,6 +298,7 @@ class BatchSummary:
     skipped: int  # plans already finished by an earlier call
     failed: int  # plans that ended with an error in this call
     wall_time_s: float  # from submitting the plans to the last result (cluster start-up excluded)
+    feasible: int = 0  # plans of the whole table (this call's and earlier ones') that are feasible
 
 
 def _finished_row(out: Path, task: PlanTask) -> dict | None:
@@ -394,4 +395,6 @@ def run_batch(
     if rows:
         out.mkdir(parents=True, exist_ok=True)
         _write_table(path, rows)
-    return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall)
+    feasible = sum(bool(row and row.get("feasible")) for row in rows)
+    return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall,
+                        feasible=feasible)

@@ -109,8 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: interrupted; finished plans are kept in {args.out}/plans and a re-run goes on from there",
               file=sys.stderr)
         return 130
-    print(f"{summary.planned} planned ({summary.failed} failed), {summary.skipped} already finished; "
-          f"wrote {summary.table}")
+    print(f"{summary.planned} planned ({summary.failed} failed), {summary.skipped} already finished, "
+          f"{summary.feasible} of {summary.planned + summary.skipped} feasible; wrote {summary.table}")
     return 1 if summary.failed else 0
 
 

@@ -157,6 +157,7 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
 def test_every_plan_once_in_task_order_with_its_result(embedded, task_list):
     out, summary = embedded
     assert (summary.planned, summary.skipped, summary.failed) == (12, 0, 4)
+    assert summary.feasible == sum(row["feasible"] == "True" for row in read_table(out / "plans.csv"))
     rows = read_table(out / "plans.csv")
     assert [r["key"] for r in rows] == [t.key for t in task_list]
     for row, task in zip(rows, task_list, strict=True):
@@ -214,7 +215,8 @@ def test_command_line_plans_and_exits_1_when_a_plan_failed(tmp_path, capsys):
                            "--out", str(tmp_path / "o")])
     captured = capsys.readouterr()
     assert code == 1
-    assert "3 planned (1 failed), 0 already finished" in captured.out
+    feasible = sum(row["feasible"] == "True" for row in read_table(tmp_path / "o" / "plans.csv"))
+    assert f"3 planned (1 failed), 0 already finished, {feasible} of 3 feasible" in captured.out
     assert "failed: out of reach seed 0 hybrid: UnreachableError" in captured.err  # the default method
     assert "plans: 100%" in captured.err and "3/3" in captured.err  # the progress bar
     assert len(read_table(tmp_path / "o" / "plans.csv")) == 3
