@@ -5,8 +5,9 @@ handed to toppra (time-optimal path parameterisation by reachability analysis) w
 ``JointTorqueConstraint`` whose inverse dynamics is Pinocchio's RNEA. toppra returns the fastest
 rest-to-rest timing along that path whose torques stay within the limits at its grid points;
 between them they are re-checked, as the plan is, at a dense sampling (torques, joint limits,
-obstacles). Where the dense check finds a torque over its limit, toppra runs again with the
-limits tightened a little, until the dense check holds.
+obstacles), and on both sides of every grid point, where the torques jump (toppra's timing holds
+the path acceleration constant between grid points). Where a torque is over its limit, toppra
+runs again with the limits tightened a little, until the check holds.
 
 The path is parameterised by its length in joint space (rad), so that the parts where the plan
 rests (e.g. a wait at the start) take no time and the parameterisation has no singular points.
@@ -18,7 +19,8 @@ torques allow is added; the result says whether that bound was reached.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -27,8 +29,9 @@ from .problem import PlanningProblem, Solution
 
 __all__ = ["RetimeError", "TimeOptimal", "time_optimal", "TIGHTENING"]
 
-TIGHTENING = (1.0, 0.998, 0.995, 0.99, 0.98, 0.95, 0.9)
-"""Factors on the torque limits given to toppra, tried in turn until the dense check holds."""
+TIGHTENING = 12
+"""Times toppra runs at most with its torque limits tightened, each time by the share the check
+found the torques over them (and 0.1 % more), until the check holds."""
 SPEED_BOUNDS_RAD_S = (200.0, 100.0, 50.0)
 """Joint-speed bounds tried in turn (the first with which toppra succeeds is kept)."""
 _MIN_STEP_RAD = 1e-9  # path samples closer than this (joint-space length) are one point
@@ -63,6 +66,11 @@ class TimeOptimal:
     within_joint_limits: bool
     min_clearance_m: float  # against the true obstacles; +inf without obstacles
     feasible: bool
+    timing: Any = field(default=None, repr=False, compare=False)  # toppra's timing: timing(t, order) for any t
+
+    def state_at(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q (rad), q̇ (rad/s) and q̈ (rad/s²), each (len(t_s), n), of the retimed motion at any times."""
+        return tuple(np.asarray(self.timing(np.asarray(t_s, float), order)) for order in (0, 1, 2))
 
     @property
     def saved_s(self) -> float:
@@ -107,6 +115,33 @@ def _path_by_length(q: np.ndarray, knots: int):
     even = np.linspace(0.0, s[-1], knots)
     points = np.column_stack([np.interp(even, s, q[keep][:, j]) for j in range(q.shape[1])])
     return toppra.SplineInterpolator(even, points)
+
+
+def _grid_check(arm, trajectory, duration: float, samples: int = 20_000, refined: int = 8
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Peak torques (n,) and joint angles (M, n) of a toppra timing, checked where they can peak.
+
+    toppra's timing holds the path acceleration constant between its grid points: the torques
+    jump at every grid point and can rise well above their values there inside a long interval.
+    The check samples both sides of every grid point and ``samples`` instants evenly spaced in
+    time, then, around each joint's ``refined`` highest samples, 64 times more densely.
+    """
+    grid = getattr(trajectory, "_ts", None)  # the grid points' times, ParametrizeConstAccel's own
+    times = np.asarray([0.0, duration] if grid is None else grid, float)
+    gap = 1e-9 * np.diff(times)
+    t = np.sort(np.concatenate([np.linspace(0.0, duration, samples), times[:-1] + gap, times[1:] - gap]))
+
+    def torques(at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q, qd, qdd = (np.asarray(trajectory(at, order)) for order in (0, 1, 2))
+        return np.abs(arm.inverse_dynamics(q[None], qd[None], qdd[None])[0]), q
+
+    tau, q = torques(t)
+    highest = np.unique(np.argsort(-tau, axis=0)[:refined].ravel())
+    step = np.linspace(-1.0, 1.0, 129)
+    around = [np.clip(t[k] + step * (t[min(k + 1, len(t) - 1)] - t[max(k - 1, 0)]) / 2, 0.0, duration)
+              for k in highest]
+    tau_near, q_near = torques(np.concatenate(around))
+    return np.maximum(tau.max(axis=0), tau_near.max(axis=0)), np.vstack([q, q_near])
 
 
 def time_optimal(
@@ -154,7 +189,8 @@ def time_optimal(
     result = None
     for speed_bound in SPEED_BOUNDS_RAD_S:
         speed = constraint.JointVelocityConstraint(np.tile([-speed_bound, speed_bound], (arm.n, 1)))
-        for factor in TIGHTENING:
+        factor = 1.0
+        for _ in range(TIGHTENING):
             torque = constraint.JointTorqueConstraint(
                 rnea, np.column_stack([-limits, limits]) * factor, np.zeros(arm.n),
                 discretization_scheme=constraint.DiscretizationType.Interpolation,
@@ -167,21 +203,24 @@ def time_optimal(
             t = np.linspace(0.0, duration, samples)
             q, qd, qdd = (np.asarray(trajectory(t, order)) for order in (0, 1, 2))
             tau = arm.inverse_dynamics(q[None], qd[None], qdd[None])[0]
-            result = (duration, t, q, qd, qdd, tau, factor, speed_bound)
-            if np.all(np.abs(tau).max(axis=0) <= limits):
+            check = _grid_check(arm, trajectory, duration)
+            peak = np.maximum(np.abs(tau).max(axis=0), check[0])
+            result = (duration, t, q, qd, qdd, tau, factor, speed_bound, peak, check[1], trajectory)
+            if np.all(peak <= limits):
                 break
+            factor *= 0.999 * float(np.min(limits / peak))  # back off by the worst overshoot found
         if result is not None:
             break
     if result is None:
         raise RetimeError("toppra finds no timing of this path that keeps the torque limits")
-    duration, t, q, qd, qdd, tau, factor, speed_bound = result
-    peak = np.abs(tau).max(axis=0)
+    duration, t, q, qd, qdd, tau, factor, speed_bound, peak, q_checked, timing = result
     chain = arm.chain_points(q)
     given = arm.position_limits_given
-    joints_ok = bool(np.all((q[:, given] >= arm.position_lower_rad[given])
-                            & (q[:, given] <= arm.position_upper_rad[given])))
+    every_q = np.vstack([q, q_checked])
+    joints_ok = bool(np.all((every_q[:, given] >= arm.position_lower_rad[given])
+                            & (every_q[:, given] <= arm.position_upper_rad[given])))
     torques_ok = bool(np.all(peak <= limits))
-    min_clearance = float(clearance(chain[None], problem.obstacles, problem.link_radii_m)[0])
+    min_clearance = float(clearance(arm.chain_points(every_q)[None], problem.obstacles, problem.link_radii_m)[0])
     return TimeOptimal(
         duration_s=duration,
         plan_duration_s=plan_duration,
@@ -199,4 +238,5 @@ def time_optimal(
         within_joint_limits=joints_ok,
         min_clearance_m=min_clearance,
         feasible=torques_ok and joints_ok and min_clearance > 0,
+        timing=timing,
     )

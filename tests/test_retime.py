@@ -79,3 +79,19 @@ def test_retime_keeps_the_torque_limits_at_the_dense_check(tmp_path, arm2):
     assert brute >= reference["min_clearance"] - 1e-9 and brute - reference["min_clearance"] < 1e-3
     table = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(table[:, 0], retimed["t"], rtol=1e-9)
+
+
+@pytest.mark.slow
+def test_the_retimed_motion_resampled_100_times_as_densely_keeps_every_torque_limit(arm2):
+    # toppra holds the path acceleration constant between its grid points, so the torques jump
+    # there; a check evenly spaced in time found this motion within its limits while it was
+    # over them on one side of some jumps.
+    from abc_traj.planner import plan
+
+    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.30, -0.30, 0.05)])
+    reference = time_optimal(problem, plan(problem, max_evals=4000, seed=0).solution)
+    t = np.linspace(0.0, reference.duration_s, 2_000_000)  # 100 × the check's 20 000 even samples
+    q, qd, qdd = reference.state_at(t)
+    peak = np.abs(arm2.inverse_dynamics(q, qd, qdd)).max(axis=0)
+    assert reference.feasible and np.all(peak <= problem.torque_limits_Nm)
+    np.testing.assert_allclose(reference.peak_torque_Nm, peak, rtol=1e-3)  # what it reports is what it does
