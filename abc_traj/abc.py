@@ -56,6 +56,7 @@ from .abc_polish import DEFAULT_POLISH_SHARE, polish_evaluations
 from .abc_polish import polish as nelder_mead_polish
 from .abc_rules import deb_better, selection_probabilities
 from .abc_variants import MoveVariant
+from .config import DEFAULT_COLONY_SIZE, DEFAULT_MAX_EVALS  # the paper's colony and budget
 
 __all__ = [
     "ABCSolver",
@@ -66,12 +67,6 @@ __all__ = [
     "minimize",
     "selection_probabilities",
 ]
-
-#: Evaluation budget used when neither ``max_iter`` nor ``max_evals`` is given
-#: (the paper's budget: about 2000 cycles of a colony of 10).
-DEFAULT_MAX_EVALS = 20000
-#: Bees of the colony when none is given (the paper's colony, SN = 5 food sources).
-DEFAULT_COLONY_SIZE = 10
 
 _UPDATE_MODES = ("batch", "sequential")
 _STOP_CALLBACK = "callback function requested stop early"

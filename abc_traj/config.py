@@ -3,17 +3,22 @@
 The planning problem (:class:`~abc_traj.problem.PlanningProblem`), the planner
 (:func:`~abc_traj.planner.plan`), the command line (its defaults and their help), the batch
 runner, the experiments and the scripts take their defaults from here; the docs quote them. The
-paper's colony and budget are the bee colony's own defaults (:mod:`abc_traj.abc`); the default
-planner's colony is one of its tuned settings (:data:`abc_traj.hybrid.HYBRID`).
+paper's colony and budget are defined here and are the bee colony's own defaults
+(:mod:`abc_traj.abc` imports them); the default planner's colony is one of its tuned settings
+(:data:`abc_traj.hybrid.HYBRID`). This module imports nothing of the library.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .abc import DEFAULT_COLONY_SIZE, DEFAULT_MAX_EVALS
+__all__ = ["PlanConfig", "DEFAULTS", "DEFAULT_COLONY_SIZE", "DEFAULT_MAX_EVALS"]
 
-__all__ = ["PlanConfig", "DEFAULTS"]
+#: Evaluation budget used when neither ``max_iter`` nor ``max_evals`` is given
+#: (the paper's budget: about 2000 cycles of a colony of 10).
+DEFAULT_MAX_EVALS = 20000
+#: Bees of the colony when none is given (the paper's colony, SN = 5 food sources).
+DEFAULT_COLONY_SIZE = 10
 
 
 @dataclass(frozen=True)

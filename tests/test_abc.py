@@ -646,8 +646,8 @@ def test_polish_needs_an_evaluation_budget():
 
 
 def test_the_optimiser_core_imports_nothing_from_the_robot_side():
-    """abc.py and the abc_* modules it is made of import the standard library, numpy, scipy and
-    each other, nothing else of the package."""
+    """abc.py and the abc_* modules it is made of import the standard library, numpy, scipy,
+    each other and the plan defaults (config, which imports nothing of the package)."""
     import ast
     from pathlib import Path
 
@@ -661,7 +661,7 @@ def test_the_optimiser_core_imports_nothing_from_the_robot_side():
         froms = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
         imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
         imported |= {node.module for node in froms if node.level == 0}
-        assert {(node.level, node.module) for node in froms if node.level} <= {(1, m) for m in core}, name
+        assert {(node.level, node.module) for node in froms if node.level} <= {(1, m) for m in core | {"config"}}, name
         allowed = {"__future__", "collections", "dataclasses", "inspect", "numbers", "typing", "numpy", "scipy"}
         assert {m.split(".")[0] for m in imported} <= allowed, name
 
