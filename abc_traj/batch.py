@@ -188,8 +188,7 @@ def _floats(text: str, count: int | None, what: str) -> tuple[float, ...]:
 def _obstacle(item: tuple):
     """A task's obstacle: (cx, cy, r) a circle, (shape, numbers...) any shape, its numbers those
     of its command-line option; ValueError with one sentence on a bad one."""
-    from .cli_args import shape_values
-    from .inputs import BadInput
+    from .inputs import BadInput, shape_values
     from .obstacles import SHAPES
 
     name, numbers = (item[0], [float(v) for v in item[1:]]) if isinstance(item[0], str) else ("circle", list(item))

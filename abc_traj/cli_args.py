@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .inputs import ArgumentParser, BadInput, output_folder, points, real, whole
+from .inputs import ArgumentParser, BadInput, output_folder, real, shape_values, whole
 
 if TYPE_CHECKING:
     from .problem import PlanningProblem
@@ -272,22 +272,6 @@ def _obstacles(args: argparse.Namespace) -> list:
             except ValueError as exc:
                 raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
     return made
-
-
-def shape_values(shape, numbers: list[float], flag: str) -> dict:
-    """A shape's numbers on the command line → its fields: numbers in the order of its
-    ``json_fields``, a list of points taking the numbers that the other fields leave."""
-    fixed = sum(spec.numbers or 0 for spec in shape.json_fields)
-    values, at = {}, 0
-    for spec in shape.json_fields:
-        if spec.numbers is None:
-            count = len(numbers) - fixed
-            values[spec.name] = tuple(points(numbers[at:at + count], flag, spec.at_least))
-        else:
-            count = spec.numbers
-            values[spec.name] = numbers[at] if count == 1 else tuple(numbers[at:at + count])
-        at += count
-    return values
 
 
 def _plane_is_vertical(arm: PlanarArm) -> bool:

@@ -24,6 +24,7 @@ __all__ = [
     "real",
     "whole",
     "points",
+    "shape_values",
     "output_folder",
     "tolerate_terminal_encoding",
 ]
@@ -144,6 +145,22 @@ def points(numbers: list[float], option: str, at_least: int) -> list[tuple[float
     if len(numbers) % 2 or len(numbers) < 2 * at_least:
         raise BadInput(f"{option} needs x y pairs for at least {at_least} points, got {len(numbers)} numbers")
     return list(zip(numbers[::2], numbers[1::2], strict=False))
+
+
+def shape_values(shape, numbers: list[float], flag: str) -> dict:
+    """A shape's numbers on the command line → its fields: numbers in the order of its
+    ``json_fields``, a list of points taking the numbers that the other fields leave."""
+    fixed = sum(spec.numbers or 0 for spec in shape.json_fields)
+    values, at = {}, 0
+    for spec in shape.json_fields:
+        if spec.numbers is None:
+            count = len(numbers) - fixed
+            values[spec.name] = tuple(points(numbers[at:at + count], flag, spec.at_least))
+        else:
+            count = spec.numbers
+            values[spec.name] = numbers[at] if count == 1 else tuple(numbers[at:at + count])
+        at += count
+    return values
 
 
 def output_folder(text: str) -> Path:

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from .plane_geometry import AXIS_TOL, PlaneFrame, annulus, posture_angles, two_link_angles, wrap_angle
-from .trajectory import IntervalBounds
 from .urdf import (
     ERD_PREFIX,
     RobotModelError,
@@ -33,6 +33,9 @@ from .urdf import (
     package_dirs,
     read_urdf,
 )
+
+if TYPE_CHECKING:  # an annotation only: the model does not depend on the motion
+    from .trajectory import IntervalBounds
 
 __all__ = [
     "RobotModelError",
