@@ -6,7 +6,7 @@ The logic lives in ``abc_traj.batch``.
 
 import sys
 
-from abc_traj.batch_cli import main
+from abc_traj.cli.batch import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -53,16 +53,16 @@ import pinocchio as pin
 import scipy
 from scipy.optimize import differential_evolution
 
-from abc_traj import optimisers
-from abc_traj.abc import minimize as abc_minimize
-from abc_traj.benchmark_functions import FUNCTIONS
 from abc_traj.config import DEFAULTS
-from abc_traj.cost import Motion, combine, evaluate_terms
-from abc_traj.obstacles import penetration_depth
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
-from abc_traj.robot import PlanarArm
-from abc_traj.trajectory import ViaPointTrajectory
+from abc_traj.model.robot import PlanarArm
+from abc_traj.motion.cost import Motion, combine, evaluate_terms
+from abc_traj.motion.obstacles import penetration_depth
+from abc_traj.motion.trajectory import ViaPointTrajectory
+from abc_traj.optimize import registry as optimisers
+from abc_traj.optimize.abc import minimize as abc_minimize
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
+from abc_traj_studies.benchmark_functions import FUNCTIONS
 
 REPO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 PLANAR_2R = os.path.join(REPO, "robots", "planar_2r.urdf")
@@ -370,7 +370,7 @@ PLANNER_CASES = {  # plan.py's arguments: its own problem, links as thick as the
 
 def _cli_problem(argv: list[str]) -> PlanningProblem:
     """The problem ``scripts/plan.py ARGV`` plans, with its robot as the command line loads it."""
-    from abc_traj.cli_args import build_parser, build_problem
+    from abc_traj.cli.args import build_parser, build_problem
 
     return build_problem(build_parser().parse_args(argv))[1]
 
@@ -472,7 +472,7 @@ def section_planner(args: argparse.Namespace) -> None:
 def _warm_up() -> None:
     """Import the planner, load the robot and the compiled kernels in a worker, so that timing
     starts warm."""
-    from abc_traj.batch import _arm
+    from abc_traj.batch.runner import _arm
 
     for obstacle in (False, True):
         arm = _arm(os.path.abspath(PLANAR_2R))
@@ -483,7 +483,7 @@ def _warm_up() -> None:
 def section_batch(args: argparse.Namespace) -> None:
     import tempfile
 
-    from abc_traj.batch import expand, plan_task, run_batch
+    from abc_traj.batch.runner import expand, plan_task, run_batch
 
     _header("Section batch: abc-traj batch on 1 and 2 workers against single plans")
     budget = 4_000 if args.quick else DEFAULTS.max_evals

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
-from abc_traj.experiments import (
+from abc_traj_studies.experiments import (
     CASES,
     OPTIMISERS,
     PAPER_OPTIMISER,
@@ -29,7 +29,7 @@ from abc_traj.experiments import (
     cpu_count,
     run_tasks,
 )
-from abc_traj.results import HEAD_TO_HEAD, write_results
+from abc_traj_studies.results import HEAD_TO_HEAD, write_results
 
 REPO = Path(__file__).resolve().parents[1]
 SLOW = re.compile("sequential|niapy")  # one candidate per call: run with --all

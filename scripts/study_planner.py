@@ -21,7 +21,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
-from abc_traj.experiments import (
+from abc_traj_studies.experiments import (
     CASES,
     DEFAULT_OPTIMISER,
     OPTIMISERS,
@@ -31,7 +31,7 @@ from abc_traj.experiments import (
     random_cases,
     run_tasks,
 )
-from abc_traj.study_page import write_study
+from abc_traj_studies.study_page import write_study
 
 REPO = Path(__file__).resolve().parents[1]
 METHODS = (DEFAULT_OPTIMISER, PAPER_OPTIMISER, "scipy DE", "CMA-ES")

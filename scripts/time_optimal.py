@@ -21,9 +21,9 @@ import numpy as np
 from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
-from abc_traj.experiments import CASES, PAPER_OPTIMISER, cpu_count, run_tasks
-from abc_traj.outputs import write_text
-from abc_traj.results import FIGURE_TITLES, figures_of, replace_section, time_optimal_rows, time_optimal_section
+from abc_traj.io.outputs import write_text
+from abc_traj_studies.experiments import CASES, PAPER_OPTIMISER, cpu_count, run_tasks
+from abc_traj_studies.results import FIGURE_TITLES, figures_of, replace_section, time_optimal_rows, time_optimal_section
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from abc_traj.robot import PlanarArm, example_robot_data_dir
+from abc_traj.model.robot import PlanarArm, example_robot_data_dir
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"

@@ -1,4 +1,4 @@
-"""Tests of the generic Artificial Bee Colony minimiser (abc_traj.abc)."""
+"""Tests of the generic Artificial Bee Colony minimiser (abc_traj.optimize.abc)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.optimize import Bounds, OptimizeResult
 
-from abc_traj.abc import ABCSolver, deb_better, minimize, selection_probabilities
-from abc_traj.benchmark_functions import FUNCTIONS, minimizer
-from abc_traj.benchmark_functions import bounds as bench_bounds
+from abc_traj.optimize.abc import ABCSolver, deb_better, minimize, selection_probabilities
+from abc_traj_studies.benchmark_functions import FUNCTIONS, minimizer
+from abc_traj_studies.benchmark_functions import bounds as bench_bounds
 
 MODES = ("batch", "sequential")
 
@@ -646,22 +646,24 @@ def test_polish_needs_an_evaluation_budget():
 
 
 def test_the_optimiser_core_imports_nothing_from_the_robot_side():
-    """abc.py and the abc_* modules it is made of import the standard library, numpy, scipy,
-    each other and the plan defaults (config, which imports nothing of the package)."""
+    """abc.py and the modules it is made of (optimize/colony, objective, polish, rules, variants)
+    import the standard library, numpy, scipy, each other and the plan defaults (config, which
+    imports nothing of the package)."""
     import ast
     from pathlib import Path
 
-    import abc_traj
+    import abc_traj.optimize
 
-    folder = Path(abc_traj.__file__).parent
-    core = {"abc", "abc_colony", "abc_objective", "abc_polish", "abc_rules", "abc_variants"}
-    assert {p.stem for p in folder.glob("abc*.py")} == core
+    folder = Path(abc_traj.optimize.__file__).parent
+    core = {"abc", "colony", "objective", "polish", "rules", "variants"}
+    assert {p.stem for p in folder.glob("*.py")} >= core
     for name in sorted(core):
         tree = ast.parse((folder / f"{name}.py").read_text())
         froms = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
         imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
         imported |= {node.module for node in froms if node.level == 0}
-        assert {(node.level, node.module) for node in froms if node.level} <= {(1, m) for m in core | {"config"}}, name
+        relative = {(node.level, node.module) for node in froms if node.level}
+        assert relative <= {(1, m) for m in core} | {(2, "config")}, name
         allowed = {"__future__", "collections", "dataclasses", "inspect", "numbers", "typing", "numpy", "scipy"}
         assert {m.split(".")[0] for m in imported} <= allowed, name
 

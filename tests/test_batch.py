@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 from conftest import PLANAR_2R, REPO
 
-from abc_traj import batch, batch_cli
-from abc_traj.batch import TIMING_COLUMNS, PlanTask, read_table, run_batch, tasks_from_csv
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
-from abc_traj.robot import PlanarArm
+from abc_traj.batch import runner as batch
+from abc_traj.batch.runner import TIMING_COLUMNS, PlanTask, read_table, run_batch, tasks_from_csv
+from abc_traj.cli import batch as batch_cli
+from abc_traj.model.robot import PlanarArm
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
 
 EVALS = 300
 SEEDS = [0, 1, 2, 3]
@@ -70,7 +71,7 @@ def test_csv_rows_times_seeds_times_methods(tmp_path):
 
 
 def test_csv_rows_take_obstacles_of_every_shape_and_the_links_thickness(tmp_path):
-    from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+    from abc_traj.motion.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
 
     path = tmp_path / "tasks.csv"
     path.write_text("robot,start,goal,obstacles,link_radius\n"

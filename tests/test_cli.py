@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO
 
-from abc_traj.planner import REPAIR_MIN_EVALS, REPAIR_SHARE
-from abc_traj.problem import PlanningProblem
-from abc_traj.robot import PlanarArm
+from abc_traj.model.robot import PlanarArm
+from abc_traj.planning.planner import REPAIR_MIN_EVALS, REPAIR_SHARE
+from abc_traj.planning.problem import PlanningProblem
 
 PLAN = REPO / "scripts" / "plan.py"
 OUTPUTS = {
@@ -433,9 +433,9 @@ def test_abc_traj_plan_is_abc_traj_plan(tmp_path):
 
 
 def test_every_registered_optimiser_is_a_method_and_a_missing_dependency_is_one_sentence(monkeypatch):
-    from abc_traj import optimisers
-    from abc_traj.cli_args import build_parser, build_problem
-    from abc_traj.inputs import BadInput
+    from abc_traj.cli.args import build_parser, build_problem
+    from abc_traj.io.inputs import BadInput
+    from abc_traj.optimize import registry as optimisers
 
     monkeypatch.setattr(optimisers, "_REGISTRY", dict(optimisers._REGISTRY))  # leave the registry as it was
     optimisers.register("pattern search", requires="no_module_of_this_name")(optimisers.get("random search"))
@@ -452,8 +452,8 @@ def test_every_registered_optimiser_is_a_method_and_a_missing_dependency_is_one_
     (["--method", "polish", "--colony", "20", "--evals", "10"], "--polish leaves 90% of --evals to the ABC"),
 ])
 def test_a_named_variant_is_refused_with_settings_that_contradict_it(argv, message):
-    from abc_traj.cli_args import build_parser, build_problem
-    from abc_traj.inputs import BadInput
+    from abc_traj.cli.args import build_parser, build_problem
+    from abc_traj.io.inputs import BadInput
 
     with pytest.raises(BadInput, match=message):
         build_problem(build_parser().parse_args([str(PLANAR_2R), *argv]))

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from conftest import HUMAN_ARM, PLANAR_2R, SCENES, broken_2r
 
-from abc_traj.collision import exact_clearance, urdf_link_radii_m
-from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Obstacle, Rectangle, clearance
-from abc_traj.problem import PlanningProblem
-from abc_traj.robot import PlanarArm
+from abc_traj.model.robot import PlanarArm
+from abc_traj.motion.collision import exact_clearance, urdf_link_radii_m
+from abc_traj.motion.obstacles import Capsule, Circle, ConvexPolygon, Obstacle, Rectangle, clearance
+from abc_traj.planning.problem import PlanningProblem
 
 ROD_RADIUS_M = 0.0125  # the shipped arms' links are cylinders of this radius from joint to joint
 
@@ -121,7 +121,7 @@ def test_coal_is_never_nearer_than_the_capsules_and_at_most_a_radius_farther(urd
 @pytest.mark.parametrize("scene", [s for s in SCENES if "[[obstacles]]" in s.read_text()],
                          ids=lambda s: s.stem)
 def test_coal_confirms_the_clearance_of_every_shipped_scene(planned_scene, scene):
-    from abc_traj.obstacles import obstacles_from
+    from abc_traj.motion.obstacles import obstacles_from
 
     document = planned_scene(scene)
     fitness, scenario = document["fitness"], document["scenario"]
@@ -141,9 +141,9 @@ def test_coal_confirms_the_clearance_of_every_shipped_scene(planned_scene, scene
 def test_a_plan_whose_real_links_enter_an_obstacle_is_not_feasible(arm2):
     # Line links keep the margin of 10 mm from the obstacle, but the rods are 12.5 mm thick: the
     # best plan rides the margin, so coal finds the real link2 inside the circle.
-    from abc_traj.hybrid import HybridSettings
-    from abc_traj.planner import plan, result_dict
-    from abc_traj.report import format_report
+    from abc_traj.cli.report import format_report
+    from abc_traj.planning.hybrid import HybridSettings
+    from abc_traj.planning.planner import plan, result_dict
 
     problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[Circle((0.3, -0.3), 0.05)],
                               link_radius="none")

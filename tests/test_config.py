@@ -5,14 +5,14 @@ import inspect
 
 from conftest import PLANAR_2R
 
-from abc_traj import abc
-from abc_traj.batch import PlanTask
-from abc_traj.batch_cli import build_parser as batch_parser
-from abc_traj.cli_args import build_parser
+from abc_traj.batch.runner import PlanTask
+from abc_traj.cli.args import build_parser
+from abc_traj.cli.batch import build_parser as batch_parser
 from abc_traj.config import DEFAULTS
-from abc_traj.planner import default_colony_size, plan
-from abc_traj.problem import PlanningProblem
-from abc_traj.robot import PlanarArm
+from abc_traj.model.robot import PlanarArm
+from abc_traj.optimize import abc
+from abc_traj.planning.planner import default_colony_size, plan
+from abc_traj.planning.problem import PlanningProblem
 
 
 def test_the_defaults_are_the_papers_settings_and_the_colonys_own():

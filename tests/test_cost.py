@@ -3,8 +3,16 @@
 import numpy as np
 import pytest
 
-from abc_traj.cost import PAPER_TERMS, PAPER_WEIGHTS, combine, excess_torque, joint_travel, obstacle_factor, path_length
-from abc_traj.problem import PlanningProblem
+from abc_traj.motion.cost import (
+    PAPER_TERMS,
+    PAPER_WEIGHTS,
+    combine,
+    excess_torque,
+    joint_travel,
+    obstacle_factor,
+    path_length,
+)
+from abc_traj.planning.problem import PlanningProblem
 
 REACH = 0.6096
 MASS, LENGTH, G = 0.175, 0.3048, 9.81

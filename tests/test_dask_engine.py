@@ -2,7 +2,7 @@
 
 import math
 
-from abc_traj.dask_engine import map_tasks
+from abc_traj.batch.dask_engine import map_tasks
 
 
 def test_engine_yields_every_task_once_with_its_result_or_error():

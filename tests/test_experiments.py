@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from abc_traj.experiments import (
+from abc_traj_studies.experiments import (
     CASES,
     DEFAULT_OPTIMISER,
     PAPER_OPTIMISER,
@@ -17,7 +17,7 @@ from abc_traj.experiments import (
     run_task,
     run_tasks,
 )
-from abc_traj.results import write_results
+from abc_traj_studies.results import write_results
 
 BUDGET = 300
 # every test here reads the records of one run of the study's optimisers on the paper's cases

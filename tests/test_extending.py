@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from conftest import PLANAR_2R
 
-from abc_traj import cost, optimisers
-from abc_traj.obstacles import SHAPES, ConvexPolygon, obstacle_from_dict
+from abc_traj.motion import cost
+from abc_traj.motion.obstacles import SHAPES, ConvexPolygon, obstacle_from_dict
+from abc_traj.optimize import registry as optimisers
 
 EXTENDING = Path(__file__).resolve().parents[1] / "docs" / "EXTENDING.md"
 
@@ -67,8 +68,8 @@ def test_a_new_obstacle_shape_is_one_module_and_every_reader_takes_it(user_modul
     assert not hexagon.contains(chain[None, :, :-1] + s * (chain[None, :, 1:] - chain[None, :, :-1])).any()
 
     # the command line and scene files take it without a change of theirs
-    from abc_traj.cli_args import build_parser, build_problem
-    from abc_traj.scenes import scene_arguments
+    from abc_traj.cli.args import build_parser, build_problem
+    from abc_traj.io.scenes import scene_arguments
 
     parser = build_parser()
     assert "--regular-polygon CX CY R N ANGLE" in parser.format_help()
@@ -106,7 +107,7 @@ def test_a_new_cost_term_is_one_module_and_is_weighed_like_the_papers(monkeypatc
     expected = terms.f_ot + 2 * terms.f_q + 2 * terms.f_c + terms.t_T + 0.5 * terms.peak_speed
     assert terms.f_f == pytest.approx(expected, rel=1e-12)
     # Against the same budget without the term, the plan moves more calmly.
-    from abc_traj.planner import plan
+    from abc_traj.planning.planner import plan
 
     hasty = plan(namespace["case"].problem(calm.arm), max_evals=3000, seed=0).solution
     assert "peak_speed" not in hasty.terms.values

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R
 
-from abc_traj import fused
-from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
-from abc_traj.robot import PlanarArm
+from abc_traj.model.robot import PlanarArm
+from abc_traj.motion import fused
+from abc_traj.motion.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
 
 OBSTACLE = (0.30, -0.30, 0.05)
 SHAPES = {  # each where a good share of the random motions pass through it

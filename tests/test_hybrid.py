@@ -6,9 +6,9 @@ import sys
 import numpy as np
 import pytest
 
-from abc_traj.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched, waits
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
+from abc_traj.planning.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched, waits
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
 
 REACH_2R = 0.6096
 

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from abc_traj.inputs import ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
+from abc_traj.io.inputs import ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
 
 
 def parser_with(name: str, kind, nargs=None) -> ArgumentParser:

@@ -9,10 +9,10 @@ from conftest import REPO
 
 PACKAGE = REPO / "abc_traj"
 MAX_MODULE_LINES = 500
-MODULES = sorted(PACKAGE.rglob("*.py"))
+MODULES = sorted(PACKAGE.rglob("*.py")) + sorted((REPO / "abc_traj_studies").glob("*.py"))
 SCRIPTS = sorted((REPO / "scripts").glob("*.py"))
 
-# Calls that create, replace or rename files; only abc_traj/outputs.py makes them.
+# Calls that create, replace or rename files; only abc_traj/io/outputs.py makes them.
 WRITING_FUNCTIONS = {"write_text", "write_bytes", "mkstemp", "NamedTemporaryFile", "fdopen", "savefig"}
 WRITING_OS_CALLS = {"open", "replace", "rename", "renames"}
 
@@ -59,10 +59,10 @@ def test_the_check_finds_every_kind_of_write():
 
 @pytest.mark.parametrize("module", [m for m in MODULES + SCRIPTS if m.name != "outputs.py"], ids=_relative)
 def test_only_the_outputs_module_writes_files(module):
-    """Every other module writes through abc_traj.outputs (atomic: whole files or none); plots
+    """Every other module writes through abc_traj.io.outputs (atomic: whole files or none); plots
     let matplotlib's savefig write into the temporary path that outputs.atomic_path gives."""
     writes = _writes(ast.parse(module.read_text(encoding="utf-8")))
-    if _relative(module) == "abc_traj/plots.py":
+    if _relative(module) == "abc_traj/io/plots.py":
         assert [w.split(" at")[0] for w in writes] == ["savefig"]
         assert "with atomic_path(path) as temporary" in module.read_text(encoding="utf-8")
     else:
@@ -70,7 +70,7 @@ def test_only_the_outputs_module_writes_files(module):
 
 
 def test_the_outputs_module_imports_only_the_standard_library():
-    tree = ast.parse((PACKAGE / "outputs.py").read_text(encoding="utf-8"))
+    tree = ast.parse((PACKAGE / "io" / "outputs.py").read_text(encoding="utf-8"))
     absolute = {alias.name.split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.Import)
                 for alias in node.names}
     absolute |= {node.module.split(".")[0] for node in ast.walk(tree)

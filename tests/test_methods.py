@@ -5,9 +5,11 @@ import importlib.util
 import pytest
 from conftest import PLANAR_2R
 
-from abc_traj import batch_cli, methods, optimisers
-from abc_traj.batch import BadBatchInput, PlanTask
-from abc_traj.cli_args import build_parser
+from abc_traj.batch.runner import BadBatchInput, PlanTask
+from abc_traj.cli import batch as batch_cli
+from abc_traj.cli.args import build_parser
+from abc_traj.optimize import registry as optimisers
+from abc_traj.planning import methods
 
 
 @pytest.fixture

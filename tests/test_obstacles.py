@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from abc_traj.obstacles import SHAPES as REGISTERED_SHAPES
-from abc_traj.obstacles import (
+from abc_traj.motion.obstacles import SHAPES as REGISTERED_SHAPES
+from abc_traj.motion.obstacles import (
     Capsule,
     Circle,
     ConvexPolygon,
@@ -20,7 +20,7 @@ from abc_traj.obstacles import (
     penetration_depth,
     segment_distances,
 )
-from abc_traj.problem import PlanningProblem
+from abc_traj.planning.problem import PlanningProblem
 
 SHAPES = {
     "circle": Circle((0.1, 0.0), 0.15),

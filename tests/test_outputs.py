@@ -7,8 +7,8 @@ import signal
 import numpy as np
 import pytest
 
-from abc_traj.inputs import BadInput
-from abc_traj.outputs import (
+from abc_traj.io.inputs import BadInput
+from abc_traj.io.outputs import (
     Interrupted,
     SignalGuard,
     atomic_path,

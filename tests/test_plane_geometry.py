@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from abc_traj.plane_geometry import PlaneFrame, annulus, posture_angles, two_link_angles, wrap_angle
+from abc_traj.model.plane_geometry import PlaneFrame, annulus, posture_angles, two_link_angles, wrap_angle
 
 
 def _tip(absolute: np.ndarray, lengths: np.ndarray) -> np.ndarray:

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
 
 REACH_2R = 0.6096
 
@@ -13,7 +13,7 @@ REACH_2R = 0.6096
 def horizontal_2r():
     from conftest import PLANAR_2R
 
-    from abc_traj.robot import PlanarArm
+    from abc_traj.model.robot import PlanarArm
 
     # Gravity along the joint axes: the arm moves in a horizontal plane, only inertia costs torque.
     return PlanarArm(PLANAR_2R, gravity=np.array([0.0, -9.81, 0.0]))
@@ -33,7 +33,7 @@ def test_default_plan_rides_a_torque_limit_and_stays_feasible(horizontal_2r):
 
 
 def test_the_papers_method_is_the_plain_abc_and_spends_the_budget_exactly(arm2):
-    from abc_traj import abc
+    from abc_traj.optimize import abc
 
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
     result = plan(problem, method="paper", max_evals=600, seed=5)
@@ -64,7 +64,7 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
 def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
     from scipy.optimize import OptimizeResult
 
-    from abc_traj import optimisers
+    from abc_traj.optimize import registry as optimisers
 
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     result = plan(problem, method="scipy DE", max_evals=600, seed=1)

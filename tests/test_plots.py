@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from abc_traj import plots
+from abc_traj.io import plots
 
 
 def _drawn_links(monkeypatch, tmp_path, arm, link_radii_m):

@@ -4,10 +4,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from abc_traj.planner import plan
-from abc_traj.problem import DENSE_FACTOR, PlanningProblem
-from abc_traj.random_scenes import random_scene
-from abc_traj.robot import wrap_angle
+from abc_traj.model.robot import wrap_angle
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import DENSE_FACTOR, PlanningProblem
+from abc_traj_studies.random_scenes import random_scene
 
 REACH_2R, REACH_3R = 0.6096, 0.76
 OBSTACLE = (0.30, -0.30, 0.05)
@@ -257,7 +257,7 @@ def test_a_start_on_a_limit_left_by_rounding_alone_is_feasible(arm2):
 
 
 def test_angles_solved_from_points_take_the_short_way_round_and_given_angles_are_kept():
-    from abc_traj.robot import PlanarArm
+    from abc_traj.model.robot import PlanarArm
 
     arm = PlanarArm("erd:double_pendulum_simple")  # ±π joints; straight down is q1 = ±π
     reach = arm.reach_m[1]

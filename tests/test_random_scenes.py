@@ -3,8 +3,8 @@
 import numpy as np
 import pinocchio as pin
 
-from abc_traj.obstacles import link_gaps
-from abc_traj.random_scenes import random_arm_urdf, random_scenes
+from abc_traj.motion.obstacles import link_gaps
+from abc_traj_studies.random_scenes import random_arm_urdf, random_scenes
 
 
 def test_random_arm_is_the_rods_it_says(tmp_path):

@@ -4,7 +4,7 @@ the budget, distinct starts."""
 import numpy as np
 import pytest
 
-from abc_traj.refine import cmaes, distinct_best, nelder_mead, slsqp
+from abc_traj.optimize.refine import cmaes, distinct_best, nelder_mead, slsqp
 
 
 def rosenbrock(X):

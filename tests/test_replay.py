@@ -24,6 +24,7 @@ import umsgpack
 from conftest import ERD_ROBOTS, PLANAR_2R, REPO
 from PIL import Image
 
+from abc_traj.model.robot import PlanarArm
 from abc_traj.replay import (
     LOCALHOST,
     Motion,
@@ -37,7 +38,6 @@ from abc_traj.replay import (
     write_replay_html,
 )
 from abc_traj.replay.scene import emptiest_corner
-from abc_traj.robot import PlanarArm
 
 DOUBLE_PENDULUM = ERD_ROBOTS / "double_pendulum_description" / "urdf" / "double_pendulum.urdf"
 VIEWPORT = {"width": 800, "height": 600}
@@ -618,7 +618,7 @@ def test_several_motions_play_together_in_their_colours(browser, tmp_path, arm2,
 def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):
     """`abc-traj replay` on a result.json of version 0.1.0: the arm is where the file's q(t) puts it."""
     from abc_traj.cli import replay_main
-    from abc_traj.saved import load_result
+    from abc_traj.io.saved import load_result
 
     first_format = REPO / "tests" / "data" / "result_format_0_1_0.json"
     assert replay_main([str(first_format), "--no-serve", "--out", str(tmp_path)]) == 0
@@ -649,7 +649,7 @@ def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):
 
 
 def test_every_obstacle_shape_is_a_pillar_over_its_outline(arm2):
-    from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+    from abc_traj.motion.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
 
     times, q = motion_2r()
     shapes = [Circle((0.3, -0.3), 0.05), Rectangle((0.3, -0.3), 0.1, 0.04, 30.0),

@@ -1,6 +1,6 @@
 """The results page's time-optimal section: its table and its place on the page."""
 
-from abc_traj.results import TIME_OPTIMAL_BEGIN, TIME_OPTIMAL_END, replace_section, time_optimal_section
+from abc_traj_studies.results import TIME_OPTIMAL_BEGIN, TIME_OPTIMAL_END, replace_section, time_optimal_section
 
 
 def rows():

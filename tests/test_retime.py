@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 from conftest import PLANAR_2R, REPO
 
-from abc_traj.problem import PlanningProblem
-from abc_traj.retime import RetimeError, time_optimal
-from abc_traj.robot import PlanarArm
+from abc_traj.model.robot import PlanarArm
+from abc_traj.planning.problem import PlanningProblem
+from abc_traj.planning.retime import RetimeError, time_optimal
 
 # The free-workspace 2R optimum: wait 0.1 s at the start, turn stretched in 0.1 s.
 KNOWN_OPTIMUM_X = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])

@@ -7,7 +7,7 @@ from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, broken_2r
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from abc_traj.robot import PlanarArm, RobotModelError, UnreachableError
+from abc_traj.model.robot import PlanarArm, RobotModelError, UnreachableError
 
 # The paper's rods, written out here rather than read from the URDF.
 MASS_KG = 0.175
@@ -343,7 +343,7 @@ def test_any_mass_and_inertia_are_refused_or_give_a_physical_body(tmp_path_facto
 
 
 def test_robots_of_example_robot_data_by_name():
-    from abc_traj.robot import RobotModelError, example_robot_data_planar_arms
+    from abc_traj.model.robot import RobotModelError, example_robot_data_planar_arms
 
     arms = example_robot_data_planar_arms()
     assert {"double_pendulum", "double_pendulum_simple"} <= set(arms)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import PLANAR_2R, REPO
 
-from abc_traj.saved import SavedResultError, describe_infeasibility, load_result, panel_lines
+from abc_traj.io.saved import SavedResultError, describe_infeasibility, load_result, panel_lines
 
 # result.json as version 0.1.0 wrote it (2R, obstacle case, 400 evaluations, 6 samples per segment)
 FIRST_FORMAT = REPO / "tests" / "data" / "result_format_0_1_0.json"
@@ -32,7 +32,7 @@ def test_the_first_format_is_read_with_its_robot_and_scene(arm2):
 
 
 def test_obstacles_of_every_shape_are_read_back(tmp_path):
-    from abc_traj.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
+    from abc_traj.motion.obstacles import Capsule, Circle, ConvexPolygon, Rectangle
 
     shapes = (Circle((0.3, -0.3), 0.05), Rectangle((0.1, 0.4), 0.2, 0.1, 15.0),
               ConvexPolygon(((-0.4, 0.1), (-0.3, 0.1), (-0.35, 0.2))), Capsule((0.4, 0.4), (0.5, 0.3), 0.02))

@@ -7,7 +7,7 @@ import pytest
 from conftest import HUMAN_ARM, PLANAR_2R, SCENES
 
 from abc_traj.cli import main
-from abc_traj.scenes import SceneError, scene_arguments
+from abc_traj.io.scenes import SceneError, scene_arguments
 
 SCENE = """
 robot = "{robot}"
@@ -113,7 +113,7 @@ def test_every_shipped_scene_plans_feasible(planned_scene, scene):
 
 
 def test_the_shipped_paper_scenes_are_the_papers_cases():
-    from abc_traj.experiments import CASES
+    from abc_traj_studies.experiments import CASES
 
     for name, case in CASES.items():
         file = f"{name.split()[0].lower()}_{'obstacle' if case.obstacles else 'free'}.toml"

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from abc_traj.problem import PlanningProblem
-from abc_traj.timing_repair import stretch_timing
+from abc_traj.planning.problem import PlanningProblem
+from abc_traj.planning.timing_repair import stretch_timing
 
 REACH_2R = 0.6096
 WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])

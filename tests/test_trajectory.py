@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-from abc_traj.trajectory import ViaPointTrajectory, between_samples_range
+from abc_traj.motion.trajectory import ViaPointTrajectory, between_samples_range
 
 
 def random_batch(rng, batch=6, mp=3, n=2):

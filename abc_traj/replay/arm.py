@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from ..robot import PlanarArm, package_dirs
+from ..model.robot import PlanarArm, package_dirs
 
 _SKELETON_RGB = ((0.90, 0.45, 0.10), (0.15, 0.45, 0.85), (0.30, 0.65, 0.35), (0.60, 0.35, 0.70))
 

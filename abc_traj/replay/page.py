@@ -27,8 +27,8 @@ import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 from numpy.typing import ArrayLike
 
-from ..outputs import write_text
-from ..robot import PlanarArm
+from ..io.outputs import write_text
+from ..model.robot import PlanarArm
 from .arm import _rgb_int
 from .scene import (
     MAX_SPEED,

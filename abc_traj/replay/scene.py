@@ -24,8 +24,8 @@ import numpy as np
 from meshcat.animation import Animation
 from numpy.typing import ArrayLike
 
-from ..obstacles import Obstacle, obstacles_from
-from ..robot import PlanarArm
+from ..model.robot import PlanarArm
+from ..motion.obstacles import Obstacle, obstacles_from
 from .arm import _draw_arm, _homogeneous, _rgb_int
 
 ROOT = "abc_traj"

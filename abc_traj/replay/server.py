@@ -45,8 +45,8 @@ from numpy.typing import ArrayLike
 from tornado.httpserver import HTTPServer
 from tornado.netutil import bind_sockets
 
-from ..outputs import write_text
-from ..robot import PlanarArm
+from ..io.outputs import write_text
+from ..model.robot import PlanarArm
 from .page import _LIVE_VIEWER, _controls_page, _describe, _page_config
 from .scene import Motion, ReplayError, ReplayScene, _checked_motion, _one_motion, build_motions_scene
 

@@ -1,0 +1,390 @@
+"""Many plans on Dask: a task list, and running it on the engine of :mod:`abc_traj.dask_engine`.
+
+:func:`run_batch` plans a list of :class:`PlanTask` (robot, start, goal, obstacles, seed, method,
+budget) and writes, under its output folder::
+
+    plans/<key>/result.json   the plan's result document (as ``abc-traj-plan`` writes it)
+    plans/<key>/row.json      its row of the table, written last: the plan is finished
+    plans.csv                 (or .parquet) one row per task, in task order
+
+``<key>`` is a hash of the task's fields, so a re-run finds the plans it already has and skips
+them (resumable); a plan that failed is recorded with its error, does not stop the others, and is
+tried again on a re-run. Every file is written by the client, whole and then renamed into place,
+so workers need no shared file system and an interrupted run leaves no half-written file
+(:mod:`abc_traj.outputs` writes them).
+
+Tasks come from a CSV (:func:`tasks_from_csv`, one row per start/goal/obstacle set, times seeds,
+times methods) or are built in Python; :mod:`abc_traj.batch_cli` is ``abc-traj batch``. A task is
+plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and a use in :func:`plan_task`.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from ..config import DEFAULTS
+from ..io.outputs import atomic_path, write_csv, write_json, write_text
+from ..planning import methods
+from .dask_engine import BadBatchInput, map_tasks
+
+__all__ = [
+    "PlanTask",
+    "BatchSummary",
+    "BadBatchInput",
+    "map_tasks",
+    "plan_task",
+    "expand",
+    "tasks_from_csv",
+    "run_batch",
+    "read_table",
+]
+
+# --------------------------------------------------------------------------- plan tasks
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class PlanTask:
+    """One motion to plan: robot, endpoints, obstacles, optimiser method, seed and budget.
+
+    Give the start as a tip point (m, plane coordinates) or as joint angles (rad), and likewise
+    the goal; obstacles are (cx, cy, r) circles in m, or (shape, numbers...) for any shape of
+    :data:`abc_traj.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
+    is a URDF path that the workers can read. ``method`` is any name of
+    :func:`abc_traj.methods.names`; ``colony`` is that of the bee colony methods (None for the others).
+    """
+
+    robot: str
+    start: Point | None = None
+    goal: Point | None = None
+    start_q: tuple[float, ...] | None = None
+    goal_q: tuple[float, ...] | None = None
+    obstacles: tuple[tuple, ...] = ()
+    link_radius: str = DEFAULTS.link_radius  # "none": line links (see abc_traj.problem.LINK_RADII)
+    seed: int = DEFAULTS.seed
+    method: str = DEFAULTS.method
+    evals: int = DEFAULTS.max_evals
+    colony: int | None = None  # None: the method's default
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        from ..planning.planner import default_colony_size
+        from ..planning.problem import LINK_RADII
+
+        if self.link_radius not in LINK_RADII:
+            raise BadBatchInput(f"unknown link_radius {self.link_radius!r}; choose from {', '.join(LINK_RADII)}")
+        if self.method not in methods.names():
+            raise BadBatchInput(f"unknown method {self.method!r}; choose from {', '.join(methods.names())}")
+        if methods.requirement(self.method):
+            raise BadBatchInput(f"the method {self.method!r} needs the Python module "
+                                f"{methods.requirement(self.method)}, which is not installed")
+        if not methods.runs_colony(self.method):  # a task list's colony is the bee colonies' alone
+            object.__setattr__(self, "colony", None)
+        if self.colony is not None and (self.colony < 4 or self.colony % 2):
+            raise BadBatchInput(f"the colony must be an even number of at least 4, got {self.colony}")
+        if self.evals < (self.colony or default_colony_size(self.method)) // 2:
+            raise BadBatchInput(f"the budget must be at least half the colony in evaluations, got {self.evals}")
+        if (self.start is None) == (self.start_q is None) or (self.goal is None) == (self.goal_q is None):
+            raise BadBatchInput(
+                f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles"
+            )
+
+    @property
+    def key(self) -> str:
+        """A stable name of the task, from all its fields: its folder under ``plans/``."""
+        text = json.dumps(asdict(self), sort_keys=True)
+        digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+        label = "".join(c if c.isalnum() or c in "-_" else "-" for c in self.name)[:40]
+        return f"{label}-{digest}" if label else digest
+
+
+@functools.lru_cache(maxsize=8)
+def _arm(urdf: str):
+    from ..model.robot import PlanarArm
+
+    return PlanarArm(urdf, num_threads=1)  # one RNEA thread: each worker process has one core
+
+
+def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
+    """Plan one task (in a worker) → (its table row, its result document or None on failure).
+
+    Any error of the plan itself (an unreadable robot, an unreachable goal, ...) is caught and
+    becomes the row's ``error``, so it never stops the other plans.
+    """
+    row = _task_columns(task)
+    started = time.perf_counter()
+    try:
+        from ..planning.planner import plan, result_dict
+        from ..planning.problem import PlanningProblem
+
+        problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
+                                  goal_q=task.goal_q, obstacles=[_obstacle(o) for o in task.obstacles],
+                                  link_radius=task.link_radius)
+        result = plan(problem, method=task.method, colony_size=task.colony, max_evals=task.evals, seed=task.seed)
+    except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
+        row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
+        return row, None
+    document = result_dict(result)
+    fitness, solution = document["fitness"], result.solution
+    row.update(
+        status="ok", error="",
+        **{k: fitness[k] for k in ("f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
+        feasible=bool(fitness["feasible"]),
+        min_clearance_m=float(solution.min_clearance_m),
+        swept_clearance_m=float(solution.swept_clearance_m),
+        exact_clearance_m=None if result.exact_clearance is None else result.exact_clearance.clearance_m,
+        peak_torque_Nm=_numbers(solution.peak_torque_Nm),
+        x=_numbers(solution.x),
+        nfev=int(result.optimizer.nfev),
+        wall_time_s=time.perf_counter() - started,
+    )
+    return row, document
+
+
+RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible", "min_clearance_m",
+                  "swept_clearance_m", "exact_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
+TIMING_COLUMNS = ("wall_time_s",)  # the only columns that differ between two runs of a plan
+
+
+def _numbers(values: Iterable[float] | None) -> str:
+    return "" if values is None else " ".join(repr(float(v)) for v in values)
+
+
+def _task_columns(task: PlanTask) -> dict:
+    return {
+        "key": task.key, "name": task.name, "robot": task.robot,
+        "start": _numbers(task.start), "goal": _numbers(task.goal),
+        "start_q": _numbers(task.start_q), "goal_q": _numbers(task.goal_q),
+        "obstacles": "; ".join(_obstacle_text(o) for o in task.obstacles), "link_radius": task.link_radius,
+        "method": task.method, "seed": task.seed, "evals": task.evals, "colony": task.colony,
+    }
+
+
+def _failure(error: str) -> dict:
+    empty = dict.fromkeys(RESULT_COLUMNS)
+    return {**empty, "status": "error", "error": error}
+
+
+# --------------------------------------------------------------------------- task lists
+def _floats(text: str, count: int | None, what: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.replace(",", " ").split())
+    except ValueError:
+        raise BadBatchInput(f"{what} must be numbers separated by spaces, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values) or (count is not None and len(values) != count):
+        raise BadBatchInput(f"{what} must be {count or 'some'} finite numbers, got {text!r}")
+    return values
+
+
+def _obstacle(item: tuple):
+    """A task's obstacle: (cx, cy, r) a circle, (shape, numbers...) any shape, its numbers those
+    of its command-line option; ValueError with one sentence on a bad one."""
+    from ..io.inputs import BadInput, shape_values
+    from ..motion.obstacles import SHAPES
+
+    name, numbers = (item[0], [float(v) for v in item[1:]]) if isinstance(item[0], str) else ("circle", list(item))
+    if name not in SHAPES:
+        raise ValueError(f"unknown obstacle shape '{name}' (known: {', '.join(SHAPES)})")
+    shape, option = SHAPES[name], SHAPES[name].cli_option
+    fixed = sum(spec.numbers or 0 for spec in shape.json_fields)
+    if len(numbers) < fixed or (len(numbers) > fixed and all(spec.numbers for spec in shape.json_fields)):
+        names = option.metavar if isinstance(option.metavar, str) else " ".join(option.metavar)
+        raise ValueError(f"a {name} takes the numbers {names} of {option.flag}, got {len(numbers)}")
+    try:
+        return shape(**shape_values(shape, numbers, name))
+    except BadInput as exc:
+        raise ValueError(str(exc)) from None
+
+
+def _obstacle_text(item: tuple) -> str:
+    return f"{item[0]} {_numbers(item[1:])}" if isinstance(item[0], str) else _numbers(item)
+
+
+def _obstacles(text: str, what: str) -> tuple[tuple, ...]:
+    """Obstacles separated by ';': "cx cy r" a circle, or a shape's name and its numbers
+    ("rectangle cx cy w h angle_deg", "polygon x1 y1 x2 y2 x3 y3 ...", "capsule x1 y1 x2 y2 r")."""
+    found = []
+    for part in (p.strip() for p in text.split(";")):
+        if not part:
+            continue
+        shape, _, numbers = part.partition(" ") if part[0].isalpha() else ("circle", "", part)
+        values = _floats(numbers, None, f"{what} ({shape})")
+        item = values if shape == "circle" else (shape, *values)
+        try:
+            _obstacle(item)
+        except ValueError as exc:
+            raise BadBatchInput(f"{what}: {exc}") from None
+        found.append(item)
+    return tuple(found)
+
+
+# CSV column → (task field, parser of the cell). Empty cells keep the field's default.
+CSV_COLUMNS: dict[str, Callable[[str, str], Any]] = {
+    "name": lambda text, what: text,
+    "robot": lambda text, what: text,
+    "start": lambda text, what: _floats(text, 2, what),
+    "goal": lambda text, what: _floats(text, 2, what),
+    "start_q": lambda text, what: _floats(text, None, what),
+    "goal_q": lambda text, what: _floats(text, None, what),
+    "obstacles": _obstacles,
+    "link_radius": lambda text, what: text.strip(),
+}
+
+
+def expand(scenes: Iterable[dict], seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
+    """Every scene (a dict of :class:`PlanTask` fields) × seed × method, as tasks in that order."""
+    return [PlanTask(**scene, seed=seed, method=method, **settings)
+            for scene in scenes for seed in seeds for method in methods]
+
+
+def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
+    """Tasks from a CSV with a header row: ``robot`` and ``start``/``start_q``, ``goal``/``goal_q``
+    ("x y" in m, or one angle per joint in rad), optional ``obstacles`` ("cx cy r; cx cy r", or a
+    shape's name and its numbers: "rectangle cx cy w h angle_deg; polygon x1 y1 ...") and
+    ``name``; each row × seeds × methods. A relative robot path is relative to the CSV's folder."""
+    path = Path(path)
+    try:
+        with open(path, newline="") as handle:
+            reader = csv.DictReader(handle)
+            header = reader.fieldnames or []
+            rows = list(reader)
+    except OSError as exc:
+        raise BadBatchInput(f"cannot read the task list {path}: {exc.strerror or exc}") from None
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise BadBatchInput(f"the task list {path} is not a readable CSV: {exc}") from None
+    unknown = [c for c in header if c not in CSV_COLUMNS]
+    if unknown or "robot" not in header:
+        raise BadBatchInput(f"the task list {path} needs a 'robot' column and knows only the columns "
+                            f"{', '.join(CSV_COLUMNS)}; got {', '.join(header) or 'none'}")
+    if not rows:
+        raise BadBatchInput(f"the task list {path} has no rows")
+    scenes = []
+    for line, row in enumerate(rows, start=2):
+        if None in row:
+            raise BadBatchInput(f"{path} line {line} has more cells than the header")
+        scene = {c: CSV_COLUMNS[c](text.strip(), f"{path} line {line}, column {c}")
+                 for c, text in row.items() if text and text.strip()}
+        robot = Path(scene.get("robot", ""))
+        robot = robot if robot.is_absolute() else path.parent / robot
+        if not robot.is_file():
+            raise BadBatchInput(f"{path} line {line}: the robot file {robot} does not exist")
+        scene["robot"] = str(robot.resolve())
+        scenes.append(scene)
+    return expand(scenes, seeds, methods, **settings)
+
+
+# --------------------------------------------------------------------------- the batch
+@dataclass(frozen=True)
+class BatchSummary:
+    """What a :func:`run_batch` call did."""
+
+    table: Path
+    planned: int  # plans computed by this call
+    skipped: int  # plans already finished by an earlier call
+    failed: int  # plans that ended with an error in this call
+    wall_time_s: float  # from submitting the plans to the last result (cluster start-up excluded)
+
+
+def _finished_row(out: Path, task: PlanTask) -> dict | None:
+    try:
+        row = json.loads((out / "plans" / task.key / "row.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return row if row.get("status") == "ok" else None
+
+
+def _record(out: Path, row: dict, document: dict | None) -> None:
+    folder = out / "plans" / row["key"]
+    if document is not None:
+        write_json(folder / "result.json", document)
+        row["result"] = str(Path("plans") / row["key"] / "result.json")
+    write_text(folder / "row.json", json.dumps(row))  # last: marks the plan finished
+
+
+def _write_table(path: Path, rows: list[dict]) -> None:
+    if path.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        with atomic_path(path) as temporary:
+            pq.write_table(pa.Table.from_pylist(rows), temporary)
+        return
+    columns = list(rows[0])
+    write_csv(path, columns, ([row.get(column) for column in columns] for row in rows))
+
+
+def read_table(path: Path) -> list[dict]:
+    """The rows of a batch table (CSV or Parquet) as dicts; CSV cells are strings."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        return pq.read_table(path).to_pylist()
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def run_batch(
+    tasks: Sequence[PlanTask],
+    out: Path,
+    *,
+    table: str = "plans.csv",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: Callable[[dict], object] | None = None,
+    on_start: Callable[[Any], object] | None = None,
+) -> BatchSummary:
+    """Plan every task not yet finished in ``out`` on Dask and write the table (see the module).
+
+    ``progress`` is called in this process with every row: first those finished earlier, then
+    each new one as its plan ends; ``on_start`` with the dask client just before the plans are
+    submitted (the reported wall time starts after it).
+    """
+    out = Path(out)
+    keys = [t.key for t in tasks]
+    if len(set(keys)) != len(keys):
+        raise BadBatchInput("the task list holds the same task more than once")
+    if Path(table).suffix not in (".csv", ".parquet"):
+        raise BadBatchInput(f"the table must be a .csv or .parquet file name, got {table!r}")
+    if out.exists() and not out.is_dir():
+        raise BadBatchInput(f"the output folder {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict | None] = [_finished_row(out, t) for t in tasks]
+    todo = [i for i, row in enumerate(rows) if row is None]
+    if progress is not None:
+        for row in rows:
+            if row is not None:
+                progress(row)
+    failed = 0
+    started = []
+
+    def start(client) -> None:
+        if on_start is not None:
+            on_start(client)
+        started.append(time.perf_counter())
+
+    for j, row_and_document, error in map_tasks(plan_task, [tasks[i] for i in todo], scheduler=scheduler,
+                                                 workers=workers, on_start=start):
+        if error is None:
+            row, document = row_and_document
+        else:  # the plan never returned: its workers died, or it could not be sent
+            row, document = {**_task_columns(tasks[todo[j]]), **_failure(f"{type(error).__name__}: {error}")}, None
+        _record(out, row, document)
+        failed += row["status"] != "ok"
+        rows[todo[j]] = row
+        if progress is not None:
+            progress(row)
+    wall = time.perf_counter() - started[0] if started else 0.0
+    path = out / table
+    if rows:
+        _write_table(path, rows)
+    return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall)

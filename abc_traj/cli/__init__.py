@@ -1,0 +1,11 @@
+"""The command line: ``abc-traj plan|replay|plot|batch ...`` and ``abc-traj-plan``.
+
+main    The commands: plan, write the outputs, serve the replay, plot, batch.
+args    The arguments of ``abc-traj plan`` and the planning problem they describe.
+report  The report of a plan printed on the terminal.
+batch   ``abc-traj batch``: the arguments of a batch of plans.
+"""
+
+from .main import main, plot_main, replay_main, tool_main
+
+__all__ = ["main", "tool_main", "replay_main", "plot_main"]

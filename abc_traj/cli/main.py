@@ -1,0 +1,371 @@
+"""The command line: ``abc-traj plan|replay|plot ...``; ``abc-traj-plan URDF [options]`` (also
+``python scripts/plan.py``) is ``abc-traj plan``, ``python scripts/replay.py`` is ``abc-traj replay``.
+
+Bad input ends with exit code 2 and one line on stderr, before anything is written. The arguments
+of ``plan`` and the problem they describe are :mod:`abc_traj.cli_args`, its printed report
+:mod:`abc_traj.report`; here the commands run: plan, write the outputs, serve the replay.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..io.inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, tolerate_terminal_encoding
+from ..io.outputs import Interrupted, SignalGuard, check_output_folder, write_folder, write_json, write_samples_csv
+
+# Only the standard library and these modules at import time: the signal guard must be in place
+# before the slow imports (numpy, Pinocchio), which happen inside main().
+from .args import PROG, build_parser, build_problem, with_scene_file
+from .report import format_joint_angles, format_report, format_time_optimal
+
+if TYPE_CHECKING:
+    from ..io.plots import Run
+    from ..planning.planner import PlanResult
+    from ..planning.retime import RetimeError, TimeOptimal
+
+EXIT_FAILED = 1  # the run could not finish: writing the results or serving the replay failed
+
+
+def _replay_scene(result: PlanResult) -> dict:
+    """What the replay shows besides the arm: obstacles, start and goal markers, tip path."""
+    from ..planning.planner import endpoints
+
+    start, goal = endpoints(result)
+    return {"obstacles": result.problem.obstacles, "start": start, "goal": goal,
+            "tip_path": result.solution.dense.chain_m[0, :, -1]}
+
+
+def _write_outputs(
+    result: PlanResult, staging: Path, check: Callable[[], None], reference: TimeOptimal | RetimeError, retime: bool
+) -> tuple[Run, dict]:
+    """Write every output file into ``staging``, calling ``check()`` before each and after the
+    last (it raises :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM); return the
+    motion they show and the result document.
+
+    With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and
+    ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples``.
+    """
+    import numpy as np
+
+    check()
+    from .. import replay  # matplotlib and meshcat: a second or more to import
+    from ..io import plots
+    from ..io.saved import panel_lines
+    from ..planning.planner import result_dict, write_trajectory_csv
+    from ..planning.retime import TimeOptimal
+
+    problem, solution, arm = result.problem, result.solution, result.problem.arm
+    document = result_dict(result)
+    if isinstance(reference, TimeOptimal):
+        document["time_optimal"] = {**reference.as_dict(), "applied": retime}
+    else:
+        document["time_optimal"] = {"error": str(reference), "applied": False}
+    dense = solution.dense
+    run = plots.Run(
+        label=Path(arm.urdf_path).stem,
+        t_s=dense.samples.t[0],
+        q_rad=dense.samples.q[0],
+        tau_Nm=dense.tau_Nm[0],
+        chain_m=dense.chain_m[0],
+    )
+    segment_times = solution.segment_times_s
+    if retime:
+        r = reference
+        run = plots.Run(label=f"{run.label}, time-optimal", t_s=r.t_s, q_rad=r.q_rad, tau_Nm=r.tau_Nm,
+                        chain_m=r.chain_m)
+        document["retimed_samples"] = {"t": r.t_s.tolist(), "q": r.q_rad.tolist(), "qd": r.qd_rad_s.tolist(),
+                                       "qdd": r.qdd_rad_s2.tolist(), "tau": r.tau_Nm.tolist(),
+                                       "tip": r.chain_m[:, -1].tolist()}
+
+        def write_trajectory() -> None:
+            write_samples_csv(staging / "trajectory.csv", arm.joint_names, r.t_s, r.q_rad, r.qd_rad_s,
+                              r.qdd_rad_s2, r.tau_Nm, r.chain_m[:, -1])
+
+        segment_times = []  # the segments' times are those of the plan's timing, not this one's
+    else:
+        def write_trajectory() -> None:
+            write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
+
+    scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+    steps = [
+        lambda: write_json(staging / "result.json", document),
+        write_trajectory,
+        lambda: plots.plot_plan(
+            run, staging, joint_names=arm.joint_names, torque_limits_Nm=problem.torque_limits_Nm,
+            limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_times_s=segment_times,
+            history=(np.array(document["history"]["nfev"]), np.array(document["history"]["best_f"])),
+            obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
+            robot=Path(arm.urdf_path).stem, link_radii_m=problem.link_radii_m,
+        ),
+        lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, label=run.label,
+                                         panel=panel_lines(document), **scene),
+    ]
+    for step in steps:
+        check()
+        step()
+    check()
+    return run, document
+
+
+def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanResult, list[Path], Run, dict]:
+    """Everything from the URDF to the files in --out (returned with the motion they show and the
+    result document); after SIGINT or SIGTERM the next ``guard.check()`` (between steps, in
+    every optimiser cycle) raises Interrupted."""
+    guard.check()
+    arm, problem, notes = build_problem(args)
+    check_output_folder(args.out)
+    from ..planning.methods import runs_colony
+    from ..planning.planner import default_colony_size, plan
+
+    guard.check()
+    print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
+          f"reach {arm.reach_m[1]:.4g} m)")
+    for note in notes:
+        print(note)
+    colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if runs_colony(args.method) else ""
+    print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, "
+          f"{args.evals} evaluations, seed {args.seed}", flush=True)
+
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.evals, unit="eval", desc="ABC", file=sys.stderr, dynamic_ncols=True)
+
+    def progress(nfev: int, best: float) -> None:
+        guard.check()
+        if bar is not None:
+            bar.update(nfev - bar.n)
+            bar.set_postfix_str(f"best f {best:.6g}", refresh=False)
+
+    try:
+        result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
+                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish, progress=progress)
+        if bar is not None:
+            bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
+    finally:
+        if bar is not None:
+            bar.close()
+    print(format_report(result))
+    print(format_joint_angles(result), flush=True)
+    from ..planning.retime import RetimeError, TimeOptimal, time_optimal
+
+    guard.check()
+    try:
+        reference: TimeOptimal | RetimeError = time_optimal(problem, result.solution)
+    except RetimeError as exc:
+        reference = exc
+    print(format_time_optimal(reference, float(result.solution.terms.t_T)))
+    if args.retime and isinstance(reference, RetimeError):
+        print(f"{PROG}: --retime: {reference}; the outputs keep the plan's timing", file=sys.stderr)
+    retime = args.retime and isinstance(reference, TimeOptimal)
+    if retime:
+        print(f"retimed: the outputs show the time-optimal motion ({reference.duration_s:.4g} s), "
+              f"{'feasible' if reference.feasible else 'NOT feasible'} at the dense check")
+    sys.stdout.flush()
+    shown: list[tuple[Run, dict]] = []  # the motion the files show and the result document
+
+    def fill(staging: Path) -> None:
+        shown.append(_write_outputs(result, staging, guard.check, reference, retime))
+
+    written = write_folder(args.out, fill)
+    (run, document), = shown
+    return result, written, run, document
+
+
+def _serve(prog: str, serve: Callable[[], object]) -> int:
+    """Run ``serve()`` (a live replay that waits for Ctrl-C) until Ctrl-C or SIGTERM; either
+    stops the server cleanly."""
+    from .. import replay
+
+    previous = {}
+    try:
+        for signum in SignalGuard.SIGNALS:  # as KeyboardInterrupt, which the replay server handles
+            previous[signum] = signal.signal(signum, signal.default_int_handler)
+        serve()
+    except KeyboardInterrupt:  # while the server was starting
+        print("Stopping the replay server.")
+    except replay.ReplayError as exc:
+        print(f"{prog}: error: the live replay could not be served: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    return 0
+
+
+
+def _list_robots() -> int:
+    from ..model.robot import ERD_PREFIX, PlanarArm, example_robot_data_dir, example_robot_data_planar_arms
+
+    root = example_robot_data_dir()
+    for name, path in example_robot_data_planar_arms().items():
+        arm = PlanarArm(path)
+        print(f"{ERD_PREFIX}{name:28s} {arm.n} joints, tip '{arm.tip_name}', reach {arm.reach_m[1]:.3f} m  "
+              f"({path.relative_to(root)})")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code.
+
+    Bad input: one line on stderr, exit code 2, nothing written. SIGINT or SIGTERM before the
+    results are in place: one line, exit code 130 or 143, nothing written; an earlier result in
+    --out is left as it was. While the live replay is served, Ctrl-C or SIGTERM stops it (exit 0).
+    """
+    tolerate_terminal_encoding()
+    with SignalGuard() as guard:
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if args.scene is not None:
+                args = with_scene_file(parser, args, list(sys.argv[1:] if argv is None else argv))
+            if args.list_robots:
+                return _list_robots()
+            if args.urdf is None:
+                raise BadInput("give the robot: a URDF file, or erd:NAME (see --list-robots)")
+            result, written, run, document = _plan_and_write(args, guard)
+        except BadInput as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except Interrupted as exc:
+            print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
+            return exc.exit_code
+        except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
+            print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
+                  "earlier files there are as they were", file=sys.stderr)
+            return EXIT_FAILED
+        print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
+        print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
+        if args.no_replay or guard.received:  # a signal as the files were moved: they are complete
+            return 0
+        from .. import replay
+        from ..io.saved import panel_lines
+
+        scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+        return _serve(PROG, lambda: replay.serve_until_interrupted(
+            result.problem.arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document), **scene))
+
+
+# ------------------------------------------------------------------ saved results: replay, plot
+def _saved_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    p = ArgumentParser(prog=prog, description=description)
+    p.add_argument("--urdf", type=Path, metavar="URDF",
+                   help="the robot's URDF, when the path recorded in a result does not lead to it")
+    p.add_argument("--out", type=output_folder, metavar="DIR", help="output folder")
+    return p
+
+
+def _load_all(paths: Sequence[Path], urdf: Path | None):
+    from ..io.saved import SavedResultError, load_result
+
+    try:
+        return [load_result(path, urdf) for path in paths]
+    except SavedResultError as exc:
+        raise BadInput(str(exc)) from None
+
+
+def replay_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj replay RESULT.json [MORE.json ...]``: replay saved results without planning."""
+    tolerate_terminal_encoding()
+    prog = "abc-traj replay"
+    parser = _saved_parser(prog, "Replay saved results (result.json) in the browser; several play together "
+                                 "on one time axis, each arm in its own colour, to compare them.")
+    parser.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
+    parser.add_argument("--no-serve", action="store_true", help="write the page and exit (no live server)")
+    try:
+        args = parser.parse_args(argv)
+        out = args.out or Path("replay")
+        check_output_folder(out)
+        saved = _load_all(args.results, args.urdf)
+    except BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from .. import replay
+    from ..io.saved import panel_lines
+
+    motions = []
+    for r in saved:
+        panel = tuple(panel_lines(r.document, r.arm.joint_names))
+        motions.append(replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start,
+                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel))
+        print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
+        print("\n".join("  " + line for line in panel))
+    page = replay.write_motions_html(out / "replay.html", motions)
+    print(f"wrote {page} (open it in a browser; works from disk, no server)", flush=True)
+    if args.no_serve:
+        return 0
+    return _serve(prog, lambda: replay.wait_until_interrupted(replay.serve_motions(motions)))
+
+
+def plot_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj plot RESULT.json``: redraw the figures of a saved result."""
+    tolerate_terminal_encoding()
+    prog = "abc-traj plot"
+    parser = _saved_parser(prog, "Redraw the figures of a saved result (joint_angles.png, torques.png, "
+                                 "convergence.png, motion.png); by default next to the result.")
+    parser.add_argument("result", type=Path, metavar="RESULT.json")
+    try:
+        args = parser.parse_args(argv)
+        (r,) = _load_all([args.result], args.urdf)
+        out = args.out or r.path.parent
+        check_output_folder(out)
+    except BadInput as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    import numpy as np
+
+    from ..io import plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    history = r.document.get("history", {})
+    arm = r.arm
+    written = plots.plot_plan(
+        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), out, joint_names=arm.joint_names,
+        torque_limits_Nm=r.torque_limits_Nm, limits_rad=(arm.position_lower_rad, arm.position_upper_rad),
+        segment_times_s=[] if r.retimed else r.segment_times_s,
+        history=(np.asarray(history.get("nfev", []), float), np.asarray(history.get("best_f", []), float)),
+        obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
+        link_radii_m=r.link_radii_m,
+    )
+    print(f"wrote {', '.join(p.name for p in written)} to {out}/")
+    return 0
+
+
+def _batch_main(argv: Sequence[str]) -> int:
+    from .batch import main as batch_main
+
+    return batch_main(argv)
+
+
+_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main, "batch": _batch_main}
+_TOOL_USAGE = """usage: abc-traj {plan,replay,plot,batch} ...
+
+  plan URDF [options]            plan a motion (the same as abc-traj-plan)
+  replay RESULT.json [MORE ...]  replay saved results in the browser, several on one time axis
+  plot RESULT.json               redraw the figures of a saved result
+  batch TASKS.csv [options]      plan many motions on Dask, one table row and result.json each
+
+abc-traj COMMAND --help describes each."""
+
+
+def tool_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj COMMAND ...``: plan, replay, plot or batch."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("-h", "--help"):
+        print(_TOOL_USAGE)
+        return 0
+    if not argv or argv[0] not in _COMMANDS:
+        given = f"unknown command '{argv[0]}'" if argv else "a command is needed"
+        print(f"abc-traj: error: {given}; choose plan, replay, plot or batch (see --help)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return _COMMANDS[argv[0]](argv[1:])
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

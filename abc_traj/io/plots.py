@@ -1,0 +1,236 @@
+"""Figures in the manner of the paper's figures 3–5, and a picture of the arm's motion.
+
+Every function draws on a fresh :class:`matplotlib.figure.Figure` (no pyplot, no global state,
+no display needed) and writes a PNG. Each takes one or more labelled runs so that, as in the
+paper, free and obstacle cases can share a figure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..motion.obstacles import Capsule, Obstacle
+from .outputs import atomic_path
+
+__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_motion", "plot_plan"]
+
+_LINE_STYLES = ("-", "--", ":", "-.")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One motion to draw: times (N,) s, q (N, n) rad, tau (N, n) N·m, chain (N, n+1, 2) m."""
+
+    label: str
+    t_s: np.ndarray
+    q_rad: np.ndarray
+    tau_Nm: np.ndarray
+    chain_m: np.ndarray
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path = Path(path)
+    with atomic_path(path) as temporary:  # matplotlib writes the file; outputs puts it in place
+        fig.savefig(temporary, dpi=120, bbox_inches="tight")
+    return path
+
+
+def _joint_colours(n: int) -> list:
+    return [f"C{j}" for j in range(n)]
+
+
+def _time_series(runs: Sequence[Run], joint_names: Sequence[str], field: str, ylabel: str):
+    """A figure with one line per joint and run: colour by joint, line style by run."""
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    colours = _joint_colours(len(joint_names))
+    for r, run in enumerate(runs):
+        for j, name in enumerate(joint_names):
+            label = f"{name}" if len(runs) == 1 else f"{name}, {run.label}"
+            ax.plot(run.t_s, getattr(run, field)[:, j], _LINE_STYLES[r % 4], color=colours[j], label=label)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig, ax, colours
+
+
+def _titled(what: str, robot: str | None, runs: Sequence[Run]) -> str:
+    """``what``, then the robot's name and, for one run, the run's label if it says more."""
+    label = runs[0].label if len(runs) == 1 else ""
+    if robot and not label.startswith(robot):
+        label = f"{robot}, {label}" if label else robot
+    return f"{what}: {label}" if label else what
+
+
+def plot_joint_angles(
+    runs: Sequence[Run],
+    joint_names: Sequence[str],
+    path: Path,
+    *,
+    limits_rad: tuple[np.ndarray, np.ndarray] | None = None,
+    segment_boundaries_s: Sequence[Sequence[float]] = (),
+    robot: str | None = None,
+) -> Path:
+    """Joint angles against time (paper's figure 3).
+
+    ``limits_rad`` (lower (n,), upper (n,)) draws each joint's limits as dotted lines in its
+    colour (infinite ones are left out); ``segment_boundaries_s`` holds, per run, the times (s)
+    where one trajectory segment ends and the next begins (at the via points), drawn as grey
+    vertical lines in the run's line style.
+    """
+    fig, ax, colours = _time_series(runs, joint_names, "q_rad", "joint angle (rad)")
+    if limits_rad is not None:
+        labelled = False
+        for j, bounds in enumerate(zip(*limits_rad, strict=True)):
+            for bound in bounds:
+                if np.isfinite(bound):
+                    ax.axhline(bound, color=colours[j], lw=0.9, ls=":", alpha=0.8,
+                               label=None if labelled else "joint limits")
+                    labelled = True
+    labelled = False
+    for r, boundaries in enumerate(segment_boundaries_s):
+        for boundary in boundaries:
+            ax.axvline(boundary, color="0.45", lw=0.8, ls=_LINE_STYLES[r % 4],
+                       label=None if labelled else "segment boundaries")
+            labelled = True
+    if limits_rad is not None or labelled:
+        ax.legend(fontsize=8)
+    ax.set_title(_titled("Joint angles", robot, runs))
+    return _save(fig, path)
+
+
+def plot_torques(
+    runs: Sequence[Run], joint_names: Sequence[str], torque_limits_Nm: np.ndarray, path: Path,
+    *, robot: str | None = None,
+) -> Path:
+    """Joint torques against time with ± the torque limits (paper's figure 4)."""
+    fig, ax, colours = _time_series(runs, joint_names, "tau_Nm", "torque (N·m)")
+    for j, limit in enumerate(np.asarray(torque_limits_Nm, float)):
+        if np.isfinite(limit):
+            ax.axhline(limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
+            ax.axhline(-limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
+            ax.annotate(f"±{limit:g} N·m", (0.0, limit), xycoords=("axes fraction", "data"),
+                        fontsize=7, color=colours[j], va="bottom")
+    ax.set_title(_titled("Joint torques", robot, runs) + " (dashed: limits)")
+    return _save(fig, path)
+
+
+def plot_convergence(
+    histories: Sequence[tuple[str, np.ndarray, np.ndarray]],
+    path: Path,
+    *,
+    band=None,
+    ylim: tuple[float, float] | None = None,
+    log: bool = True,
+    title: str = "Convergence",
+) -> Path:
+    """Best fitness so far against function evaluations (paper's figure 5).
+
+    ``histories`` holds (label, evaluations, best f). ``band`` optionally holds, per history,
+    (lower, upper) arrays on the same evaluations, drawn as a shaded band. ``ylim`` zooms the
+    value axis, logarithmic unless ``log=False``. Each history's final value is marked and
+    written next to its end, so that it can be read off whatever the ticks.
+    """
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
+    for h, (label, evals, best) in enumerate(histories):
+        line = ax.plot(evals, best, label=label)[0]
+        ax.plot(evals[-1], best[-1], "o", color=line.get_color(), ms=4)
+        ax.annotate(f"{best[-1]:.6g}", (evals[-1], best[-1]), xytext=(-4, 5 + 11 * h),
+                    textcoords="offset points", ha="right", fontsize=8, color=line.get_color())
+        if band is not None and band[h] is not None:
+            ax.fill_between(evals, band[h][0], band[h][1], color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("function evaluations")
+    ax.set_ylabel("best fitness f so far")
+    if log:
+        ax.set_yscale("log")
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_motion(
+    run: Run,
+    path: Path,
+    *,
+    obstacles: Sequence[Obstacle] = (),
+    margin_m: float = 0.0,
+    start: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    snapshots: int = 9,
+    robot: str | None = None,
+    link_radii_m: np.ndarray | None = None,
+) -> Path:
+    """The arm in its plane: link snapshots over time (each link as the capsule of its radius in
+    ``link_radii_m``, m, where it has one), the tip path, obstacles, start and goal."""
+    fig = Figure(figsize=(6, 6))
+    ax = fig.subplots()
+    chain = run.chain_m
+    picks = np.unique(np.linspace(0, len(chain) - 1, snapshots).round().astype(int))
+    shades = np.linspace(0.85, 0.15, len(picks))
+    radii = np.zeros(chain.shape[1] - 1) if link_radii_m is None else np.asarray(link_radii_m, float)
+    for k, shade in zip(picks, shades, strict=True):
+        ax.plot(chain[k, :, 0], chain[k, :, 1], "-o", color=str(shade), lw=2, ms=3, zorder=2)
+        for start_m, end_m, radius in zip(chain[k, :-1], chain[k, 1:], radii, strict=True):
+            if radius > 0:
+                link = Capsule(tuple(start_m), tuple(end_m), float(radius))
+                ax.add_patch(link.patch(color=str(shade), alpha=0.35, lw=0, zorder=2))
+    ax.plot(chain[:, -1, 0], chain[:, -1, 1], color="C3", lw=1.5, label="tip path", zorder=3)
+    for k, c in enumerate(obstacles):
+        ax.add_patch(c.patch(color="C1", alpha=0.5, zorder=1, label=None if k else "obstacle"))
+        if margin_m > 0:
+            ax.add_patch(c.patch(margin_m, fill=False, ls="--", color="C1", zorder=1,
+                                 label=None if k else f"safety margin (+{margin_m * 1000:g} mm)"))
+    if start is not None:
+        ax.plot(*start, "s", color="C2", ms=8, label="start", zorder=4)
+    if goal is not None:
+        ax.plot(*goal, "*", color="C4", ms=12, label="goal", zorder=4)
+    ax.plot(0, 0, "k^", ms=8, label="first joint", zorder=4)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(_titled("Motion in the plane", robot, [run]) + " (light → dark = early → late)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return _save(fig, path)
+
+
+def plot_plan(
+    run: Run,
+    out_dir: Path,
+    *,
+    joint_names: Sequence[str],
+    torque_limits_Nm: np.ndarray,
+    limits_rad: tuple[np.ndarray, np.ndarray],
+    segment_times_s: Sequence[float],
+    history: tuple[np.ndarray, np.ndarray],
+    obstacles: Sequence[Obstacle] = (),
+    margin_m: float = 0.0,
+    start: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    robot: str | None = None,
+    link_radii_m: np.ndarray | None = None,
+) -> list[Path]:
+    """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
+    segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f)) and
+    motion.png (links as capsules of ``link_radii_m``, m)."""
+    out_dir = Path(out_dir)
+    boundaries = [np.cumsum(segment_times_s)[:-1]]
+    label = robot or run.label
+    return [
+        plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
+                          segment_boundaries_s=boundaries, robot=robot),
+        plot_torques([run], joint_names, torque_limits_Nm, out_dir / "torques.png", robot=robot),
+        plot_convergence([(label, *history)], out_dir / "convergence.png", title=f"Convergence: {label}"),
+        plot_motion(run, out_dir / "motion.png", obstacles=obstacles, margin_m=margin_m, start=start, goal=goal,
+                    robot=robot, link_radii_m=link_radii_m),
+    ]

@@ -1,0 +1,520 @@
+"""The fused evaluation: compiled (numba) kernels around one Pinocchio RNEA call per batch.
+
+:meth:`PlanningProblem.evaluate_batch <abc_traj.problem.PlanningProblem.evaluate_batch>` builds
+every intermediate (trajectory coefficients, samples, chain points, distances, interval bounds)
+with a few dozen numpy calls, which for a batch of 5 candidates cost several times the RNEA
+itself. The optimiser only needs f and the constraint violation, so :class:`FusedEvaluator`
+computes them in three or four calls:
+
+1. :func:`sample_motions`: the via-point polynomial coefficients (paper eqs. 4–17, the formulas of
+   :class:`abc_traj.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
+   into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
+2. ``pinocchio.rneaInParallel``: every torque;
+3. :func:`cost_terms`: plane kinematics, the links' gaps to every obstacle at the samples, the
+   fitness terms, f and the torque/joint-limit excess and, for the violation with obstacles, the
+   swept lower bound on every gap between samples (:func:`abc_traj.obstacles.swept_gaps`), one
+   pass over the samples with nothing stored, and :func:`joint_excess_between`: the joint-limit
+   excess between the samples.
+
+Every shipped obstacle shape is a convex core (a point, a segment or a polygon) grown by its
+curvature radius (:meth:`Obstacle.compiled_core <abc_traj.obstacles.Obstacle.compiled_core>`),
+and the kernels compute that core's signed distance to each link, a capsule of the link's radius.
+The arithmetic follows the numpy evaluation term by term; ``tests/test_fused.py`` checks f and
+the violation against it on random and on near-feasible candidates for every shape, with line
+and capsule links. A shape or cost term of the user's without a compiled form is evaluated with
+numpy (:func:`missing_compiled_form` says why).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from .cost import PAPER_TERMS
+from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD
+from .obstacles import Obstacle
+
+if TYPE_CHECKING:
+    from ..planning.problem import PlanningProblem
+
+__all__ = ["FusedEvaluator", "missing_compiled_form", "compiled_obstacles", "sample_motions", "cost_terms",
+           "joint_excess_between"]
+
+SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
+_jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+_inline = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
+
+
+@_jit
+def sample_motions(X, q_start, q_goal, mp, fractions, q, qd, qdd, coefficients):
+    """Fill q, qd, qdd (B·N, n) with the samples of B via-point motions, and coefficients
+    (B, mp + 1, n, 6) with each segment's a0..a5; returns SAMPLED, or NOT_FINITE /
+    NOT_POSITIVE_TIME (and fills nothing) for a bad X.
+
+    X (B, D) holds via angles (mp·n), via velocities (mp·n), then mp + 1 segment times in s;
+    q_start (n,) and q_goal (B, n) in rad (or (1, n): one goal for all); fractions (K,) the sample
+    positions in [0, 1] of each segment. Segment s's first sample is segment s − 1's last and is written once, so
+    N = (mp + 1)·(K − 1) + 1 rows per candidate.
+    """
+    batch, n, k_count = X.shape[0], q_start.shape[0], fractions.shape[0]
+    per = (mp + 1) * (k_count - 1) + 1
+    times0 = 2 * mp * n
+    for b in range(batch):
+        for d in range(X.shape[1]):
+            if not math.isfinite(X[b, d]):
+                return NOT_FINITE
+        for i in range(mp + 1):
+            if not X[b, times0 + i] > 0:
+                return NOT_POSITIVE_TIME
+    for b in range(batch):
+        row = b * per
+        goal = q_goal[b] if q_goal.shape[0] > 1 else q_goal[0]
+        for j in range(n):
+            position, velocity, acceleration = q_start[j], 0.0, 0.0
+            for i in range(mp + 1):
+                h = X[b, times0 + i]
+                c0, c1, c2 = position, velocity, acceleration / 2
+                if i < mp:  # quartic: meets the via point's angle and velocity
+                    via, via_v = X[b, i * n + j], X[b, mp * n + i * n + j]
+                    gap = via - c0 - c1 * h - c2 * h**2
+                    gap_v = via_v - c1 - 2 * c2 * h
+                    c3 = (4 * gap - h * gap_v) / h**3
+                    c4 = (h * gap_v - 3 * gap) / h**4
+                    c5 = 0.0
+                    position, velocity = via, via_v
+                    acceleration = 2 * c2 + 6 * c3 * h + 12 * c4 * h**2
+                else:  # quintic: ends at the goal at rest
+                    gap = goal[j] - c0 - c1 * h - c2 * h**2
+                    gap_v = -c1 - 2 * c2 * h
+                    gap_a = -2 * c2
+                    c3 = (20 * gap - 8 * h * gap_v + h**2 * gap_a) / (2 * h**3)
+                    c4 = (-30 * gap + 14 * h * gap_v - 2 * h**2 * gap_a) / (2 * h**4)
+                    c5 = (12 * gap - 6 * h * gap_v + h**2 * gap_a) / (2 * h**5)
+                coefficients[b, i, j, 0], coefficients[b, i, j, 1], coefficients[b, i, j, 2] = c0, c1, c2
+                coefficients[b, i, j, 3], coefficients[b, i, j, 4], coefficients[b, i, j, 5] = c3, c4, c5
+                first = 0 if i == 0 else 1
+                # Power sums in rising order, as the numpy evaluation's matrix product adds them.
+                d1, d2, d3, d4, d5 = c1, 2 * c2, 3 * c3, 4 * c4, 5 * c5
+                e2, e3, e4, e5 = d2, 2 * d3, 3 * d4, 4 * d5
+                for k in range(first, k_count):
+                    s = h * fractions[k]
+                    s2, s3 = s**2, s**3
+                    s4, s5 = s**4, s**5
+                    r = row + i * (k_count - 1) + k
+                    q[r, j] = c0 + c1 * s + c2 * s2 + c3 * s3 + c4 * s4 + c5 * s5
+                    qd[r, j] = d1 + d2 * s + d3 * s2 + d4 * s3 + d5 * s4
+                    qdd[r, j] = e2 + e3 * s + e4 * s2 + e5 * s3
+    return SAMPLED
+
+
+@_inline
+def _chain(q, r, arm, px, py):
+    """Joint origins and tip (plane, m) of sample r into px, py (n + 1,)."""
+    angle, x, y = 0.0, 0.0, 0.0
+    px[0], py[0] = 0.0, 0.0
+    for j in range(q.shape[1]):
+        angle += arm[0, j] * q[r, j]
+        link = angle + arm[1, j]
+        x += math.cos(link) * arm[2, j]
+        y += math.sin(link) * arm[2, j]
+        px[j + 1], py[j + 1] = x, y
+
+
+@_inline
+def _point_distance(ax, ay, bx, by, cx, cy):
+    """Distance (m) from the point (cx, cy) to the segment a → b, as
+    :func:`abc_traj.obstacles.geometry.segment_distances` computes it."""
+    ux, uy = bx - ax, by - ay
+    length_sq = ux * ux + uy * uy
+    along = (cx - ax) * ux + (cy - ay) * uy
+    # The clipped fraction along the segment, dividing only when it is inside (0, 1).
+    if along <= 0 or not length_sq > 0:
+        fraction = 0.0
+    elif along >= length_sq:
+        fraction = 1.0
+    else:
+        fraction = along / length_sq
+    dx, dy = cx - (ax + fraction * ux), cy - (ay + fraction * uy)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@_inline
+def _largest_height(ax, ay, bx, by, normals, offsets, count, s):
+    """The largest signed distance to a polygon's edge lines of the point at fraction s of a → b."""
+    largest = -np.inf
+    for e in range(count):
+        h0 = ax * normals[e, 0] + ay * normals[e, 1] - offsets[e]
+        h1 = bx * normals[e, 0] + by * normals[e, 1] - offsets[e]
+        largest = max(largest, h0 + s * (h1 - h0))
+    return largest
+
+
+@_inline
+def _core_gap(ax, ay, bx, by, cores, counts, all_normals, all_offsets, m):
+    """Signed distance (m) from the link segment a → b to a convex core (negative inside): a point
+    (``count`` 1), a segment (2) or a counter-clockwise polygon (≥ 3) of ``core`` (V, 2), whose
+    edges have the outward unit ``normals`` (V, 2) and ``offsets`` (V,). The same cases as the
+    shapes' numpy gaps (:mod:`abc_traj.obstacles.geometry`)."""
+    core, count, normals, offsets = cores[m], counts[m], all_normals[m], all_offsets[m]
+    if count == 1:
+        return _point_distance(ax, ay, bx, by, core[0, 0], core[0, 1])
+    distance = np.inf
+    for v in range(count):
+        distance = min(distance, _point_distance(ax, ay, bx, by, core[v, 0], core[v, 1]))
+    edges = 1 if count == 2 else count
+    for e in range(edges):
+        w = (e + 1) % count
+        sx, sy, ex, ey = core[e, 0], core[e, 1], core[w, 0], core[w, 1]
+        distance = min(distance, _point_distance(sx, sy, ex, ey, ax, ay), _point_distance(sx, sy, ex, ey, bx, by))
+    if count == 2:  # a segment core: 0 where the link crosses it at one interior point
+        sx, sy, ex, ey = core[0, 0], core[0, 1], core[1, 0], core[1, 1]
+        cx, cy, lx, ly = ex - sx, ey - sy, bx - ax, by - ay
+        sides_link = (cx * (ay - sy) - cy * (ax - sx)) * (cx * (by - sy) - cy * (bx - sx))
+        sides_core = (lx * (sy - ay) - ly * (sx - ax)) * (lx * (ey - ay) - ly * (ex - ax))
+        return 0.0 if sides_link < 0 and sides_core < 0 else distance
+    # A polygon: inside, the deepest point of the link, where the largest of the edge lines'
+    # signed distances is least (at an end or where two edges' lines cross); an edge line with
+    # both ends outside it keeps the link out.
+    for e in range(count):
+        if (ax * normals[e, 0] + ay * normals[e, 1] - offsets[e] > 0
+                and bx * normals[e, 0] + by * normals[e, 1] - offsets[e] > 0):
+            return distance
+    deepest = min(_largest_height(ax, ay, bx, by, normals, offsets, count, 0.0),
+                  _largest_height(ax, ay, bx, by, normals, offsets, count, 1.0))
+    for first in range(count):
+        h0_first = ax * normals[first, 0] + ay * normals[first, 1] - offsets[first]
+        slope_first = bx * normals[first, 0] + by * normals[first, 1] - offsets[first] - h0_first
+        for second in range(first + 1, count):
+            h0_second = ax * normals[second, 0] + ay * normals[second, 1] - offsets[second]
+            slope_second = bx * normals[second, 0] + by * normals[second, 1] - offsets[second] - h0_second
+            s = (h0_second - h0_first) / (slope_first - slope_second) if slope_first != slope_second else 0.0
+            s = min(max(s, 0.0), 1.0) if math.isfinite(s) else 0.0
+            deepest = min(deepest, _largest_height(ax, ay, bx, by, normals, offsets, count, s))
+    return deepest if deepest < 0 else distance
+
+
+@_jit
+def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance, excess):
+    """Add to ``excess`` (B,) the joint-limit excess between the samples, as
+    :func:`abc_traj.trajectory.between_samples_range` and
+    :func:`abc_traj.infeasibility.joint_excess_between` have it; true_limits (3, n): lower and upper
+    limits and span, rad. Intervals whose cubic cannot reach a limit (its extremes lie within
+    4/27 · h (|q̇0| + |q̇1|) of its ends) are skipped."""
+    batch, n = X.shape[0], q.shape[1]
+    times0 = 2 * mp * n
+    for b in range(batch):
+        first = b * per
+        for j in range(n):
+            if not arm[3, j]:
+                continue
+            lower, upper = true_limits[0, j], true_limits[1, j]
+            low, high = np.inf, -np.inf
+            for r in range(first, first + per - 1):
+                h = X[b, times0 + (r - first) // (k_count - 1)] / (k_count - 1)
+                q0, q1, v0, v1 = q[r, j], q[r + 1, j], qd[r, j] * h, qd[r + 1, j] * h
+                lo, hi = min(q0, q1), max(q0, q1)
+                reach = 4.0 / 27.0 * (abs(v0) + abs(v1))
+                if lo - reach > lower and hi + reach < upper:
+                    continue
+                c = 3 * (q1 - q0) - 2 * v0 - v1
+                d = 2 * (q0 - q1) + v0 + v1
+                root = math.sqrt(max(c * c - 3 * d * v0, 0.0))
+                pivot = -(c + math.copysign(root, c))
+                for k in range(2):
+                    if k == 0:
+                        u = pivot / (3 * d) if d != 0.0 else np.inf
+                    else:
+                        u = v0 / pivot if pivot != 0.0 else np.inf
+                    if not (math.isfinite(u) and 0.0 < u < 1.0):
+                        u = 0.0
+                    value = q0 + u * (v0 + u * (c + u * d))
+                    lo, hi = min(lo, value), max(hi, value)
+                low, high = min(low, lo), max(high, hi)
+            if low <= high:
+                over = max(high - upper, lower - low)
+                excess[b] += max(over - tolerance, 0.0) / true_limits[2, j]
+
+
+_FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
+
+
+@_jit
+def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement, speed, acceleration):
+    """Bounds over the interval [start, start + h] of segment i of candidate b (s) on how far,
+    how fast and how sharply any point of each link moves (m, m/s, m/s²) into ``movement``,
+    ``speed``, ``acceleration`` (n,): the Taylor terms of the plane angles at the interval's
+    start (:meth:`ViaPointTrajectory.interval_bounds` and :meth:`PlanarArm.link_motion_bounds`)."""
+    n = movement.shape[0]
+    for link in range(n):  # Taylor terms of the plane angle of this link at the start
+        for p in range(6):
+            theta[p] = 0.0
+            for j in range(link + 1):
+                theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        for order in range(1, 6):
+            value = 0.0
+            for p in range(order, 6):
+                # order-th derivative coefficient of s^(p − order), rising powers
+                scale = 1.0
+                for e in range(p - order + 1, p + 1):
+                    scale *= e
+                value += theta[p] * scale * start ** (p - order)
+            taylor[link, order] = abs(value) / _FACTORIALS[order]
+    total_movement, total_speed, total_acceleration = 0.0, 0.0, 0.0
+    for link in range(n):
+        variation, rate, bend = 0.0, 0.0, 0.0
+        for order in range(1, 6):
+            variation += taylor[link, order] * h**order
+            rate += taylor[link, order] * order * h ** (order - 1)
+            if order >= 2:
+                bend += taylor[link, order] * order * (order - 1) * h ** (order - 2)
+        total_movement += arm[2, link] * variation
+        total_speed += arm[2, link] * rate
+        total_acceleration += arm[2, link] * (bend + rate**2)
+        movement[link], speed[link], acceleration[link] = total_movement, total_speed, total_acceleration
+
+
+@_jit
+def _segment_movement(coefficients, b, i, duration, h, arm, theta, most_movement):
+    """An upper bound (m) on :func:`_interval_motion`'s movement of each link over any interval of
+    length h (s) of segment i of candidate b, which lasts ``duration`` (s), into ``most_movement``
+    (n,): each Taylor term |θ⁽ᵏ⁾(s₀)| at most Σ_p |θ_p|·p!/(p − k)!·duration^(p − k)."""
+    total = 0.0
+    for link in range(most_movement.shape[0]):
+        for p in range(6):
+            theta[p] = 0.0
+            for j in range(link + 1):
+                theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        variation = 0.0
+        for order in range(1, 6):
+            bound = 0.0
+            for p in range(order, 6):
+                scale = 1.0
+                for e in range(p - order + 1, p + 1):
+                    scale *= e
+                bound += abs(theta[p]) * scale * duration ** (p - order)
+            variation += bound / _FACTORIALS[order] * h**order
+        total += arm[2, link] * variation
+        most_movement[link] = total
+    return most_movement
+
+
+@_jit
+def _swept_low(g0, g1, movement, speed, acceleration, reach, h):
+    """Lower bound (m) on a link's gap over an interval of length h (s) from its gaps g0, g1 at the
+    ends, its motion bounds and its obstacle's inflated curvature radius ``reach`` plus the link's
+    radius (:func:`abc_traj.obstacles.swept_gaps`)."""
+    first_order = 0.5 * (g0 + g1 - movement)
+    nearest = reach + first_order
+    curvature = acceleration + speed**2 / nearest if nearest > 0 else np.inf
+    chord_low = min(g0, g1)
+    if not math.isfinite(curvature):
+        second_order = -np.inf
+    elif curvature > 0:
+        lowest_at = min(max(0.5 * h - (g1 - g0) / (curvature * h), 0.0), h)
+        second_order = g0 + (g1 - g0) * lowest_at / h - 0.5 * curvature * lowest_at * (h - lowest_at)
+    else:
+        second_order = chord_low
+    return max(first_order, min(second_order, chord_low))
+
+
+@_jit
+def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, link_radii, weights, gain, margin,
+               with_swept, f, limit_excess, obstacle_excess):
+    """f (B,), the torque and joint-limit excess (B,) and, with ``with_swept``, the obstacle part
+    of the violation (B,) from the samples q (B·N, n), the torques tau (n, B·N) and the segments'
+    coefficients (B, mp + 1, n, 6).
+
+    arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
+    are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
+    kept while optimising and the true limits' span, rad; ``shapes`` the obstacles' compiled
+    form (:func:`compiled_obstacles`); link_radii (n,) the links' capsule radii, m; weights
+    β1..β4; gain κ; margin the safety margin, m.
+
+    The obstacle part is, for each obstacle, the deepest sampled depth in the inflated obstacle
+    over its inflated size, plus the swept depth in the true obstacle over its size: over each
+    interval between two samples, bounds on every link's movement, speed and acceleration and
+    the larger of the first- and second-order lower bounds on each gap, never above the sampled
+    gaps (:func:`abc_traj.obstacles.swept_gaps`).
+    """
+    core, counts, normals, offsets, reach, inflated_sizes, sizes = shapes
+    batch, n, count = X.shape[0], q.shape[1], counts.shape[0]
+    times0 = 2 * mp * arm.shape[1]
+    px, py = np.empty(n + 1), np.empty(n + 1)
+    gaps_before, gaps_now = np.empty((n, count)), np.empty((n, count))
+    sampled, swept = np.empty(count), np.empty(count)
+    theta, taylor = np.empty(6), np.empty((n, 6))
+    movement, speed, acceleration, most_movement = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for b in range(batch):
+        first = b * per
+        # f_ot and the torque part of the limit excess
+        f_ot, excess = 0.0, 0.0
+        for j in range(n):
+            peak = 0.0
+            for r in range(first, first + per):
+                peak = max(peak, abs(tau[j, r]))
+            limit = limits[0, j]
+            if not math.isnan(limit):
+                f_ot += max(0.0, peak - limit)
+                excess += max((peak - limit) / limit, 0.0)
+        # f_q and the joint-limit part
+        f_q = 0.0
+        for j in range(n):
+            low, high = q[first, j], q[first, j]
+            for r in range(first + 1, first + per):
+                f_q += abs(q[r, j] - q[r - 1, j])
+                low, high = min(low, q[r, j]), max(high, q[r, j])
+            if arm[3, j]:
+                excess += max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
+        # chain points, f_c, the gaps to each inflated obstacle and, between samples, the swept bound
+        for m in range(count):
+            sampled[m], swept[m] = np.inf, np.inf
+        f_c, tip_x, tip_y = 0.0, 0.0, 0.0
+        for r in range(first, first + per):
+            _chain(q, r, arm, px, py)
+            x, y = px[n], py[n]
+            if r > first:
+                f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
+            tip_x, tip_y = x, y
+            for j in range(n):
+                for m in range(count):
+                    gap = (_core_gap(px[j], py[j], px[j + 1], py[j + 1], core, counts, normals, offsets, m)
+                           - reach[m] - link_radii[j])
+                    gaps_now[j, m] = gap
+                    sampled[m] = min(sampled[m], gap)
+            if with_swept and count and r > first:
+                interval = r - 1 - first
+                i, kk = interval // (k_count - 1), interval % (k_count - 1)
+                h = X[b, times0 + i] / (k_count - 1)
+                if kk == 0:
+                    _segment_movement(coefficients, b, i, X[b, times0 + i], h, arm, theta, most_movement)
+                # Where even the segment's largest movement keeps a link out of the true obstacle
+                # (0.5·(g0 + g1 − V) ≥ −margin), its swept bound, which is never below that, adds
+                # nothing to the violation: the interval's Taylor bounds are needed elsewhere only.
+                needed = False
+                for j in range(n):
+                    for m in range(count):
+                        needed |= 0.5 * (gaps_before[j, m] + gaps_now[j, m] - most_movement[j]) < -margin
+                if needed:
+                    _interval_motion(coefficients, b, i, h * kk, h, arm, theta, taylor, movement, speed, acceleration)
+                    for j in range(n):
+                        for m in range(count):
+                            swept[m] = min(swept[m], _swept_low(gaps_before[j, m], gaps_now[j, m], movement[j],
+                                                                speed[j], acceleration[j], reach[m] + link_radii[j], h))
+            gaps_before, gaps_now = gaps_now, gaps_before
+        penetration, obstacles = 0.0, 0.0
+        for m in range(count):
+            penetration = max(penetration, max(0.0, -sampled[m]))
+            obstacles += max(0.0, -sampled[m]) / inflated_sizes[m]
+            # the swept bound is never above the sampled gaps; the margin is kept at the samples only
+            obstacles += max(0.0, -(min(swept[m], sampled[m]) + margin)) / sizes[m]
+        t_total = 0.0
+        for i in range(mp + 1):
+            t_total += X[b, times0 + i]
+        f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
+        f[b] = f_f / (1.0 / (1.0 + gain * penetration))
+        limit_excess[b] = excess
+        obstacle_excess[b] = obstacles
+
+
+def missing_compiled_form(problem: PlanningProblem) -> str | None:
+    """Why the compiled kernels cannot evaluate ``problem`` (a cost term or an obstacle shape they
+    do not know), or None where they can."""
+    others = [name for name in problem.term_weights if name not in PAPER_TERMS]
+    if others:
+        return f"the cost term {others[0]!r} has no compiled form"
+    for obstacle in problem.obstacles:
+        if obstacle.compiled_core() is None:
+            return f"the obstacle shape {type(obstacle).__name__} has no compiled form"
+    return None
+
+
+def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[np.ndarray, ...]:
+    """The obstacles as the kernels read them, each a convex core grown by its curvature radius
+    (:meth:`Obstacle.compiled_core <abc_traj.obstacles.Obstacle.compiled_core>`): the cores'
+    vertices (M, V, 2), padded, and their counts (M,), the polygon edges' outward unit normals
+    (M, V, 2) and offsets (M, V), the curvature radii inflated by ``margin_m`` (M,), and the
+    inflated and true sizes that make depths relative (M,), m."""
+    cores = [np.asarray(o.compiled_core(), float).reshape(-1, 2) for o in obstacles]
+    most = max((len(c) for c in cores), default=1)
+    vertices = np.zeros((len(cores), most, 2))
+    normals, offsets = np.zeros((len(cores), most, 2)), np.zeros((len(cores), most))
+    for m, core in enumerate(cores):
+        vertices[m, : len(core)] = core
+        if len(core) >= 3:  # as abc_traj.obstacles.geometry.polygon_gaps has them
+            edges = np.roll(core, -1, axis=0) - core
+            unit = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
+            normals[m, : len(core)], offsets[m, : len(core)] = unit, np.sum(unit * core, axis=1)
+    sizes = np.array([o.size_m for o in obstacles], float)
+    reach = np.array([o.curvature_radius_m for o in obstacles], float) + margin_m
+    return (vertices, np.array([len(c) for c in cores], np.int64), normals, offsets, reach, sizes + margin_m, sizes)
+
+
+class FusedEvaluator:
+    """f and the violation (or the limit excess) of a problem's candidates in three or four calls
+    (see the module)."""
+
+    def __init__(self, problem: PlanningProblem) -> None:
+        arm = problem.arm
+        self.problem = problem
+        self.mp = problem.via_points
+        k = problem.samples_per_segment
+        self.per_candidate = (self.mp + 1) * (k - 1) + 1
+        self.fractions = np.linspace(0.0, 1.0, k)
+        self.q_start = np.ascontiguousarray(problem.q_start, float)
+        self.arm_table = np.array([arm.axis_signs, arm._link_angles_rad, arm.link_lengths_m,
+                                   arm.position_limits_given], float)
+        self.limits = np.array([problem.torque_limits_Nm, *problem._kept_limits_rad,
+                                arm.position_upper_rad - arm.position_lower_rad], float)
+        self.true_limits = np.array([arm.position_lower_rad, arm.position_upper_rad,
+                                     arm.position_upper_rad - arm.position_lower_rad], float)
+        self.margin = float(problem.margin_m)
+        self.shapes = compiled_obstacles(problem.obstacles, self.margin)
+        self.link_radii = np.ascontiguousarray(problem.link_radii_m, float)
+        self.weights = np.array(problem.weights, float)
+        self.gain = float(problem.penetration_gain_per_m)
+        self.continuous = bool(arm._is_continuous.any())
+        self.fixed_goal = None if problem.num_posture_params else np.array(problem.q_goal(np.zeros((1, 0))), float)
+
+    def __call__(self, X: np.ndarray, violation: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(B, D) decision vectors → f (B,) and the torque/joint-limit excess (B,), or with
+        ``violation`` the whole constraint violation (the excess plus the swept obstacle depths,
+        as :meth:`PlanningProblem.evaluate_batch` has it); ValueError if X is not finite."""
+        problem, arm = self.problem, self.problem.arm
+        if type(X) is not np.ndarray or X.dtype != np.float64 or X.ndim != 2 or X.shape[1] != problem.dim:
+            X = problem._as_batch(X)
+        batch = X.shape[0]
+        if problem.num_posture_params:
+            q_goal = np.ascontiguousarray(problem.q_goal(problem.split(X)[3]))
+        else:
+            q_goal = self.fixed_goal
+        q, qd, qdd, coefficients = self._buffers(batch)
+        status = sample_motions(X, self.q_start, q_goal, self.mp, self.fractions, q, qd, qdd, coefficients)
+        if status == NOT_FINITE:
+            problem._as_batch(X)  # raises its error for the non-finite entries
+        elif status == NOT_POSITIVE_TIME:
+            raise ValueError("segment times must be positive")
+        config = arm.configuration(q) if self.continuous else q
+        # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
+        tau = pin.rneaInParallel(arm.rnea_threads(len(q)), arm.pool, config.T, qd.T, qdd.T)
+        f, excess, obstacle_excess = np.empty(batch), np.empty(batch), np.empty(batch)
+        with_swept = bool(violation and len(problem.obstacles))
+        cost_terms(X, q, tau, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
+                   self.limits, self.shapes, self.link_radii, self.weights, self.gain, self.margin, with_swept, f,
+                   excess, obstacle_excess)
+        joint_excess_between(X, q, qd, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
+                             self.true_limits, JOINT_LIMIT_TOLERANCE_RAD, excess)
+        if with_swept:
+            excess += obstacle_excess
+        return f, excess
+
+    def _buffers(self, batch: int) -> tuple[np.ndarray, ...]:
+        """Fresh sample and coefficient arrays for a batch (fresh, so that threads sharing a
+        problem never share them)."""
+        n = self.problem.arm.n
+        shape = (batch * self.per_candidate, n)
+        return np.empty(shape), np.empty(shape), np.empty(shape), np.empty((batch, self.mp + 1, n, 6))

@@ -1,0 +1,326 @@
+"""Planning: run the ABC optimiser on a :class:`PlanningProblem` and report the result.
+
+This is the library entry point that the command line and the scripts share::
+
+    arm = PlanarArm("robots/planar_2r.urdf")
+    problem = PlanningProblem(arm, start=(0, -0.6096), goal=(0.6096, 0))
+    result = plan(problem, max_evals=20_000, seed=0)
+    result.solution.terms.f, result.feasible
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import OptimizeResult
+
+from ..config import DEFAULTS
+from ..io import outputs
+from ..motion import collision
+from ..optimize import abc
+from ..optimize import registry as optimisers
+from . import hybrid, methods
+from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder
+from .problem import PlanningProblem, Solution, broken_constraint
+from .timing_repair import stretch_timing
+
+__all__ = ["PlanResult", "plan", "HybridSettings", "REPAIR_SHARE", "REPAIR_MIN_EVALS", "stretch_timing", "endpoints",
+           "result_dict", "write_trajectory_csv", "MODES", "default_colony_size"]
+
+MODES = ("penalty", "feasibility")
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The outcome of :func:`plan`."""
+
+    problem: PlanningProblem
+    solution: Solution
+    optimizer: OptimizeResult
+    mode: str
+    update: str
+    polish: bool | float
+    seed: int | None
+    colony_size: int
+    max_evals: int
+    limit: float
+    wall_time_s: float
+    method: str = "paper"
+    time_scale: float = 1.0  # > 1 where the timing was stretched to keep the torque limits
+    repair_nfev: int = 0  # evaluations spent on that, counted 10 per dense re-check
+
+    @functools.cached_property
+    def exact_clearance(self) -> collision.ExactClearance | None:
+        """coal's clearance between the URDF's collision geometry and the obstacles over the dense
+        check's samples (computed once); None without obstacles or collision geometry."""
+        samples = self.solution.dense.samples
+        return collision.exact_clearance(self.problem.arm, self.problem.obstacles, samples.q[0], samples.t[0])
+
+    @functools.cached_property
+    def infeasibility(self) -> tuple[dict, ...]:
+        """Each constraint the plan breaks: the dense check's, and coal's where the URDF's collision
+        geometry enters an obstacle (it can where the links were planned as lines)."""
+        exact = self.exact_clearance
+        if exact is None or exact.clearance_m > 0:
+            return self.solution.infeasibility
+        obstacle = self.problem.obstacles[exact.obstacle]
+        where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
+        return (*self.solution.infeasibility,
+                broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"))
+
+    @property
+    def feasible(self) -> bool:
+        """Torque and joint limits kept and every link clear of every obstacle at the dense check,
+        and coal finds the URDF's collision geometry clear of them too."""
+        return not self.infeasibility
+
+
+def plan(
+    problem: PlanningProblem,
+    *,
+    method: str | optimisers.Minimiser = DEFAULTS.method,
+    colony_size: int | None = None,
+    max_evals: int = DEFAULTS.max_evals,
+    seed: int | None = DEFAULTS.seed,
+    mode: str | None = None,
+    update: str = "batch",
+    limit: int | None = None,
+    polish: bool | float = False,
+    progress: Callable[[int, float], object] | None = None,
+    settings: HybridSettings | None = None,
+) -> PlanResult:
+    """Optimise the via points and segment times of ``problem`` with the bee colony.
+
+    Parameters
+    ----------
+    problem
+        The planning problem.
+    method
+        ``"hybrid"`` (default): the bee colony with gbest-guided moves under Deb's feasibility
+        rules on the problem's constraints (the swept obstacle check included) explores; CMA-ES
+        refines its best distinct food sources one by one, then two launches of the best point
+        (its first segment at its shortest, docs/METHOD.md §6); 60 % of the budget
+        does the same on that launch face; the rest of both goes to refining the better search's
+        best point, restarted with a growing population (IPOP) while a restart has room to run, then
+        polished by snaps onto a first segment that waits, SLSQP on the constraints' slacks and
+        Nelder–Mead; where the dense re-check then
+        finds a torque over its limit, the same path is slowed down just enough. Every
+        evaluation counts against ``max_evals``.
+        ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and
+        ``"sequential"`` are its variants of :data:`abc_traj.methods.PRESETS` (the result names
+        ``"paper"`` and the variant's settings). Any name registered in :mod:`abc_traj.optimisers`
+        (``"scipy DE"``, ``"CMA-ES"``, ...), or any scipy-style minimiser
+        ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises the paper's
+        penalised fitness f / f_ob. :func:`abc_traj.methods.names` lists every name.
+    colony_size, max_evals, limit
+        ABC settings (see :func:`abc_traj.abc.minimize`); default colony 20 for the hybrid and
+        the paper's 10 for the paper's method.
+    mode, update, polish
+        Only for ``method="paper"``: ``mode="penalty"`` (default) minimises f as the paper does,
+        ``"feasibility"`` applies Deb's rules; ``update`` and ``polish`` as in
+        :func:`abc_traj.abc.minimize`.
+    seed
+        Seed of every random choice.
+    progress
+        Called after every ABC cycle and every refinement with (evaluations so far, best f).
+    settings
+        Only for ``method="hybrid"``: its settings (default :data:`abc_traj.hybrid.HYBRID`).
+    """
+    if not callable(method):
+        preset = methods.plan_arguments(method)  # a ValueError naming every method
+        if len(preset) > 1 and (mode is not None or update != "batch" or polish):
+            raise ValueError(f"method {method!r} is a variant of the paper's ABC already: give mode, update and "
+                             "polish with method='paper'")
+        method = preset.pop("method")
+        mode, update, polish = preset.get("mode", mode), preset.get("update", update), preset.get("polish", polish)
+    if method != "paper" and (mode not in (None, "feasibility") or update != "batch" or polish):
+        raise ValueError("mode, update and polish choose variants of the paper's ABC: use them with method='paper'")
+    if settings is not None and method != "hybrid":
+        raise ValueError("settings are those of the default planner: use them with method='hybrid'")
+    if method not in methods.COLONY_METHODS:
+        if colony_size is not None or limit is not None:
+            raise ValueError("colony_size and limit are settings of the bee colony methods, 'hybrid' and 'paper'")
+        return _with_minimiser(problem, method, max_evals, seed, progress)
+    settings = settings or hybrid.HYBRID
+    colony_size = colony_size or (settings.colony if method == "hybrid" else default_colony_size(method))
+    started = time.perf_counter()
+    if method == "hybrid":
+        optimizer, x, scale, repair_nfev = hybrid.run(problem, settings, colony_size, max_evals, seed, limit, progress)
+        mode = "feasibility"
+    else:
+        mode = mode or "penalty"
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        optimizer = abc.minimize(
+            problem.evaluate if mode == "feasibility" else problem.fitness,
+            problem.bounds,
+            colony_size=colony_size,
+            max_evals=max_evals,
+            limit=limit,
+            rng=seed,
+            vectorized=True,
+            update=update,
+            callback=hybrid.reporter(progress),
+            polish=polish,
+        )
+        x, scale, repair_nfev = optimizer.x, 1.0, 0
+    wall_time = time.perf_counter() - started
+    return PlanResult(
+        problem=problem,
+        solution=problem.decode(x),
+        optimizer=optimizer,
+        mode=mode,
+        update=update,
+        polish=polish,
+        seed=seed,
+        colony_size=colony_size,
+        max_evals=max_evals,
+        limit=optimizer.limit,
+        wall_time_s=wall_time,
+        method=method,
+        time_scale=scale,
+        repair_nfev=repair_nfev,
+    )
+
+
+def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser, max_evals: int, seed: int | None,
+                    progress: Callable[[int, float], object] | None) -> PlanResult:
+    """Plan with a registered or given scipy-style minimiser on the penalised fitness."""
+    minimiser = optimisers.get(method) if isinstance(method, str) else method
+    record = Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))))
+
+    def objective(X: np.ndarray) -> np.ndarray:
+        f = record(np.atleast_2d(X))[0]
+        if progress is not None:
+            progress(record.nfev, record.best[1])
+        return f
+
+    started = time.perf_counter()
+    result = minimiser(objective, problem.bounds, max_evals=max_evals, seed=seed)
+    wall_time = time.perf_counter() - started
+    history_f, _ = record.history()
+    result.update(nfev=record.nfev, nit=result.get("nit", 0), nscout=result.get("nscout", 0),
+                  polish_nfev=result.get("polish_nfev", 0), limit=result.get("limit", np.nan),
+                  history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f)
+    name = method if isinstance(method, str) else getattr(method, "__name__", type(method).__name__)
+    return PlanResult(problem=problem, solution=problem.decode(result.x), optimizer=result, mode="penalty",
+                      update="", polish=False, seed=seed, colony_size=0, max_evals=max_evals, limit=result.limit,
+                      wall_time_s=wall_time, method=name)
+
+
+def default_colony_size(method: str) -> int:
+    """Bees of the colony when none is given: the paper's 10, or the hybrid's 20."""
+    return hybrid.HYBRID.colony if method == "hybrid" else DEFAULTS.paper_colony_size
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _history_steps(nfev: np.ndarray, best: np.ndarray) -> tuple[list[int], list[float]]:
+    """Keep the evaluations where the best value changed, and the last one."""
+    changed = np.flatnonzero(np.diff(best, prepend=np.inf) != 0)
+    keep = np.union1d(changed, [len(best) - 1])
+    return nfev[keep].astype(int).tolist(), best[keep].astype(float).tolist()
+
+
+def endpoints(result: PlanResult) -> tuple[list[float], list[float]]:
+    """Start and goal tip points (plane, m), also when they were given as joint angles."""
+    problem, arm = result.problem, result.problem.arm
+    start = problem.start_point if problem.start_point is not None else arm.tip_position(problem.q_start)
+    goal = problem.goal_point if problem.goal_point is not None else arm.tip_position(result.solution.q_goal)
+    return [float(v) for v in start], [float(v) for v in goal]
+
+
+def result_dict(result: PlanResult) -> dict:
+    """The result.json document for a plan result (dense samples included)."""
+    problem, solution, arm = result.problem, result.solution, result.problem.arm
+    dense = solution.dense
+    terms = solution.terms
+    nfev, best = _history_steps(result.optimizer.history_nfev, result.optimizer.history_fun)
+    start, goal = endpoints(result)
+    return {
+        "robot": {
+            "urdf": str(arm.urdf_path),
+            "joints": arm.joint_names,
+            "tip": arm.tip_name,
+            "tip_from_geometry": arm.tip_from_geometry,
+            "plane": arm.plane.as_dict(),
+        },
+        "scenario": {
+            "start": start,
+            "goal": goal,
+            "obstacles": [c.as_dict() for c in problem.obstacles],
+            "margin_m": problem.margin_m,
+            "link_radius": problem.link_radius,
+            "link_radii_m": problem.link_radii_m.tolist(),
+            "joint_margin_rad": problem.joint_margin_rad,
+            "weights": list(problem.weights),
+            "term_weights": dict(problem.term_weights),
+            "torque_limits": [_finite_or_none(v) for v in problem.torque_limits_Nm],
+            "gravity": arm.gravity.tolist(),
+            "via_points": problem.via_points,
+            "samples_per_segment": problem.samples_per_segment,
+            "mode": result.mode,
+        },
+        "optimizer": {
+            "name": "abc",
+            "method": result.method,
+            "time_scale": result.time_scale,
+            "repair_nfev": result.repair_nfev,
+            "update": result.update,
+            "polish": result.polish,
+            "polish_nfev": int(result.optimizer.polish_nfev),
+            "colony_size": result.colony_size,
+            "max_evals": result.max_evals,
+            "limit": _finite_or_none(result.limit),
+            "seed": result.seed,
+            "nfev": int(result.optimizer.nfev),
+            "nit": int(result.optimizer.nit),
+            "wall_time_s": result.wall_time_s,
+        },
+        "solution": {
+            "x": solution.x.tolist(),
+            "names": problem.names,
+            "q_start": solution.q_start.tolist(),
+            "q_goal": solution.q_goal.tolist(),
+            "via_q": solution.via_q.tolist(),
+            "via_qd": solution.via_qd.tolist(),
+            "segment_times": solution.segment_times_s.tolist(),
+            "z": solution.z.tolist(),
+        },
+        "fitness": {
+            "f": terms.f,
+            "f_f": terms.f_f,
+            **terms.values,  # f_ot, f_q, f_c, t_T and any other term with a weight
+            "f_ob": terms.f_ob,
+            "penetration": terms.penetration_m,
+            "min_clearance": _finite_or_none(solution.min_clearance_m),
+            "swept_clearance": _finite_or_none(solution.swept_clearance_m),
+            "exact_clearance": None if result.exact_clearance is None else result.exact_clearance.as_dict(),
+            "peak_torque": solution.peak_torque_Nm.tolist(),
+            "feasible": result.feasible,
+            "infeasibility": [dict(item) for item in result.infeasibility],
+        },
+        "samples": {
+            "t": dense.samples.t[0].tolist(),
+            "q": dense.samples.q[0].tolist(),
+            "qd": dense.samples.qd[0].tolist(),
+            "qdd": dense.samples.qdd[0].tolist(),
+            "tau": dense.tau_Nm[0].tolist(),
+            "tip": dense.chain_m[0, :, -1].tolist(),
+        },
+        "history": {"nfev": nfev, "best_f": best},
+    }
+
+
+def write_trajectory_csv(solution: Solution, joint_names: list[str], path: Path) -> Path:
+    """Dense samples as CSV: t, q, q̇, q̈, τ per joint, tip x y (SI units in the header)."""
+    dense = solution.dense
+    return outputs.write_samples_csv(path, joint_names, dense.samples.t[0], dense.samples.q[0], dense.samples.qd[0],
+                                     dense.samples.qdd[0], dense.tau_Nm[0], dense.chain_m[0, :, -1])

@@ -1,0 +1,482 @@
+"""A motion-planning problem: robot, start, goal, obstacles and weights behind a decision vector.
+
+The decision vector (docs/METHOD.md §2) is ``x = [via angles (mp·n), via velocities (mp·n), segment times
+(mp + 1), goal posture z (r)]``, with r = n − 2 when the goal is a point and the arm has three or
+more joints, else 0. :meth:`PlanningProblem.evaluate` turns a (B, D) batch of such vectors into
+fitness values and constraint violations in one vectorised pass: trajectory coefficients,
+samples, Pinocchio RNEA torques, plane kinematics, the cost terms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..config import DEFAULTS
+from ..model.robot import PlanarArm, wrap_angle
+from ..motion import constraints
+from ..motion.collision import urdf_link_radii_m
+from ..motion.cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
+from ..motion.fused import FusedEvaluator, missing_compiled_form
+from ..motion.infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint, broken_constraints
+from ..motion.obstacles import Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
+from ..motion.trajectory import Samples, ViaPointTrajectory
+
+__all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII", "broken_constraint"]
+
+DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
+VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
+SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
+# How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
+# (the paper's, where the safety margin stands for their thickness).
+LINK_RADII = ("urdf", "none")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything computed for a batch of B decision vectors at one sampling density."""
+
+    trajectory: ViaPointTrajectory
+    samples: Samples  # t (B, N) s; q, qd, qdd (B, N, n)
+    tau_Nm: np.ndarray  # (B, N, n)
+    chain_m: np.ndarray  # (B, N, n + 1, 2) joint origins and tip, plane coordinates
+    q_goal: np.ndarray  # (B, n) rad
+    terms: CostTerms  # each (B,)
+    limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
+    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link (capsule) to each obstacle inflated by the margin
+    swept_gaps_m: np.ndarray  # (B, M) lower bound on each obstacle's gap over the whole motion
+    # (B,) ≥ 0: limit_excess, sampled depths in the inflated obstacles, swept depths in the true ones
+    violation: np.ndarray
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One decoded decision vector with its cost terms and its dense re-check."""
+
+    x: np.ndarray
+    q_start: np.ndarray  # (n,) rad
+    q_goal: np.ndarray  # (n,) rad
+    via_q: np.ndarray  # (mp, n) rad
+    via_qd: np.ndarray  # (mp, n) rad/s
+    segment_times_s: np.ndarray  # (mp + 1,)
+    z: np.ndarray  # (r,) goal posture parameters, rad
+    terms: CostTerms  # floats, at the optimisation's sampling
+    dense: Evaluation  # batch of one, at DENSE_FACTOR × the sampling density
+    min_clearance_m: float  # dense, against the true obstacles; +inf without obstacles
+    peak_torque_Nm: np.ndarray  # (n,) dense
+    feasible: bool  # dense: torques and joint limits kept, no link touches an obstacle
+    infeasibility: tuple[dict, ...] = ()  # dense: each broken constraint, where, when, by how much
+    swept_clearance_m: float = np.inf  # dense lower bound over the whole motion, between samples too
+
+    @property
+    def trajectory(self) -> ViaPointTrajectory:
+        return self.dense.trajectory
+
+
+def _vector(values: Sequence[float] | np.ndarray, size: int, what: str) -> np.ndarray:
+    array = np.asarray(values, float).ravel()
+    if array.size != size:
+        raise ValueError(f"{what} needs {size} numbers, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be finite numbers, got {array.tolist()}")
+    return array
+
+
+class PlanningProblem:
+    """The paper's planning problem for one robot.
+
+    Parameters
+    ----------
+    arm
+        The robot model.
+    start, goal
+        Tip points (x, y) in plane coordinates, m. Give either these or ``start_q`` / ``goal_q``.
+    start_q, goal_q
+        Joint angles in rad, instead of points.
+    obstacles
+        :class:`~abc_traj.obstacles.Obstacle` shapes, their JSON dicts, or (cx, cy, r) circles in m.
+    weights
+        β1..β4 for f_ot, f_q, f_c, t_T, or weights by cost-term name (:data:`abc_traj.cost.TERMS`),
+        which update the default ones (the paper's 1, 2, 2, 1).
+    torque_limits_Nm
+        Per-joint torque limits in N·m (NaN = none); default the URDF's.
+    via_points
+        Number mp ≥ 1 of via points.
+    samples_per_segment
+        K ≥ 2 samples per segment for the cost.
+    margin_m
+        Safety margin by which every obstacle is inflated while optimising (the reported
+        clearance is against the true obstacle).
+    joint_margin_rad
+        Joint limits are kept this far inside while optimising, at the samples (the start and a
+        goal given as angles excepted), so that the motion between samples stays within the true
+        limits, which the dense re-check judges.
+    elbow
+        For a 2-link arm: +1 ("down", non-negative elbow bend) or −1 ("up") for start and goal;
+        None: the start takes +1 and the goal the branch nearer the start in joint distance.
+    penetration_gain_per_m
+        κ in f_ob = 1 / (1 + κ·P).
+    link_radius
+        "urdf": each link is a capsule around its segment, as thick as its collision geometry in
+        the URDF (:func:`abc_traj.collision.urdf_link_radii_m`; a link without one stays a
+        segment); "none": every link is a segment, as in the paper.
+    fused
+        Evaluate :meth:`evaluate` and :meth:`fitness` with the compiled kernels of
+        :mod:`abc_traj.fused` (several times faster; equal to the numpy evaluation to 1e-12 on
+        most candidates, to rounding on the rest). None (default): wherever they can, that is for
+        every shipped obstacle shape and the paper's cost terms; a shape or term of the user's
+        without a compiled form is evaluated with numpy, and :attr:`numpy_reason` says why.
+        True: always (ValueError where they cannot); False: never.
+    """
+
+    def __init__(
+        self,
+        arm: PlanarArm,
+        start: Sequence[float] | None = None,
+        goal: Sequence[float] | None = None,
+        *,
+        start_q: Sequence[float] | None = None,
+        goal_q: Sequence[float] | None = None,
+        obstacles: Iterable[Obstacle | dict | Sequence[float]] = (),
+        weights: Sequence[float] | Mapping[str, float] | None = None,
+        torque_limits_Nm: Sequence[float] | None = None,
+        via_points: int = DEFAULTS.via_points,
+        samples_per_segment: int = DEFAULTS.samples_per_segment,
+        margin_m: float = DEFAULTS.margin_m,
+        joint_margin_rad: float = DEFAULTS.joint_margin_rad,
+        elbow: int | None = None,
+        penetration_gain_per_m: float = PENETRATION_GAIN_PER_M,
+        fused: bool | None = None,
+        link_radius: str = DEFAULTS.link_radius,
+    ) -> None:
+        self.arm = arm
+        n = arm.n
+        if (start is None) == (start_q is None):
+            raise ValueError("give the start either as a point or as joint angles, not both or neither")
+        if (goal is None) == (goal_q is None):
+            raise ValueError("give the goal either as a point or as joint angles, not both or neither")
+        if elbow not in (None, 1, -1):
+            raise ValueError("elbow must be +1 (down), -1 (up) or None")
+        if elbow is not None and n != 2:
+            raise ValueError("the elbow branch can only be chosen for a 2-link arm")
+        if int(via_points) != via_points or via_points < 1:
+            raise ValueError(f"via_points must be a whole number ≥ 1, got {via_points}")
+        if int(samples_per_segment) != samples_per_segment or samples_per_segment < 2:
+            raise ValueError(f"samples_per_segment must be a whole number ≥ 2, got {samples_per_segment}")
+        self.via_points = int(via_points)
+        self.samples_per_segment = int(samples_per_segment)
+        self.term_weights = term_weights(weights)
+        # β1..β4 of the paper's terms (0 where one is left out), as result.json has always had them
+        self.weights = tuple(self.term_weights.get(name, 0.0) for name in PAPER_TERMS)
+        self.margin_m = float(_vector([margin_m], 1, "margin")[0])
+        if self.margin_m < 0:
+            raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
+        self.penetration_gain_per_m = float(penetration_gain_per_m)
+        self.obstacles = obstacles_from(obstacles)
+        if link_radius not in LINK_RADII:
+            raise ValueError(f"link_radius must be one of {', '.join(LINK_RADII)}, got {link_radius!r}")
+        self.link_radius = link_radius
+        self.link_radii_m = urdf_link_radii_m(arm) if link_radius == "urdf" else np.zeros(n)
+        # depths are relative to each obstacle's size; the swept bound needs its curvature radius
+        self._sizes_m = np.array([o.size_m for o in self.obstacles])
+        self._inflated_sizes_m = self._sizes_m + self.margin_m
+        curvature_radii_m = np.array([o.curvature_radius_m for o in self.obstacles]) + self.margin_m
+        self._inflated_curvature_radii_m = curvature_radii_m + self.link_radii_m[:, None]  # (L, M), capsule links
+        self.joint_margin_rad = float(_vector([joint_margin_rad], 1, "joint margin")[0])
+        if self.joint_margin_rad < 0:
+            raise ValueError(f"the joint margin must not be negative, got {self.joint_margin_rad:g} rad")
+        limits = arm.torque_limits_Nm if torque_limits_Nm is None else np.asarray(torque_limits_Nm, float).ravel()
+        if limits.size != n or np.any(limits <= 0) or np.any(np.isinf(limits)):
+            raise ValueError(f"torque limits need {n} positive numbers (N·m)")
+        self.torque_limits_Nm = limits
+
+        self.start_point = None if start is None else arm.check_reachable(_vector(start, 2, "start"), "start")
+        self.goal_point = None if goal is None else arm.check_reachable(_vector(goal, 2, "goal"), "goal")
+        if start_q is not None:
+            self.q_start = self._checked_angles(start_q, "start")
+        elif n == 2:
+            self.q_start = arm.ik_two_link(self.start_point, elbow or 1)
+        else:
+            self.q_start = arm.ik_posture(self.start_point, np.zeros(n - 2))
+        if goal_q is not None:
+            self._q_goal_fixed = self._checked_angles(goal_q, "goal")
+        elif n == 2:
+            branches = [elbow] if elbow else [1, -1]
+            candidates = [arm.ik_two_link(self.goal_point, b) for b in branches]
+            distances = [np.linalg.norm(wrap_angle(c - self.q_start)) for c in candidates]
+            nearest_first = sorted(range(len(candidates)), key=distances.__getitem__)
+            walled = self._walled_off(candidates) if len(candidates) > 1 else [False]
+            open_ = [i for i in nearest_first if not walled[i]]
+            self._q_goal_fixed = candidates[(open_ or nearest_first)[0]]
+        else:
+            self._q_goal_fixed = None
+        if self._q_goal_fixed is not None and (start_q is None or goal_q is None):
+            self.q_start, self._q_goal_fixed = self._shortest_way_round(start_q is None, goal_q is None)
+        self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
+        # why the compiled kernels cannot evaluate this problem (None: they can)
+        self.numpy_reason = missing_compiled_form(self)
+        if fused and self.numpy_reason:
+            raise ValueError(f"the compiled evaluation cannot be used: {self.numpy_reason}; plan with fused=False")
+        self.fused = self.numpy_reason is None if fused is None else bool(fused)
+        self._fused = None  # the compiled evaluation, built on first use
+        self._check_obstacles_clear_of_endpoints()
+        self._build_bounds()
+        self._kept_limits_rad = self._limits_kept_inside()
+
+    # ------------------------------------------------------------------------ set-up
+    def _checked_angles(self, values, what: str) -> np.ndarray:
+        q = _vector(values, self.arm.n, f"the {what} joint angles")
+        lower, upper = self.arm.position_lower_rad, self.arm.position_upper_rad
+        outside = (q < lower - 1e-12) | (q > upper + 1e-12)
+        if outside.any():
+            j = int(np.argmax(outside))
+            raise ValueError(
+                f"the {what} angle {q[j]:.4g} rad of joint '{self.arm.joint_names[j]}' is outside "
+                f"its limits [{lower[j]:.4g}, {upper[j]:.4g}] rad"
+            )
+        return q
+
+    def _walled_off(self, q_goals: Sequence[np.ndarray], cells: int = 241) -> list[bool]:
+        """For each of a 2-link arm's ``q_goals``, whether the obstacles wall it off from the start:
+        the two poses lie in different connected parts of the collision-free joint box, seen on one
+        grid of ``cells`` per joint (False where a limit is infinite or a pose's own cell is not free)."""
+        lower, upper = self.arm.position_lower_rad, self.arm.position_upper_rad
+        if not self.obstacles or not np.all(np.isfinite(lower) & np.isfinite(upper)):
+            return [False] * len(q_goals)
+        grid = np.stack(np.meshgrid(*np.linspace(lower, upper, cells).T, indexing="ij"), axis=-1)
+        gaps = link_gaps(self.arm.chain_points(grid.reshape(-1, 2)), self.obstacles, self.margin_m, self.link_radii_m)
+        parts, _ = ndimage.label(gaps.min(axis=(1, 2)).reshape(cells, cells) > 0, structure=np.ones((3, 3)))
+        start, *goals = (parts[tuple(np.rint((q - lower) / (upper - lower) * (cells - 1)).astype(int))]
+                         for q in (self.q_start, *q_goals))
+        return [bool(start and goal and start != goal) for goal in goals]
+
+    def _shortest_way_round(self, start_free: bool, goal_free: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Start and goal angles, those solved from points moved by whole turns within the joint
+        limits, so that each joint's straight path from start to goal is the short one (on a tie,
+        the angles as solved). A turn may overshoot a limit by the solver's 1e-6 rad: it is clipped."""
+        q_start, q_goal = self.q_start.copy(), self._q_goal_fixed.copy()
+        lower, upper = self.arm.position_lower_rad - 1e-6, self.arm.position_upper_rad + 1e-6
+        turns = (-1, 0, 1)
+        for j in range(self.arm.n):
+            options = [
+                (round(abs(g - s), 12), abs(a) + abs(b), s, g)
+                for a in (turns if start_free else (0,))
+                for b in (turns if goal_free else (0,))
+                for s, g in [(q_start[j] + 2 * np.pi * a, q_goal[j] + 2 * np.pi * b)]
+                if lower[j] <= s <= upper[j] and lower[j] <= g <= upper[j]
+            ]
+            _, _, q_start[j], q_goal[j] = min(options)
+        arm = self.arm
+        return (np.clip(q_start, arm.position_lower_rad, arm.position_upper_rad),
+                np.clip(q_goal, arm.position_lower_rad, arm.position_upper_rad))
+
+    def _limits_kept_inside(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint limits less the joint margin, but never past the fixed start and goal angles."""
+        fixed = [self.q_start] + ([self._q_goal_fixed] if self._q_goal_fixed is not None else [])
+        arm = self.arm
+        lower = np.minimum(arm.position_lower_rad + self.joint_margin_rad, np.min(fixed, axis=0))
+        upper = np.maximum(arm.position_upper_rad - self.joint_margin_rad, np.max(fixed, axis=0))
+        narrow = lower > upper  # a range narrower than twice the margin: keep its middle
+        middle = 0.5 * (arm.position_lower_rad + arm.position_upper_rad)
+        return np.where(narrow, middle, lower), np.where(narrow, middle, upper)
+
+    def _check_obstacles_clear_of_endpoints(self) -> None:
+        if not self.obstacles:
+            return
+        poses = [("start", self.q_start)]
+        if self._q_goal_fixed is not None:
+            poses.append(("goal", self._q_goal_fixed))
+        for what, q in poses:
+            chain = self.arm.chain_points(q)[None, None]
+            depth = penetration_depth(chain, self.obstacles, self.margin_m, per_obstacle=True,
+                                      link_radii_m=self.link_radii_m)[0]
+            self._refuse_overlap(depth, f"the arm in its {what} pose")
+        if self._q_goal_fixed is None:  # the goal pose is free: only its tip point is fixed
+            tip = np.broadcast_to(self.goal_point, (1, 1, 2, 2))
+            depth = penetration_depth(tip, self.obstacles, self.margin_m, per_obstacle=True,
+                                      link_radii_m=self.link_radii_m[-1:])[0]
+            self._refuse_overlap(depth, "the goal point")
+
+    def _refuse_overlap(self, depth: np.ndarray, what: str) -> None:
+        # With the margin: a pose inside it can never be feasible, so the run would be hopeless.
+        if np.any(depth > 0):
+            obstacle = self.obstacles[int(np.argmax(depth))]
+            raise ValueError(f"the obstacle ({obstacle.describe()}) and the safety margin "
+                             f"{self.margin_m:g} m overlaps {what}")
+
+    def _build_bounds(self) -> None:
+        n, mp, r = self.arm.n, self.via_points, self.num_posture_params
+        angle_low = np.maximum(-np.pi, self.arm.position_lower_rad)
+        angle_high = np.minimum(np.pi, self.arm.position_upper_rad)
+        joints = self.arm.joint_names
+        rows, names = [], []
+        for v in range(1, mp + 1):
+            for j in range(n):
+                rows.append((angle_low[j], angle_high[j]))
+                names.append(f"via{v}_q[{joints[j]}] (rad)")
+        for v in range(1, mp + 1):
+            for j in range(n):
+                rows.append((-VIA_VELOCITY_BOUND_RAD_S, VIA_VELOCITY_BOUND_RAD_S))
+                names.append(f"via{v}_qd[{joints[j]}] (rad/s)")
+        for s in range(1, mp + 2):
+            rows.append(SEGMENT_TIME_BOUNDS_S)
+            names.append(f"T{s} (s)")
+        for k in range(1, r + 1):
+            rows.append((-np.pi, np.pi))
+            names.append(f"z{k} (rad)")
+        self.bounds = np.array(rows, float)
+        self.names = names
+
+    # -------------------------------------------------------------------------- layout
+    @property
+    def dim(self) -> int:
+        """Length D of the decision vector."""
+        return len(self.bounds)
+
+    def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(B, D) decision vectors → via_q (B, mp, n), via_qd (B, mp, n), times (B, mp+1), z (B, r)."""
+        n, mp = self.arm.n, self.via_points
+        batch = X.shape[0]
+        via_q = X[:, : mp * n].reshape(batch, mp, n)
+        via_qd = X[:, mp * n : 2 * mp * n].reshape(batch, mp, n)
+        times = X[:, 2 * mp * n : 2 * mp * n + mp + 1]
+        z = X[:, 2 * mp * n + mp + 1 :]
+        return via_q, via_qd, times, z
+
+    def q_goal(self, z: np.ndarray) -> np.ndarray:
+        """(B, n) goal angles in rad for posture parameters z (B, r)."""
+        if self._q_goal_fixed is not None:
+            return np.broadcast_to(self._q_goal_fixed, (z.shape[0], self.arm.n))
+        return self.arm.ik_posture(self.goal_point, z)
+
+    def _as_batch(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, float)
+        if X.ndim == 1:
+            X = X[None, :]
+        if X.ndim != 2 or X.shape[1] != self.dim:
+            raise ValueError(f"decision vectors must have shape (B, {self.dim}), got {np.shape(X)}")
+        if not np.all(np.isfinite(X)):
+            raise ValueError("decision vectors must be finite (no NaN or infinity)")
+        return X
+
+    # ---------------------------------------------------------------------- evaluation
+    def evaluate_batch(self, X: np.ndarray, samples_per_segment: int | None = None) -> Evaluation:
+        """Build, sample and cost a (B, D) batch of decision vectors (see :class:`Evaluation`)."""
+        X = self._as_batch(X)
+        via_q, via_qd, times, z = self.split(X)
+        q_goal = self.q_goal(z)
+        trajectory = ViaPointTrajectory.from_via_points(self.q_start, via_q, via_qd, q_goal, times)
+        samples = trajectory.sample(samples_per_segment or self.samples_per_segment)
+        tau = self.arm.inverse_dynamics(samples.q, samples.qd, samples.qdd)
+        chain = self.arm.chain_points(samples.q)
+        gaps = link_gaps(chain, self.obstacles, self.margin_m, self.link_radii_m)  # (B, N, L, M)
+        depth = np.maximum(0.0, -gaps.min(axis=(1, 2), initial=np.inf))  # (B, M), at the samples
+        motion = Motion(tau, self.torque_limits_Nm, samples.q, samples.qd, chain[:, :, -1], trajectory.duration_s)
+        terms = combine(evaluate_terms(motion, self.term_weights), depth.max(axis=1, initial=0.0), self.term_weights,
+                        self.penetration_gain_per_m)
+        limit_excess = (constraints.limit_excess(self, samples.q, tau, *self._kept_limits_rad)
+                        + constraints.excess_between(self.arm, samples))
+        if self.obstacles:
+            k = samples_per_segment or self.samples_per_segment
+            bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
+            swept = swept_gaps(gaps, self._inflated_curvature_radii_m, *self.arm.link_motion_bounds(bounds),
+                               bounds.step_s)
+        else:
+            swept = np.zeros((X.shape[0], 0))
+        # The margin is kept at the samples; between them the swept bound keeps the true obstacle.
+        between = np.maximum(0.0, -(swept + self.margin_m)) / self._sizes_m
+        violation = limit_excess + (depth / self._inflated_sizes_m + between).sum(axis=1)
+        return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
+
+    def evaluate(self, X: np.ndarray, slacks: bool = False) -> tuple[np.ndarray, ...]:
+        """Fitness f (B,) and constraint violation (B,) for a (B, D) batch of decision vectors;
+        with ``slacks`` also their :meth:`constraint_slacks` (B, C) and f without its penalties
+        (B,): f_f less the excess torque, which equals f wherever the slacks hold and, unlike f,
+        has no kink where one of them reaches 0.
+
+        With ``fused=True`` the same numbers (to rounding, see :mod:`abc_traj.fused`) come from
+        compiled kernels; by default, and always with ``slacks``, from :meth:`evaluate_batch`, exactly.
+        """
+        if self.fused and not slacks:
+            return self._fused_evaluator()(X, violation=True)
+        evaluation = self.evaluate_batch(X)
+        if slacks:
+            terms = evaluation.terms
+            unpenalised = terms.f_f - self.term_weights.get("f_ot", 0.0) * terms.values.get("f_ot", 0.0)
+            return terms.f, evaluation.violation, self.constraint_slacks(evaluation), unpenalised
+        return evaluation.terms.f, evaluation.violation
+
+    def constraint_slacks(self, evaluation: Evaluation) -> np.ndarray:
+        """(B, C) slack of each constraint that the violation sums (:func:`abc_traj.constraints.slacks`)."""
+        return constraints.slacks(self, evaluation)
+
+    def fitness(self, X: np.ndarray) -> np.ndarray:
+        """Fitness f (B,) alone: the paper's penalty formulation."""
+        if self.fused:
+            return self._fused_evaluator()(X)[0]
+        return self.evaluate_batch(X).terms.f
+
+    def _fused_evaluator(self):
+        if self._fused is None:  # its kernels compile (or load from numba's cache) on first use
+            self._fused = FusedEvaluator(self)
+        return self._fused
+
+    def decode(self, x: np.ndarray) -> Solution:
+        """One decision vector (D,) → its trajectory, cost terms and dense re-check.
+
+        The dense re-check samples DENSE_FACTOR× as often. A plan is feasible there when no
+        torque exceeds its limit, no joint leaves its limits and the swept bound keeps every link
+        outside every true obstacle between the samples too.
+        """
+        x = self._as_batch(x)
+        coarse = self.evaluate_batch(x)
+        dense = self.evaluate_batch(x, self.dense_samples_per_segment)
+        via_q, via_qd, times, z = self.split(x)
+        problems = tuple(broken_constraints(self, dense))
+        return Solution(
+            x=x[0].copy(),
+            q_start=self.q_start.copy(),
+            q_goal=np.array(coarse.q_goal[0]),
+            via_q=via_q[0].copy(),
+            via_qd=via_qd[0].copy(),
+            segment_times_s=times[0].copy(),
+            z=z[0].copy(),
+            terms=coarse.terms.row(0),
+            dense=dense,
+            min_clearance_m=float(dense.gaps_m[0].min(initial=np.inf)) + self.margin_m,
+            peak_torque_Nm=np.abs(dense.tau_Nm[0]).max(axis=0),
+            feasible=not problems,
+            infeasibility=problems,
+            swept_clearance_m=float(dense.swept_gaps_m[0].min(initial=np.inf)) + self.margin_m,
+        )
+
+    def time_scaled(self, x: np.ndarray, scales: np.ndarray) -> np.ndarray:
+        """The same path at other speeds: (S, D) decision vectors for (S,) time scales s.
+
+        Segment times are multiplied by s and via velocities divided by s; the polynomial through
+        the same boundary conditions is then q(t / s), so angles and the tip path are unchanged
+        while velocities scale by 1/s and accelerations by 1/s².
+        """
+        x = self._as_batch(x)[0]
+        scales = np.asarray(scales, float)[:, None]
+        n, mp = self.arm.n, self.via_points
+        X = np.repeat(x[None], len(scales), axis=0)
+        X[:, mp * n : 2 * mp * n] /= scales
+        X[:, 2 * mp * n : 2 * mp * n + mp + 1] *= scales
+        return X
+
+    def dense_excess(self, X: np.ndarray) -> np.ndarray:
+        """(B,) torque and joint-limit excess at the dense re-check, against the true limits (0
+        where both hold, joint limits to within the rounding tolerance)."""
+        dense = self.evaluate_batch(X, self.dense_samples_per_segment)
+        tolerance = JOINT_LIMIT_TOLERANCE_RAD
+        return constraints.limit_excess(self, dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad - tolerance,
+                                  self.arm.position_upper_rad + tolerance)
+
+    @property
+    def dense_samples_per_segment(self) -> int:
+        """Samples per segment of the dense re-check; its grid contains the optimisation's."""
+        return DENSE_FACTOR * (self.samples_per_segment - 1) + 1
