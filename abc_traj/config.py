@@ -1,11 +1,11 @@
 """The defaults of a plan, in one place: :data:`DEFAULTS`, a :class:`PlanConfig`.
 
-The planning problem (:class:`~abc_traj.problem.PlanningProblem`), the planner
-(:func:`~abc_traj.planner.plan`), the command line (its defaults and their help), the batch
+The planning problem (:class:`~abc_traj.planning.problem.PlanningProblem`), the planner
+(:func:`~abc_traj.planning.planner.plan`), the command line (its defaults and their help), the batch
 runner, the experiments and the scripts take their defaults from here; the docs quote them. The
 paper's colony and budget are defined here and are the bee colony's own defaults
-(:mod:`abc_traj.abc` imports them); the default planner's colony is one of its tuned settings
-(:data:`abc_traj.hybrid.HYBRID`). This module imports nothing of the library.
+(:mod:`abc_traj.optimize.abc` imports them); the default planner's colony is one of its tuned settings
+(:data:`abc_traj.planning.hybrid.HYBRID`). This module imports nothing of the library.
 """
 
 from __future__ import annotations

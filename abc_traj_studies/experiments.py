@@ -2,7 +2,7 @@
 
 Everything here is deterministic given the seeds: each run is an independent task
 (case, optimiser, seed, budget) whose result does not depend on which worker runs it or when,
-so the runs go through the Dask engine of :mod:`abc_traj.dask_engine`, on this machine or a cluster.
+so the runs go through the Dask engine of :mod:`abc_traj.batch.dask_engine`, on this machine or a cluster.
 ``scripts/reproduce_paper.py`` drives it and writes ``docs/RESULTS.md``.
 """
 
@@ -150,7 +150,7 @@ RANDOM_PREFIX = "random "
 
 
 def random_cases(count: int, seed: int = 0) -> list[str]:
-    """Names of ``count`` random scenes (see :mod:`abc_traj.random_scenes`), from one seed."""
+    """Names of ``count`` random scenes (see :mod:`abc_traj_studies.random_scenes`), from one seed."""
     return [f"{RANDOM_PREFIX}{int(s)}" for s in np.random.SeedSequence(seed).generate_state(count)]
 
 
@@ -197,7 +197,7 @@ def _checkpoints(best_per_eval: np.ndarray, budget: int) -> np.ndarray:
 
 
 def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tuple[np.ndarray, _Recorder]:
-    """A registered optimiser (:mod:`abc_traj.optimisers`) on the penalty objective."""
+    """A registered optimiser (:mod:`abc_traj.optimize.registry`) on the penalty objective."""
     recorder = _Recorder(problem, budget)
     return np.asarray(optimisers.get(name)(recorder, problem.bounds, max_evals=budget, seed=seed).x, float), recorder
 

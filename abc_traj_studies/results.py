@@ -411,7 +411,7 @@ def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
         "parameterisation) finds the fastest rest-to-rest timing under the same torque limits: its "
         "`JointTorqueConstraint` gets Pinocchio's RNEA as the inverse dynamics, on the path parameterised by "
         "its joint-space length; the result is re-checked at the plan's dense check (torques, joint limits, "
-        "obstacles), the limits tightened until it holds (`abc_traj/retime.py`). `abc-traj plan --retime` "
+        "obstacles), the limits tightened until it holds (`abc_traj/planning/retime.py`). `abc-traj plan --retime` "
         "applies it. Median (best – worst) over the seeds:\n",
         "| case | runs | plan's t_T (s) | plan feasible | time-optimal (s) | left on the table "
         "| time-optimal feasible (dense check) | joint-speed bound reached |",

@@ -27,7 +27,7 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
     methods = sorted({r.optimiser for r in records}, key=lambda o: [r.optimiser for r in records].index(o))
     paper = all(c in CASES for c in scenes)
     about = ("The paper's four cases (docs/METHOD.md §7)." if paper else
-             "Each scene comes from `abc_traj.random_scenes` (2 to 4 uniform rods in a vertical or "
+             "Each scene comes from `abc_traj_studies.random_scenes` (2 to 4 uniform rods in a vertical or "
              "horizontal plane, random lengths, masses and torque limits, start and goal in reach, 0 to 3 "
              "circles); docs/METHOD.md §6 says on which families the planner's settings were chosen.")
     lines = [

@@ -5,7 +5,7 @@
     python scripts/reproduce_paper.py                 # 30 seeds, 20 000 evaluations (≈ 15 min on 2 cores)
     python scripts/reproduce_paper.py --quick --out quick-results   # a small smoke run
 
-The logic lives in ``abc_traj.experiments`` and ``abc_traj.results``.
+The logic lives in ``abc_traj_studies.experiments`` and ``abc_traj_studies.results``.
 """
 
 from __future__ import annotations

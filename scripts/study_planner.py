@@ -5,9 +5,9 @@
     python scripts/study_planner.py --paper-cases --out paper_cases.md   # the paper's four cases instead
     python scripts/study_planner.py --scenes 3 --seeds 2 --evals 2000 --out /tmp/study.md   # a smoke run
     python scripts/study_planner.py --methods "hybrid (default)" --variant "starts=6" --out variants.md
-        # the default planner against itself with other settings (abc_traj.hybrid.HybridSettings)
+        # the default planner against itself with other settings (abc_traj.planning.hybrid.HybridSettings)
 
-The scenes come from abc_traj.random_scenes; the runs from abc_traj.experiments.
+The scenes come from abc_traj_studies.random_scenes; the runs from abc_traj_studies.experiments.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"methods compared (default {list(METHODS)}; any of {list(OPTIMISERS)})")
     parser.add_argument("--variant", action="append", default=[], metavar="SETTINGS",
                         help="also the default planner with these settings, e.g. 'starts=6, sigma=0.1' "
-                             "(abc_traj.hybrid.HybridSettings); repeat for several")
+                             "(abc_traj.planning.hybrid.HybridSettings); repeat for several")
     parser.add_argument("--out", type=Path, default=REPO / "docs" / "PLANNER_STUDY.md", help="page to write")
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.seeds < 1 or args.evals < 200:

@@ -6,8 +6,8 @@
 Runs the paper's ABC on the four cases of ``docs/RESULTS.md`` (the same seeded runs as its Table 1),
 computes for each run's path the fastest timing under the same torque limits, writes that section of
 ``docs/RESULTS.md`` and redraws the figures of the median runs in ``docs/figures``. The rest of the
-page comes from ``scripts/reproduce_paper.py``. The logic lives in ``abc_traj.retime`` and
-``abc_traj.results``.
+page comes from ``scripts/reproduce_paper.py``. The logic lives in ``abc_traj.planning.retime`` and
+``abc_traj_studies.results``.
 """
 
 from __future__ import annotations

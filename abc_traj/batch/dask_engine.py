@@ -4,7 +4,7 @@
 processes by default, or to an existing cluster given by its scheduler address, and yields each
 task's outcome as it finishes; a worker that dies takes no result with it, because the scheduler
 runs its unfinished tasks again elsewhere. :mod:`abc_traj.batch` (many plans, ``abc-traj
-batch``) and the paper's experiments (:mod:`abc_traj.experiments`) both run on it.
+batch``) and the paper's experiments (:mod:`abc_traj_studies.experiments`) both run on it.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Many plans on Dask: a task list, and running it on the engine of :mod:`abc_traj.dask_engine`.
+"""Many plans on Dask: a task list, and running it on the engine of :mod:`abc_traj.batch.dask_engine`.
 
 :func:`run_batch` plans a list of :class:`PlanTask` (robot, start, goal, obstacles, seed, method,
 budget) and writes, under its output folder::
@@ -11,10 +11,10 @@ budget) and writes, under its output folder::
 them (resumable); a plan that failed is recorded with its error, does not stop the others, and is
 tried again on a re-run. Every file is written by the client, whole and then renamed into place,
 so workers need no shared file system and an interrupted run leaves no half-written file
-(:mod:`abc_traj.outputs` writes them).
+(:mod:`abc_traj.io.outputs` writes them).
 
 Tasks come from a CSV (:func:`tasks_from_csv`, one row per start/goal/obstacle set, times seeds,
-times methods) or are built in Python; :mod:`abc_traj.batch_cli` is ``abc-traj batch``. A task is
+times methods) or are built in Python; :mod:`abc_traj.cli.batch` is ``abc-traj batch``. A task is
 plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and a use in :func:`plan_task`.
 """
 
@@ -58,9 +58,9 @@ class PlanTask:
 
     Give the start as a tip point (m, plane coordinates) or as joint angles (rad), and likewise
     the goal; obstacles are (cx, cy, r) circles in m, or (shape, numbers...) for any shape of
-    :data:`abc_traj.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
+    :data:`abc_traj.motion.obstacles.SHAPES`, its numbers those of its command-line option. ``robot``
     is a URDF path that the workers can read. ``method`` is any name of
-    :func:`abc_traj.methods.names`; ``colony`` is that of the bee colony methods (None for the others).
+    :func:`abc_traj.planning.methods.names`; ``colony`` is that of the bee colony methods (None for the others).
     """
 
     robot: str
@@ -69,7 +69,7 @@ class PlanTask:
     start_q: tuple[float, ...] | None = None
     goal_q: tuple[float, ...] | None = None
     obstacles: tuple[tuple, ...] = ()
-    link_radius: str = DEFAULTS.link_radius  # "none": line links (see abc_traj.problem.LINK_RADII)
+    link_radius: str = DEFAULTS.link_radius  # "none": line links (see abc_traj.planning.problem.LINK_RADII)
     seed: int = DEFAULTS.seed
     method: str = DEFAULTS.method
     evals: int = DEFAULTS.max_evals

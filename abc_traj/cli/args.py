@@ -1,8 +1,8 @@
 """The arguments of ``abc-traj plan``: the parser, each number's allowed range, a scene file's
 values put first, and the planning problem they describe (its robot, its notes).
 
-Every failure is a :class:`~abc_traj.inputs.BadInput` sentence. Only the standard library and
-:mod:`abc_traj.inputs` at import time (see :mod:`abc_traj.cli`); the rest is imported inside.
+Every failure is a :class:`~abc_traj.io.inputs.BadInput` sentence. Only the standard library and
+:mod:`abc_traj.io.inputs` at import time (see :mod:`abc_traj.cli`); the rest is imported inside.
 """
 
 from __future__ import annotations
@@ -260,7 +260,7 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
 
 def _obstacles(args: argparse.Namespace) -> list:
     """The obstacles of every shape's option (--obstacle, --rectangle, ...), shape by shape in the
-    order of :data:`~abc_traj.obstacles.SHAPES`; a bad shape is a BadInput line naming its option."""
+    order of :data:`~abc_traj.motion.obstacles.SHAPES`; a bad shape is a BadInput line naming its option."""
     from ..motion.obstacles import SHAPES
 
     made = []
@@ -313,7 +313,7 @@ def _options_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[
 
 
 def with_scene_file(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: list[str]) -> argparse.Namespace:
-    """The arguments with the scene file's put first (docs in :mod:`abc_traj.scenes`)."""
+    """The arguments with the scene file's put first (docs in :mod:`abc_traj.io.scenes`)."""
     from ..io.scenes import SceneError, with_scene
 
     try:

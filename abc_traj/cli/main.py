@@ -2,8 +2,8 @@
 ``python scripts/plan.py``) is ``abc-traj plan``, ``python scripts/replay.py`` is ``abc-traj replay``.
 
 Bad input ends with exit code 2 and one line on stderr, before anything is written. The arguments
-of ``plan`` and the problem they describe are :mod:`abc_traj.cli_args`, its printed report
-:mod:`abc_traj.report`; here the commands run: plan, write the outputs, serve the replay.
+of ``plan`` and the problem they describe are :mod:`abc_traj.cli.args`, its printed report
+:mod:`abc_traj.cli.report`; here the commands run: plan, write the outputs, serve the replay.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def _write_outputs(
     result: PlanResult, staging: Path, check: Callable[[], None], reference: TimeOptimal | RetimeError, retime: bool
 ) -> tuple[Run, dict]:
     """Write every output file into ``staging``, calling ``check()`` before each and after the
-    last (it raises :class:`~abc_traj.outputs.Interrupted` after SIGINT or SIGTERM); return the
+    last (it raises :class:`~abc_traj.io.outputs.Interrupted` after SIGINT or SIGTERM); return the
     motion they show and the result document.
 
     With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and

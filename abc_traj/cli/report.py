@@ -96,7 +96,7 @@ def format_report(result: PlanResult) -> str:
                      "so that the dense check keeps the torque limits")
     if result.colony_size:  # the bee colony methods
         how = f"{opt.nit} ABC cycles, {opt.nscout} scouts{polish}"
-    else:  # a minimiser of abc_traj.optimisers
+    else:  # a minimiser of abc_traj.optimize.registry (the report keeps its words of the flat layout)
         how = f"{opt.nit} iterations" if opt.nit else "a minimiser of abc_traj.optimisers"
     lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how})")
     return "\n".join(lines)

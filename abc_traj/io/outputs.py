@@ -13,7 +13,7 @@
   at any instant leaves either the earlier files untouched or the complete new set, never a
   mix and never a staging folder.
 
-Only the standard library is imported here (see :mod:`abc_traj.inputs`): the writers take plain
+Only the standard library is imported here (see :mod:`abc_traj.io.inputs`): the writers take plain
 numbers and sequences, numpy arrays among them.
 """
 

@@ -13,7 +13,7 @@ A scene is a TOML file (read with the standard library's ``tomllib``)::
     seed = 3
 
     [[obstacles]]
-    shape = "circle"                      # the JSON form of a shape (abc_traj.obstacles.SHAPES):
+    shape = "circle"                      # the JSON form of a shape (abc_traj.motion.obstacles.SHAPES):
     center = [0.30, -0.30]                # circle: center, radius; rectangle: center, width, height,
     radius = 0.05                         # angle_deg; polygon: vertices; capsule: start, end, radius
 

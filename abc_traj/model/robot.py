@@ -4,8 +4,8 @@ A :class:`PlanarArm` holds the Pinocchio ``model`` and ``data`` (as Pinocchio's 
 pass them around), a ``ModelPool`` for batched inverse dynamics, and what the planner needs on
 top of them: the motion plane, the joint and torque limits, the tip frame, batched kinematics in
 plane coordinates and inverse kinematics for start and goal points. Reading and checking the
-URDF is :mod:`abc_traj.urdf`; the plane frame and the closed-form geometry of a planar chain are
-:mod:`abc_traj.plane_geometry`.
+URDF is :mod:`abc_traj.model.urdf`; the plane frame and the closed-form geometry of a planar chain are
+:mod:`abc_traj.model.plane_geometry`.
 
 Plane coordinates (docs/METHOD.md §1): the normal ``n`` is the first joint's axis in the world at q = 0 and
 the origin is the first joint. ``ŷ`` is world up (+Z) when the plane contains it, otherwise world
@@ -446,7 +446,7 @@ class PlanarArm:
     def ik_posture(self, point: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Joint angles for an arm with n ≥ 3 joints, tip at ``point``, posture chosen by z.
 
-        The map (:func:`abc_traj.plane_geometry.posture_angles`) is deterministic and covers every
+        The map (:func:`abc_traj.model.plane_geometry.posture_angles`) is deterministic and covers every
         pose that puts the tip on the point; at z = 0 every link points as nearly along the line
         from the first joint to the point as it can, with a non-negative elbow bend.
 

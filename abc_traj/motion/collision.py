@@ -7,7 +7,7 @@ Two uses of the URDF's ``<collision>`` elements:
   in the plane, so that the optimiser can treat links as capsules (yourdfpy reads the URDF);
 * :func:`exact_clearance` measures, with coal, the distances between every collision object that
   ``pinocchio.buildGeomFromUrdf`` builds and every obstacle, over the samples of a finished plan.
-  Each obstacle is its :meth:`~abc_traj.obstacles.Obstacle.coal_geometry`, a prism normal to the
+  Each obstacle is its :meth:`~abc_traj.motion.obstacles.Obstacle.coal_geometry`, a prism normal to the
   plane that spans the arm's depth along that normal (circle → cylinder, rectangle → box,
   polygon → convex hull, capsule → capsule lying in the plane), so the distance is the in-plane
   one. This runs once per plan, not while optimising.

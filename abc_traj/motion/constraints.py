@@ -37,7 +37,7 @@ def excess_between(arm: PlanarArm, samples: Samples) -> np.ndarray:
     true limits (within the rounding tolerance) against the angles' range over each interval."""
     steps = np.diff(samples.t, axis=1)
     # The cubic passes its ends' range by at most 4/27 · h (|q̇0| + |q̇1|): only candidates with
-    # a joint that close to a limit need it (as in abc_traj.fused.joint_excess_between).
+    # a joint that close to a limit need it (as in abc_traj.motion.fused.joint_excess_between).
     reach = 8 / 27 * np.abs(samples.qd).max(axis=1) * steps.max(axis=1)[:, None]
     near = ((samples.q.min(axis=1) - reach <= arm.position_lower_rad)
             | (samples.q.max(axis=1) + reach >= arm.position_upper_rad)).any(axis=1)

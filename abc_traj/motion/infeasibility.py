@@ -1,6 +1,6 @@
 """What a plan breaks at the dense check: each broken constraint named, placed and measured.
 
-These entries are a plan's ``infeasibility`` (:attr:`abc_traj.problem.Solution.infeasibility`,
+These entries are a plan's ``infeasibility`` (:attr:`abc_traj.planning.problem.Solution.infeasibility`,
 ``fitness.infeasibility`` in result.json).
 """
 

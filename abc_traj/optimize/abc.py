@@ -4,9 +4,9 @@ The optimiser core: this module and its parts depend on numpy and scipy.optimize
 nothing about robots. It is shaped like :func:`scipy.optimize.differential_evolution`: a small
 public function, :func:`minimize`, in front of a solver class, :class:`ABCSolver`, that can also be
 driven one cycle at a time. Its parts: the rules (Deb's comparison, the onlooker probabilities, the
-move) in :mod:`abc_traj.abc_rules`, the call convention of ``func`` and the counting of evaluations
-in :mod:`abc_traj.abc_objective`, the published variants of the move in :mod:`abc_traj.abc_variants`
-and the optional polish in :mod:`abc_traj.abc_polish`.
+move) in :mod:`abc_traj.optimize.rules`, the call convention of ``func`` and the counting of evaluations
+in :mod:`abc_traj.optimize.objective`, the published variants of the move in :mod:`abc_traj.optimize.variants`
+and the optional polish in :mod:`abc_traj.optimize.polish`.
 
 The algorithm
 -------------
@@ -35,7 +35,7 @@ and how niapy's ABC and other Python ports deviate from it: ``docs/ABC_VARIANTS.
 ``func(x, *args)`` gets one point ``(D,)`` and returns a scalar; with ``vectorized=True``
 ``func(X, *args)`` gets one candidate per **row** ``(B, D)`` and returns ``(B,)``. Either may
 return a ``(values, violations)`` tuple instead, or a separate ``violation`` callable follows the
-same convention (:mod:`abc_traj.abc_objective` has the details). ``NaN`` counts as ``+inf``.
+same convention (:mod:`abc_traj.optimize.objective` has the details). ``NaN`` counts as ``+inf``.
 When a violation is available, every comparison (greedy selection and the best-so-far) uses Deb's
 feasibility rules, see :func:`deb_better`; onlooker probabilities then follow Karaboga & Akay
 (2011), see :func:`selection_probabilities`.
@@ -143,7 +143,7 @@ class ABCSolver:
         Run the polish again from its own result until its share is spent.
     guidance, modification_rate : float, optional
         The published variants of the move (``update="batch"`` only), see
-        :mod:`abc_traj.abc_variants`: gbest guidance C >= 0 (default 0, none) and the
+        :mod:`abc_traj.optimize.variants`: gbest guidance C >= 0 (default 0, none) and the
         modification rate MR in (0, 1] (default None: one dimension per move).
     initial_sources : array_like, shape (M, D), optional
         At most ``SN`` points that replace the first random food sources (clipped to the
@@ -344,7 +344,7 @@ class ABCSolver:
         return self.result()
 
     def _polish(self) -> None:
-        """Nelder–Mead from the best point with the evaluations left (see :mod:`abc_traj.abc_polish`)."""
+        """Nelder–Mead from the best point with the evaluations left (see :mod:`abc_traj.optimize.polish`)."""
         budget = self.max_evals - self.nfev
         if budget > 0:
             self.polish_nfev, self._polish_message = nelder_mead_polish(
@@ -446,7 +446,7 @@ def minimize(func: Callable[..., Any], bounds: Any, **options: Any) -> OptimizeR
     Examples
     --------
     >>> import numpy as np
-    >>> from abc_traj.abc import minimize
+    >>> from abc_traj.optimize.abc import minimize
     >>> res = minimize(lambda X: (X**2).sum(axis=1), [(-5, 5)] * 3,
     ...                vectorized=True, max_evals=4000, rng=1)
     >>> bool(res.fun < 1e-6), res.nfev

@@ -1,8 +1,8 @@
-"""The bee colony of :mod:`abc_traj.abc`: its food sources and the bees that work them.
+"""The bee colony of :mod:`abc_traj.optimize.abc`: its food sources and the bees that work them.
 
 Generic like the ABC (numpy only). :class:`Colony` holds the ``SN`` food sources with their
 values, violations and trial counters, and runs the employed and the onlooker phase and the scout
-(see the algorithm in :mod:`abc_traj.abc`); the solver decides how many bees the budget allows.
+(see the algorithm in :mod:`abc_traj.optimize.abc`); the solver decides how many bees the budget allows.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ class Colony:
     rng : numpy.random.Generator
         Every random draw of the phases and the scout.
     update : {"batch", "sequential"}
-        As for :class:`abc_traj.abc.ABCSolver`.
+        As for :class:`abc_traj.optimize.abc.ABCSolver`.
     variant : MoveVariant
         The move (Karaboga's, or a published variant).
     """

@@ -1,4 +1,4 @@
-"""The objective behind :mod:`abc_traj.abc`: the search box, the call convention, and counting.
+"""The objective behind :mod:`abc_traj.optimize.abc`: the search box, the call convention, and counting.
 
 Generic like the ABC itself (numpy only). :func:`parse_bounds` reads the box;
 :class:`CountedObjective` calls ``func`` (and ``violation``) in the convention below, checks what
@@ -95,7 +95,7 @@ class CountedObjective:
     Parameters
     ----------
     func, args, violation, vectorized
-        As for :class:`abc_traj.abc.ABCSolver`.
+        As for :class:`abc_traj.optimize.abc.ABCSolver`.
     dimension : int
         ``D``, the length of a point.
     capacity : int
@@ -106,7 +106,7 @@ class CountedObjective:
     nfev : int
         Evaluations so far.
     best_x, best_fun, best_violation
-        Best point seen so far (Deb's order, :func:`abc_traj.abc_rules.better`, when constrained).
+        Best point seen so far (Deb's order, :func:`abc_traj.optimize.rules.better`, when constrained).
     constrained : bool
         Whether there is a violation: a ``violation`` callable, or ``func`` returned tuples.
     """

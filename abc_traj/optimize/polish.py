@@ -1,4 +1,4 @@
-"""The optional local polish of :mod:`abc_traj.abc`: Nelder–Mead from the best point, in budget.
+"""The optional local polish of :mod:`abc_traj.optimize.abc`: Nelder–Mead from the best point, in budget.
 
 Generic like the ABC (scipy only). With constraints it minimises the value among feasible points
 (infeasible ones count as ``+inf``) when the best point is feasible, and the violation otherwise.

@@ -2,9 +2,9 @@
 
 A minimiser is called as ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult`` with
 ``func`` vectorised, (B, D) → (B,) values to minimise, ``bounds`` (D, 2), and returns at least
-``x``, ``fun`` and ``nfev``. :func:`abc_traj.planner.plan` takes a registered name or any such
-callable (``method=``); :mod:`abc_traj.experiments` and ``scripts/bench.py`` use the same entries,
-so every adapter is written once. Like :mod:`abc_traj.abc`, nothing here knows about robots.
+``x``, ``fun`` and ``nfev``. :func:`abc_traj.planning.planner.plan` takes a registered name or any such
+callable (``method=``); :mod:`abc_traj_studies.experiments` and ``scripts/bench.py`` use the same entries,
+so every adapter is written once. Like :mod:`abc_traj.optimize.abc`, nothing here knows about robots.
 
 Optional dependencies (``cma``, ``niapy``: the ``bench`` extra) are imported when an entry is
 called; :func:`available` lists the names whose dependencies are installed.
@@ -67,7 +67,7 @@ def requirement(name: str) -> str | None:
 @register("ABC")
 def bee_colony(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, max_evals: int, seed: int | None,
                **options: Any) -> OptimizeResult:
-    """Our bee colony (:func:`abc_traj.abc.minimize`, vectorised); ``options`` go to it."""
+    """Our bee colony (:func:`abc_traj.optimize.abc.minimize`, vectorised); ``options`` go to it."""
     return abc_minimize(func, bounds, max_evals=max_evals, rng=seed, vectorized=True, **options)
 
 

@@ -1,6 +1,6 @@
 """The bee colony's rules: Deb's comparison, the onlooker probabilities and the move.
 
-Generic like :mod:`abc_traj.abc`, which applies them (numpy only, nothing about robots). Every
+Generic like :mod:`abc_traj.optimize.abc`, which applies them (numpy only, nothing about robots). Every
 comparison of two candidates goes through :func:`better` and every one-dimension move through
 :func:`moved`, in both update modes.
 """

@@ -1,4 +1,4 @@
-"""The published variants of the bee colony's move, for :mod:`abc_traj.abc` (numpy only).
+"""The published variants of the bee colony's move, for :mod:`abc_traj.optimize.abc` (numpy only).
 
 * Modification rate MR (Akay & Karaboga 2012): each dimension of a candidate moves with
   probability MR (the drawn dimension ``j`` always), each with its own φ ~ U[-1, 1).

@@ -1,11 +1,11 @@
-"""Every method a user can ask for by name, in one place, with its :func:`abc_traj.planner.plan`
+"""Every method a user can ask for by name, in one place, with its :func:`abc_traj.planning.planner.plan`
 keyword arguments.
 
 The names are the bee colony's presets (:data:`PRESETS`: the planner's default ``hybrid``, the
 paper's ABC ``paper`` and named variants of it) and every optimiser registered in
-:mod:`abc_traj.optimisers` (``scipy DE``, ``CMA-ES``, ...), which minimises the paper's penalised
-fitness. :func:`abc_traj.planner.plan` checks its ``method`` here, the command line's ``--method``
-and ``abc-traj batch --methods`` offer :func:`names`, and :mod:`abc_traj.experiments` builds its
+:mod:`abc_traj.optimize.registry` (``scipy DE``, ``CMA-ES``, ...), which minimises the paper's penalised
+fitness. :func:`abc_traj.planning.planner.plan` checks its ``method`` here, the command line's ``--method``
+and ``abc-traj batch --methods`` offer :func:`names`, and :mod:`abc_traj_studies.experiments` builds its
 variants of the paper's ABC from the presets.
 """
 
@@ -34,7 +34,7 @@ def names() -> list[str]:
 
 
 def plan_arguments(name: str) -> dict[str, Any]:
-    """The keyword arguments of :func:`abc_traj.planner.plan` that the method ``name`` stands for
+    """The keyword arguments of :func:`abc_traj.planning.planner.plan` that the method ``name`` stands for
     (``method`` among them, a bee colony method or a registered optimiser); a ValueError naming
     every method for an unknown one."""
     if name in PRESETS:

@@ -112,24 +112,24 @@ def plan(
         finds a torque over its limit, the same path is slowed down just enough. Every
         evaluation counts against ``max_evals``.
         ``"paper"``: the paper's plain ABC, as it is; ``"feasibility"``, ``"polish"`` and
-        ``"sequential"`` are its variants of :data:`abc_traj.methods.PRESETS` (the result names
-        ``"paper"`` and the variant's settings). Any name registered in :mod:`abc_traj.optimisers`
+        ``"sequential"`` are its variants of :data:`abc_traj.planning.methods.PRESETS` (the result names
+        ``"paper"`` and the variant's settings). Any name registered in :mod:`abc_traj.optimize.registry`
         (``"scipy DE"``, ``"CMA-ES"``, ...), or any scipy-style minimiser
         ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises the paper's
-        penalised fitness f / f_ob. :func:`abc_traj.methods.names` lists every name.
+        penalised fitness f / f_ob. :func:`abc_traj.planning.methods.names` lists every name.
     colony_size, max_evals, limit
-        ABC settings (see :func:`abc_traj.abc.minimize`); default colony 20 for the hybrid and
+        ABC settings (see :func:`abc_traj.optimize.abc.minimize`); default colony 20 for the hybrid and
         the paper's 10 for the paper's method.
     mode, update, polish
         Only for ``method="paper"``: ``mode="penalty"`` (default) minimises f as the paper does,
         ``"feasibility"`` applies Deb's rules; ``update`` and ``polish`` as in
-        :func:`abc_traj.abc.minimize`.
+        :func:`abc_traj.optimize.abc.minimize`.
     seed
         Seed of every random choice.
     progress
         Called after every ABC cycle and every refinement with (evaluations so far, best f).
     settings
-        Only for ``method="hybrid"``: its settings (default :data:`abc_traj.hybrid.HYBRID`).
+        Only for ``method="hybrid"``: its settings (default :data:`abc_traj.planning.hybrid.HYBRID`).
     """
     if not callable(method):
         preset = methods.plan_arguments(method)  # a ValueError naming every method

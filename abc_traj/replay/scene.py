@@ -10,7 +10,7 @@ Several motions (:class:`Motion`, e.g. saved results of different optimisers, se
 can play together on one time axis, each arm in its own colour (:func:`build_motions_scene`).
 
 All points given by the user (obstacle centres, start, goal, tip path) are plane coordinates in
-m (see :mod:`abc_traj.robot`); the scene itself is in world coordinates.
+m (see :mod:`abc_traj.model.robot`); the scene itself is in world coordinates.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Obstacles in the motion plane and their distances to the arm's links.
 
-:mod:`abc_traj.obstacles.shapes` holds the :class:`Obstacle` interface, its shapes (circle,
+:mod:`abc_traj.motion.obstacles.shapes` holds the :class:`Obstacle` interface, its shapes (circle,
 rectangle, convex polygon, capsule) and :data:`SHAPES`, where every subclass registers; this
 module works on a scene's obstacles together: reading them (:func:`obstacles_from`,
 :func:`obstacle_from_dict`), the gaps of every link to every obstacle, the swept lower bound

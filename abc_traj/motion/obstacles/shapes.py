@@ -7,16 +7,16 @@ gives what the planner needs from a shape:
 * a signed gap from the arm's link segments (negative inside), vectorised over any leading axes;
   links may be capsules, whose radius is subtracted;
 * inflation by a safety margin: the gap minus the margin is the exact signed gap to C ⊕ disc(margin);
-* ρ_c for the swept bound between samples (:func:`abc_traj.obstacles.swept_gaps`);
+* ρ_c for the swept bound between samples (:func:`abc_traj.motion.obstacles.swept_gaps`);
 * its JSON form, its matplotlib patch and its meshcat geometry (a prism along the plane normal).
 
 A shape registers itself by subclassing :class:`Obstacle` with its own ``shape`` name, its
 ``json_fields`` and its ``cli_option``: :data:`SHAPES` then holds it, and the JSON reader
-(:func:`abc_traj.obstacles.obstacle_from_dict`), scene files and the command line take it with no
+(:func:`abc_traj.motion.obstacles.obstacle_from_dict`), scene files and the command line take it with no
 other change (docs/EXTENDING.md shows one).
 
 Lengths are in m, angles in the JSON and on the command line in degrees. The distances are
-computed in :mod:`abc_traj.obstacles.geometry` (docs/METHOD.md §3); §4 has the swept bound.
+computed in :mod:`abc_traj.motion.obstacles.geometry` (docs/METHOD.md §3); §4 has the swept bound.
 """
 
 from __future__ import annotations
@@ -213,7 +213,7 @@ class Obstacle(ABC):
         return _prism(self.outline(arc_points=48), height_m), np.eye(4)
 
     def compiled_core(self) -> np.ndarray | None:
-        """The convex core (V, 2) in m that the compiled evaluation (:mod:`abc_traj.fused`) grows by
+        """The convex core (V, 2) in m that the compiled evaluation (:mod:`abc_traj.motion.fused`) grows by
         :attr:`curvature_radius_m`: one point, a segment's two ends or a counter-clockwise polygon;
         None for a shape it cannot evaluate (then the numpy evaluation is used)."""
         return None
