@@ -325,6 +325,26 @@ def test_an_old_module_path_imports_the_new_module_and_warns(old):
             sys.modules[old] = saved
 
 
+def test_the_old_names_import_in_every_form():
+    """``from abc_traj import fused`` and ``from abc_traj.obstacles import Circle`` as users wrote them."""
+    import abc_traj
+    import abc_traj.motion.fused
+    import abc_traj.motion.obstacles
+
+    saved = {name: sys.modules.pop(name) for name in ("abc_traj.fused", "abc_traj.obstacles") if name in sys.modules}
+    attribute = abc_traj.__dict__.pop("fused", None)
+    try:
+        with pytest.warns(DeprecationWarning, match="abc_traj.fused has moved to abc_traj.motion.fused"):
+            from abc_traj import fused
+        with pytest.warns(DeprecationWarning, match="abc_traj.obstacles has moved to abc_traj.motion.obstacles"):
+            from abc_traj.obstacles import Circle
+        assert fused is abc_traj.motion.fused and Circle is abc_traj.motion.obstacles.Circle
+    finally:
+        sys.modules.update(saved)
+        if attribute is not None:
+            abc_traj.fused = attribute
+
+
 def test_every_moved_module_has_its_old_name():
     from abc_traj._moved import new_name
 
