@@ -5,7 +5,7 @@
     python scripts/reproduce_paper.py                 # 30 seeds, 20 000 evaluations (≈ 15 min on 2 cores)
     python scripts/reproduce_paper.py --quick --out quick-results   # a small smoke run
 
-The logic lives in ``abc_traj.experiments`` and ``abc_traj.results``.
+The logic lives in ``abc_traj_studies.experiments`` and ``abc_traj_studies.results``.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
-from abc_traj.experiments import (
+from abc_traj_studies.experiments import (
     CASES,
     OPTIMISERS,
     PAPER_OPTIMISER,
@@ -29,7 +29,7 @@ from abc_traj.experiments import (
     cpu_count,
     run_tasks,
 )
-from abc_traj.results import HEAD_TO_HEAD, write_results
+from abc_traj_studies.results import HEAD_TO_HEAD, write_results
 
 REPO = Path(__file__).resolve().parents[1]
 SLOW = re.compile("sequential|niapy")  # one candidate per call: run with --all

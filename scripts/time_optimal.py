@@ -6,8 +6,8 @@
 Runs the paper's ABC on the four cases of ``docs/RESULTS.md`` (the same seeded runs as its Table 1),
 computes for each run's path the fastest timing under the same torque limits, writes that section of
 ``docs/RESULTS.md`` and redraws the figures of the median runs in ``docs/figures``. The rest of the
-page comes from ``scripts/reproduce_paper.py``. The logic lives in ``abc_traj.retime`` and
-``abc_traj.results``.
+page comes from ``scripts/reproduce_paper.py``. The logic lives in ``abc_traj.planning.retime`` and
+``abc_traj_studies.results``.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import numpy as np
 from tqdm import tqdm
 
 from abc_traj.config import DEFAULTS
-from abc_traj.experiments import CASES, PAPER_OPTIMISER, cpu_count, run_tasks
-from abc_traj.outputs import write_text
-from abc_traj.results import FIGURE_TITLES, figures_of, replace_section, time_optimal_rows, time_optimal_section
+from abc_traj.io.outputs import write_text
+from abc_traj_studies.experiments import CASES, PAPER_OPTIMISER, cpu_count, run_tasks
+from abc_traj_studies.results import FIGURE_TITLES, figures_of, replace_section, time_optimal_rows, time_optimal_section
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -6,9 +6,9 @@ import sys
 import numpy as np
 import pytest
 
-from abc_traj.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched, waits
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
+from abc_traj.planning.hybrid import HYBRID, EpsilonLevel, HybridSettings, LaunchFace, launched, waits
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
 
 REACH_2R = 0.6096
 
@@ -213,7 +213,7 @@ def test_small_budgets_are_kept_with_or_without_the_face(arm2, max_evals):
 def test_progress_shows_the_best_feasible_f_and_nothing_while_none_is_feasible():
     from scipy.optimize import OptimizeResult
 
-    from abc_traj.hybrid import feasible_value, reporter
+    from abc_traj.planning.hybrid import feasible_value, reporter
 
     seen = []
     report = reporter(lambda nfev, best: seen.append((nfev, best)))

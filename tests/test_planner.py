@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from abc_traj.planner import plan
-from abc_traj.problem import PlanningProblem
+from abc_traj.planning.planner import plan
+from abc_traj.planning.problem import PlanningProblem
 
 REACH_2R = 0.6096
 
@@ -13,7 +13,7 @@ REACH_2R = 0.6096
 def horizontal_2r():
     from conftest import PLANAR_2R
 
-    from abc_traj.robot import PlanarArm
+    from abc_traj.model.robot import PlanarArm
 
     # Gravity along the joint axes: the arm moves in a horizontal plane, only inertia costs torque.
     return PlanarArm(PLANAR_2R, gravity=np.array([0.0, -9.81, 0.0]))
@@ -33,7 +33,7 @@ def test_default_plan_rides_a_torque_limit_and_stays_feasible(horizontal_2r):
 
 
 def test_the_papers_method_is_the_plain_abc_and_spends_the_budget_exactly(arm2):
-    from abc_traj import abc
+    from abc_traj.optimize import abc
 
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
     result = plan(problem, method="paper", max_evals=600, seed=5)
@@ -64,7 +64,7 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
 def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
     from scipy.optimize import OptimizeResult
 
-    from abc_traj import optimisers
+    from abc_traj.optimize import registry as optimisers
 
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     result = plan(problem, method="scipy DE", max_evals=600, seed=1)
@@ -101,8 +101,8 @@ def test_a_named_variant_of_the_papers_abc_is_the_paper_with_its_settings(arm2):
 
 
 def test_the_result_says_which_evaluation_ran_and_why_not_the_compiled_one(arm2):
-    from abc_traj.cost import TERMS, CostTerm, register_term
-    from abc_traj.planner import result_dict
+    from abc_traj.motion.cost import TERMS, CostTerm, register_term
+    from abc_traj.planning.planner import result_dict
 
     compiled = plan(PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)]),
                     method="paper", max_evals=200, seed=0)
@@ -129,8 +129,8 @@ def test_a_plan_is_the_same_bits_whatever_the_blas_threads():
 
     from conftest import HUMAN_ARM
 
-    script = ("from abc_traj.robot import PlanarArm; from abc_traj.problem import PlanningProblem; "
-              "from abc_traj.planner import plan; "
+    script = ("from abc_traj.model.robot import PlanarArm; from abc_traj.planning.problem import PlanningProblem; "
+              "from abc_traj.planning.planner import plan; "
               f"arm = PlanarArm({str(HUMAN_ARM)!r}); "
               "p = PlanningProblem(arm, (0, -0.76), (0.76, 0), obstacles=[(0.3, -0.3, 0.05)]); "
               "print(plan(p, max_evals=4000, seed=0).solution.x.tobytes().hex())")

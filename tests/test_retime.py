@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 from conftest import PLANAR_2R, REPO
 
-from abc_traj.problem import PlanningProblem
-from abc_traj.retime import RetimeError, time_optimal
-from abc_traj.robot import PlanarArm
+from abc_traj.model.robot import PlanarArm
+from abc_traj.planning.problem import PlanningProblem
+from abc_traj.planning.retime import RetimeError, time_optimal
 
 # The free-workspace 2R optimum: wait 0.1 s at the start, turn stretched in 0.1 s.
 KNOWN_OPTIMUM_X = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
@@ -86,7 +86,7 @@ def test_the_retimed_motion_resampled_100_times_as_densely_keeps_every_torque_li
     # toppra holds the path acceleration constant between its grid points, so the torques jump
     # there; a check evenly spaced in time found this motion within its limits while it was
     # over them on one side of some jumps.
-    from abc_traj.planner import plan
+    from abc_traj.planning.planner import plan
 
     problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.30, -0.30, 0.05)])
     reference = time_optimal(problem, plan(problem, max_evals=4000, seed=0).solution)
