@@ -1,10 +1,11 @@
 <?xml version="1.0"?>
-<!-- The arm of the paper (SPEC section 6): two uniform rods of 0.3048 m and 0.175 kg moving in a
-     vertical plane. The first joint turns the world frame by +90 deg about X, so its axis (local z)
-     is world -Y, and the plane's axes are x = world X, y = world Z (up): at q = 0 the arm points
-     along +x, and gravity acts along -y. Each rod's inertia about its centre is m L^2 / 12 about
-     the joint axis (thin rod); the 12.5 mm radius only sets the small moment about the rod's own
-     axis and the drawn cylinder. Effort limits 45 and 20 N m are the paper's. -->
+<!-- The arm of the paper (docs/METHOD.md section 7 says where the paper contradicts itself): two
+     uniform rods of 0.3048 m and 0.175 kg moving in a vertical plane. The first joint turns the
+     world frame by +90 deg about X, so its axis (local z) is world -Y, and the plane's axes are
+     x = world X, y = world Z (up): at q = 0 the arm points along +x, and gravity acts along -y.
+     Each rod's inertia about its centre is m L^2 / 12 about the joint axis (thin rod); the 12.5 mm
+     radius only sets the small moment about the rod's own axis and the drawn cylinder. Effort
+     limits 45 and 20 N m are the paper's. -->
 <robot name="planar_2r">
   <material name="base_grey"><color rgba="0.35 0.35 0.38 1"/></material>
   <material name="link1_colour"><color rgba="0.90 0.45 0.10 1"/></material>

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- A 3-link human arm (shoulder, elbow, wrist) in a vertical plane: 0.3048 + 0.3048 + 0.1504 m =
-     0.76 m, the reach the paper's points need (SPEC section 6). Masses: the same uniform rods as
-     the paper's 2-link arm, 0.175 kg per 0.3048 m (0.574 kg/m), so the hand is
+     0.76 m, the reach the paper's points need (docs/METHOD.md section 7). Masses: the same uniform
+     rods as the paper's 2-link arm, 0.175 kg per 0.3048 m (0.574 kg/m), so the hand is
      0.175 * 0.1504 / 0.3048 = 0.08635 kg. Inertia about each rod's centre m L^2 / 12 about the
      joint axis (thin rod). Effort limits: the paper's 45 and 20 N m for shoulder and elbow; the
      wrist's 10 N m is our choice (the paper names none). Frame convention as planar_2r.urdf. -->
