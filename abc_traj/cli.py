@@ -178,13 +178,15 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
 
 def _serve(prog: str, serve: Callable[[], object]) -> int:
     """Run ``serve()`` (a live replay that waits for Ctrl-C) until Ctrl-C or SIGTERM; either
-    stops the server cleanly."""
+    stops the server cleanly. A signal ignored when the command started (SIGINT under nohup or in
+    a background job) stays ignored here too, as it was while planning."""
     from . import replay
 
     previous = {}
     try:
         for signum in SignalGuard.SIGNALS:  # as KeyboardInterrupt, which the replay server handles
-            previous[signum] = signal.signal(signum, signal.default_int_handler)
+            if signal.getsignal(signum) is not signal.SIG_IGN:
+                previous[signum] = signal.signal(signum, signal.default_int_handler)
         serve()
     except KeyboardInterrupt:  # while the server was starting
         print("Stopping the replay server.")

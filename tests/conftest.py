@@ -1,7 +1,9 @@
-"""Shared fixtures (the shipped robots and scenes, the example-robot-data folder) and the
-``browser`` marker."""
+"""Shared fixtures (the shipped robots and scenes, the example-robot-data folder, signal
+dispositions) and the ``browser`` marker."""
 
 import json
+import signal
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -21,6 +23,35 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if "browser" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.browser)
+
+
+# A test run can start with SIGINT ignored (a shell script's background job, nohup from one): the
+# tests of Ctrl-C set the dispositions they assume, for themselves and for the commands they start.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@pytest.fixture
+def default_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM as in a terminal's foreground (Python's KeyboardInterrupt handler and the
+    default), whatever the test run started with; put back afterwards."""
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for signum, handler in previous.items():
+        if handler is not None:  # None: set outside Python, cannot be put back
+            signal.signal(signum, handler)
+
+
+def child_signals(*ignored: signal.Signals) -> Callable[[], None]:
+    """A ``preexec_fn`` that starts a command with SIGINT and SIGTERM at their defaults, but for
+    ``ignored`` (as a background job or nohup starts it), whatever this test run inherited."""
+
+    def set_dispositions() -> None:
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN if signum in ignored else signal.SIG_DFL)
+
+    return set_dispositions
 
 
 @pytest.fixture(scope="session")

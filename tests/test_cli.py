@@ -1,15 +1,19 @@
 """The command line end to end, through a subprocess, as a user runs it."""
 
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
+import time
+import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO, child_signals
 
 from abc_traj.planner import REPAIR_MIN_EVALS, REPAIR_SHARE
 from abc_traj.problem import PlanningProblem
@@ -287,25 +291,24 @@ def test_polish_spends_its_share_inside_the_budget(tmp_path):
     assert 0 < optimizer["polish_nfev"] <= 60
 
 
+def served_url(proc: subprocess.Popen) -> str:
+    """The live replay's URL, once the command has printed it."""
+    for line in proc.stdout:
+        match = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
+        if match:
+            return match.group(1)
+    pytest.fail(f"no replay URL printed: {proc.stderr.read()}")
+
+
 @pytest.mark.slow
 def test_live_replay_is_served_on_loopback_until_ctrl_c(tmp_path):
     """Without --no-replay: the URL is printed, the page is served, Ctrl-C ends it cleanly."""
-    import re
-    import signal
-    import urllib.request
-
     proc = subprocess.Popen(
         [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "200", "--quiet", "--out", str(tmp_path / "out")],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=child_signals(),
     )
     try:
-        url = None
-        for line in proc.stdout:
-            match = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
-            if match:
-                url = match.group(1)
-                break
-        assert url, "no replay URL printed"
+        url = served_url(proc)
         page = urllib.request.urlopen(url, timeout=10).read().decode()
         assert "<html" in page.lower()
         proc.send_signal(signal.SIGINT)
@@ -318,28 +321,94 @@ def test_live_replay_is_served_on_loopback_until_ctrl_c(tmp_path):
         urllib.request.urlopen(url, timeout=2)
 
 
-def test_ctrl_c_during_the_optimisation_writes_nothing(tmp_path):
-    import signal
-    import time
-
-    out = tmp_path / "out"
+def start_long_plan(out: Path, *ignored: signal.Signals) -> subprocess.Popen:
+    """A plan with a budget far beyond the test's patience, once its optimisation has begun."""
     proc = subprocess.Popen(
         [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "10000000", "--no-replay", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=child_signals(*ignored),
     )
+    for line in proc.stdout:  # the optimisation starts after this line
+        if line.startswith("decision vector"):
+            break
+    time.sleep(1.0)
+    return proc
+
+
+def test_ctrl_c_during_the_optimisation_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    proc = start_long_plan(out)
     try:
-        for line in proc.stdout:  # the optimisation starts after this line
-            if line.startswith("decision vector"):
-                break
-        time.sleep(1.0)
         proc.send_signal(signal.SIGINT)
         _, stderr = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130
-    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert "interrupted (SIGINT)" in stderr and "Traceback" not in stderr
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_started_with_ctrl_c_ignored_it_stays_ignored_and_sigterm_still_ends_it_cleanly(tmp_path):
+    """As under nohup or in a shell script's background job: SIGINT is ignored, SIGTERM is not.
+    The command stops at the first signal it takes, so SIGINT then SIGTERM ends it by SIGTERM
+    (143) only if SIGINT was ignored (it would be 130)."""
+    out = tmp_path / "out"
+    proc = start_long_plan(out, signal.SIGINT)
+    try:
+        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, stderr
+    assert "interrupted (SIGTERM)" in stderr and "Traceback" not in stderr
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_the_live_replay_of_a_command_started_with_ctrl_c_ignored_stops_on_sigterm(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "200", "--quiet", "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=child_signals(signal.SIGINT),
+    )
+    try:
+        url = served_url(proc)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(1.0)  # time enough to stop, were SIGINT not ignored
+        assert proc.poll() is None, proc.stderr.read()
+        assert "<html" in urllib.request.urlopen(url, timeout=10).read().decode().lower()
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    assert "Stopping the replay server." in stdout and "Traceback" not in stderr
+    with pytest.raises(OSError):
+        urllib.request.urlopen(url, timeout=2)
+
+
+def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm(default_signals, capsys):
+    from abc_traj.cli import _serve
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    seen = {}
+
+    def serve():  # stands in for the live server, which waits for KeyboardInterrupt
+        seen.update({signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)})
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.1)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5.0)
+        pytest.fail("SIGTERM did not stop the server")
+
+    assert _serve("abc-traj-plan", serve) == 0
+    assert seen == {signal.SIGINT: signal.SIG_IGN, signal.SIGTERM: signal.default_int_handler}
+    assert "Stopping the replay server." in capsys.readouterr().out
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 # ------------------------------------------------------------------------- abc-traj command

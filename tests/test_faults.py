@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PLANAR_2R, REPO, broken_2r
+from conftest import PLANAR_2R, REPO, broken_2r, child_signals
 
 from abc_traj.cli import main
 
@@ -252,7 +252,7 @@ def test_a_signal_at_a_random_instant_leaves_the_earlier_or_the_complete_new_res
     proc = subprocess.Popen(
         [sys.executable, str(PLAN), str(PLANAR_2R), "--evals", "2000", "--seed", "2", "--no-replay",
          "--quiet", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=child_signals(),
     )
     try:
         if phase == "any":  # any instant once the program handles signals (before that, Python starts)

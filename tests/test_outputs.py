@@ -36,7 +36,7 @@ def test_strict_json_writes_null_for_values_that_are_not_finite():
     assert strict_load(text) == {"f": None, "x": [1.0, None, None], "n": 3, "ok": True}
 
 
-def test_a_signal_is_raised_at_the_next_check_and_never_in_between():
+def test_a_signal_is_raised_at_the_next_check_and_never_in_between(default_signals):
     order = []
     with SignalGuard() as guard:
         os.kill(os.getpid(), signal.SIGTERM)
@@ -50,14 +50,18 @@ def test_a_signal_is_raised_at_the_next_check_and_never_in_between():
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
-def test_a_signal_that_was_ignored_stays_ignored(monkeypatch):
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a shell's background job
-    try:
-        with SignalGuard() as guard:
-            os.kill(os.getpid(), signal.SIGINT)
+def test_a_signal_that_was_ignored_stays_ignored(default_signals):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in a shell script's background job
+    with SignalGuard() as guard:
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        os.kill(os.getpid(), signal.SIGINT)
+        guard.check()  # nothing recorded
+        os.kill(os.getpid(), signal.SIGTERM)  # still handled
+        with pytest.raises(Interrupted) as caught:
             guard.check()
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    assert caught.value.signum == signal.SIGTERM
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 def earlier_result(out):
@@ -85,7 +89,7 @@ def test_write_folder_puts_the_whole_set_in_place_and_leaves_no_staging(tmp_path
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_while_filling_keeps_the_earlier_result_and_removes_staging(tmp_path, signum):
+def test_a_signal_while_filling_keeps_the_earlier_result_and_removes_staging(tmp_path, signum, default_signals):
     out = tmp_path / "out"
     earlier_result(out)
 

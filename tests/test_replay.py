@@ -409,7 +409,7 @@ def test_served_replay_listens_on_localhost_only_and_stops(browser, arm2):
     server.close()  # idempotent
 
 
-def test_serve_until_interrupted_closes_on_ctrl_c(arm2):
+def test_serve_until_interrupted_closes_on_ctrl_c(arm2, default_signals):  # interrupt_main needs the handler
     times, q = motion_2r(20)
 
     class Console(io.StringIO):
