@@ -135,6 +135,7 @@ def test_the_polish_brings_the_2r_obstacle_plan_onto_its_optimum_vertex(arm2):
     assert result.solution.feasible and result.solution.terms.f == pytest.approx(14.67805003, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_the_polish_snaps_the_free_2r_plan_onto_its_waiting_optimum(arm2):
     # The optimum (docs/RESULTS.md) waits at the start for the shortest first segment and turns the
     # shoulder alone in the shortest second: x = [−π/2, 0, 0, 0, 0.1, 0.1]. Around it f is nearly
@@ -142,9 +143,14 @@ def test_the_polish_snaps_the_free_2r_plan_onto_its_waiting_optimum(arm2):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), link_radius="none")
     snapped = plan(problem, max_evals=20_000, seed=0)
     assert snapped.optimizer.snap_nfev == 3 and "polish by wait snaps 3, SLSQP" in snapped.optimizer.message
-    np.testing.assert_allclose(snapped.solution.x, [-np.pi / 2, 0, 0, 0, 0.1, 0.1], atol=1e-12)
+    # After the snap, the last steps (Nelder–Mead, the timing repair) still move the point by
+    # 1e-11 to 1e-9, amounts that follow the floating-point order of the sums (machine, threads);
+    # 1e-8 allows that and is still far below the 2e-5 at which the run without the snaps ends.
+    optimum = np.array([-np.pi / 2, 0, 0, 0, 0.1, 0.1])
+    np.testing.assert_allclose(snapped.solution.x, optimum, rtol=0, atol=1e-8)
     unsnapped = plan(problem, max_evals=20_000, seed=0, settings=HybridSettings(wait_snaps=False))
     assert unsnapped.optimizer.snap_nfev == 0
+    assert np.abs(unsnapped.solution.x - optimum).max() > 1e-6  # so the tolerance above tells them apart
     assert unsnapped.solution.terms.f > snapped.solution.terms.f
 
 
