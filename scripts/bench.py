@@ -329,29 +329,32 @@ def section_eval(args: argparse.Namespace) -> None:
     repeats = 200 if args.quick else 1000
     rows = []
     for obstacle in (False, True):
-        for threads in (1, os.cpu_count() or 1):
-            arm = PlanarArm(PLANAR_2R, num_threads=threads)
-            problem = _default_problem(arm, obstacle)
-            X = np.random.default_rng(0).uniform(*problem.bounds.T, (5, problem.dim))
-            batched = problem.fitness(X)
-            plain = np.array(_baseline_fitnesses(problem, X))
-            if not np.allclose(batched, plain, rtol=1e-10):
-                raise SystemExit(f"batched and baseline fitness disagree: {batched} vs {plain}")
-            samples = problem.evaluate_batch(X).samples.q.shape[1] * len(X)
-            # partial binds this iteration's problem and X now; a lambda would look them up when called
-            t_batch = _best_time(partial(problem.fitness, X), repeats)
-            t_numpy = _best_time(partial(problem.evaluate_batch, X), repeats)
-            t_plain = _best_time(partial(_baseline_fitnesses, problem, X), repeats // 10)
-            t_floor = _rnea_floor(arm, samples, threads, repeats)
-            rows.append([
-                "obstacle" if obstacle else "free", str(threads),
-                f"{len(X) / t_batch:,.0f}", f"{len(X) / t_numpy:,.0f}", f"{len(X) / t_plain:,.0f}",
-                f"{t_plain / t_batch:.1f}x", f"{t_floor * 1e6:.0f} us", f"{t_batch / t_floor:.2f}x",
-            ])
+        arm = PlanarArm(PLANAR_2R)  # the default threads, as plan.py loads it
+        problem = _default_problem(arm, obstacle)
+        X = np.random.default_rng(0).uniform(*problem.bounds.T, (5, problem.dim))
+        batched = problem.fitness(X)
+        plain = np.array(_baseline_fitnesses(problem, X))
+        if not np.allclose(batched, plain, rtol=1e-10):
+            raise SystemExit(f"batched and baseline fitness disagree: {batched} vs {plain}")
+        samples = problem.evaluate_batch(X).samples.q.shape[1] * len(X)
+        threads = arm.rnea_threads(samples)  # what the evaluation gives rneaInParallel for this batch
+        # partial binds this iteration's problem and X now; a lambda would look them up when called
+        t_batch = _best_time(partial(problem.fitness, X), repeats)
+        t_numpy = _best_time(partial(problem.evaluate_batch, X), repeats)
+        t_plain = _best_time(partial(_baseline_fitnesses, problem, X), repeats // 10)
+        t_floor = _rnea_floor(arm, samples, threads, repeats)
+        t_all_threads = _rnea_floor(arm, samples, arm.num_threads, repeats)
+        rows.append([
+            "obstacle" if obstacle else "free", f"{threads} of {arm.num_threads}",
+            f"{len(X) / t_batch:,.0f}", f"{len(X) / t_numpy:,.0f}", f"{len(X) / t_plain:,.0f}",
+            f"{t_plain / t_batch:.1f}x", f"{t_floor * 1e6:.0f} us", f"{t_batch / t_floor:.2f}x",
+            f"{t_all_threads * 1e6:.0f} us",
+        ])
     print("Batch of 5 candidates (one ABC phase at colony 10), K = 50 samples per segment, "
           "99 samples per candidate:\n")
-    print(_table(["case", "RNEA threads", "fused evals/s", "numpy evals/s", "baseline evals/s", "fused / baseline",
-                  "rneaInParallel alone (495 samples)", "fused / floor"], rows))
+    print(_table(["case", "RNEA threads used", "compiled evals/s", "numpy evals/s", "baseline evals/s",
+                  "compiled / baseline", "rneaInParallel alone (495 samples)", "compiled / floor",
+                  "rneaInParallel on every thread"], rows))
     print()
 
 

@@ -113,3 +113,35 @@ def test_a_new_cost_term_is_one_module_and_is_weighed_like_the_papers(monkeypatc
     assert "peak_speed" not in hasty.terms.values
     hasty_speed = np.abs(hasty.dense.samples.qd[0]).max()
     assert np.abs(result.solution.dense.samples.qd[0]).max() < 0.5 * hasty_speed
+
+
+@pytest.mark.slow
+def test_a_shape_with_its_own_distance_plans_on_numpy_and_says_so(user_module, shapes_as_they_were):
+    module, use = _blocks("A shape with a distance of its own: an ellipse")
+    my_ellipse = user_module("my_ellipse", module)
+    ellipse = my_ellipse.Ellipse((0.3, -0.3), 0.08, 0.03, angle_deg=30.0)
+    assert obstacle_from_dict(ellipse.as_dict()) == ellipse and "ellipse" in SHAPES
+    # Its signed distance against the nearest of 200 001 points of its boundary, sampled independently.
+    rng = np.random.default_rng(0)
+    points = rng.uniform((-0.1, -0.7), (0.7, 0.1), (400, 2))
+    t = np.linspace(0.0, 2 * np.pi, 200_001)
+    turn = np.radians(30.0)
+    boundary = np.column_stack([0.08 * np.cos(t), 0.03 * np.sin(t)]) @ np.array(
+        [[np.cos(turn), np.sin(turn)], [-np.sin(turn), np.cos(turn)]]) + (0.3, -0.3)
+    nearest = np.linalg.norm(points[:, None] - boundary[None], axis=-1).min(axis=1)
+    np.testing.assert_allclose(ellipse.signed_distance(points), np.where(ellipse.contains(points), -nearest, nearest),
+                               atol=2e-9)
+    # A link's gap is the least signed distance of its points: never above 4 001 of them, and close.
+    links = rng.uniform(-0.15, 0.15, (300, 2, 2)) + (0.3, -0.3)
+    gaps = ellipse.link_gaps(links)[:, 0]
+    along = links[:, :1] + np.linspace(0.0, 1.0, 4001)[None, :, None] * (links[:, 1:] - links[:, :1])
+    sampled = ellipse.signed_distance(along).min(axis=1)
+    assert np.all(gaps <= sampled + 1e-12) and np.all(sampled - gaps < 1e-4) and 0.1 < np.mean(gaps < 0) < 0.9
+    namespace: dict = {}
+    exec(compile(use, "EXTENDING.md", "exec"), namespace)
+    problem, result = namespace["problem"], namespace["result"]
+    assert not problem.fused and problem.numpy_reason == "the obstacle shape Ellipse has no compiled form"
+    assert result.solution.feasible and result.solution.min_clearance_m > 0
+    chain = result.solution.dense.chain_m[0]  # no point of a densely sampled link is inside it
+    s = np.linspace(0.0, 1.0, 50)[:, None, None, None]
+    assert not ellipse.contains(chain[None, :, :-1] + s * (chain[None, :, 1:] - chain[None, :, :-1])).any()
