@@ -286,6 +286,16 @@ def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance
 _FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
 
 
+@_inline
+def _plane_angle(coefficients, b, i, link, arm, theta):
+    """The coefficients (6,) into ``theta`` of the plane angle of ``link`` over segment i of candidate
+    b: the axis-signed sum of the joints' polynomials up to it."""
+    for p in range(6):
+        theta[p] = 0.0
+        for j in range(link + 1):
+            theta[p] += arm[0, j] * coefficients[b, i, j, p]
+
+
 @_jit
 def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement, speed, acceleration):
     """Bounds over the interval [start, start + h] of segment i of candidate b (s) on how far,
@@ -294,10 +304,7 @@ def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement,
     start (:meth:`ViaPointTrajectory.interval_bounds` and :meth:`PlanarArm.link_motion_bounds`)."""
     n = movement.shape[0]
     for link in range(n):  # Taylor terms of the plane angle of this link at the start
-        for p in range(6):
-            theta[p] = 0.0
-            for j in range(link + 1):
-                theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        _plane_angle(coefficients, b, i, link, arm, theta)
         for order in range(1, 6):
             value = 0.0
             for p in range(order, 6):
@@ -328,10 +335,7 @@ def _segment_movement(coefficients, b, i, duration, h, arm, theta, most_movement
     (n,): each Taylor term |θ⁽ᵏ⁾(s₀)| at most Σ_p |θ_p|·p!/(p − k)!·duration^(p − k)."""
     total = 0.0
     for link in range(most_movement.shape[0]):
-        for p in range(6):
-            theta[p] = 0.0
-            for j in range(link + 1):
-                theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        _plane_angle(coefficients, b, i, link, arm, theta)
         variation = 0.0
         for order in range(1, 6):
             bound = 0.0
