@@ -664,7 +664,7 @@ def test_the_optimiser_core_imports_nothing_from_the_robot_side():
         imported |= {node.module for node in froms if node.level == 0}
         relative = {(node.level, node.module) for node in froms if node.level}
         assert relative <= {(1, m) for m in core} | {(2, "config")}, name
-        allowed = {"__future__", "collections", "dataclasses", "inspect", "numbers", "typing", "numpy", "scipy"}
+        allowed = {"__future__", "collections", "dataclasses", "inspect", "math", "numbers", "typing", "numpy", "scipy"}
         assert {m.split(".")[0] for m in imported} <= allowed, name
 
 
