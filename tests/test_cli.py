@@ -393,7 +393,7 @@ def test_the_live_replay_of_a_command_started_with_ctrl_c_ignored_stops_on_sigte
 
 
 def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm(default_signals, capsys):
-    from abc_traj.cli import _serve
+    from abc_traj.cli.main import _serve
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     seen = {}
