@@ -123,7 +123,7 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
     row = _task_columns(task)
     started = time.perf_counter()
     try:
-        from ..planning.planner import plan, result_dict
+        from ..planning.planner import finite_or_none, plan, result_dict
         from ..planning.problem import PlanningProblem
 
         problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
@@ -140,8 +140,8 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         **{k: fitness[k] for k in ("f", "f_ot", "f_q", "f_c", "t_T", "f_ob")},
         feasible=bool(fitness["feasible"]),
         # empty (None) without obstacles, as the README says, not inf (which row.json's JSON cannot hold)
-        min_clearance_m=_finite_or_none(solution.min_clearance_m),
-        swept_clearance_m=_finite_or_none(solution.swept_clearance_m),
+        min_clearance_m=finite_or_none(solution.min_clearance_m),
+        swept_clearance_m=finite_or_none(solution.swept_clearance_m),
         exact_clearance_m=None if result.exact_clearance is None else result.exact_clearance.clearance_m,
         peak_torque_Nm=_numbers(solution.peak_torque_Nm),
         x=_numbers(solution.x),
@@ -154,10 +154,6 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
 RESULT_COLUMNS = ("status", "error", "f", "f_ot", "f_q", "f_c", "t_T", "f_ob", "feasible", "min_clearance_m",
                   "swept_clearance_m", "exact_clearance_m", "peak_torque_Nm", "x", "nfev", "wall_time_s", "result")
 TIMING_COLUMNS = ("wall_time_s",)  # the only columns that differ between two runs of a plan
-
-
-def _finite_or_none(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
 
 
 def _numbers(values: Iterable[float] | None) -> str:

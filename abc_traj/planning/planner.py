@@ -32,7 +32,7 @@ from .problem import PlanningProblem, Solution, broken_constraint
 from .timing_repair import stretch_timing
 
 __all__ = ["PlanResult", "plan", "HybridSettings", "REPAIR_SHARE", "REPAIR_MIN_EVALS", "stretch_timing", "endpoints",
-           "result_dict", "write_trajectory_csv", "MODES", "default_colony_size"]
+           "result_dict", "write_trajectory_csv", "MODES", "default_colony_size", "finite_or_none"]
 
 MODES = ("penalty", "feasibility")
 
@@ -235,7 +235,8 @@ def default_colony_size(method: str) -> int:
     return hybrid.HYBRID.colony if method == "hybrid" else DEFAULTS.paper_colony_size
 
 
-def _finite_or_none(value: float) -> float | None:
+def finite_or_none(value: float) -> float | None:
+    """``value`` as a float, or None where it is not finite (strict JSON has no inf or NaN)."""
     return float(value) if math.isfinite(value) else None
 
 
@@ -283,7 +284,7 @@ def result_dict(result: PlanResult) -> dict:
             "joint_margin_rad": problem.joint_margin_rad,
             "weights": list(problem.weights),
             "term_weights": dict(problem.term_weights),
-            "torque_limits": [_finite_or_none(v) for v in problem.torque_limits_Nm],
+            "torque_limits": [finite_or_none(v) for v in problem.torque_limits_Nm],
             "gravity": arm.gravity.tolist(),
             "via_points": problem.via_points,
             "samples_per_segment": problem.samples_per_segment,
@@ -299,7 +300,7 @@ def result_dict(result: PlanResult) -> dict:
             "polish_nfev": int(result.optimizer.polish_nfev),
             "colony_size": result.colony_size,
             "max_evals": result.max_evals,
-            "limit": _finite_or_none(result.limit),
+            "limit": finite_or_none(result.limit),
             "seed": result.seed,
             "nfev": int(result.optimizer.nfev),
             "nit": int(result.optimizer.nit),
@@ -324,8 +325,8 @@ def result_dict(result: PlanResult) -> dict:
             **terms.values,  # f_ot, f_q, f_c, t_T and any other term with a weight
             "f_ob": terms.f_ob,
             "penetration": terms.penetration_m,
-            "min_clearance": _finite_or_none(solution.min_clearance_m),
-            "swept_clearance": _finite_or_none(solution.swept_clearance_m),
+            "min_clearance": finite_or_none(solution.min_clearance_m),
+            "swept_clearance": finite_or_none(solution.swept_clearance_m),
             "exact_clearance": None if result.exact_clearance is None else result.exact_clearance.as_dict(),
             "peak_torque": solution.peak_torque_Nm.tolist(),
             "feasible": result.feasible,
