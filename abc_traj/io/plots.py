@@ -142,9 +142,7 @@ def plot_convergence(
     ax = fig.subplots()
     for h, (label, evals, best) in enumerate(histories):
         line = ax.plot(evals, best, label=label)[0]
-        ax.plot(evals[-1], best[-1], "o", color=line.get_color(), ms=4)
-        ax.annotate(f"{best[-1]:.6g}", (evals[-1], best[-1]), xytext=(-4, 5 + 11 * h),
-                    textcoords="offset points", ha="right", fontsize=8, color=line.get_color())
+        _mark_the_end(ax, evals, best, line.get_color(), 5 + 11 * h)
         if band is not None and band[h] is not None:
             ax.fill_between(evals, band[h][0], band[h][1], color=line.get_color(), alpha=0.2)
     ax.set_xlabel("function evaluations")
@@ -159,6 +157,13 @@ def plot_convergence(
     return _save(fig, path)
 
 
+def _mark_the_end(ax, evals: np.ndarray, best: np.ndarray, color: str, above_pt: float) -> None:
+    """A curve's last value, marked and written beside its end, so that it reads whatever the ticks."""
+    ax.plot(evals[-1], best[-1], "o", color=color, ms=4)
+    ax.annotate(f"{best[-1]:.6g}", (evals[-1], best[-1]), xytext=(-4, above_pt), textcoords="offset points",
+                ha="right", fontsize=8, color=color)
+
+
 def plot_feasible_convergence(evals: np.ndarray, best_f: np.ndarray, best_violation: np.ndarray, path: Path,
                               title: str = "Convergence") -> Path:
     """One plan's convergence: the best point so far in Deb's order, as the best feasible f once
@@ -171,10 +176,8 @@ def plot_feasible_convergence(evals: np.ndarray, best_f: np.ndarray, best_violat
     ax = fig.subplots()
     label = "best f so far" if feasible.all() else "best feasible f so far"
     if feasible.any():
-        line = ax.plot(evals[feasible], best_f[feasible], color="C0", label=label)[0]
-        ax.plot(evals[-1], best_f[-1], "o", color=line.get_color(), ms=4)
-        ax.annotate(f"{best_f[-1]:.6g}", (evals[-1], best_f[-1]), xytext=(-4, 5), textcoords="offset points",
-                    ha="right", fontsize=8, color=line.get_color())
+        ax.plot(evals[feasible], best_f[feasible], color="C0", label=label)
+        _mark_the_end(ax, evals, best_f, "C0", 5)
         if np.all(best_f[feasible] > 0):
             ax.set_yscale("log")
     ax.set_xlabel("function evaluations")
