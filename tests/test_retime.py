@@ -82,16 +82,37 @@ def test_retime_keeps_the_torque_limits_at_the_dense_check(tmp_path, arm2):
 
 
 @pytest.mark.slow
-def test_the_retimed_motion_resampled_100_times_as_densely_keeps_every_torque_limit(arm2):
-    # toppra holds the path acceleration constant between its grid points, so the torques jump
-    # there; a check evenly spaced in time found this motion within its limits while it was
-    # over them on one side of some jumps.
+def test_the_retimed_motion_resampled_100_times_as_densely_as_its_check_breaks_nothing_it_reports_kept(arm2):
+    """Every constraint of the retimed motion itself, at 100 × the check's density in each of
+    toppra's grid intervals: torques, joint limits, the capsule links' clearance and coal's on the
+    URDF's collision geometry; each reported peak and clearance is what the motion does, at the
+    time on the retimed clock where it does it."""
+    from abc_traj.motion.collision import exact_clearance
+    from abc_traj.motion.obstacles import link_gaps
     from abc_traj.planning.planner import plan
+    from abc_traj.planning.retime import CHECK_BETWEEN
 
     problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.30, -0.30, 0.05)])
-    reference = time_optimal(problem, plan(problem, max_evals=4000, seed=0).solution)
-    t = np.linspace(0.0, reference.duration_s, 2_000_000)  # 100 × the check's 20 000 even samples
+    planned = plan(problem, max_evals=300, seed=0)
+    reference = time_optimal(problem, planned.solution)
+    assert reference.feasible and reference.infeasibility == ()
+    grid = reference.timing._ts  # toppra's grid points' times
+    inside = np.linspace(0.0, 1.0, 100 * (CHECK_BETWEEN + 2), endpoint=False)
+    t = np.append((grid[:-1, None] + np.diff(grid)[:, None] * inside).ravel(), grid[-1])
     q, qd, qdd = reference.state_at(t)
     peak = np.abs(arm2.inverse_dynamics(q, qd, qdd)).max(axis=0)
-    assert reference.feasible and np.all(peak <= problem.torque_limits_Nm)
-    np.testing.assert_allclose(reference.peak_torque_Nm, peak, rtol=1e-3)  # what it reports is what it does
+    assert np.all(peak <= problem.torque_limits_Nm)
+    np.testing.assert_allclose(reference.peak_torque_Nm, peak, rtol=1e-6)  # what it reports is what it does
+    assert np.all((q >= arm2.position_lower_rad) & (q <= arm2.position_upper_rad))
+    capsules = link_gaps(arm2.chain_points(q), problem.obstacles, 0.0, problem.link_radii_m).min(axis=(1, 2))
+    assert 0 < reference.min_clearance_m - 1e-9 <= capsules.min() <= reference.min_clearance_m
+    assert t[capsules.argmin()] == pytest.approx(reference.min_clearance_time_s, abs=1e-4)
+    # coal's distance is never below the capsules' gap: only where that is below coal's reported
+    # minimum can coal find less
+    exact = reference.exact_clearance
+    near = capsules <= exact.clearance_m
+    resampled = exact_clearance(arm2, problem.obstacles, q[near], t[near])
+    assert 0 < exact.clearance_m - 1e-9 <= resampled.clearance_m <= exact.clearance_m
+    assert resampled.time_s == pytest.approx(exact.time_s, abs=1e-4)
+    # on the retimed clock, not the plan's: the plan passes closest far later
+    assert exact.time_s < reference.duration_s < planned.exact_clearance.time_s

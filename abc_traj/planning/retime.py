@@ -3,11 +3,14 @@
 The plan's geometric path — the joint-space curve its motion traces, whatever its timing — is
 handed to toppra (time-optimal path parameterisation by reachability analysis) with a
 ``JointTorqueConstraint`` whose inverse dynamics is Pinocchio's RNEA. toppra returns the fastest
-rest-to-rest timing along that path whose torques stay within the limits at its grid points;
-between them they are re-checked, as the plan is, at a dense sampling (torques, joint limits,
-obstacles), and on both sides of every grid point, where the torques jump (toppra's timing holds
-the path acceleration constant between grid points). Where a torque is over its limit, toppra
-runs again with the limits tightened a little, until the check holds.
+rest-to-rest timing along that path whose torques stay within the limits at its grid points.
+The retimed motion itself is then checked, on its own samples, for every constraint the plan is
+checked for (torques, joint limits, the obstacles with the capsule links and with coal on the
+URDF's collision geometry): on both sides of every grid point, where the torques jump (toppra's
+timing holds the path acceleration constant between grid points), evenly between them, and
+densely around the highest torques. Where a torque is over its limit, toppra runs again with the
+limits tightened a little, until the check holds. The retimed motion's cost terms are taken on
+the same samples, so that a retimed result can show its own numbers.
 
 The path is parameterised by its length in joint space (rad), so that the parts where the plan
 rests (e.g. a wait at the start) take no time and the parameterisation has no singular points.
@@ -19,21 +22,29 @@ torques allow is added; the result says whether that bound was reached.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..motion.obstacles import clearance
+from ..motion.collision import ExactClearance, exact_clearance
+from ..motion.cost import CostTerms, Motion, combine, evaluate_terms
+from ..motion.infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint
+from ..motion.obstacles import link_gaps
 from .problem import PlanningProblem, Solution
 
-__all__ = ["RetimeError", "TimeOptimal", "time_optimal", "TIGHTENING"]
+__all__ = ["RetimeError", "TimeOptimal", "time_optimal", "TIGHTENING", "CHECK_BETWEEN"]
 
 TIGHTENING = 12
 """Times toppra runs at most with its torque limits tightened, each time by the share the check
 found the torques over them (and 0.1 % more), until the check holds."""
 SPEED_BOUNDS_RAD_S = (200.0, 100.0, 50.0)
 """Joint-speed bounds tried in turn (the first with which toppra succeeds is kept)."""
+CHECK_BETWEEN = 8
+"""Samples the check takes evenly inside each of toppra's grid intervals, besides one just after
+its start and one just before its end."""
+_PEAK_SHARE = 0.999  # the check searches every torque peak at least this share of the joint's highest
 _MIN_STEP_RAD = 1e-9  # path samples closer than this (joint-space length) are one point
 _PATH_SAMPLES = 4000  # samples of the plan's trajectory that measure its path's length
 
@@ -44,10 +55,13 @@ class RetimeError(RuntimeError):
 
 @dataclass(frozen=True)
 class TimeOptimal:
-    """The time-optimal timing of a plan's path and its dense re-check.
+    """The time-optimal timing of a plan's path and the check of the retimed motion.
 
     ``t_s`` (N,), ``q_rad``, ``qd_rad_s``, ``qdd_rad_s2``, ``tau_Nm`` (N, n) and ``chain_m``
-    (N, n + 1, 2) are the retimed motion at the dense check's samples.
+    (N, n + 1, 2) are the retimed motion at N instants evenly spaced in time, as many as the plan's
+    dense check has (the samples written out). The check itself takes ``check_samples`` instants
+    (these among them); peaks, clearances, terms and ``infeasibility`` are of those, with times on
+    the retimed motion's clock.
     """
 
     duration_s: float
@@ -64,7 +78,12 @@ class TimeOptimal:
     speed_bound_reached: bool  # True if that bound, not the torques, limits the timing somewhere
     within_torque_limits: bool
     within_joint_limits: bool
-    min_clearance_m: float  # against the true obstacles; +inf without obstacles
+    min_clearance_m: float  # capsule links against the true obstacles; +inf without obstacles
+    min_clearance_time_s: float  # when (retimed clock); NaN without obstacles
+    exact_clearance: ExactClearance | None  # coal's, as the plan's (None: no obstacles or geometry)
+    terms: CostTerms  # the retimed motion's cost terms, floats
+    infeasibility: tuple[dict, ...]  # each constraint the retimed motion breaks, as the plan's
+    check_samples: int
     feasible: bool
     timing: Any = field(default=None, repr=False, compare=False)  # toppra's timing: timing(t, order) for any t
 
@@ -83,7 +102,7 @@ class TimeOptimal:
         return self.saved_s / self.plan_duration_s
 
     def as_dict(self) -> dict:
-        """The numbers for ``result.json`` (no samples)."""
+        """The numbers for ``result.json``'s ``time_optimal`` (no samples)."""
         finite = np.isfinite(self.min_clearance_m)
         return {
             "method": "toppra JointTorqueConstraint (Pinocchio RNEA), path by joint-space length",
@@ -99,6 +118,27 @@ class TimeOptimal:
             "within_joint_limits": self.within_joint_limits,
             "min_clearance": float(self.min_clearance_m) if finite else None,
             "feasible": self.feasible,
+            "check_samples": self.check_samples,
+        }
+
+    def fitness_dict(self) -> dict:
+        """The retimed motion's numbers in the form of ``result.json``'s ``fitness`` (the plan's):
+        its cost terms, clearances, peaks, feasibility and what it breaks."""
+        finite = np.isfinite(self.min_clearance_m)
+        terms = self.terms
+        return {
+            "f": terms.f,
+            "f_f": terms.f_f,
+            **terms.values,
+            "f_ob": terms.f_ob,
+            "penetration": terms.penetration_m,
+            "min_clearance": float(self.min_clearance_m) if finite else None,
+            "min_clearance_time_s": float(self.min_clearance_time_s) if finite else None,
+            "exact_clearance": None if self.exact_clearance is None else self.exact_clearance.as_dict(),
+            "peak_torque": self.peak_torque_Nm.tolist(),
+            "feasible": self.feasible,
+            "infeasibility": [dict(item) for item in self.infeasibility],
+            "check_samples": self.check_samples,
         }
 
 
@@ -117,31 +157,137 @@ def _path_by_length(q: np.ndarray, knots: int):
     return toppra.SplineInterpolator(even, points)
 
 
-def _grid_check(arm, trajectory, duration: float, samples: int = 20_000, refined: int = 8
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Peak torques (n,) and joint angles (M, n) of a toppra timing, checked where they can peak.
+def _toppra_constraints(arm, rnea, torque_limits_Nm: np.ndarray, speed_bound_rad_s: float) -> list:
+    """Every constraint toppra is given, in one place: the torque limits (on RNEA, enforced at
+    the grid points and interpolated between them) and the bound on every joint speed."""
+    import toppra.constraint as constraint
 
-    toppra's timing holds the path acceleration constant between its grid points: the torques
-    jump at every grid point and can rise well above their values there inside a long interval.
-    The check samples both sides of every grid point and ``samples`` instants evenly spaced in
-    time, then, around each joint's ``refined`` highest samples, 64 times more densely.
+    torque = constraint.JointTorqueConstraint(
+        rnea, np.column_stack([-torque_limits_Nm, torque_limits_Nm]), np.zeros(arm.n),
+        discretization_scheme=constraint.DiscretizationType.Interpolation,
+    )
+    speed = constraint.JointVelocityConstraint(np.tile([-speed_bound_rad_s, speed_bound_rad_s], (arm.n, 1)))
+    return [torque, speed]
+
+
+@dataclass(frozen=True)
+class _Checked:
+    """The retimed motion at the check's instants t_s (M,), in time order."""
+
+    t_s: np.ndarray
+    q_rad: np.ndarray
+    qd_rad_s: np.ndarray
+    tau_Nm: np.ndarray
+
+    @classmethod
+    def at(cls, arm, trajectory, t_s: np.ndarray) -> _Checked:
+        q, qd, qdd = (np.asarray(trajectory(t_s, order)) for order in (0, 1, 2))
+        return cls(t_s, q, qd, arm.inverse_dynamics(q, qd, qdd))
+
+
+def _narrowed(best_of: Callable[[np.ndarray], np.ndarray], low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Every instant tried in searching the windows [low, high] (K,) s for their best instant:
+    ``best_of`` takes (K, 5) instants, evenly spaced across each window, and gives the best of
+    each row (K,); the next window spans the best one's two neighbouring steps. Three rounds
+    find it to 1/8 of the first step."""
+    tried = []
+    for _ in range(3):
+        at = low[:, None] + (high - low)[:, None] * np.linspace(0.0, 1.0, 5)
+        best = best_of(at)
+        tried.append(at.ravel())
+        low, high = best - (high - low) / 4, best + (high - low) / 4
+    return np.concatenate(tried)
+
+
+def _around(t_s: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The windows from the instant before each t_s[k] to the one after."""
+    return t_s[np.maximum(k - 1, 0)], t_s[np.minimum(k + 1, len(t_s) - 1)]
+
+
+def _check(arm, trajectory, also_s: np.ndarray) -> _Checked:
+    """The retimed motion where it can break a limit: just after and just before each of toppra's
+    grid points (the torques jump there), :data:`CHECK_BETWEEN` instants evenly inside each grid
+    interval, the instants ``also_s`` (the samples written out), and around every peak of a
+    joint's torque that comes within 0.1 % of its highest, where it is found to 1/8 of the spacing.
+
+    The grid intervals are even in path length, so this density also follows the path evenly
+    for the clearances, which depend on the path alone.
     """
-    grid = getattr(trajectory, "_ts", None)  # the grid points' times, ParametrizeConstAccel's own
-    times = np.asarray([0.0, duration] if grid is None else grid, float)
-    gap = 1e-9 * np.diff(times)
-    t = np.sort(np.concatenate([np.linspace(0.0, duration, samples), times[:-1] + gap, times[1:] - gap]))
+    grid = np.asarray(trajectory._ts, float)  # the grid points' times, ParametrizeConstAccel's own
+    steps = np.diff(grid)
+    inside = grid[:-1, None] + steps[:, None] * np.linspace(0.0, 1.0, CHECK_BETWEEN + 2)[1:-1]
+    t = np.unique(np.concatenate([grid[[0, -1]], grid[:-1] + 1e-9 * steps, grid[1:] - 1e-9 * steps,
+                                  inside.ravel(), also_s]))
+    tau = np.abs(_Checked.at(arm, trajectory, t).tau_Nm)
+    refined = []
+    for j in range(arm.n):
+        x = tau[:, j]
+        # Inside a grid interval a torque can rise above both neighbouring samples (by 0.012 % of
+        # its highest at most where measured): every peak within 0.1 % of the highest is searched.
+        k = 1 + np.flatnonzero((x[1:-1] >= x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] >= _PEAK_SHARE * x.max()))
 
-    def torques(at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q, qd, qdd = (np.asarray(trajectory(at, order)) for order in (0, 1, 2))
-        return np.abs(arm.inverse_dynamics(q[None], qd[None], qdd[None])[0]), q
+        def highest(at: np.ndarray, j: int = j) -> np.ndarray:
+            values = np.abs(_Checked.at(arm, trajectory, at.ravel()).tau_Nm[:, j]).reshape(at.shape)
+            return at[np.arange(len(at)), values.argmax(axis=1)]
 
-    tau, q = torques(t)
-    highest = np.unique(np.argsort(-tau, axis=0)[:refined].ravel())
-    step = np.linspace(-1.0, 1.0, 129)
-    around = [np.clip(t[k] + step * (t[min(k + 1, len(t) - 1)] - t[max(k - 1, 0)]) / 2, 0.0, duration)
-              for k in highest]
-    tau_near, q_near = torques(np.concatenate(around))
-    return np.maximum(tau.max(axis=0), tau_near.max(axis=0)), np.vstack([q, q_near])
+        refined.append(_narrowed(highest, *_around(t, k)))
+    return _Checked.at(arm, trajectory, np.unique(np.clip(np.concatenate([t, *refined]), grid[0], grid[-1])))
+
+
+def _closest(problem: PlanningProblem, trajectory, checked: _Checked) -> tuple[_Checked, ExactClearance | None]:
+    """The check with the instants where the links come closest to the obstacles searched more
+    finely (the capsules', and coal's on the URDF's collision geometry), and coal's clearance."""
+    arm, t = problem.arm, checked.t_s
+
+    def capsules(at: np.ndarray) -> np.ndarray:  # (len(at),) m
+        chain = arm.chain_points(np.asarray(trajectory(at, 0)))
+        return link_gaps(chain, problem.obstacles, 0.0, problem.link_radii_m).min(axis=(1, 2))
+
+    def coal(at: np.ndarray) -> ExactClearance | None:
+        return exact_clearance(arm, problem.obstacles, np.asarray(trajectory(at, 0)), at)
+
+    def nearest(at: np.ndarray) -> np.ndarray:
+        return at[np.arange(len(at)), capsules(at.ravel()).reshape(at.shape).argmin(axis=1)]
+
+    tried = [_narrowed(nearest, *_around(t, np.array([int(capsules(t).argmin())])))]
+    exact = coal(t)
+    if exact is not None:
+        k = np.array([int(np.searchsorted(t, exact.time_s))])
+        tried.append(_narrowed(lambda at: np.array([coal(at[0]).time_s]), *_around(t, k)))
+        exact = min(exact, coal(tried[-1]), key=lambda found: found.clearance_m)
+    return _Checked.at(arm, trajectory, np.unique(np.clip(np.concatenate([t, *tried]), t[0], t[-1]))), exact
+
+
+def _broken(problem: PlanningProblem, checked: _Checked, gaps_m: np.ndarray, exact: ExactClearance | None
+            ) -> tuple[dict, ...]:
+    """Each constraint the retimed motion breaks at its check, worst instant first, in the plan's
+    form (:func:`abc_traj.motion.infeasibility.broken_constraint`); ``gaps_m`` (M, L, K) are the
+    capsule links' gaps to the true obstacles."""
+    arm, t, found = problem.arm, checked.t_s, []
+    tau = np.abs(checked.tau_Nm)
+    for j, limit in enumerate(problem.torque_limits_Nm):
+        k = int(tau[:, j].argmax())
+        if tau[k, j] > limit:
+            found.append(broken_constraint("torque", f"joint {arm.joint_names[j]}", t[k], tau[k, j] - limit,
+                                           limit, "N·m"))
+    q = checked.q_rad
+    for j in np.flatnonzero(arm.position_limits_given):
+        lower, upper = arm.position_lower_rad[j], arm.position_upper_rad[j]
+        over = np.maximum(q[:, j] - upper, lower - q[:, j])
+        k = int(over.argmax())
+        if over[k] > JOINT_LIMIT_TOLERANCE_RAD:
+            found.append(broken_constraint("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k],
+                                           upper if q[k, j] > upper else lower, "rad"))
+    for m, obstacle in enumerate(problem.obstacles):
+        k, link = np.unravel_index(int(gaps_m[:, :, m].argmin()), gaps_m.shape[:2])
+        if gaps_m[k, link, m] <= 0:
+            found.append(broken_constraint("obstacle", f"obstacle {m + 1} ({obstacle.describe()}), link {link + 1}",
+                                           t[k], -float(gaps_m[k, link, m]), obstacle.size_m, "m"))
+    if exact is not None and exact.clearance_m <= 0:
+        obstacle = problem.obstacles[exact.obstacle]
+        where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
+        found.append(broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"))
+    return tuple(found)
 
 
 def time_optimal(
@@ -156,8 +302,9 @@ def time_optimal(
     knots
         Points of the path's spline, evenly spaced in joint-space length.
     gridpoints
-        toppra's grid along the path (much finer than the knots, so that the torques between
-        grid points stay close to those at them).
+        toppra's grid along the path: at least this many intervals, the same number between any
+        two knots (much finer than the knots, so that the torques between grid points stay close
+        to those at them).
 
     Raises
     ------
@@ -167,7 +314,6 @@ def time_optimal(
     """
     import pinocchio as pin
     import toppra.algorithm as algo
-    import toppra.constraint as constraint
 
     logging.getLogger("toppra").setLevel(logging.ERROR)  # it logs every failed attempt as a warning
     arm = problem.arm
@@ -184,28 +330,26 @@ def time_optimal(
     def rnea(q, qd, qdd):  # toppra's inverse dynamics, on joint angles (continuous joints too)
         return pin.rnea(model, data, arm.configuration(q), qd, qdd)
 
-    grid = np.linspace(*path.path_interval, gridpoints + 1)
+    # toppra's grid splits every interval between the spline's knots evenly: at a knot the path's
+    # third derivative jumps and the torques have a kink, so each knot is a grid point, which the
+    # check samples on both sides
+    knots_s = np.asarray(path.ss_waypoints, float)
+    per_knot = -(-gridpoints // (knots - 1))
+    grid = np.append(knots_s[:-1, None] + np.diff(knots_s)[:, None] * np.arange(per_knot) / per_knot, knots_s[-1])
     samples = dense.samples.t.shape[1]
     result = None
     for speed_bound in SPEED_BOUNDS_RAD_S:
-        speed = constraint.JointVelocityConstraint(np.tile([-speed_bound, speed_bound], (arm.n, 1)))
         factor = 1.0
         for _ in range(TIGHTENING):
-            torque = constraint.JointTorqueConstraint(
-                rnea, np.column_stack([-limits, limits]) * factor, np.zeros(arm.n),
-                discretization_scheme=constraint.DiscretizationType.Interpolation,
-            )
-            instance = algo.TOPPRA([torque, speed], path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+            instance = algo.TOPPRA(_toppra_constraints(arm, rnea, limits * factor, speed_bound), path,
+                                   gridpoints=grid, parametrizer="ParametrizeConstAccel")
             trajectory = instance.compute_trajectory(0.0, 0.0)
             if trajectory is None:
                 break  # badly conditioned at this speed bound: try a tighter one
-            duration = float(trajectory.duration)
-            t = np.linspace(0.0, duration, samples)
-            q, qd, qdd = (np.asarray(trajectory(t, order)) for order in (0, 1, 2))
-            tau = arm.inverse_dynamics(q[None], qd[None], qdd[None])[0]
-            check = _grid_check(arm, trajectory, duration)
-            peak = np.maximum(np.abs(tau).max(axis=0), check[0])
-            result = (duration, t, q, qd, qdd, tau, factor, speed_bound, peak, check[1], trajectory)
+            t = np.linspace(0.0, float(trajectory.duration), samples)
+            checked = _check(arm, trajectory, t)
+            peak = np.abs(checked.tau_Nm).max(axis=0)
+            result = (t, checked, peak, factor, speed_bound, trajectory)
             if np.all(peak <= limits):
                 break
             factor *= 0.999 * float(np.min(limits / peak))  # back off by the worst overshoot found
@@ -213,14 +357,23 @@ def time_optimal(
             break
     if result is None:
         raise RetimeError("toppra finds no timing of this path that keeps the torque limits")
-    duration, t, q, qd, qdd, tau, factor, speed_bound, peak, q_checked, timing = result
-    chain = arm.chain_points(q)
-    given = arm.position_limits_given
-    every_q = np.vstack([q, q_checked])
-    joints_ok = bool(np.all((every_q[:, given] >= arm.position_lower_rad[given])
-                            & (every_q[:, given] <= arm.position_upper_rad[given])))
-    torques_ok = bool(np.all(peak <= limits))
-    min_clearance = float(clearance(arm.chain_points(every_q)[None], problem.obstacles, problem.link_radii_m)[0])
+    t, checked, peak, factor, speed_bound, timing = result
+    duration = float(timing.duration)
+    q, qd, qdd = (np.asarray(timing(t, order)) for order in (0, 1, 2))
+    exact = None
+    if problem.obstacles:
+        checked, exact = _closest(problem, timing, checked)
+    chain = arm.chain_points(checked.q_rad)
+    gaps = link_gaps(chain, problem.obstacles, 0.0, problem.link_radii_m)  # (M, L, K), true obstacles
+    closest = np.unravel_index(int(gaps.argmin()), gaps.shape) if gaps.size else None
+    broken = _broken(problem, checked, gaps, exact)
+    # the cost terms as the plan's, on the check's samples (the margin's penetration too)
+    depth = np.maximum(0.0, -link_gaps(chain, problem.obstacles, problem.margin_m, problem.link_radii_m)
+                       .min(axis=(0, 1), initial=np.inf))
+    motion = Motion(checked.tau_Nm[None], limits, checked.q_rad[None], checked.qd_rad_s[None], chain[None, :, -1],
+                    np.array([duration]))
+    terms = combine(evaluate_terms(motion, problem.term_weights), depth.max(initial=0.0)[None], problem.term_weights,
+                    problem.penetration_gain_per_m).row(0)
     return TimeOptimal(
         duration_s=duration,
         plan_duration_s=plan_duration,
@@ -228,15 +381,20 @@ def time_optimal(
         q_rad=q,
         qd_rad_s=qd,
         qdd_rad_s2=qdd,
-        tau_Nm=tau,
-        chain_m=chain,
+        tau_Nm=arm.inverse_dynamics(q, qd, qdd),
+        chain_m=arm.chain_points(q),
         peak_torque_Nm=peak,
         torque_limit_factor=float(factor),
         speed_bound_rad_s=float(speed_bound),
-        speed_bound_reached=bool(np.abs(qd).max() >= 0.99 * speed_bound),
-        within_torque_limits=torques_ok,
-        within_joint_limits=joints_ok,
-        min_clearance_m=min_clearance,
-        feasible=torques_ok and joints_ok and min_clearance > 0,
+        speed_bound_reached=bool(np.abs(checked.qd_rad_s).max() >= 0.99 * speed_bound),
+        within_torque_limits=not any(b["constraint"] == "torque" for b in broken),
+        within_joint_limits=not any(b["constraint"] == "joint_limit" for b in broken),
+        min_clearance_m=np.inf if closest is None else float(gaps[closest]),
+        min_clearance_time_s=np.nan if closest is None else float(checked.t_s[closest[0]]),
+        exact_clearance=exact,
+        terms=terms,
+        infeasibility=broken,
+        check_samples=len(checked.t_s),
+        feasible=not broken,
         timing=timing,
     )
