@@ -50,7 +50,8 @@ def _write_outputs(
     motion they show and the result document.
 
     With ``retime`` the trajectory, figures and replay are those of the time-optimal motion and
-    ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples``.
+    ``result.json`` holds its samples as ``retimed_samples`` beside the plan's ``samples`` and its
+    numbers as ``retimed_fitness`` beside the plan's ``fitness``.
     """
 
     check()
@@ -82,6 +83,7 @@ def _write_outputs(
         document["retimed_samples"] = {"t": r.t_s.tolist(), "q": r.q_rad.tolist(), "qd": r.qd_rad_s.tolist(),
                                        "qdd": r.qdd_rad_s2.tolist(), "tau": r.tau_Nm.tolist(),
                                        "tip": r.chain_m[:, -1].tolist()}
+        document["retimed_fitness"] = r.fitness_dict()  # the numbers of the motion shown, as the plan's
 
         def write_trajectory() -> None:
             write_samples_csv(staging / "trajectory.csv", arm.joint_names, r.t_s, r.q_rad, r.qd_rad_s,
@@ -102,6 +104,7 @@ def _write_outputs(
             history=_history(document),
             obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
             robot=Path(arm.urdf_path).stem, link_radii_m=problem.link_radii_m,
+            retimed_f=reference.terms.f if retime else None,
         ),
         lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, label=run.label,
                                          panel=panel_lines(document), **scene),
@@ -157,8 +160,6 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     finally:
         if bar is not None:
             bar.close()
-    print(format_report(result))
-    print(format_joint_angles(result), flush=True)
     from ..planning.retime import RetimeError, TimeOptimal, time_optimal
 
     guard.check()
@@ -166,13 +167,15 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
         reference: TimeOptimal | RetimeError = time_optimal(problem, result.solution)
     except RetimeError as exc:
         reference = exc
+    retime = args.retime and isinstance(reference, TimeOptimal)
+    print(format_report(result, reference if retime else None))  # the numbers of the motion the outputs show
+    print(format_joint_angles(result), flush=True)
     print(format_time_optimal(reference, float(result.solution.terms.t_T)))
     if args.retime and isinstance(reference, RetimeError):
         print(f"{PROG}: --retime: {reference}; the outputs keep the plan's timing", file=sys.stderr)
-    retime = args.retime and isinstance(reference, TimeOptimal)
     if retime:
         print(f"retimed: the outputs show the time-optimal motion ({reference.duration_s:.4g} s), "
-              f"{'feasible' if reference.feasible else 'NOT feasible'} at the dense check")
+              f"{'feasible' if reference.feasible else 'NOT feasible'} at its check")
     sys.stdout.flush()
     shown: list[tuple[Run, dict]] = []  # the motion the files show and the result document
 
@@ -263,15 +266,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_FAILED
         print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
         print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
-        # scripts can tell a feasible plan (0) from a written but infeasible one (3)
-        planned = 0 if document["fitness"]["feasible"] else EXIT_INFEASIBLE
+        from ..io.saved import panel_lines, shown_fitness
+
+        # scripts can tell a feasible plan (0) from a written but infeasible one (3): the motion written
+        planned = 0 if shown_fitness(document)["feasible"] else EXIT_INFEASIBLE
         if planned:
             print(f"{PROG}: the plan written is not feasible (exit code {EXIT_INFEASIBLE}; see its report)",
                   file=sys.stderr)
         if args.no_replay or guard.received:  # a signal as the files were moved: they are complete
             return planned
         from .. import replay
-        from ..io.saved import panel_lines
 
         scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
         served = _serve(PROG, lambda: replay.serve_until_interrupted(
@@ -347,6 +351,7 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
     from ..io import plots
+    from ..io.saved import shown_fitness
 
     out.mkdir(parents=True, exist_ok=True)
     arm = r.arm
@@ -356,7 +361,7 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
         segment_times_s=[] if r.retimed else r.segment_times_s,
         history=_history(r.document),
         obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
-        link_radii_m=r.link_radii_m,
+        link_radii_m=r.link_radii_m, retimed_f=shown_fitness(r.document).get("f", math.nan) if r.retimed else None,
     )
     print(f"wrote {', '.join(p.name for p in written)} to {out}/")
     return 0

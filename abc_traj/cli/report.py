@@ -4,11 +4,14 @@ clearance, peak torques, evaluations; the joint angles used; what the time-optim
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import numpy as np
 
+    from ..motion.collision import ExactClearance
+    from ..motion.cost import CostTerms
     from ..planning.planner import PlanResult
     from ..planning.retime import RetimeError, TimeOptimal
 
@@ -46,50 +49,74 @@ def format_time_optimal(reference: TimeOptimal | RetimeError, plan_duration_s: f
         check += f", joint speed at its {reference.speed_bound_rad_s:g} rad/s bound"
     return (f"  time-optimal   {reference.duration_s:.4g} s on the same path and torque limits (toppra): "
             f"{reference.saved_s:.4g} s, {100 * reference.saved_fraction:.0f} % of the plan's "
-            f"{plan_duration_s:.4g} s, left on the table  (dense check: {check})")
+            f"{plan_duration_s:.4g} s, left on the table  (its check: {check})")
 
 
-def format_report(result: PlanResult) -> str:
-    """A short table of the result: f and each term, feasibility, clearance, torques, effort."""
+def format_report(result: PlanResult, retimed: TimeOptimal | None = None) -> str:
+    """A short table of the result: f and each term, feasibility, clearance, torques, effort.
+
+    With ``retimed`` (the outputs show the time-optimal motion) every number is that motion's,
+    and the planned timing's is given beside it, labelled.
+    """
     import numpy as np
 
     from ..motion.cost import TERMS
     from ..planning.problem import DENSE_FACTOR
 
     s, problem, arm = result.solution, result.problem, result.problem.arm
-    t = s.terms
+    planned = _Numbers(s.terms, result.feasible, result.infeasibility, s.min_clearance_m, result.exact_clearance,
+                       s.peak_torque_Nm, f"dense check, {DENSE_FACTOR}x samples")
+    shown = planned if retimed is None else _Numbers(
+        retimed.terms, retimed.feasible, retimed.infeasibility, retimed.min_clearance_m, retimed.exact_clearance,
+        retimed.peak_torque_Nm, f"the retimed motion's check, {retimed.check_samples} samples on toppra's grid")
 
-    lines = [f"  f      {t.f:12.6g}      (f_f {t.f_f:.6g} / f_ob {t.f_ob:.6g})"]
+    def beside(text: str) -> str:  # the planned timing's number, where the motion shown is another
+        return "" if retimed is None else f"   planned timing: {text}"
+
+    t, before = shown.terms, planned.terms
+    lines = [] if retimed is None else [
+        f"  motion shown   the time-optimal timing of the plan's path ({retimed.duration_s:.4g} s, toppra); "
+        "beside each number the planned timing's"]
+    lines.append(f"  f      {t.f:12.6g}      (f_f {t.f_f:.6g} / f_ob {t.f_ob:.6g})" + beside(f"{before.f:.6g}"))
     for name, value in t.values.items():
         term = TERMS[name]
         lines.append(f"  {name:6s} {value:12.6g} {term.unit:4s} {term.description}"
-                     f"  (weight {problem.term_weights[name]:g})")
-    lines.append(f"  segments       {', '.join(f'{v:.4g}' for v in s.segment_times_s)} s")
-    coal = "" if result.exact_clearance is None else "; coal on the URDF's collision geometry"
-    lines.append(f"  feasible       {'yes' if result.feasible else 'NO'}  (dense check, {DENSE_FACTOR}x samples{coal})")
-    for broken in result.infeasibility:
+                     f"  (weight {problem.term_weights[name]:g})" + beside(f"{before.values[name]:.6g}"))
+    segments = f"{', '.join(f'{v:.4g}' for v in s.segment_times_s)} s"
+    lines.append(f"  segments       {segments}" if retimed is None else f"  segments       -{beside(segments)}")
+    coal = "" if shown.exact is None else "; coal on the URDF's collision geometry"
+    lines.append(f"  feasible       {'yes' if shown.feasible else 'NO'}  ({shown.check}{coal})"
+                 + beside("yes" if planned.feasible else "NO"))
+    for broken in shown.infeasibility:
         lines.append(f"    {_reason(broken)}")
     for reason in problem.no_feasible_motion:
         lines.append(f"    no motion can be feasible: {reason}")
     if problem.obstacles:
         links = "capsule links" if np.any(problem.link_radii_m) else "line links"
-        optimised = (f"{s.min_clearance_m * 1000:.2f} mm  (true obstacles, {links}; "
-                     f"margin {problem.margin_m * 1000:g} mm)")
-        exact = result.exact_clearance
-        if exact is None:
+
+        def capsules(numbers: _Numbers) -> str:
+            return f"{numbers.min_clearance_m * 1000:.2f} mm"
+
+        optimised = f"{capsules(shown)}  (true obstacles, {links}; margin {problem.margin_m * 1000:g} mm)"
+        if shown.exact is None:
             lines.append(f"  min clearance  {optimised}; not checked with coal (the URDF has no collision "
-                         "geometry, or an obstacle's shape has no coal form)")
+                         "geometry, or an obstacle's shape has no coal form)" + beside(capsules(planned)))
         else:
-            lines.append(f"  min clearance  {exact.describe()}")
+            lines.append(f"  min clearance  {shown.exact.describe()}")
             lines.append(f"                 {optimised}")
-            if exact.clearance_m <= 0 and problem.link_radius == "none":
+            if retimed is not None:
+                lines.append(f"                 planned timing: {planned.exact.describe()}; {capsules(planned)}")
+            if shown.exact.clearance_m <= 0 and problem.link_radius == "none":
                 lines.append("    line links leave out the links' thickness: --link-radius urdf counts it")
     else:
         lines.append("  min clearance  - (no obstacles)")
-    torques = []
-    for name, peak, limit in zip(arm.joint_names, s.peak_torque_Nm, problem.torque_limits_Nm, strict=False):
-        torques.append(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)"))
-    lines.append("  peak torque    " + ", ".join(torques))
+
+    def torques(numbers: _Numbers) -> str:
+        return ", ".join(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)")
+                         for name, peak, limit in zip(arm.joint_names, numbers.peak_torque_Nm,
+                                                      problem.torque_limits_Nm, strict=False))
+
+    lines.append("  peak torque    " + torques(shown) + beside(torques(planned)))
     opt = result.optimizer
     local = "CMA-ES refinement and polish" if result.method == "hybrid" else "polish"
     polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
@@ -102,6 +129,19 @@ def format_report(result: PlanResult) -> str:
         how = f"{opt.nit} iterations" if opt.nit else "a minimiser of abc_traj.optimize.registry"
     lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how})")
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class _Numbers:
+    """What the report gives of one motion: the plan's, or its retimed motion's."""
+
+    terms: CostTerms
+    feasible: bool
+    infeasibility: tuple[dict, ...]
+    min_clearance_m: float  # the capsule (or line) links'
+    exact: ExactClearance | None  # coal's
+    peak_torque_Nm: np.ndarray
+    check: str  # which check found these
 
 
 def _reason(broken: dict) -> str:

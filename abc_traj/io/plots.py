@@ -264,21 +264,31 @@ def plot_plan(
     goal: np.ndarray | None = None,
     robot: str | None = None,
     link_radii_m: np.ndarray | None = None,
+    retimed_f: float | None = None,
 ) -> list[Path]:
     """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
     segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f) or
     (evaluations, best f, its violation), see :func:`plot_feasible_convergence`) and motion.png
-    (links as capsules of ``link_radii_m``, m)."""
+    (links as capsules of ``link_radii_m``, m).
+
+    ``retimed_f``: ``run`` is the plan's path retimed, whose f this is (NaN where a saved result
+    does not give it); the convergence figure, the search's, then says its f is the planned
+    timing's and gives the retimed motion's beside it.
+    """
     out_dir = Path(out_dir)
     boundaries = [np.cumsum(segment_times_s)[:-1]]
     label = robot or run.label
+    title = f"Convergence: {label}"
+    if retimed_f is not None:
+        shown = "" if np.isnan(retimed_f) else f"; the retimed motion shown: f = {retimed_f:.6g}"
+        title += f"\n(the search's f, of the planned timing{shown})"
     return [
         plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
                           segment_boundaries_s=boundaries, robot=robot),
         plot_torques([run], joint_names, torque_limits_Nm, out_dir / "torques.png", robot=robot),
-        (plot_feasible_convergence(*history, out_dir / "convergence.png", title=f"Convergence: {label}")
+        (plot_feasible_convergence(*history, out_dir / "convergence.png", title=title)
          if len(history) == 3 else
-         plot_convergence([(label, *history)], out_dir / "convergence.png", title=f"Convergence: {label}")),
+         plot_convergence([(label, *history)], out_dir / "convergence.png", title=title)),
         plot_motion(run, out_dir / "motion.png", obstacles=obstacles, margin_m=margin_m, start=start, goal=goal,
                     robot=robot, link_radii_m=link_radii_m),
     ]

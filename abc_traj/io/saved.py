@@ -3,7 +3,7 @@
 :func:`load_result` accepts every format ``result.json`` has had (keys are only ever added), and
 refuses anything else with a :class:`SavedResultError` whose message is one sentence naming the
 file and what is missing. :func:`panel_lines` gives the lines of a plan's numbers that the
-replay page shows next to the motion.
+replay page shows next to the motion, those of the motion shown (:func:`shown_fitness`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ import numpy as np
 from ..model.robot import PlanarArm, RobotModelError, example_robot_data_dir
 from ..motion.obstacles import Obstacle, obstacle_from_dict
 
-__all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "describe_infeasibility"]
+__all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "shown_fitness",
+           "describe_infeasibility"]
 
 _PACKAGE_ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 _ERD_MARKER = "example-robot-data/robots/"
@@ -234,44 +235,97 @@ def describe_infeasibility(item: dict) -> str:
     return text
 
 
+def shown_fitness(document: dict) -> dict:
+    """The numbers of the motion a result shows, in the form of its ``fitness``: the retimed
+    motion's (``retimed_fitness``) where the plan was retimed, else the plan's ``fitness``.
+
+    A retimed result of an earlier version has no ``retimed_fitness``: what its ``time_optimal``
+    says of the retimed motion (t_T, peak torques, clearance, feasibility) stands in for it.
+    """
+    if "retimed_fitness" in document:
+        return document["retimed_fitness"]
+    if "retimed_samples" not in document:
+        return document.get("fitness", {})
+    reference = document.get("time_optimal") or {}
+    given = {"t_T": "duration_s", "peak_torque": "peak_torque", "min_clearance": "min_clearance",
+             "feasible": "feasible"}
+    return {key: reference[source] for key, source in given.items() if source in reference}
+
+
+def _peak_torques(fitness: dict, names: Sequence[str], limits: Sequence) -> str | None:
+    """Each joint's peak torque and its limit, as ``shoulder 45/45, elbow 19.9/20 N·m`` (None
+    where the file gives no peaks)."""
+    peaks = fitness.get("peak_torque")
+    if not peaks:
+        return None
+    parts = []
+    for j, peak in enumerate(peaks):
+        name = names[j] if j < len(names) else f"joint {j + 1}"
+        limit = limits[j] if j < len(limits) else None
+        parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
+    return ", ".join(parts) + " N·m"
+
+
+def _coal(fitness: dict) -> str | None:
+    """coal's clearance with the link, the obstacle and the time (None where the file has none)."""
+    exact = fitness.get("exact_clearance")
+    if not isinstance(exact, dict) or exact.get("clearance_m") is None:
+        return None
+    obstacle = exact.get("obstacle")
+    return (f"coal {1000 * exact['clearance_m']:.2f} mm: {exact.get('link', '?')} to obstacle "
+            f"{'?' if obstacle is None else obstacle + 1} at t = {_number(exact.get('time_s'), 's')}")
+
+
+def _millimetres(value) -> str:
+    return "-" if value is None else f"{1000 * value:.2f} mm"
+
+
 def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> list[str]:
     """The lines of a plan's numbers for the replay page: f and its terms, feasibility (with
-    the reasons when the file gives them), clearance, peak torques, the time-optimal reference."""
-    fitness = document.get("fitness", {})
+    the reasons when the file gives them), clearance, peak torques, the time-optimal reference.
+
+    They are the numbers of the motion shown (:func:`shown_fitness`): for a retimed plan the
+    retimed motion's, followed by the planned timing's, labelled "planned timing:".
+    """
+    fitness = shown_fitness(document)
+    planned = document.get("fitness", {})
+    retimed = "retimed_fitness" in document or "retimed_samples" in document
     names = list(joint_names or document.get("robot", {}).get("joints", []))
+    limits = document.get("scenario", {}).get("torque_limits") or []
+    obstacles = bool(document.get("scenario", {}).get("obstacles"))
     lines = [
         f"f {_number(fitness.get('f'))}  = f_f {_number(fitness.get('f_f'))} / f_ob {_number(fitness.get('f_ob'))}",
         f"  f_ot {_number(fitness.get('f_ot'), 'N·m')}  f_q {_number(fitness.get('f_q'), 'rad')}",
         f"  f_c {_number(fitness.get('f_c'), 'm')}  t_T {_number(fitness.get('t_T'), 's')}",
     ]
     if "feasible" in fitness:
-        checks = "dense check, coal" if isinstance(fitness.get("exact_clearance"), dict) else "dense check"
+        check = "the retimed motion's check" if retimed else "dense check"
+        checks = f"{check}, coal" if isinstance(fitness.get("exact_clearance"), dict) else check
         lines.append(f"feasible {'yes' if fitness['feasible'] else 'NO'} ({checks})")
     lines += ["  " + describe_infeasibility(item) for item in fitness.get("infeasibility") or []]
-    lines += [f"  no motion can be feasible: {reason}" for reason in fitness.get("no_feasible_motion") or []]
-    if document.get("scenario", {}).get("obstacles"):
-        clearance = fitness.get("min_clearance")
-        lines.append("min clearance " + ("-" if clearance is None else f"{1000 * clearance:.2f} mm"))
-        exact = fitness.get("exact_clearance")
-        if isinstance(exact, dict) and exact.get("clearance_m") is not None:
-            obstacle = exact.get("obstacle")
-            lines.append(f"  coal {1000 * exact['clearance_m']:.2f} mm: {exact.get('link', '?')} to obstacle "
-                         f"{'?' if obstacle is None else obstacle + 1} at t = {_number(exact.get('time_s'), 's')}")
+    lines += [f"  no motion can be feasible: {reason}" for reason in planned.get("no_feasible_motion") or []]
+    if obstacles:
+        lines.append(f"min clearance {_millimetres(fitness.get('min_clearance'))}")
+        lines += [f"  {coal}" for coal in [_coal(fitness)] if coal]
     else:
         lines.append("min clearance - (no obstacles)")
-    peaks = fitness.get("peak_torque")
-    limits = document.get("scenario", {}).get("torque_limits") or []
+    peaks = _peak_torques(fitness, names, limits)
     if peaks:
-        parts = []
-        for j, peak in enumerate(peaks):
-            name = names[j] if j < len(names) else f"joint {j + 1}"
-            limit = limits[j] if j < len(limits) else None
-            parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
-        lines.append("peak torque " + ", ".join(parts) + " N·m")
+        lines.append(f"peak torque {peaks}")
+    if retimed:
+        feasible = "" if "feasible" not in planned else f", feasible {'yes' if planned['feasible'] else 'NO'}"
+        lines.append(f"planned timing: f {_number(planned.get('f'))}, t_T {_number(planned.get('t_T'), 's')}{feasible}")
+        before = _peak_torques(planned, names, limits)
+        if before:
+            lines.append(f"planned timing: peak torque {before}")
+        if obstacles:
+            coal = _coal(planned)
+            lines.append(f"planned timing: min clearance {_millimetres(planned.get('min_clearance'))}"
+                         + (f", {coal}" if coal else ""))
     reference = document.get("time_optimal") or {}
     if reference.get("duration_s") is not None:
         applied = "shown, " if reference.get("applied") else ""
         check = "feasible" if reference.get("feasible") else "NOT feasible"
         lines.append(f"time-optimal (toppra) {reference['duration_s']:.4g} s of the plan's "
-                     f"{_number(fitness.get('t_T'), 's')} ({applied}{check})")
+                     f"{_number(planned.get('t_T'), 's')} ({applied}{check})")
     return lines
