@@ -551,3 +551,40 @@ def test_a_plan_written_that_is_not_feasible_exits_with_3(tmp_path):
     fitness = load_result(tmp_path / "out")["fitness"]
     assert fitness["feasible"] is False and len(fitness["no_feasible_motion"]) == 2
     assert proc.stdout.count("no motion can be feasible: holding the goal pose against gravity alone") == 4
+
+
+@pytest.mark.slow
+def test_a_retimed_plan_reports_the_retimed_motions_numbers_with_the_planned_timings_beside(tmp_path):
+    out = tmp_path / "out"
+    proc = run_plan(PLANAR_2R, "--obstacle", 0.30, -0.30, 0.05, "--evals", 300, "--retime", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(out)
+    planned, retimed = document["fitness"], document["retimed_fitness"]
+    reference = document["time_optimal"]
+    assert SPEC_KEYS["fitness"] <= set(retimed) and SPEC_KEYS["fitness"] <= set(planned)  # keys only added
+    assert retimed["t_T"] == reference["duration_s"] == pytest.approx(document["retimed_samples"]["t"][-1])
+    assert retimed["t_T"] < planned["t_T"] / 5 and retimed["feasible"] and retimed["infeasibility"] == []
+    assert retimed["peak_torque"] == reference["peak_torque"] != planned["peak_torque"]
+    coal, coal_planned = retimed["exact_clearance"], planned["exact_clearance"]
+    assert 0 < coal["time_s"] < retimed["t_T"] < coal_planned["time_s"]  # on the retimed clock
+    assert 0 < retimed["min_clearance_time_s"] < retimed["t_T"]
+
+    def line(label: str) -> str:
+        (found,) = [row for row in proc.stdout.splitlines() if row.startswith(f"  {label} ")]
+        return found
+
+    assert line("f").split()[1] == f"{retimed['f']:.6g}" and line("f").endswith(f"planned timing: {planned['f']:.6g}")
+    assert line("t_T").split()[1] == f"{retimed['t_T']:.6g}"
+    assert line("t_T").endswith(f"planned timing: {planned['t_T']:.6g}")
+    peaks, peaks_planned = line("peak torque").split("planned timing:")
+    assert f"shoulder {retimed['peak_torque'][0]:.3g} / 45 N·m" in peaks
+    assert f"shoulder {planned['peak_torque'][0]:.3g} / 45 N·m" in peaks_planned
+    clearance = proc.stdout.split("  min clearance  ")[1].splitlines()
+    assert f"{coal['clearance_m'] * 1000:.2f} mm" in clearance[0] and f"at t = {coal['time_s']:.4g} s" in clearance[0]
+    assert clearance[2].strip().startswith("planned timing:")
+    assert f"at t = {coal_planned['time_s']:.4g} s" in clearance[2]
+    # abc-traj replay gives the same numbers on its page's panel and on the terminal
+    replayed = abc_traj("replay", out / "result.json", "--no-serve", "--out", tmp_path / "page")
+    assert replayed.returncode == 0, replayed.stderr
+    assert f"  t_T {retimed['t_T']:.4g} s" in replayed.stdout and f"t = {coal['time_s']:.4g} s" in replayed.stdout
+    assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s, feasible yes" in replayed.stdout

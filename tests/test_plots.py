@@ -51,3 +51,21 @@ def test_a_history_that_is_feasible_throughout_is_one_falling_curve(monkeypatch,
     plots.plot_feasible_convergence(evals, np.linspace(9.0, 5.0, 10), np.zeros(10), tmp_path / "c.png")
     (figure,) = figures
     assert len(figure.axes) == 1 and figure.axes[0].get_lines()[0].get_label() == "best f so far"
+
+
+def test_the_convergence_of_a_retimed_plan_says_its_f_is_the_planned_timings(monkeypatch, tmp_path, arm2):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    q = np.linspace([-1.5, 0.0], [0.0, 0.5], 40)
+    run = plots.Run("2R, time-optimal", np.linspace(0, 0.09, 40), q, np.zeros_like(q), arm2.chain_points(q))
+    history = (np.arange(1.0, 11.0), np.linspace(19.0, 15.5352, 10), np.zeros(10))
+    options = {"joint_names": arm2.joint_names, "torque_limits_Nm": np.array([45.0, 20.0]),
+               "limits_rad": (arm2.position_lower_rad, arm2.position_upper_rad), "segment_times_s": [],
+               "history": history}
+    plots.plot_plan(run, tmp_path, retimed_f=15.4581, **options)
+    plots.plot_plan(run, tmp_path, retimed_f=float("nan"), **options)  # a retimed file that does not give it
+    plots.plot_plan(run, tmp_path, **options)
+    titles = [figure.axes[0].get_title() for figure in figures[2::4]]
+    assert titles[0].endswith("(the search's f, of the planned timing; the retimed motion shown: f = 15.4581)")
+    assert titles[1].endswith("(the search's f, of the planned timing)")
+    assert "planned timing" not in titles[2]

@@ -9,6 +9,7 @@ import _thread
 import base64
 import io
 import itertools
+import json
 import os
 import re
 import shutil
@@ -646,6 +647,38 @@ def test_replay_of_a_saved_result_in_the_first_format(browser, tmp_path):
         assert mask.sum() > 300
         near, covered = lies_along(mask, screen_point(scene, a), screen_point(scene, b))
         assert near > 0.95 and covered > 0.6, "the arm is not where the saved q(2 s) puts it"
+
+
+def test_the_page_of_a_retimed_result_shows_the_retimed_motions_numbers(browser, tmp_path):
+    """A retimed result's page: the panel gives the numbers of the motion it plays (t_T as long as
+    the motion, coal's closest approach on its clock) and the planned timing's, labelled."""
+    from abc_traj.cli import replay_main
+
+    document = json.loads((REPO / "tests" / "data" / "result_format_0_1_0.json").read_text())
+    samples = document["samples"]
+    duration = samples["t"][-1] / 10
+    document["retimed_samples"] = {**samples, "t": [t / 10 for t in samples["t"]]}
+    document["time_optimal"] = {"duration_s": duration, "applied": True, "feasible": True}
+    document["retimed_fitness"] = {
+        "f": 8.25, "f_f": 8.25, "f_ob": 1.0, "t_T": duration, "min_clearance": 0.00952, "peak_torque": [44.96, 19.96],
+        "feasible": True, "exact_clearance": {"clearance_m": 0.0149, "link": "link2", "obstacle": 0, "time_s": 0.04115},
+    }
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    assert replay_main([str(path), "--no-serve", "--out", str(tmp_path / "page")]) == 0
+    page = open_page(browser, (tmp_path / "page" / "replay.html").as_uri())
+    try:
+        panel = page.inner_text("#replay-panel")
+        motion_s = page.evaluate("() => JSON.parse(document.getElementById('replay-config').textContent).motion_s")
+    finally:
+        page.close()
+    assert page.errors == []
+    assert motion_s == pytest.approx(duration)
+    assert f"t_T {duration:.4g} s" in panel and "coal 14.90 mm: link2 to obstacle 1 at t = 0.04115 s" in panel
+    assert "peak torque shoulder 45/45, elbow 20/20 N·m" in panel
+    planned = document["fitness"]
+    assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s" in panel
+    assert "planned timing: min clearance -47.48 mm" in panel
 
 
 def test_every_obstacle_shape_is_a_pillar_over_its_outline(arm2):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import PLANAR_2R, REPO
 
-from abc_traj.io.saved import SavedResultError, describe_infeasibility, load_result, panel_lines
+from abc_traj.io.saved import SavedResultError, describe_infeasibility, load_result, panel_lines, shown_fitness
 
 # result.json as version 0.1.0 wrote it (2R, obstacle case, 400 evaluations, 6 samples per segment)
 FIRST_FORMAT = REPO / "tests" / "data" / "result_format_0_1_0.json"
@@ -112,3 +112,60 @@ def test_unreadable_files_say_why(tmp_path, content, message):
         path.write_text(content)
     with pytest.raises(SavedResultError, match=message):
         load_result(path)
+
+
+def _retimed(document: dict, with_its_fitness: bool) -> dict:
+    """``document`` retimed as --retime writes it: the motion 10 times as fast, its numbers in
+    ``retimed_fitness`` (with_its_fitness) or, as an earlier version wrote it, in ``time_optimal`` only."""
+    document = json.loads(json.dumps(document))
+    samples = document["samples"]
+    document["retimed_samples"] = {**samples, "t": [t / 10 for t in samples["t"]]}
+    duration = samples["t"][-1] / 10
+    document["time_optimal"] = {"duration_s": duration, "plan_duration_s": samples["t"][-1], "applied": True,
+                                "peak_torque": [44.96, 19.96], "min_clearance": 0.00952, "feasible": True}
+    if with_its_fitness:
+        document["retimed_fitness"] = {
+            "f": 8.25, "f_f": 8.25, "f_ot": 0.0, "f_q": 3.2, "f_c": 0.93, "t_T": duration, "f_ob": 1.0,
+            "min_clearance": 0.00952, "peak_torque": [44.96, 19.96], "feasible": True, "infeasibility": [],
+            "exact_clearance": {"clearance_m": 0.0149, "link": "link2", "obstacle": 0, "time_s": 0.04115},
+        }
+    return document
+
+
+def test_a_retimed_result_shows_the_retimed_motions_numbers_and_the_planned_timings_labelled(tmp_path):
+    document = _retimed(json.loads(FIRST_FORMAT.read_text()), with_its_fitness=True)
+    assert shown_fitness(document) is document["retimed_fitness"]
+    lines = panel_lines(document)
+    duration = document["retimed_fitness"]["t_T"]
+    assert lines[:3] == ["f 8.25  = f_f 8.25 / f_ob 1", "  f_ot 0 N·m  f_q 3.2 rad",
+                         f"  f_c 0.93 m  t_T {duration:.4g} s"]
+    assert "feasible yes (the retimed motion's check, coal)" in lines
+    assert "min clearance 9.52 mm" in lines and "  coal 14.90 mm: link2 to obstacle 1 at t = 0.04115 s" in lines
+    assert "peak torque shoulder 45/45, elbow 20/20 N·m" in lines
+    planned = document["fitness"]
+    assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s, feasible NO" in lines
+    assert "planned timing: min clearance -47.48 mm" in lines
+    assert any(line.startswith("planned timing: peak torque shoulder") for line in lines)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    saved = load_result(path)
+    assert saved.retimed and saved.t_s[-1] == pytest.approx(duration)
+
+
+def test_a_retimed_result_of_an_earlier_version_shows_what_its_time_optimal_says(tmp_path):
+    document = _retimed(json.loads(FIRST_FORMAT.read_text()), with_its_fitness=False)
+    duration = document["time_optimal"]["duration_s"]
+    lines = panel_lines(document)
+    assert lines[0] == "f -  = f_f - / f_ob -" and lines[2] == f"  f_c -  t_T {duration:.4g} s"
+    assert "feasible yes (the retimed motion's check)" in lines and "min clearance 9.52 mm" in lines
+    assert "peak torque shoulder 45/45, elbow 20/20 N·m" in lines
+    assert any(line.startswith("planned timing: f 9.766") for line in lines)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    assert load_result(path).retimed  # still replayed
+
+
+def test_a_result_that_was_not_retimed_shows_its_plans_numbers():
+    document = json.loads(FIRST_FORMAT.read_text())
+    assert shown_fitness(document) is document["fitness"]
+    assert not any("planned timing" in line for line in panel_lines(document))
