@@ -181,8 +181,21 @@ class _Checked:
 
     @classmethod
     def at(cls, arm, trajectory, t_s: np.ndarray) -> _Checked:
-        q, qd, qdd = (np.asarray(trajectory(t_s, order)) for order in (0, 1, 2))
+        q, qd, qdd = _states(trajectory, t_s)
         return cls(t_s, q, qd, arm.inverse_dynamics(q, qd, qdd))
+
+
+def _states(trajectory, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q, q̇ and q̈ (len(t_s), n) of a toppra ``ParametrizeConstAccel`` timing at the instants
+    ``t_s``, by its own formulas but in one vectorised pass (calling it loops over the instants in
+    Python, once per order): the path acceleration is constant on each grid interval."""
+    grid, accelerations = trajectory._ts, trajectory._us
+    k = np.minimum(np.searchsorted(grid, t_s, side="right") - 1, len(accelerations) - 1)
+    dt, start_speed, u = t_s - grid[k], trajectory._velocities[k], accelerations[k]
+    s, speed = trajectory._ss[k] + dt * start_speed + 0.5 * dt**2 * u, start_speed + dt * u
+    path = trajectory._path
+    tangent = path(s, 1)
+    return path(s), tangent * speed[:, None], path(s, 2) * speed[:, None] ** 2 + tangent * u[:, None]
 
 
 def _narrowed(best_of: Callable[[np.ndarray], np.ndarray], low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -240,11 +253,11 @@ def _closest(problem: PlanningProblem, trajectory, checked: _Checked) -> tuple[_
     arm, t = problem.arm, checked.t_s
 
     def capsules(at: np.ndarray) -> np.ndarray:  # (len(at),) m
-        chain = arm.chain_points(np.asarray(trajectory(at, 0)))
+        chain = arm.chain_points(_states(trajectory, at)[0])
         return link_gaps(chain, problem.obstacles, 0.0, problem.link_radii_m).min(axis=(1, 2))
 
     def coal(at: np.ndarray) -> ExactClearance | None:
-        return exact_clearance(arm, problem.obstacles, np.asarray(trajectory(at, 0)), at)
+        return exact_clearance(arm, problem.obstacles, _states(trajectory, at)[0], at)
 
     def nearest(at: np.ndarray) -> np.ndarray:
         return at[np.arange(len(at)), capsules(at.ravel()).reshape(at.shape).argmin(axis=1)]
@@ -359,7 +372,7 @@ def time_optimal(
         raise RetimeError("toppra finds no timing of this path that keeps the torque limits")
     t, checked, peak, factor, speed_bound, timing = result
     duration = float(timing.duration)
-    q, qd, qdd = (np.asarray(timing(t, order)) for order in (0, 1, 2))
+    q, qd, qdd = _states(timing, t)
     exact = None
     if problem.obstacles:
         checked, exact = _closest(problem, timing, checked)
