@@ -677,8 +677,8 @@ def test_the_page_of_a_retimed_result_shows_the_retimed_motions_numbers(browser,
     assert f"t_T {duration:.4g} s" in panel and "coal 14.90 mm: link2 to obstacle 1 at t = 0.04115 s" in panel
     assert "peak torque shoulder 45/45, elbow 20/20 N·m" in panel
     planned = document["fitness"]
-    assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s" in panel
-    assert "planned timing: min clearance -47.48 mm" in panel
+    assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s, feasible NO\n" in panel
+    assert "\n  min clearance -47.48 mm" in panel
 
 
 def test_every_obstacle_shape_is_a_pillar_over_its_outline(arm2):

@@ -143,9 +143,9 @@ def test_a_retimed_result_shows_the_retimed_motions_numbers_and_the_planned_timi
     assert "min clearance 9.52 mm" in lines and "  coal 14.90 mm: link2 to obstacle 1 at t = 0.04115 s" in lines
     assert "peak torque shoulder 45/45, elbow 20/20 N·m" in lines
     planned = document["fitness"]
-    assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s, feasible NO" in lines
-    assert "planned timing: min clearance -47.48 mm" in lines
-    assert any(line.startswith("planned timing: peak torque shoulder") for line in lines)
+    at = lines.index(f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s, feasible NO")
+    assert lines[at + 1].startswith("  peak torque shoulder") and lines[at + 2] == "  min clearance -47.48 mm"
+    assert lines[at + 3] == f"time-optimal (toppra) {duration:.4g} s (shown, feasible)"
     path = tmp_path / "result.json"
     path.write_text(json.dumps(document))
     saved = load_result(path)

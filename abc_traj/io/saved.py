@@ -266,14 +266,15 @@ def _peak_torques(fitness: dict, names: Sequence[str], limits: Sequence) -> str 
     return ", ".join(parts) + " N·m"
 
 
-def _coal(fitness: dict) -> str | None:
-    """coal's clearance with the link, the obstacle and the time (None where the file has none)."""
+def _coal(fitness: dict, between: bool = True) -> str | None:
+    """coal's clearance with (``between``) the link and the obstacle, and the time (None where
+    the file has none)."""
     exact = fitness.get("exact_clearance")
     if not isinstance(exact, dict) or exact.get("clearance_m") is None:
         return None
     obstacle = exact.get("obstacle")
-    return (f"coal {1000 * exact['clearance_m']:.2f} mm: {exact.get('link', '?')} to obstacle "
-            f"{'?' if obstacle is None else obstacle + 1} at t = {_number(exact.get('time_s'), 's')}")
+    what = f": {exact.get('link', '?')} to obstacle {'?' if obstacle is None else obstacle + 1}" if between else ""
+    return f"coal {1000 * exact['clearance_m']:.2f} mm{what} at t = {_number(exact.get('time_s'), 's')}"
 
 
 def _millimetres(value) -> str:
@@ -306,26 +307,27 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
     lines += [f"  no motion can be feasible: {reason}" for reason in planned.get("no_feasible_motion") or []]
     if obstacles:
         lines.append(f"min clearance {_millimetres(fitness.get('min_clearance'))}")
-        lines += [f"  {coal}" for coal in [_coal(fitness)] if coal]
+        coal = _coal(fitness)
+        if coal:
+            lines.append(f"  {coal}")
     else:
         lines.append("min clearance - (no obstacles)")
     peaks = _peak_torques(fitness, names, limits)
     if peaks:
         lines.append(f"peak torque {peaks}")
-    if retimed:
+    if retimed:  # short lines: the page's panel is at most half the window wide
         feasible = "" if "feasible" not in planned else f", feasible {'yes' if planned['feasible'] else 'NO'}"
         lines.append(f"planned timing: f {_number(planned.get('f'))}, t_T {_number(planned.get('t_T'), 's')}{feasible}")
         before = _peak_torques(planned, names, limits)
         if before:
-            lines.append(f"planned timing: peak torque {before}")
+            lines.append(f"  peak torque {before}")
         if obstacles:
-            coal = _coal(planned)
-            lines.append(f"planned timing: min clearance {_millimetres(planned.get('min_clearance'))}"
-                         + (f", {coal}" if coal else ""))
+            coal = _coal(planned, between=False)
+            clearance = _millimetres(planned.get("min_clearance"))
+            lines.append(f"  min clearance {clearance}" + (f", {coal}" if coal else ""))
     reference = document.get("time_optimal") or {}
     if reference.get("duration_s") is not None:
         applied = "shown, " if reference.get("applied") else ""
         check = "feasible" if reference.get("feasible") else "NOT feasible"
-        lines.append(f"time-optimal (toppra) {reference['duration_s']:.4g} s of the plan's "
-                     f"{_number(planned.get('t_T'), 's')} ({applied}{check})")
+        lines.append(f"time-optimal (toppra) {reference['duration_s']:.4g} s ({applied}{check})")
     return lines
