@@ -7,10 +7,11 @@ rest-to-rest timing along that path whose torques stay within the limits at its 
 The retimed motion itself is then checked, on its own samples, for every constraint the plan is
 checked for (torques, joint limits, the obstacles with the capsule links and with coal on the
 URDF's collision geometry): on both sides of every grid point, where the torques jump (toppra's
-timing holds the path acceleration constant between grid points), evenly between them, and
-densely around the highest torques. Where a torque is over its limit, toppra runs again with the
-limits tightened a little, until the check holds. The retimed motion's cost terms are taken on
-the same samples, so that a retimed result can show its own numbers.
+timing holds the path acceleration constant between grid points; the path's spline knots, where
+they have kinks, are grid points too), evenly between them, and finely around every torque peak
+near the highest and where the links come closest. Where a torque is over its limit, toppra runs
+again with the limits tightened a little, until the check holds. The retimed motion's cost terms
+are taken on the same samples, so that a retimed result can show its own numbers.
 
 The path is parameterised by its length in joint space (rad), so that the parts where the plan
 rests (e.g. a wait at the start) take no time and the parameterisation has no singular points.
@@ -273,7 +274,7 @@ def _closest(problem: PlanningProblem, trajectory, checked: _Checked) -> tuple[_
 
 def _broken(problem: PlanningProblem, checked: _Checked, gaps_m: np.ndarray, exact: ExactClearance | None
             ) -> tuple[dict, ...]:
-    """Each constraint the retimed motion breaks at its check, worst instant first, in the plan's
+    """Each constraint the retimed motion breaks at its check, at its worst instant, in the plan's
     form (:func:`abc_traj.motion.infeasibility.broken_constraint`); ``gaps_m`` (M, L, K) are the
     capsule links' gaps to the true obstacles."""
     arm, t, found = problem.arm, checked.t_s, []
