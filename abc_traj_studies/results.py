@@ -395,7 +395,7 @@ def time_optimal_rows(records: Sequence[RunRecord]) -> dict[str, list[dict]]:
         try:
             reference = time_optimal(problem, solution)
             row.update(optimal_s=reference.duration_s, saved=reference.saved_fraction,
-                       optimal_feasible=reference.feasible, speed_bound=reference.speed_bound_reached)
+                       optimal_feasible=reference.feasible_without_coal, speed_bound=reference.speed_bound_reached)
         except RetimeError as exc:
             row.update(error=str(exc))
         rows.setdefault(record.case, []).append(row)
@@ -410,11 +410,12 @@ def time_optimal_section(rows: dict[str, list[dict]], command: str) -> str:
         f"`{command}`. For the path of every run of the paper's ABC above, toppra (time-optimal path "
         "parameterisation) finds the fastest rest-to-rest timing under the same torque limits: its "
         "`JointTorqueConstraint` gets Pinocchio's RNEA as the inverse dynamics, on the path parameterised by "
-        "its joint-space length; the result is re-checked at the plan's dense check (torques, joint limits, "
-        "obstacles), the limits tightened until it holds (`abc_traj/planning/retime.py`). `abc-traj plan --retime` "
-        "applies it. Median (best – worst) over the seeds:\n",
+        "its joint-space length; the retimed motion is checked on its own samples (torques, joint limits, "
+        "obstacles), on both sides of every grid point and between them, the limits tightened until it holds "
+        "(`abc_traj/planning/retime.py`; feasible as the plans are counted, with the links as lines). "
+        "`abc-traj plan --retime` applies it. Median (best – worst) over the seeds:\n",
         "| case | runs | plan's t_T (s) | plan feasible | time-optimal (s) | left on the table "
-        "| time-optimal feasible (dense check) | joint-speed bound reached |",
+        "| time-optimal feasible (its check) | joint-speed bound reached |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for case, case_rows in rows.items():

@@ -93,6 +93,13 @@ class TimeOptimal:
         return tuple(np.asarray(self.timing(np.asarray(t_s, float), order)) for order in (0, 1, 2))
 
     @property
+    def feasible_without_coal(self) -> bool:
+        """Feasible by what a plan's dense check judges (:attr:`~abc_traj.planning.problem.Solution.feasible`):
+        torques, joint limits and the links, capsules or lines as the problem has them, clear of
+        the obstacles; :attr:`feasible` asks coal too, as a plan's result does."""
+        return self.within_torque_limits and self.within_joint_limits and self.min_clearance_m > 0
+
+    @property
     def saved_s(self) -> float:
         """How much shorter (s) the time-optimal timing is than the plan's."""
         return self.plan_duration_s - self.duration_s
