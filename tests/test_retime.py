@@ -95,7 +95,7 @@ def test_the_retimed_motion_resampled_100_times_as_densely_as_its_check_breaks_n
     problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.30, -0.30, 0.05)])
     planned = plan(problem, max_evals=300, seed=0)
     reference = time_optimal(problem, planned.solution)
-    assert reference.feasible and reference.infeasibility == ()
+    assert reference.feasible and reference.feasible_without_coal and reference.infeasibility == ()
     grid = reference.timing._ts  # toppra's grid points' times
     inside = np.linspace(0.0, 1.0, 100 * (CHECK_BETWEEN + 2), endpoint=False)
     t = np.append((grid[:-1, None] + np.diff(grid)[:, None] * inside).ravel(), grid[-1])
