@@ -31,7 +31,7 @@ MOVED = {
     "abc_traj.obstacles": "abc_traj.motion.obstacles",
     "abc_traj.cost": "abc_traj.motion.cost",
     "abc_traj.constraints": "abc_traj.motion.constraints",
-    "abc_traj.infeasibility": "abc_traj.motion.infeasibility",
+    "abc_traj.infeasibility": "abc_traj.motion.constraints",
     "abc_traj.fused": "abc_traj.motion.fused",
     "abc_traj.collision": "abc_traj.motion.collision",
     "abc_traj.inputs": "abc_traj.io.inputs",

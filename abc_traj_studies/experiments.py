@@ -66,9 +66,10 @@ class Case:
 
     def problem(self, arm: PlanarArm | None = None) -> PlanningProblem:
         """The paper's problem: weights 1 2 2 1, K = 50, margin 0.01 m, one via point, links as
-        lines (the margin stands for their thickness)."""
+        lines (the margin stands for their thickness), no velocity limits."""
         arm = arm or _arm(self.urdf)
-        return PlanningProblem(arm, self.start, self.goal, obstacles=self.obstacles, link_radius="none")
+        return PlanningProblem(arm, self.start, self.goal, obstacles=self.obstacles, link_radius="none",
+                               velocity_limits_rad_s="none")
 
 
 CASES = {

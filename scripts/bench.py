@@ -268,9 +268,10 @@ def section_abc(args: argparse.Namespace) -> None:
 # sections "eval" and "run": the planning problem's evaluation
 # ---------------------------------------------------------------------------
 def _default_problem(arm: PlanarArm, obstacle: bool = False) -> PlanningProblem:
-    # the paper's case, line links included, so that the best f stays comparable with earlier runs
+    # the paper's case, line links and no velocity limits included, so that the best f stays
+    # comparable with earlier runs
     return PlanningProblem(arm, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE_2R] if obstacle else (),
-                           link_radius="none")
+                           link_radius="none", velocity_limits_rad_s="none")
 
 
 def _baseline_fitness(problem: PlanningProblem, x: np.ndarray) -> float:

@@ -124,13 +124,32 @@ def test_same_seed_same_result(tmp_path):
 
 @pytest.mark.slow
 def test_free_2r_with_the_papers_budget_reaches_the_known_optimum(tmp_path, arm2):
-    known = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0)).fitness(KNOWN_OPTIMUM_X)[0]
-    proc = run_plan(PLANAR_2R, "--out", tmp_path / "out")
+    # the paper's model: no velocity limits (the optimum turns the shoulder at 29.5 rad/s)
+    known = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), velocity_limits_rad_s="none").fitness(KNOWN_OPTIMUM_X)[0]
+    proc = run_plan(PLANAR_2R, "--velocity-limits", "none", "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     document = load_result(tmp_path / "out")
     assert 0.97 * 20_000 <= document["optimizer"]["nfev"] <= 20_000
     assert document["fitness"]["f"] == pytest.approx(known, rel=1e-3)
     assert document["fitness"]["feasible"]
+
+
+@pytest.mark.slow
+def test_the_default_plan_keeps_the_urdfs_velocity_limits_and_shows_its_speeds(tmp_path):
+    proc = subprocess.run([sys.executable, str(PLAN), PLANAR_2R, "--no-replay", "--out", tmp_path / "out"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    document = load_result(tmp_path / "out")
+    assert document["scenario"]["velocity_limits"] == [10.0, 10.0]  # robots/planar_2r.urdf's
+    assert document["fitness"]["feasible"]
+    speeds = np.abs(np.array(document["samples"]["qd"])).max(axis=0)
+    assert np.all(speeds <= 10.0) and speeds[0] > 9.9  # the fastest plan rides the shoulder's limit
+    np.testing.assert_allclose(document["fitness"]["peak_velocity"], speeds)
+    assert re.search(r"peak speed +shoulder 10 / 10 rad/s, elbow [0-9.e-]+ / 10 rad/s", proc.stdout)
+    replanned = run_plan("--scene", tmp_path / "out" / "result.json", "--velocity-limits", "none",
+                         "--out", tmp_path / "free")
+    assert replanned.returncode == 0, replanned.stderr
+    assert load_result(tmp_path / "free")["fitness"]["f"] < document["fitness"]["f"]  # the limit costs time
 
 
 @pytest.mark.slow
@@ -248,6 +267,8 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--capsule", 0.3, -0.3, 0.4, -0.2, 0], "a capsule's radius must be positive"),
         ([PLANAR_2R, "--start-q", 0.1], "needs 2 numbers"),
         ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
+        ([PLANAR_2R, "--velocity-limits", 10, 10, 10], "--velocity-limits needs 2 numbers"),
+        ([PLANAR_2R, "--velocity-limits", 0, 10], "must be a number in (0, 1000000] rad/s, got '0'"),
         ([PLANAR_2R, "--weights", 1, 2, 2], "--weights takes four numbers"),
         ([PLANAR_2R, "--weights", "jerk=1"], "no cost term named 'jerk'"),
         ([PLANAR_2R, "--weights", "f_q=-1"], "argument --weights f_q: must be a number in [0, 1000000]"),

@@ -15,7 +15,7 @@ REACH_2R = 0.6096
 
 @pytest.mark.parametrize("keep_velocity", [True, False])
 def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_one(arm2, keep_velocity):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
     moved = launched(problem, x, keep_velocity)
     v = x[2:4] if keep_velocity else np.zeros(2)
@@ -31,7 +31,7 @@ def test_a_launch_hands_the_second_segment_the_acceleration_of_a_shortest_first_
 
 
 def test_the_wait_snaps_put_the_first_via_on_the_start_for_the_shortest_first_segment(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     x = np.array([-0.4, 1.2, 0.5, -0.3, 0.7, 0.9])
     at_rest, moving, unshifted = waits(problem, x)
     np.testing.assert_array_equal(at_rest, launched(problem, x, False))
@@ -57,7 +57,7 @@ def test_epsilon_level_forgives_small_violations_early_and_none_at_the_end():
 
 
 def test_a_point_of_the_launch_face_hands_the_second_segment_its_acceleration(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     face = LaunchFace(problem, reach=0.025)
     assert face.bounds.shape == (5, 2)
     np.testing.assert_allclose(face.bounds[:2, 1], 12 * 0.025 * 2 * np.pi / 0.1**2)  # ±12 s w / T²
@@ -76,7 +76,7 @@ def test_a_point_of_the_launch_face_hands_the_second_segment_its_acceleration(ar
 
 def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
     # The free 2R optimum waits 0.1 s at the start (docs/RESULTS.md): a point of the face with a = v = 0.
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     result = plan(problem, max_evals=4000, seed=1, settings=HybridSettings(face_share=0.9))
     assert result.optimizer.nfev <= 4000 and result.feasible
     assert result.solution.terms.f == pytest.approx(5.25652, abs=2e-3)
@@ -91,7 +91,7 @@ def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
 @pytest.mark.parametrize("own_finish", [0.0, 0.5, 1.0])
 def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, own_finish):
     # The free 2R optimum lies on the launch face (a = v = 0), so the face search has the better plan.
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     result = plan(problem, max_evals=4000, seed=0, settings=HybridSettings(own_finish=own_finish))
     spent = result.optimizer.search_nfev
     assert sum(spent.values()) == result.optimizer.nfev - result.repair_nfev
@@ -108,7 +108,8 @@ def test_the_rest_of_the_search_goes_to_the_search_with_the_better_plan(arm2, ow
 
 @pytest.mark.parametrize("generations", [0, 20])
 def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, generations):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)],
+                              velocity_limits_rad_s="none")
     result = plan(problem, max_evals=6000, seed=0,
                   settings=HybridSettings(polish_generations=generations, slsqp_steps=0))
     optimizer = result.optimizer
@@ -125,7 +126,8 @@ def test_the_finish_leaves_a_restart_too_short_to_run_to_the_polish(arm2, genera
 def test_the_polish_brings_the_2r_obstacle_plan_onto_its_optimum_vertex(arm2):
     # At the best-known optimum (docs/RESULTS.md) three bounds and the clearance at one sample are
     # active and f rises linearly away from it; the finish's CMA-ES stops 1e-5 to 1e-4 above it.
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)], link_radius="none")
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)], link_radius="none",
+                              velocity_limits_rad_s="none")
     result = plan(problem, max_evals=20_000, seed=1)
     optimizer = result.optimizer
     assert 7 < optimizer.slsqp_nfev <= 5 * (problem.dim + 1)  # a gradient at least, within its share
@@ -140,7 +142,7 @@ def test_the_polish_snaps_the_free_2r_plan_onto_its_waiting_optimum(arm2):
     # The optimum (docs/RESULTS.md) waits at the start for the shortest first segment and turns the
     # shoulder alone in the shortest second: x = [−π/2, 0, 0, 0, 0.1, 0.1]. Around it f is nearly
     # flat (the joint travel has a kink at the via), and without the snaps this run ends 6e-9 above.
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), link_radius="none")
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), link_radius="none", velocity_limits_rad_s="none")
     snapped = plan(problem, max_evals=20_000, seed=0)
     assert snapped.optimizer.snap_nfev == 3 and "polish by wait snaps 3, SLSQP" in snapped.optimizer.message
     # After the snap, the last steps (Nelder–Mead, the timing repair) still move the point by

@@ -42,8 +42,6 @@ LAYERS = {
 #: only, never imported when the module runs.
 ANNOTATION_ONLY = {
     ("abc_traj.model.robot", "abc_traj.motion.trajectory"),  # IntervalBounds, the argument of link_motion_bounds
-    ("abc_traj.motion.constraints", "abc_traj.planning.problem"),  # the problem and evaluation they check
-    ("abc_traj.motion.infeasibility", "abc_traj.planning.problem"),
     ("abc_traj.motion.fused", "abc_traj.planning.problem"),  # the problem it compiles
 }
 
@@ -352,6 +350,9 @@ def test_every_moved_module_has_its_old_name():
     # batch.runner and cli.main: their old names are the packages abc_traj.batch and abc_traj.cli now
     stayed = {"abc_traj._moved", "abc_traj.config", "abc_traj.batch.runner", "abc_traj.cli.main"}
     stayed |= {name for name in modules if name.startswith("abc_traj.replay.")}
+    # new since the move, so without an old name
+    stayed |= {"abc_traj.motion.evaluation"}
+    stayed |= {name for name in modules if name.startswith("abc_traj.motion.constraints.")}
     assert modules - stayed <= {new_name(old) for old in _old_names()}
     assert new_name("abc_traj.obstacles.shapes") == "abc_traj.motion.obstacles.shapes"
     assert new_name("abc_traj.planning.problem") is None and new_name("abc_traj.config") is None

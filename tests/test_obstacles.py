@@ -330,13 +330,14 @@ def test_a_link_that_jumps_over_a_rectangle_between_samples_is_caught(arm2):
     # 0.5 rad between two of them; a thin plate half-way between two sampled directions.
     reach = 0.6096
     wait_then_turn = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
-    coarse = PlanningProblem(arm2, (0, -reach), (reach, 0), samples_per_segment=5)
+    coarse = PlanningProblem(arm2, (0, -reach), (reach, 0), samples_per_segment=5, velocity_limits_rad_s="none")
     angles = coarse.evaluate_batch(wait_then_turn).samples.q[0, :, 0]
     k = int(np.argmax(np.diff(angles)))
     between = 0.5 * (angles[k] + angles[k + 1])
     plate = Rectangle(tuple(0.45 * np.array([np.cos(between), np.sin(between)])), 0.1, 0.01, np.degrees(between))
     # line links: a capsule link as thick as the plate could not slip past it between the samples
     problem = PlanningProblem(arm2, (0, -reach), (reach, 0), samples_per_segment=5, obstacles=[plate], margin_m=0.0,
+                              velocity_limits_rad_s="none",
                               link_radius="none")
     evaluation = problem.evaluate_batch(wait_then_turn)
     assert evaluation.gaps_m.min() > 0.05  # every sample is well clear
@@ -355,7 +356,8 @@ def test_a_link_that_jumps_over_a_rectangle_between_samples_is_caught(arm2):
 
 def test_circles_keep_their_violation_exactly(arm2):
     # The violation's scale for a circle is its radius, as before the other shapes came.
-    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.3, -0.3, 0.05)])
+    problem = PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), obstacles=[(0.3, -0.3, 0.05)],
+                              velocity_limits_rad_s="none")
     evaluation = problem.evaluate_batch(np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1]))
     depth = evaluation.terms.penetration_m[0]
     swept = -evaluation.swept_gaps_m[0, 0]

@@ -16,7 +16,7 @@ WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 
 @pytest.fixture(scope="module")
 def obstacle_2r(arm2):
-    return PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE])
+    return PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE], velocity_limits_rad_s="none")
 
 
 def test_decision_vector_of_the_papers_2r_case(arm2):
@@ -88,7 +88,8 @@ def test_obstacle_in_the_path_is_penalised_and_infeasible(obstacle_2r):
 
 
 def test_slacks_hold_exactly_where_the_violation_is_zero_and_measure_each_constraint(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE], torque_limits_Nm=(5.0, 20.0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[OBSTACLE], torque_limits_Nm=(5.0,
+                              20.0), velocity_limits_rad_s="none")
     X = np.random.default_rng(2).uniform(*problem.bounds.T, (200, problem.dim))
     f, violation, slacks, unpenalised = problem.evaluate(X, slacks=True)
     assert ((slacks.min(axis=1) >= 0) == (violation == 0)).all() and 0 < (violation == 0).sum() < 200
@@ -109,7 +110,7 @@ def test_slacks_hold_exactly_where_the_violation_is_zero_and_measure_each_constr
 
 
 def test_decode_gives_the_trajectory_and_a_dense_check(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=20)
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=20, velocity_limits_rad_s="none")
     solution = problem.decode(WAIT_THEN_TURN)
     assert solution.feasible
     assert solution.min_clearance_m == np.inf
@@ -181,7 +182,7 @@ def test_a_link_that_jumps_over_an_obstacle_between_samples_is_caught(arm2):
     between = 0.5 * (angles[k] + angles[k + 1])
     center = 0.45 * np.array([np.cos(between), np.sin(between)])
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), samples_per_segment=5,
-                              obstacles=[(*center, 0.02)], margin_m=0.0)
+                              obstacles=[(*center, 0.02)], margin_m=0.0, velocity_limits_rad_s="none")
     evaluation = problem.evaluate_batch(WAIT_THEN_TURN)
     assert evaluation.gaps_m.min() > 0.05  # every sample is well clear
     assert evaluation.terms.penetration_m[0] == 0.0  # so the paper's sampled term sees nothing
@@ -214,7 +215,8 @@ def test_swept_gaps_never_exceed_the_gaps_between_samples(arm3):
 
 
 def test_infeasibility_names_the_torque_joint_time_and_excess(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(5.0, 20.0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(5.0, 20.0),
+                              velocity_limits_rad_s="none")
     solution = problem.decode(WAIT_THEN_TURN)
     assert not solution.feasible
     (broken,) = solution.infeasibility
@@ -272,7 +274,7 @@ def test_angles_solved_from_points_take_the_short_way_round_and_given_angles_are
 def test_a_joint_that_turns_past_its_limit_between_two_samples_is_a_violation(arm2):
     # The elbow starts on its lower limit (the joint margin cannot apply to a fixed start) and the
     # via lies there too, moving out of the range: the motion turns back between two samples.
-    problem = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0))
+    problem = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0), velocity_limits_rad_s="none")
     x = np.array([0.67, -np.pi, 0.069, -0.048, 6.545, 0.122])
     coarse = problem.evaluate_batch(x[None])
     assert coarse.samples.q[0, :, 1].min() >= -np.pi - 1e-12  # every sample keeps the limit
@@ -282,7 +284,8 @@ def test_a_joint_that_turns_past_its_limit_between_two_samples_is_a_violation(ar
     past = solution.infeasibility[0]["amount"]  # found by the dense samples, in rad
     # seen between the coarse samples (their violation is relative to the joint's range)
     assert coarse.violation[0] * 2 * np.pi == pytest.approx(past, rel=0.01)
-    fused = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0), fused=True)
+    fused = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0), fused=True,
+                            velocity_limits_rad_s="none")
     np.testing.assert_allclose(fused.evaluate(x[None])[1], coarse.violation, rtol=1e-9, atol=1e-15)
 
 

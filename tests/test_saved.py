@@ -52,10 +52,16 @@ def test_reasons_for_infeasibility_are_shown_when_the_file_has_them():
     ]
     lines = panel_lines(document)
     at = lines.index("feasible NO (dense check)")
-    assert lines[at + 1] == "  obstacle: obstacle 1, link 2 at t = 1.234 s, by 0.0475 m (limit 0.05 m)"
-    assert lines[at + 2] == "  torque: joint elbow at t = 0.100 s, by 1.5 N·m (limit 20 N·m)"
+    # a file from before the intervals were kept: the worst instant alone
+    assert lines[at + 1] == "  link inside an obstacle: obstacle 1, link 2, by 47.5 mm at t = 1.234 s (limit 50 mm)"
+    assert lines[at + 2] == "  torque over its limit: joint elbow, by 1.5 N·m at t = 0.100 s (limit 20 N·m)"
     joint_limit = {"constraint": "joint_limit", "where": "joint shoulder", "amount": 0.1, "unit": "rad"}
-    assert describe_infeasibility(joint_limit) == "joint_limit: joint shoulder, by 0.1 rad"
+    assert describe_infeasibility(joint_limit) == "joint outside its limit: joint shoulder, by 0.1 rad"
+    speed = {"constraint": "velocity", "where": "joint elbow", "time_s": 0.2, "amount": 0.5, "limit": 10,
+             "unit": "rad/s", "intervals": [{"start_s": 0.1, "end_s": 0.25, "worst_s": 0.2, "amount": 0.5},
+                           {"start_s": 0.6, "end_s": 0.6, "worst_s": 0.6, "amount": 0.1}]}
+    assert describe_infeasibility(speed) == ("joint speed over its limit: joint elbow, by 0.5 rad/s at t = 0.200 s "
+                                             "(limit 10 rad/s); broken over 0.100–0.250, 0.600 s (2 intervals)")
 
 
 def test_link_radii_and_coals_clearance_are_read_back_and_older_files_have_line_links(tmp_path):

@@ -10,9 +10,10 @@ WAIT_THEN_TURN = np.array([-np.pi / 2, 0.0, 0.0, 0.0, 0.1, 0.1])
 
 
 def test_stretching_the_timing_keeps_the_path_and_brings_the_torques_within_the_limits(arm2):
-    free = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    free = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     peak = free.decode(WAIT_THEN_TURN).peak_torque_Nm
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=0.8 * peak)
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=0.8 * peak,
+                              velocity_limits_rad_s="none")
     assert problem.dense_excess(WAIT_THEN_TURN)[0] > 0
     x, scale, nfev = stretch_timing(problem, WAIT_THEN_TURN, 400)
     assert 1.0 < scale < 1.5 and nfev <= 400
@@ -29,9 +30,10 @@ def test_stretching_the_timing_keeps_the_path_and_brings_the_torques_within_the_
 
 
 def test_stretching_is_not_done_when_nothing_is_broken_or_nothing_helps(arm2):
-    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
     assert stretch_timing(problem, WAIT_THEN_TURN, 400)[1:] == (1.0, 10)
     # A limit below what gravity alone needs at the start: no timing can keep it.
-    held = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(1e-3, 1e-3))
+    held = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), torque_limits_Nm=(1e-3, 1e-3),
+                           velocity_limits_rad_s="none")
     x, scale, _ = stretch_timing(held, WAIT_THEN_TURN, 400)
     assert scale == 1.0 and np.array_equal(x, WAIT_THEN_TURN)

@@ -8,6 +8,7 @@ Every failure is a :class:`~abc_traj.io.inputs.BadInput` sentence. Only the stan
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -46,6 +47,15 @@ JOINT_MARGIN = real(0.0, 1.0, unit="rad")
 WEIGHT = real(0.0, 1e6)
 TORQUE_LIMIT_NM = real(0.0, 1e6, low_open=True, unit="N·m")
 GRAVITY_M_S2 = real(-1e3, 1e3, unit="m/s²")
+_SPEED_RAD_S = real(0.0, 1e6, low_open=True, unit="rad/s")
+
+
+def VELOCITY_LIMIT_RAD_S(text: str) -> float:  # noqa: N802 - an argparse type, named as the others
+    """A velocity limit in rad/s, or NaN for "none" (no limit)."""
+    return math.nan if text.strip().lower() == "none" else _SPEED_RAD_S(text)
+
+
+VELOCITY_LIMIT_RAD_S.__name__ = "number"
 VIA_POINTS = whole(1, 20)
 SAMPLES = whole(2, 1000)
 COLONY = whole(4, 1000)
@@ -124,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "(they change the defaults)")
     scene.add_argument("--torque-limits", nargs="+", type=TORQUE_LIMIT_NM, metavar="T",
                        help="torque limits in N·m, one per joint (default: the URDF's effort limits)")
+    scene.add_argument("--velocity-limits", nargs="+", type=VELOCITY_LIMIT_RAD_S, metavar="V",
+                       help="joint velocity limits in rad/s, one per joint, or 'none' (one for all, or per joint) "
+                            "for no limit (default: the URDF's velocity limits)")
     scene.add_argument("--gravity", nargs=3, type=GRAVITY_M_S2, metavar=("GX", "GY", "GZ"),
                        help="world gravity in m/s² (default 0 0 -9.81)")
     scene.add_argument("--via-points", type=VIA_POINTS, default=DEFAULTS.via_points, metavar="N",
@@ -202,7 +215,9 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
         raise BadInput(str(exc)) from None
     notes = list(arm.notes)
     n = arm.n
-    for name in ("start_q", "goal_q", "torque_limits"):
+    if args.velocity_limits is not None and len(args.velocity_limits) == 1 and math.isnan(args.velocity_limits[0]):
+        args.velocity_limits = [math.nan] * n  # 'none' for every joint
+    for name in ("start_q", "goal_q", "torque_limits", "velocity_limits"):
         values = getattr(args, name)
         if values is not None and len(values) != n:
             raise BadInput(f"--{name.replace('_', '-')} needs {n} numbers for the {n} joints, got {len(values)}")
@@ -247,6 +262,7 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
             obstacles=_obstacles(args),
             weights=_weights(args.weights),
             torque_limits_Nm=limits,
+            velocity_limits_rad_s=args.velocity_limits,
             via_points=args.via_points,
             samples_per_segment=args.samples,
             margin_m=args.margin,

@@ -53,6 +53,7 @@ def format_report(result: PlanResult) -> str:
     """A short table of the result: f and each term, feasibility, clearance, torques, effort."""
     import numpy as np
 
+    from ..io.saved import describe_infeasibility
     from ..motion.cost import TERMS
     from ..planning.problem import DENSE_FACTOR
 
@@ -68,7 +69,7 @@ def format_report(result: PlanResult) -> str:
     coal = "" if result.exact_clearance is None else "; coal on the URDF's collision geometry"
     lines.append(f"  feasible       {'yes' if result.feasible else 'NO'}  (dense check, {DENSE_FACTOR}x samples{coal})")
     for broken in result.infeasibility:
-        lines.append(f"    {_reason(broken)}")
+        lines.append(f"    {describe_infeasibility(broken)}")
     for reason in problem.no_feasible_motion:
         lines.append(f"    no motion can be feasible: {reason}")
     if problem.obstacles:
@@ -90,25 +91,19 @@ def format_report(result: PlanResult) -> str:
     for name, peak, limit in zip(arm.joint_names, s.peak_torque_Nm, problem.torque_limits_Nm, strict=False):
         torques.append(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)"))
     lines.append("  peak torque    " + ", ".join(torques))
+    speeds = []
+    for name, peak, limit in zip(arm.joint_names, s.peak_velocity_rad_s, problem.velocity_limits_rad_s, strict=False):
+        speeds.append(f"{name} {peak:.3g}" + (f" / {limit:g} rad/s" if np.isfinite(limit) else " rad/s (no limit)"))
+    lines.append("  peak speed     " + ", ".join(speeds))
     opt = result.optimizer
     local = "CMA-ES refinement and polish" if result.method == "hybrid" else "polish"
     polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
     if result.time_scale != 1.0:
         lines.append(f"  timing         stretched x{result.time_scale:.6g} "
-                     "so that the dense check keeps the torque limits")
+                     "so that the dense check keeps the torque and velocity limits")
     if result.colony_size:  # the bee colony methods
         how = f"{opt.nit} ABC cycles, {opt.nscout} scouts{polish}"
     else:  # a minimiser of abc_traj.optimize.registry (the report keeps its words of the flat layout)
         how = f"{opt.nit} iterations" if opt.nit else "a minimiser of abc_traj.optimize.registry"
     lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how})")
     return "\n".join(lines)
-
-
-def _reason(broken: dict) -> str:
-    """One broken constraint of the dense check, in words."""
-    what = {"torque": "torque over its limit", "joint_limit": "joint outside its limit",
-            "obstacle": "link inside an obstacle"}[broken["constraint"]]
-    scale = 1000.0 if broken["unit"] == "m" else 1.0
-    unit = "mm" if broken["unit"] == "m" else broken["unit"]
-    return (f"{what}: {broken['where']}, by {broken['amount'] * scale:.4g} {unit} at t = {broken['time_s']:.4g} s "
-            f"(limit {broken['limit']:g} {broken['unit']})")

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.robot import PlanarArm, RobotModelError, example_robot_data_dir
+from ..motion.constraints import DESCRIPTIONS
 from ..motion.obstacles import Obstacle, obstacle_from_dict
 
 __all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "describe_infeasibility"]
@@ -221,22 +222,41 @@ def _number(value, unit: str = "") -> str:
     return f"{value:.4g}" + (f" {unit}" if unit else "")
 
 
+def _amount(value, unit: str) -> str:
+    if unit == "m" and isinstance(value, (int, float)):
+        return _number(1000.0 * value, "mm")
+    return _number(value, unit)
+
+
+def _interval(run: dict) -> str:
+    start, end = run.get("start_s"), run.get("end_s")
+    if not isinstance(start, (int, float)) or not isinstance(end, (int, float)):
+        return "?"
+    return f"{start:.3f}" if start == end else f"{start:.3f}–{end:.3f}"
+
+
 def describe_infeasibility(item: dict) -> str:
-    """One line for one entry of ``fitness`` → ``infeasibility``: which constraint, where,
-    when and by how much."""
+    """One line for one entry of ``fitness`` → ``infeasibility`` (the report's and the replay
+    panel's): which constraint, where, by how much at its worst instant, and the intervals where
+    it is broken (files written before the intervals were kept give the worst instant only)."""
     unit = item.get("unit", "")
-    text = f"{item.get('constraint', '?')}: {item.get('where', '?')}"
-    if item.get("time_s") is not None:
+    what = DESCRIPTIONS.get(item.get("constraint"), item.get("constraint", "?"))
+    text = f"{what}: {item.get('where', '?')}, by {_amount(item.get('amount'), unit)}"
+    if isinstance(item.get("time_s"), (int, float)):
         text += f" at t = {item['time_s']:.3f} s"
-    text += f", by {_number(item.get('amount'), unit)}"
     if item.get("limit") is not None:
-        text += f" (limit {_number(item['limit'], unit)})"
+        text += f" (limit {_amount(item['limit'], unit)})"
+    runs = [run for run in item.get("intervals") or [] if isinstance(run, dict)]
+    if runs and not (len(runs) == 1 and runs[0].get("start_s") == runs[0].get("end_s")):
+        shown = ", ".join(_interval(run) for run in runs[:3]) + (", …" if len(runs) > 3 else "")
+        text += f"; broken over {shown} s" + (f" ({len(runs)} intervals)" if len(runs) > 1 else "")
     return text
 
 
 def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> list[str]:
     """The lines of a plan's numbers for the replay page: f and its terms, feasibility (with
-    the reasons when the file gives them), clearance, peak torques, the time-optimal reference."""
+    the reasons when the file gives them), clearance, peak torques and speeds, the time-optimal
+    reference."""
     fitness = document.get("fitness", {})
     names = list(joint_names or document.get("robot", {}).get("joints", []))
     lines = [
@@ -259,15 +279,17 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
                          f"{'?' if obstacle is None else obstacle + 1} at t = {_number(exact.get('time_s'), 's')}")
     else:
         lines.append("min clearance - (no obstacles)")
-    peaks = fitness.get("peak_torque")
-    limits = document.get("scenario", {}).get("torque_limits") or []
-    if peaks:
-        parts = []
-        for j, peak in enumerate(peaks):
-            name = names[j] if j < len(names) else f"joint {j + 1}"
-            limit = limits[j] if j < len(limits) else None
-            parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
-        lines.append("peak torque " + ", ".join(parts) + " N·m")
+    scenario = document.get("scenario", {})
+    for label, key, limits_key, unit in (("peak torque", "peak_torque", "torque_limits", "N·m"),
+                                         ("peak speed", "peak_velocity", "velocity_limits", "rad/s")):
+        peaks, limits = fitness.get(key), scenario.get(limits_key) or []
+        if peaks:
+            parts = []
+            for j, peak in enumerate(peaks):
+                name = names[j] if j < len(names) else f"joint {j + 1}"
+                limit = limits[j] if j < len(limits) else None
+                parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
+            lines.append(f"{label} " + ", ".join(parts) + f" {unit}")
     reference = document.get("time_optimal") or {}
     if reference.get("duration_s") is not None:
         applied = "shown, " if reference.get("applied") else ""

@@ -7,7 +7,8 @@ A scene is a TOML file (read with the standard library's ``tomllib``)::
     goal = [0.6096, 0.0]                  # or goal_q
     margin = 0.01                         # and link_radius ("urdf" or "none"), joint_margin,
                                           # weights (four numbers, or a table
-                                          # by term name), torque_limits, gravity,
+                                          # by term name), torque_limits,
+                                          # velocity_limits (or "none"), gravity,
                                           # via_points, samples, elbow, tip
     [optimizer]                           # method, evals, seed, colony, mode, update, polish
     seed = 3
@@ -38,7 +39,8 @@ ROBOT_KEY = "robot"
 SCENE_OPTIONS = {  # TOML key → command-line option
     "start": "--start", "start_q": "--start-q", "goal": "--goal", "goal_q": "--goal-q", "elbow": "--elbow",
     "tip": "--tip", "margin": "--margin", "link_radius": "--link-radius", "joint_margin": "--joint-margin",
-    "weights": "--weights", "torque_limits": "--torque-limits", "gravity": "--gravity", "via_points": "--via-points",
+    "weights": "--weights", "torque_limits": "--torque-limits",
+    "velocity_limits": "--velocity-limits", "gravity": "--gravity", "via_points": "--via-points",
     "samples": "--samples",
 }
 OPTIMIZER_OPTIONS = {"method": "--method", "evals": "--evals", "seed": "--seed", "colony": "--colony",
@@ -132,6 +134,9 @@ def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str
         limits = scenario.get("torque_limits")
         if limits is not None:
             arguments.append(("--torque-limits", ["nan" if v is None else repr(float(v)) for v in limits]))
+        # files from before the velocity limits were kept were planned without them
+        speeds = scenario.get("velocity_limits") or [None] * len(solution["q_start"])
+        arguments.append(("--velocity-limits", ["none" if v is None else repr(float(v)) for v in speeds]))
         weights = scenario.get("term_weights") or scenario.get("weights")
         if weights is not None:
             arguments += _value("--weights", weights, "weights")

@@ -125,6 +125,8 @@ class PlanarArm:
     plane : PlaneFrame
     torque_limits_Nm : (n,) array
         URDF ``effort`` limits in N·m; NaN where not given (0 or missing).
+    velocity_limits_rad_s : (n,) array
+        URDF ``velocity`` limits in rad/s; NaN where not given (0 or missing).
     position_lower_rad, position_upper_rad : (n,) arrays
         URDF joint limits in rad; −π / +π where not given (continuous joints, or lower ≥ upper).
     position_limits_given : (n,) bool array
@@ -277,6 +279,8 @@ class PlanarArm:
         model = self.model
         effort = np.array(model.effortLimit, float)
         self.torque_limits_Nm = np.where(effort > 0, effort, np.nan)
+        speed = np.array(model.velocityLimit, float)
+        self.velocity_limits_rad_s = np.where(speed > 0, speed, np.nan)
         lower = np.full(self.n, -np.pi)
         upper = np.full(self.n, np.pi)
         given = np.zeros(self.n, bool)

@@ -37,8 +37,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.plane_geometry import annulus
+from .constraints.joints import JOINT_LIMIT_TOLERANCE_RAD
+from .constraints.velocity import VelocityLimits, add_velocity_excess
 from .cost import PAPER_TERMS
-from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD
 from .obstacles import Obstacle
 
 if TYPE_CHECKING:
@@ -245,7 +246,7 @@ def _core_gap(ax, ay, bx, by, cores, counts, all_normals, all_offsets, m):
 def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance, excess):
     """Add to ``excess`` (B,) the joint-limit excess between the samples, as
     :func:`abc_traj.motion.trajectory.between_samples_range` and
-    :func:`abc_traj.motion.infeasibility.joint_excess_between` have it; true_limits (3, n): lower and upper
+    :meth:`abc_traj.motion.constraints.JointLimits.excess_between` has it; true_limits (3, n): lower and upper
     limits and span, rad. Intervals whose cubic cannot reach a limit (its extremes lie within
     4/27 · h (|q̇0| + |q̇1|) of its ends) are skipped."""
     batch, n = X.shape[0], q.shape[1]
@@ -519,6 +520,8 @@ class FusedEvaluator:
                                 arm.position_upper_rad - arm.position_lower_rad], float)
         self.true_limits = np.array([arm.position_lower_rad, arm.position_upper_rad,
                                      arm.position_upper_rad - arm.position_lower_rad], float)
+        speeds = [c for c in problem.constraints if isinstance(c, VelocityLimits)]
+        self.velocity_limits = speeds[0].limits_rad_s if speeds else None
         self.margin = float(problem.margin_m)
         self.shapes = compiled_obstacles(problem.obstacles, self.margin)
         self.link_radii = np.ascontiguousarray(problem.link_radii_m, float)
@@ -560,6 +563,8 @@ class FusedEvaluator:
                    excess, obstacle_excess)
         joint_excess_between(X, q, qd, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
                              self.true_limits, JOINT_LIMIT_TOLERANCE_RAD, excess)
+        if self.velocity_limits is not None:
+            add_velocity_excess(qd, self.per_candidate, self.velocity_limits, excess)
         if with_swept:
             excess += obstacle_excess
         return f, excess

@@ -285,6 +285,7 @@ def result_dict(result: PlanResult) -> dict:
             "weights": list(problem.weights),
             "term_weights": dict(problem.term_weights),
             "torque_limits": [finite_or_none(v) for v in problem.torque_limits_Nm],
+            "velocity_limits": [finite_or_none(v) for v in problem.velocity_limits_rad_s],  # rad/s, None: none
             "gravity": arm.gravity.tolist(),
             "via_points": problem.via_points,
             "samples_per_segment": problem.samples_per_segment,
@@ -329,6 +330,7 @@ def result_dict(result: PlanResult) -> dict:
             "swept_clearance": finite_or_none(solution.swept_clearance_m),
             "exact_clearance": None if result.exact_clearance is None else result.exact_clearance.as_dict(),
             "peak_torque": solution.peak_torque_Nm.tolist(),
+            "peak_velocity": solution.peak_velocity_rad_s.tolist(),
             "feasible": result.feasible,
             "infeasibility": [dict(item) for item in result.infeasibility],
             # why no motion at all can be feasible (a pose that cannot be held), empty where one can

@@ -17,13 +17,13 @@ from scipy import ndimage
 
 from ..config import DEFAULTS
 from ..model.robot import PlanarArm, wrap_angle
-from ..motion import constraints
 from ..motion.collision import urdf_link_radii_m
+from ..motion.constraints import Clearance, Constraint, JointLimits, TorqueLimits, VelocityLimits, broken_constraint
 from ..motion.cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
+from ..motion.evaluation import Evaluation
 from ..motion.fused import FusedEvaluator, missing_compiled_form
-from ..motion.infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint, broken_constraints
 from ..motion.obstacles import Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
-from ..motion.trajectory import Samples, ViaPointTrajectory
+from ..motion.trajectory import ViaPointTrajectory
 
 __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII", "broken_constraint"]
 
@@ -33,23 +33,6 @@ SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
 # How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
 # (the paper's, where the safety margin stands for their thickness).
 LINK_RADII = ("urdf", "none")
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """Everything computed for a batch of B decision vectors at one sampling density."""
-
-    trajectory: ViaPointTrajectory
-    samples: Samples  # t (B, N) s; q, qd, qdd (B, N, n)
-    tau_Nm: np.ndarray  # (B, N, n)
-    chain_m: np.ndarray  # (B, N, n + 1, 2) joint origins and tip, plane coordinates
-    q_goal: np.ndarray  # (B, n) rad
-    terms: CostTerms  # each (B,)
-    limit_excess: np.ndarray  # (B,) ≥ 0: torque and joint-limit excesses, each relative to its limit
-    gaps_m: np.ndarray  # (B, N, L, M) signed gap of each link (capsule) to each obstacle inflated by the margin
-    swept_gaps_m: np.ndarray  # (B, M) lower bound on each obstacle's gap over the whole motion
-    # (B,) ≥ 0: limit_excess, sampled depths in the inflated obstacles, swept depths in the true ones
-    violation: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -67,7 +50,8 @@ class Solution:
     dense: Evaluation  # batch of one, at DENSE_FACTOR × the sampling density
     min_clearance_m: float  # dense, against the true obstacles; +inf without obstacles
     peak_torque_Nm: np.ndarray  # (n,) dense
-    feasible: bool  # dense: torques and joint limits kept, no link touches an obstacle
+    peak_velocity_rad_s: np.ndarray  # (n,) dense
+    feasible: bool  # dense: torque, joint and velocity limits kept, no link touches an obstacle
     infeasibility: tuple[dict, ...] = ()  # dense: each broken constraint, where, when, by how much
     swept_clearance_m: float = np.inf  # dense lower bound over the whole motion, between samples too
 
@@ -103,6 +87,9 @@ class PlanningProblem:
         which update the default ones (the paper's 1, 2, 2, 1).
     torque_limits_Nm
         Per-joint torque limits in N·m (NaN = none); default the URDF's.
+    velocity_limits_rad_s
+        Per-joint velocity limits in rad/s (NaN = none), or "none" for no limits (the paper's
+        model); default the URDF's ``velocity`` attributes.
     via_points
         Number mp ≥ 1 of via points.
     samples_per_segment
@@ -143,6 +130,7 @@ class PlanningProblem:
         obstacles: Iterable[Obstacle | dict | Sequence[float]] = (),
         weights: Sequence[float] | Mapping[str, float] | None = None,
         torque_limits_Nm: Sequence[float] | None = None,
+        velocity_limits_rad_s: Sequence[float] | str | None = None,
         via_points: int = DEFAULTS.via_points,
         samples_per_segment: int = DEFAULTS.samples_per_segment,
         margin_m: float = DEFAULTS.margin_m,
@@ -192,6 +180,13 @@ class PlanningProblem:
         if limits.size != n or np.any(limits <= 0) or np.any(np.isinf(limits)):
             raise ValueError(f"torque limits need {n} positive numbers (N·m)")
         self.torque_limits_Nm = limits
+        if isinstance(velocity_limits_rad_s, str) and velocity_limits_rad_s != "none":
+            raise ValueError(f'velocity limits are numbers or "none", got {velocity_limits_rad_s!r}')
+        speeds = (arm.velocity_limits_rad_s if velocity_limits_rad_s is None else np.full(n, np.nan)
+                  if isinstance(velocity_limits_rad_s, str) else np.asarray(velocity_limits_rad_s, float).ravel())
+        if speeds.size != n or np.any(speeds <= 0) or np.any(np.isinf(speeds)):
+            raise ValueError(f"velocity limits need {n} positive numbers (rad/s)")
+        self.velocity_limits_rad_s = speeds
 
         self.start_point = None if start is None else arm.check_reachable(_vector(start, 2, "start"), "start")
         self.goal_point = None if goal is None else arm.check_reachable(_vector(goal, 2, "goal"), "goal")
@@ -225,6 +220,7 @@ class PlanningProblem:
         self._check_obstacles_clear_of_endpoints()
         self._build_bounds()
         self._kept_limits_rad = self._limits_kept_inside()
+        self.constraints = self._constraints()
         self.no_feasible_motion = self._poses_that_cannot_be_held()
 
     # ------------------------------------------------------------------------ set-up
@@ -283,6 +279,17 @@ class PlanningProblem:
         narrow = lower > upper  # a range narrower than twice the margin: keep its middle
         middle = 0.5 * (arm.position_lower_rad + arm.position_upper_rad)
         return np.where(narrow, middle, lower), np.where(narrow, middle, upper)
+
+    def _constraints(self) -> tuple[Constraint, ...]:
+        """The constraints the violation sums, in this order (docs/METHOD.md §4)."""
+        arm = self.arm
+        found: list[Constraint] = [TorqueLimits(self.torque_limits_Nm, arm.joint_names),
+                                   JointLimits(arm, *self._kept_limits_rad)]
+        if not np.isnan(self.velocity_limits_rad_s).all():
+            found.append(VelocityLimits(self.velocity_limits_rad_s, arm.joint_names))
+        if self.obstacles:
+            found.append(Clearance(self.obstacles, self.margin_m))
+        return tuple(found)
 
     def _poses_that_cannot_be_held(self) -> tuple[str, ...]:
         """Why no motion can be feasible, one sentence each: the motion starts and ends at rest, so
@@ -392,8 +399,6 @@ class PlanningProblem:
         motion = Motion(tau, self.torque_limits_Nm, samples.q, samples.qd, chain[:, :, -1], trajectory.duration_s)
         terms = combine(evaluate_terms(motion, self.term_weights), depth.max(axis=1, initial=0.0), self.term_weights,
                         self.penetration_gain_per_m)
-        limit_excess = (constraints.limit_excess(self, samples.q, tau, *self._kept_limits_rad)
-                        + constraints.excess_between(self.arm, samples))
         if self.obstacles:
             k = samples_per_segment or self.samples_per_segment
             bounds = trajectory.interval_bounds(k, self.arm.angle_mixing)
@@ -401,9 +406,13 @@ class PlanningProblem:
                                bounds.step_s)
         else:
             swept = np.zeros((X.shape[0], 0))
-        # The margin is kept at the samples; between them the swept bound keeps the true obstacle.
-        between = np.maximum(0.0, -(swept + self.margin_m)) / self._sizes_m
-        violation = limit_excess + (depth / self._inflated_sizes_m + between).sum(axis=1)
+        partial = Evaluation(trajectory, samples, tau, chain, q_goal, terms, np.zeros(0), gaps, swept, np.zeros(0))
+        limit_excess, violation = np.zeros(len(X)), np.zeros(len(X))
+        for constraint in self.constraints:
+            excess = constraint.excess(partial)
+            violation += excess
+            if constraint.robot_limit:
+                limit_excess += excess
         return Evaluation(trajectory, samples, tau, chain, q_goal, terms, limit_excess, gaps, swept, violation)
 
     def evaluate(self, X: np.ndarray, slacks: bool = False) -> tuple[np.ndarray, ...]:
@@ -425,8 +434,11 @@ class PlanningProblem:
         return evaluation.terms.f, evaluation.violation
 
     def constraint_slacks(self, evaluation: Evaluation) -> np.ndarray:
-        """(B, C) slack of each constraint that the violation sums (:func:`abc_traj.motion.constraints.slacks`)."""
-        return constraints.slacks(self, evaluation)
+        """(B, C) slack of each constraint that the violation sums, ≥ 0 where it is kept, each
+        relative to its limit's size as there (:meth:`Constraint.slacks
+        <abc_traj.motion.constraints.Constraint.slacks>`). They are smooth in x where the
+        violation's maxima are not."""
+        return np.concatenate([c.slacks(evaluation) for c in self.constraints], axis=1)
 
     def fitness(self, X: np.ndarray) -> np.ndarray:
         """Fitness f (B,) alone: the paper's penalty formulation."""
@@ -450,7 +462,7 @@ class PlanningProblem:
         coarse = self.evaluate_batch(x)
         dense = self.evaluate_batch(x, self.dense_samples_per_segment)
         via_q, via_qd, times, z = self.split(x)
-        problems = tuple(broken_constraints(self, dense))
+        problems = tuple(entry for constraint in self.constraints for entry in constraint.broken(dense))
         return Solution(
             x=x[0].copy(),
             q_start=self.q_start.copy(),
@@ -463,6 +475,7 @@ class PlanningProblem:
             dense=dense,
             min_clearance_m=float(dense.gaps_m[0].min(initial=np.inf)) + self.margin_m,
             peak_torque_Nm=np.abs(dense.tau_Nm[0]).max(axis=0),
+            peak_velocity_rad_s=np.abs(dense.samples.qd[0]).max(axis=0),
             feasible=not problems,
             infeasibility=problems,
             swept_clearance_m=float(dense.swept_gaps_m[0].min(initial=np.inf)) + self.margin_m,
@@ -484,12 +497,10 @@ class PlanningProblem:
         return X
 
     def dense_excess(self, X: np.ndarray) -> np.ndarray:
-        """(B,) torque and joint-limit excess at the dense re-check, against the true limits (0
-        where both hold, joint limits to within the rounding tolerance)."""
+        """(B,) torque, joint and velocity-limit excess at the dense re-check, against the true
+        limits (0 where all hold, joint limits to within the rounding tolerance)."""
         dense = self.evaluate_batch(X, self.dense_samples_per_segment)
-        tolerance = JOINT_LIMIT_TOLERANCE_RAD
-        return constraints.limit_excess(self, dense.samples.q, dense.tau_Nm, self.arm.position_lower_rad - tolerance,
-                                  self.arm.position_upper_rad + tolerance)
+        return sum(c.dense_excess(dense) for c in self.constraints if c.robot_limit)
 
     @property
     def dense_samples_per_segment(self) -> int:

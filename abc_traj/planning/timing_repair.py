@@ -1,5 +1,5 @@
-"""The timing repair: slow a plan down just enough that the dense re-check keeps every torque
-limit (docs/METHOD.md §6, step 3)."""
+"""The timing repair: slow a plan down just enough that the dense re-check keeps every torque and
+velocity limit (docs/METHOD.md §6, step 3)."""
 
 from __future__ import annotations
 
@@ -11,11 +11,13 @@ __all__ = ["stretch_timing"]
 
 
 def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> tuple[np.ndarray, float, int]:
-    """Slow the plan ``x`` down just enough that the dense re-check keeps every torque limit.
+    """Slow the plan ``x`` down just enough that the dense re-check keeps every torque and
+    velocity limit.
 
-    Torques from velocities and accelerations shrink as the timing stretches (the path stays
-    the same, see :meth:`PlanningProblem.time_scaled`); gravity's share does not. Scales are
-    tried in batches of 8 at the dense check, each candidate counted as ``DENSE_FACTOR``
+    Velocities shrink as 1/s when the timing stretches by s (the path stays the same, see
+    :meth:`PlanningProblem.time_scaled`), and so do the torques from velocities and
+    accelerations; gravity's share does not. Scales are tried in batches of up to 8 at the dense
+    check (fewer where the budget left is smaller), each candidate counted as ``DENSE_FACTOR``
     evaluations, within ``max_evals``: first spread from 1.0001 to the slowest timing the
     bounds allow, then between the last scale that failed and the first that held. Returns
     (x, scale, evaluations): the smallest scale found that holds, or the input with scale 1
@@ -23,14 +25,17 @@ def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> t
     """
     if max_evals < DENSE_FACTOR or problem.dense_excess(x)[0] == 0:
         return x, 1.0, min(DENSE_FACTOR, max_evals)
-    nfev, batch = DENSE_FACTOR, 8
+    nfev = DENSE_FACTOR
+    batch = min(8, (max_evals - nfev) // DENSE_FACTOR)
     times = problem.split(np.atleast_2d(x))[2][0]
     slowest = SEGMENT_TIME_BOUNDS_S[1] / times.max()
-    if slowest <= 1.0:
+    if slowest <= 1.0 or batch < 1:
         return x, 1.0, nfev
     failed, held = 1.0, None
-    scales = 1.0 + np.geomspace(1e-4, max(slowest - 1.0, 1e-4), batch)
-    while nfev + DENSE_FACTOR * batch <= max_evals:
+    # from just above 1 to the slowest timing (the slowest alone where one scale is all there is)
+    spread = np.geomspace(1e-4, max(slowest - 1.0, 1e-4), batch) if batch > 1 else np.array([slowest - 1.0])
+    scales = 1.0 + spread
+    while batch >= 1:
         holds = problem.dense_excess(problem.time_scaled(x, scales)) == 0
         nfev += DENSE_FACTOR * batch
         if not holds.any() and held is None:
@@ -40,6 +45,7 @@ def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> t
             held = scales[first]
         if first > 0:
             failed = scales[first - 1]
+        batch = min(8, (max_evals - nfev) // DENSE_FACTOR)
         scales = np.linspace(failed, held, batch + 2)[1:-1]
     if held is None:
         return x, 1.0, nfev
