@@ -307,7 +307,9 @@ def test_broken_xml_is_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_polish_spends_its_share_inside_the_budget(tmp_path):
-    proc = run_plan(PLANAR_2R, "--method", "paper", "--evals", 600, "--polish", "--out", tmp_path / "out")
+    # the paper's model: its penalised f knows no velocity limits, so its short run would break them
+    proc = run_plan(PLANAR_2R, "--method", "paper", "--evals", 600, "--polish", "--velocity-limits", "none",
+                    "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     optimizer = load_result(tmp_path / "out")["optimizer"]
     assert optimizer["nfev"] <= 600 and optimizer["polish"] is True
