@@ -269,6 +269,7 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
         ([PLANAR_2R, "--velocity-limits", 10, 10, 10], "--velocity-limits needs 2 numbers"),
         ([PLANAR_2R, "--velocity-limits", 0, 10], "must be a number in (0, 1000000] rad/s, got '0'"),
+        ([PLANAR_2R, "--time-limit", 0], "argument --time-limit: must be a number in (0, 1000000] s, got '0'"),
         ([PLANAR_2R, "--weights", 1, 2, 2], "--weights takes four numbers"),
         ([PLANAR_2R, "--weights", "jerk=1"], "no cost term named 'jerk'"),
         ([PLANAR_2R, "--weights", "f_q=-1"], "argument --weights f_q: must be a number in [0, 1000000]"),

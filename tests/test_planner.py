@@ -138,3 +138,25 @@ def test_a_plan_is_the_same_bits_whatever_the_blas_threads():
                            env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}).stdout
             for threads in ("1", "2")]
     assert runs[0] == runs[1] and len(runs[0].strip()) == 2 * 8 * 9  # nine float64s, bit for bit
+
+
+@pytest.mark.parametrize("method", ["hybrid", "paper", "scipy DE"])
+def test_a_time_limit_stops_the_search_with_the_best_plan_so_far(arm2, method):
+    from abc_traj.planning.planner import result_dict
+
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), obstacles=[(0.3, -0.3, 0.05)])
+    budget = 10_000_000  # far more than fits in the time: the time limit ends the search
+    result = plan(problem, method=method, max_evals=budget, seed=0, time_limit_s=0.3)
+    assert result.stopped_by_time and result.optimizer.nfev < budget
+    assert np.isfinite(result.solution.terms.f) and len(result.solution.x) == problem.dim
+    document = result_dict(result)["optimizer"]
+    assert document["time_limit_s"] == 0.3 and document["stopped_by_time"] is True
+
+
+def test_a_time_limit_that_is_not_reached_leaves_the_plan_as_it_is(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    limited = plan(problem, method="paper", max_evals=1000, seed=2, time_limit_s=1e5)
+    assert not limited.stopped_by_time and limited.optimizer.nfev == 1000
+    np.testing.assert_array_equal(limited.solution.x, plan(problem, method="paper", max_evals=1000, seed=2).solution.x)
+    with pytest.raises(ValueError, match="the time limit must be a positive number of seconds"):
+        plan(problem, time_limit_s=0.0)

@@ -61,6 +61,7 @@ SAMPLES = whole(2, 1000)
 COLONY = whole(4, 1000)
 EVALS = whole(2, 10_000_000)
 SEED = whole(0, 2**32 - 1)
+TIME_LIMIT_S = real(0.0, 1e6, low_open=True, unit="s")
 
 
 def shape_number(unit: str) -> Callable[[str], float]:
@@ -158,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
                           f"{default_colony_size('paper')} for paper)")
     opt.add_argument("--evals", type=EVALS, default=DEFAULTS.max_evals, metavar="N",
                      help=f"evaluation budget (default {DEFAULTS.max_evals})")
+    opt.add_argument("--time-limit", type=TIME_LIMIT_S, metavar="S",
+                     help="a budget in seconds beside --evals: the search stops when either is spent, with the best "
+                          "plan so far (give a large --evals for the time alone)")
     opt.add_argument("--seed", type=SEED, default=DEFAULTS.seed, metavar="N",
                      help=f"seed of every random choice (default {DEFAULTS.seed})")
     opt.add_argument("--mode", choices=MODES, default=None,

@@ -129,8 +129,9 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     for note in notes:
         print(note)
     colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if runs_colony(args.method) else ""
-    print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, "
-          f"{args.evals} evaluations, seed {args.seed}", flush=True)
+    budget = f"{args.evals} evaluations" + (f" or {args.time_limit:g} s" if args.time_limit else "")
+    print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, {budget}, seed {args.seed}",
+          flush=True)
     for reason in problem.no_feasible_motion:
         print(f"note: no motion can be feasible: {reason}; planning the least infeasible one", flush=True)
     if problem.numpy_reason:
@@ -151,7 +152,8 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
 
     try:
         result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
-                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish, progress=progress)
+                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish, progress=progress,
+                      time_limit_s=args.time_limit)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
     finally:

@@ -105,5 +105,6 @@ def format_report(result: PlanResult) -> str:
         how = f"{opt.nit} ABC cycles, {opt.nscout} scouts{polish}"
     else:  # a minimiser of abc_traj.optimize.registry (the report keeps its words of the flat layout)
         how = f"{opt.nit} iterations" if opt.nit else "a minimiser of abc_traj.optimize.registry"
-    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how})")
+    stopped = f"; stopped at the time limit of {result.time_limit_s:g} s" if result.stopped_by_time else ""
+    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how}{stopped})")
     return "\n".join(lines)

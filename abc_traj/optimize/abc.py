@@ -63,13 +63,14 @@ __all__ = [
     "DEFAULT_COLONY_SIZE",
     "DEFAULT_MAX_EVALS",
     "DEFAULT_POLISH_SHARE",
+    "STOP_CALLBACK",
     "deb_better",
     "minimize",
     "selection_probabilities",
 ]
 
 _UPDATE_MODES = ("batch", "sequential")
-_STOP_CALLBACK = "callback function requested stop early"
+STOP_CALLBACK = "callback function requested stop early"  # the result's message when a callback stopped it
 
 
 class ABCSolver:
@@ -337,7 +338,7 @@ class ABCSolver:
                 except StopIteration:
                     stop = True
                 if stop:
-                    self._stop_message = _STOP_CALLBACK
+                    self._stop_message = STOP_CALLBACK
                     break
         if self.polish_evals and self._stop_message is None and self.polish_nfev == 0:
             self._polish()

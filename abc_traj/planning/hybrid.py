@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,8 +20,8 @@ from ..optimize import rules as abc_rules
 from .problem import PlanningProblem
 from .timing_repair import stretch_timing
 
-__all__ = ["HybridSettings", "HYBRID", "Recorder", "LaunchFace", "launched", "waits", "run", "REPAIR_SHARE",
-           "REPAIR_MIN_EVALS", "reporter"]
+__all__ = ["HybridSettings", "HYBRID", "Recorder", "TimeUp", "LaunchFace", "launched", "waits", "run", "REPAIR_SHARE",
+           "REPAIR_MIN_EVALS", "reporter", "evaluations_within"]
 
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
 REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
@@ -113,18 +114,27 @@ def _boolean(text: str) -> bool:
 HYBRID = HybridSettings()
 
 
+class TimeUp(Exception):
+    """A plan's time limit has passed (raised by a :class:`Recorder` with a deadline)."""
+
+
 class Recorder:
     """Counts every evaluation of a vectorised (f, violation) function, keeps the best point in
-    Deb's order and, with ``history``, every value in order."""
+    Deb's order and, with ``history``, every value in order. With ``deadline_s`` (a
+    ``time.perf_counter()`` value) it raises :class:`TimeUp` instead of evaluating once that time
+    has passed and a best point is known."""
 
-    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], history: bool = True):
-        self.func, self.keeps_history = func, history
+    def __init__(self, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], history: bool = True,
+                 deadline_s: float | None = None):
+        self.func, self.keeps_history, self.deadline_s = func, history, deadline_s
         self.values: list[np.ndarray] = []
         self.violations: list[np.ndarray] = []
         self.nfev = 0
         self.best: tuple[np.ndarray | None, float, float] = (None, np.inf, np.inf)
 
     def __call__(self, X: np.ndarray, **options: object) -> tuple[np.ndarray, ...]:
+        if self.deadline_s is not None and self.best[0] is not None and time.perf_counter() > self.deadline_s:
+            raise TimeUp
         out = self.func(X, **options)
         f, v = out[:2]
         if self.keeps_history:
@@ -241,21 +251,84 @@ class LaunchFace:
         return np.clip(X, self.full_bounds[:, 0], self.full_bounds[:, 1])
 
 
+def evaluations_within(problem: PlanningProblem, seconds: float, colony_size: int, seed: int | None) -> tuple[int, int]:
+    """How many evaluations of ``problem`` fit in ``seconds``, from the time of batches of random
+    candidates (after one that loads the compiled kernels) for a twentieth of that time, at most
+    0.05 s: (evaluations, evaluations the estimate spent). It keeps a fifth of the time in hand,
+    since the refinements' smaller batches cost more per candidate than the colony's."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(6)[5])
+    low, high = problem.bounds[:, 0], problem.bounds[:, 1]
+    problem.evaluate(rng.uniform(low, high, size=(1, problem.dim)))
+    started, batches, elapsed = time.perf_counter(), 0, 0.0
+    while batches < 4 or (elapsed < min(0.05, seconds / 20) and batches < 64):
+        problem.evaluate(rng.uniform(low, high, size=(colony_size, problem.dim)))
+        batches, elapsed = batches + 1, time.perf_counter() - started
+    return int(0.8 * seconds * batches * colony_size / elapsed), 1 + batches * colony_size
+
+
 def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, max_evals: int, seed: int | None,
-        limit: int | None, progress: Callable[[int, float], object] | None
+        limit: int | None, progress: Callable[[int, float], object] | None, time_limit_s: float | None = None,
         ) -> tuple[OptimizeResult, np.ndarray, float, int]:
-    """Plan ``problem``: returns (result, repaired x, time scale, repair evaluations)."""
-    record = Recorder(problem.evaluate)
+    """Plan ``problem``: returns (result, repaired x, time scale, repair evaluations).
+
+    With ``time_limit_s`` the budget is the smaller of ``max_evals`` and the evaluations that fit
+    in that time (:func:`evaluations_within`, whose own evaluations count too), and the search
+    stops where the time is up with the best point so far; the timing repair follows.
+    """
+    started = time.perf_counter()
+    pilot_nfev = 0
+    if time_limit_s is not None:
+        fit, pilot_nfev = evaluations_within(problem, time_limit_s, colony_size, seed)
+        max_evals = max(min(max_evals - pilot_nfev, fit), colony_size)
+    record = Recorder(problem.evaluate, deadline_s=None if time_limit_s is None else started + time_limit_s)
     repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
     search_evals = max_evals - repair_evals
+    searches: list[_Search] = []
+    polish_counts, stopped_by_time = (0, 0, 0), False
+    try:
+        polish_counts = _search(problem, settings, record, searches, colony_size, search_evals, seed, limit, progress)
+    except TimeUp:
+        stopped_by_time = True
+    snap_nfev, slsqp_nfev, nelder_mead_nfev = polish_counts
+    polish_nfev = snap_nfev + slsqp_nfev + nelder_mead_nfev
+    colony_nfev = sum(search.colony.nfev for search in searches)
+    best = record.best
+    # stopped by the time limit, the repair keeps its own share (the rest of the budget would outlast the time)
+    repair_budget = repair_evals if stopped_by_time else max_evals - record.nfev
+    x, scale, repair_nfev = stretch_timing(problem, best[0], repair_budget)
+    history_f, history_v = record.history()
+    stop = f", stopped when the time limit of {time_limit_s:g} s was up" if stopped_by_time else ""
+    pilot = f", {pilot_nfev} timing the evaluation for the time limit" if pilot_nfev else ""
+    optimizer = OptimizeResult(
+        x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev + pilot_nfev,
+        nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
+        limit=searches[0].colony.limit if searches else np.nan, polish_nfev=record.nfev - colony_nfev,
+        success=best[2] <= 0,
+        message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev - polish_nfev},"
+        f" polish by wait snaps {snap_nfev}, SLSQP {slsqp_nfev} and Nelder–Mead {nelder_mead_nfev},"
+        f" timing repair {repair_nfev}{pilot}{stop}",
+        search_nfev={search.name: search.record.nfev for search in searches}, snap_nfev=snap_nfev,
+        slsqp_nfev=slsqp_nfev, nelder_mead_nfev=nelder_mead_nfev, stopped_by_time=stopped_by_time,
+        history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
+    )
+    return optimizer, x, scale, repair_nfev
+
+
+def _search(problem: PlanningProblem, settings: HybridSettings, record: Recorder, searches: list[_Search],
+            colony_size: int, search_evals: int, seed: int | None, limit: int | None,
+            progress: Callable[[int, float], object] | None) -> tuple[int, int, int]:
+    """The box search and the launch-face search, the rest to the better one, then its polish;
+    each search is appended to ``searches`` once its colony has run. Returns the polish's
+    evaluations (snaps, SLSQP, Nelder–Mead)."""
     face_evals = int(settings.face_share * search_evals)
     if min(face_evals, search_evals - face_evals) < colony_size:  # too small to halve: the box alone
         face_evals = 0
     own_finish = settings.own_finish if face_evals else 0.0  # alone, the box search gets the rest anyway
     seeds = np.random.SeedSequence(seed).spawn(5)
-    searches = [_Search("box", record, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
-                        seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep), own_finish=own_finish,
-                        snaps=(lambda x: waits(problem, x)) if settings.wait_snaps else None)]
+    snaps = (lambda x: waits(problem, x)) if settings.wait_snaps else None
+    searches.append(_Search("box", record, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
+                            seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep),
+                            own_finish=own_finish, snaps=snaps))
     overall = progress and (lambda *_: progress(record.nfev, feasible_value(*record.best[1:])))
     if face_evals:
         face = LaunchFace(problem, settings.face_offset)
@@ -270,25 +343,7 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
     winner.refine_from(winner.record.best[0], search_evals - record.nfev - slsqp_evals, np.random.default_rng(seeds[4]),
                        restarts=True, restart_generations=max(settings.polish_generations, 1))
     unspent = (settings.polish_generations or settings.slsqp_steps) and search_evals > record.nfev
-    snap_nfev, slsqp_nfev, nelder_mead_nfev = (winner.polish(search_evals - record.nfev, slsqp_evals) if unspent
-                                               else (0, 0, 0))
-    polish_nfev = snap_nfev + slsqp_nfev + nelder_mead_nfev
-    colony_nfev = sum(search.colony.nfev for search in searches)
-    best = record.best
-    x, scale, repair_nfev = stretch_timing(problem, best[0], max_evals - record.nfev)
-    history_f, history_v = record.history()
-    optimizer = OptimizeResult(
-        x=x, fun=best[1], violation=best[2], feasible=best[2] <= 0, nfev=record.nfev + repair_nfev,
-        nit=sum(search.colony.nit for search in searches), nscout=sum(search.colony.nscout for search in searches),
-        limit=searches[0].colony.limit, polish_nfev=record.nfev - colony_nfev, success=best[2] <= 0,
-        message=f"bee colony {colony_nfev} evaluations, CMA-ES refinement {record.nfev - colony_nfev - polish_nfev},"
-        f" polish by wait snaps {snap_nfev}, SLSQP {slsqp_nfev} and Nelder–Mead {nelder_mead_nfev},"
-        f" timing repair {repair_nfev}",
-        search_nfev={search.name: search.record.nfev for search in searches}, snap_nfev=snap_nfev,
-        slsqp_nfev=slsqp_nfev, nelder_mead_nfev=nelder_mead_nfev,
-        history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f, history_violation=history_v,
-    )
-    return optimizer, x, scale, repair_nfev
+    return winner.polish(search_evals - record.nfev, slsqp_evals) if unspent else (0, 0, 0)
 
 
 class _Search:

@@ -27,7 +27,7 @@ from ..motion import collision
 from ..optimize import abc
 from ..optimize import registry as optimisers
 from . import hybrid, methods
-from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder
+from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder, TimeUp
 from .problem import PlanningProblem, Solution, broken_constraint
 from .timing_repair import stretch_timing
 
@@ -54,6 +54,8 @@ class PlanResult:
     method: str = "paper"
     time_scale: float = 1.0  # > 1 where the timing was stretched to keep the torque limits
     repair_nfev: int = 0  # evaluations spent on that, counted 10 per dense re-check
+    time_limit_s: float | None = None  # the search's time budget, if one was given
+    stopped_by_time: bool = False  # the search stopped when that time was up
 
     @functools.cached_property
     def exact_clearance(self) -> collision.ExactClearance | None:
@@ -109,6 +111,7 @@ def plan(
     polish: bool | float = False,
     progress: Callable[[int, float], object] | None = None,
     settings: HybridSettings | None = None,
+    time_limit_s: float | None = None,
 ) -> PlanResult:
     """Optimise the via points and segment times of ``problem`` with the bee colony.
 
@@ -147,7 +150,14 @@ def plan(
         f so far, or NaN while no feasible point is known), so that what it shows never rises.
     settings
         Only for ``method="hybrid"``: its settings (default :data:`abc_traj.planning.hybrid.HYBRID`).
+    time_limit_s
+        A budget in seconds beside ``max_evals``: the search stops when either is spent, with the
+        best plan found so far (the timing repair, the dense check and coal's check follow). The
+        hybrid sizes its stages to the evaluations that fit in the time; the other methods stop
+        where it is up.
     """
+    if time_limit_s is not None and not (math.isfinite(time_limit_s) and time_limit_s > 0):
+        raise ValueError(f"the time limit must be a positive number of seconds, got {time_limit_s!r}")
     if not callable(method):
         preset = methods.plan_arguments(method)  # a ValueError naming every method
         if len(preset) > 1 and (mode is not None or update != "batch" or polish):
@@ -162,12 +172,13 @@ def plan(
     if method not in methods.COLONY_METHODS:
         if colony_size is not None or limit is not None:
             raise ValueError("colony_size and limit are settings of the bee colony methods, 'hybrid' and 'paper'")
-        return _with_minimiser(problem, method, max_evals, seed, progress)
+        return _with_minimiser(problem, method, max_evals, seed, progress, time_limit_s)
     settings = settings or hybrid.HYBRID
     colony_size = colony_size or (settings.colony if method == "hybrid" else default_colony_size(method))
     started = time.perf_counter()
     if method == "hybrid":
-        optimizer, x, scale, repair_nfev = hybrid.run(problem, settings, colony_size, max_evals, seed, limit, progress)
+        optimizer, x, scale, repair_nfev = hybrid.run(problem, settings, colony_size, max_evals, seed, limit, progress,
+                                                      time_limit_s)
         mode = "feasibility"
     else:
         mode = mode or "penalty"
@@ -182,9 +193,10 @@ def plan(
             rng=seed,
             vectorized=True,
             update=update,
-            callback=hybrid.reporter(progress),
+            callback=_until(started, time_limit_s, hybrid.reporter(progress)),
             polish=polish,
         )
+        optimizer.stopped_by_time = optimizer.message == abc.STOP_CALLBACK and time_limit_s is not None
         x, scale, repair_nfev = optimizer.x, 1.0, 0
     wall_time = time.perf_counter() - started
     return PlanResult(
@@ -202,14 +214,33 @@ def plan(
         method=method,
         time_scale=scale,
         repair_nfev=repair_nfev,
+        time_limit_s=time_limit_s,
+        stopped_by_time=bool(optimizer.get("stopped_by_time", False)),
     )
 
 
+def _until(started: float, time_limit_s: float | None,
+           callback: Callable[[OptimizeResult], object] | None) -> Callable[[OptimizeResult], bool] | None:
+    """The colony's callback: ``callback``, then stop once ``time_limit_s`` has passed since ``started``."""
+    if time_limit_s is None:
+        return callback
+
+    def until(intermediate: OptimizeResult) -> bool:
+        if callback is not None:
+            callback(intermediate)
+        return time.perf_counter() - started > time_limit_s
+
+    return until
+
+
 def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser, max_evals: int, seed: int | None,
-                    progress: Callable[[int, float], object] | None) -> PlanResult:
-    """Plan with a registered or given scipy-style minimiser on the penalised fitness."""
+                    progress: Callable[[int, float], object] | None, time_limit_s: float | None = None) -> PlanResult:
+    """Plan with a registered or given scipy-style minimiser on the penalised fitness (stopped
+    with the best point so far where ``time_limit_s`` is up)."""
     minimiser = optimisers.get(method) if isinstance(method, str) else method
-    record = Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))))
+    started = time.perf_counter()
+    record = Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))),
+                      deadline_s=None if time_limit_s is None else started + time_limit_s)
 
     def objective(X: np.ndarray) -> np.ndarray:
         f = record(np.atleast_2d(X))[0]
@@ -217,8 +248,11 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
             progress(record.nfev, record.best[1])
         return f
 
-    started = time.perf_counter()
-    result = minimiser(objective, problem.bounds, max_evals=max_evals, seed=seed)
+    try:
+        result = minimiser(objective, problem.bounds, max_evals=max_evals, seed=seed)
+    except TimeUp:
+        result = OptimizeResult(x=record.best[0], fun=record.best[1], success=False, stopped_by_time=True,
+                                message=f"stopped when the time limit of {time_limit_s:g} s was up")
     wall_time = time.perf_counter() - started
     history_f, _ = record.history()
     result.update(nfev=record.nfev, nit=result.get("nit", 0), nscout=result.get("nscout", 0),
@@ -227,7 +261,8 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
     name = method if isinstance(method, str) else getattr(method, "__name__", type(method).__name__)
     return PlanResult(problem=problem, solution=problem.decode(result.x), optimizer=result, mode="penalty",
                       update="", polish=False, seed=seed, colony_size=0, max_evals=max_evals, limit=result.limit,
-                      wall_time_s=wall_time, method=name)
+                      wall_time_s=wall_time, method=name, time_limit_s=time_limit_s,
+                      stopped_by_time=bool(result.get("stopped_by_time", False)))
 
 
 def default_colony_size(method: str) -> int:
@@ -306,6 +341,8 @@ def result_dict(result: PlanResult) -> dict:
             "nfev": int(result.optimizer.nfev),
             "nit": int(result.optimizer.nit),
             "wall_time_s": result.wall_time_s,
+            "time_limit_s": result.time_limit_s,  # None: the budget was evaluations alone
+            "stopped_by_time": result.stopped_by_time,
             # the compiled kernels, or numpy where a shape or cost term has no compiled form (and why)
             "evaluation": "compiled" if result.problem.fused else "numpy",
             "evaluation_note": result.problem.numpy_reason,
