@@ -22,7 +22,7 @@ def test_stretched_turn_without_gravity_is_bang_bang_at_the_binding_limit():
     q̇ = 0 terms vanishing for the elbow (sin q2 = 0): the fastest timing accelerates at
     α = min_j τ_j / M_j1 for half the angle and brakes for the other, T = 2 √(θ / α)."""
     arm = PlanarArm(PLANAR_2R, gravity=[0.0, 0.0, 0.0])
-    problem = PlanningProblem(arm, (0, -0.6096), (0.6096, 0))
+    problem = PlanningProblem(arm, (0, -0.6096), (0.6096, 0), velocity_limits_rad_s="none")  # torques alone
     reference = time_optimal(problem, problem.decode(KNOWN_OPTIMUM_X))
     inertia = pin.crba(arm.model, arm.model.createData(), np.zeros(2))
     alpha = np.min(problem.torque_limits_Nm / np.abs(inertia[:, 0]))
@@ -101,8 +101,13 @@ def test_the_retimed_motion_resampled_100_times_as_densely_as_its_check_breaks_n
     t = np.append((grid[:-1, None] + np.diff(grid)[:, None] * inside).ravel(), grid[-1])
     q, qd, qdd = reference.state_at(t)
     peak = np.abs(arm2.inverse_dynamics(q, qd, qdd)).max(axis=0)
-    assert np.all(peak <= problem.torque_limits_Nm)
-    np.testing.assert_allclose(reference.peak_torque_Nm, peak, rtol=1e-6)  # what it reports is what it does
+    speed = np.abs(qd).max(axis=0)
+    assert np.all(peak <= problem.torque_limits_Nm) and np.all(speed <= problem.velocity_limits_rad_s)
+    # what it reports is what it does: no sample above the reported peaks (to 1e-6), none far below
+    assert np.all(peak <= reference.peak_torque_Nm * (1 + 1e-6))
+    assert np.all(speed <= reference.peak_velocity_rad_s * (1 + 1e-6))
+    np.testing.assert_allclose(reference.peak_torque_Nm, peak, rtol=1e-4)
+    np.testing.assert_allclose(reference.peak_velocity_rad_s, speed, rtol=1e-4)
     assert np.all((q >= arm2.position_lower_rad) & (q <= arm2.position_upper_rad))
     capsules = link_gaps(arm2.chain_points(q), problem.obstacles, 0.0, problem.link_radii_m).min(axis=(1, 2))
     assert 0 < reference.min_clearance_m - 1e-9 <= capsules.min() <= reference.min_clearance_m

@@ -47,7 +47,7 @@ def format_time_optimal(reference: TimeOptimal | RetimeError, plan_duration_s: f
         check += ", torques over the limits"
     if reference.speed_bound_reached:
         check += f", joint speed at its {reference.speed_bound_rad_s:g} rad/s bound"
-    return (f"  time-optimal   {reference.duration_s:.4g} s on the same path and torque limits (toppra): "
+    return (f"  time-optimal   {reference.duration_s:.4g} s on the same path, torque and velocity limits (toppra): "
             f"{reference.saved_s:.4g} s, {100 * reference.saved_fraction:.0f} % of the plan's "
             f"{plan_duration_s:.4g} s, left on the table  (its check: {check})")
 
@@ -60,15 +60,17 @@ def format_report(result: PlanResult, retimed: TimeOptimal | None = None) -> str
     """
     import numpy as np
 
+    from ..io.saved import describe_infeasibility
     from ..motion.cost import TERMS
     from ..planning.problem import DENSE_FACTOR
 
     s, problem, arm = result.solution, result.problem, result.problem.arm
     planned = _Numbers(s.terms, result.feasible, result.infeasibility, s.min_clearance_m, result.exact_clearance,
-                       s.peak_torque_Nm, f"dense check, {DENSE_FACTOR}x samples")
+                       s.peak_torque_Nm, s.peak_velocity_rad_s, f"dense check, {DENSE_FACTOR}x samples")
     shown = planned if retimed is None else _Numbers(
         retimed.terms, retimed.feasible, retimed.infeasibility, retimed.min_clearance_m, retimed.exact_clearance,
-        retimed.peak_torque_Nm, f"the retimed motion's check, {retimed.check_samples} samples on toppra's grid")
+        retimed.peak_torque_Nm, retimed.peak_velocity_rad_s,
+        f"the retimed motion's check, {retimed.check_samples} samples on toppra's grid")
 
     def beside(text: str) -> str:  # the planned timing's number, where the motion shown is another
         return "" if retimed is None else f"   planned timing: {text}"
@@ -88,7 +90,7 @@ def format_report(result: PlanResult, retimed: TimeOptimal | None = None) -> str
     lines.append(f"  feasible       {'yes' if shown.feasible else 'NO'}  ({shown.check}{coal})"
                  + beside("yes" if planned.feasible else "NO"))
     for broken in shown.infeasibility:
-        lines.append(f"    {_reason(broken)}")
+        lines.append(f"    {describe_infeasibility(broken)}")
     for reason in problem.no_feasible_motion:
         lines.append(f"    no motion can be feasible: {reason}")
     if problem.obstacles:
@@ -111,23 +113,26 @@ def format_report(result: PlanResult, retimed: TimeOptimal | None = None) -> str
     else:
         lines.append("  min clearance  - (no obstacles)")
 
-    def torques(numbers: _Numbers) -> str:
-        return ", ".join(f"{name} {peak:.3g}" + (f" / {limit:g} N·m" if np.isfinite(limit) else " N·m (no limit)")
-                         for name, peak, limit in zip(arm.joint_names, numbers.peak_torque_Nm,
-                                                      problem.torque_limits_Nm, strict=False))
+    def peaks(values: np.ndarray, limits: np.ndarray, unit: str) -> str:
+        return ", ".join(f"{name} {peak:.3g} " + (f"/ {limit:g} {unit}" if np.isfinite(limit) else f"{unit} (no limit)")
+                         for name, peak, limit in zip(arm.joint_names, values, limits, strict=False))
 
-    lines.append("  peak torque    " + torques(shown) + beside(torques(planned)))
+    lines.append("  peak torque    " + peaks(shown.peak_torque_Nm, problem.torque_limits_Nm, "N·m")
+                 + beside(peaks(planned.peak_torque_Nm, problem.torque_limits_Nm, "N·m")))
+    lines.append("  peak speed     " + peaks(shown.peak_velocity_rad_s, problem.velocity_limits_rad_s, "rad/s")
+                 + beside(peaks(planned.peak_velocity_rad_s, problem.velocity_limits_rad_s, "rad/s")))
     opt = result.optimizer
     local = "CMA-ES refinement and polish" if result.method == "hybrid" else "polish"
     polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
     if result.time_scale != 1.0:
         lines.append(f"  timing         stretched x{result.time_scale:.6g} "
-                     "so that the dense check keeps the torque limits")
+                     "so that the dense check keeps the torque and velocity limits")
     if result.colony_size:  # the bee colony methods
         how = f"{opt.nit} ABC cycles, {opt.nscout} scouts{polish}"
     else:  # a minimiser of abc_traj.optimize.registry (the report keeps its words of the flat layout)
         how = f"{opt.nit} iterations" if opt.nit else "a minimiser of abc_traj.optimize.registry"
-    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how})")
+    stopped = f"; stopped at the time limit of {result.time_limit_s:g} s" if result.stopped_by_time else ""
+    lines.append(f"  evaluations    {opt.nfev} in {result.wall_time_s:.2f} s  (method {result.method}: {how}{stopped})")
     return "\n".join(lines)
 
 
@@ -141,14 +146,6 @@ class _Numbers:
     min_clearance_m: float  # the capsule (or line) links'
     exact: ExactClearance | None  # coal's
     peak_torque_Nm: np.ndarray
+    peak_velocity_rad_s: np.ndarray
     check: str  # which check found these
 
-
-def _reason(broken: dict) -> str:
-    """One broken constraint of the dense check, in words."""
-    what = {"torque": "torque over its limit", "joint_limit": "joint outside its limit",
-            "obstacle": "link inside an obstacle"}[broken["constraint"]]
-    scale = 1000.0 if broken["unit"] == "m" else 1.0
-    unit = "mm" if broken["unit"] == "m" else broken["unit"]
-    return (f"{what}: {broken['where']}, by {broken['amount'] * scale:.4g} {unit} at t = {broken['time_s']:.4g} s "
-            f"(limit {broken['limit']:g} {broken['unit']})")

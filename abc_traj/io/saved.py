@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.robot import PlanarArm, RobotModelError, example_robot_data_dir
+from ..motion.constraints import DESCRIPTIONS
 from ..motion.obstacles import Obstacle, obstacle_from_dict
 
 __all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "shown_fitness",
@@ -222,16 +223,34 @@ def _number(value, unit: str = "") -> str:
     return f"{value:.4g}" + (f" {unit}" if unit else "")
 
 
+def _amount(value, unit: str) -> str:
+    if unit == "m" and isinstance(value, (int, float)):
+        return _number(1000.0 * value, "mm")
+    return _number(value, unit)
+
+
+def _interval(run: dict) -> str:
+    start, end = run.get("start_s"), run.get("end_s")
+    if not isinstance(start, (int, float)) or not isinstance(end, (int, float)):
+        return "?"
+    return f"{start:.3f}" if start == end else f"{start:.3f}–{end:.3f}"
+
+
 def describe_infeasibility(item: dict) -> str:
-    """One line for one entry of ``fitness`` → ``infeasibility``: which constraint, where,
-    when and by how much."""
+    """One line for one entry of ``fitness`` → ``infeasibility`` (the report's and the replay
+    panel's): which constraint, where, by how much at its worst instant, and the intervals where
+    it is broken (files written before the intervals were kept give the worst instant only)."""
     unit = item.get("unit", "")
-    text = f"{item.get('constraint', '?')}: {item.get('where', '?')}"
-    if item.get("time_s") is not None:
+    what = DESCRIPTIONS.get(item.get("constraint"), item.get("constraint", "?"))
+    text = f"{what}: {item.get('where', '?')}, by {_amount(item.get('amount'), unit)}"
+    if isinstance(item.get("time_s"), (int, float)):
         text += f" at t = {item['time_s']:.3f} s"
-    text += f", by {_number(item.get('amount'), unit)}"
     if item.get("limit") is not None:
-        text += f" (limit {_number(item['limit'], unit)})"
+        text += f" (limit {_amount(item['limit'], unit)})"
+    runs = [run for run in item.get("intervals") or [] if isinstance(run, dict)]
+    if runs and not (len(runs) == 1 and runs[0].get("start_s") == runs[0].get("end_s")):
+        shown = ", ".join(_interval(run) for run in runs[:3]) + (", …" if len(runs) > 3 else "")
+        text += f"; broken over {shown} s" + (f" ({len(runs)} intervals)" if len(runs) > 1 else "")
     return text
 
 
@@ -252,18 +271,21 @@ def shown_fitness(document: dict) -> dict:
     return {key: reference[source] for key, source in given.items() if source in reference}
 
 
-def _peak_torques(fitness: dict, names: Sequence[str], limits: Sequence) -> str | None:
-    """Each joint's peak torque and its limit, as ``shoulder 45/45, elbow 19.9/20 N·m`` (None
-    where the file gives no peaks)."""
-    peaks = fitness.get("peak_torque")
-    if not peaks:
-        return None
-    parts = []
-    for j, peak in enumerate(peaks):
-        name = names[j] if j < len(names) else f"joint {j + 1}"
-        limit = limits[j] if j < len(limits) else None
-        parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
-    return ", ".join(parts) + " N·m"
+def _peak_lines(fitness: dict, names: Sequence[str], scenario: dict) -> list[str]:
+    """The peak torques and speeds of ``fitness`` with their limits from ``scenario``, as
+    ``peak torque shoulder 45/45, elbow 19.9/20 N·m`` (each where the file gives it)."""
+    lines = []
+    for label, key, limits_key, unit in (("peak torque", "peak_torque", "torque_limits", "N·m"),
+                                         ("peak speed", "peak_velocity", "velocity_limits", "rad/s")):
+        peaks, limits = fitness.get(key), scenario.get(limits_key) or []
+        if peaks:
+            parts = []
+            for j, peak in enumerate(peaks):
+                name = names[j] if j < len(names) else f"joint {j + 1}"
+                limit = limits[j] if j < len(limits) else None
+                parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
+            lines.append(f"{label} " + ", ".join(parts) + f" {unit}")
+    return lines
 
 
 def _coal(fitness: dict, between: bool = True) -> str | None:
@@ -283,7 +305,8 @@ def _millimetres(value) -> str:
 
 def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> list[str]:
     """The lines of a plan's numbers for the replay page: f and its terms, feasibility (with
-    the reasons when the file gives them), clearance, peak torques, the time-optimal reference.
+    the reasons when the file gives them), clearance, peak torques and speeds, the time-optimal
+    reference.
 
     They are the numbers of the motion shown (:func:`shown_fitness`): for a retimed plan the
     retimed motion's, followed by the planned timing's, labelled "planned timing:".
@@ -292,8 +315,8 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
     planned = document.get("fitness", {})
     retimed = "retimed_fitness" in document or "retimed_samples" in document
     names = list(joint_names or document.get("robot", {}).get("joints", []))
-    limits = document.get("scenario", {}).get("torque_limits") or []
-    obstacles = bool(document.get("scenario", {}).get("obstacles"))
+    scenario = document.get("scenario", {})
+    obstacles = bool(scenario.get("obstacles"))
     lines = [
         f"f {_number(fitness.get('f'))}  = f_f {_number(fitness.get('f_f'))} / f_ob {_number(fitness.get('f_ob'))}",
         f"  f_ot {_number(fitness.get('f_ot'), 'N·m')}  f_q {_number(fitness.get('f_q'), 'rad')}",
@@ -312,15 +335,11 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
             lines.append(f"  {coal}")
     else:
         lines.append("min clearance - (no obstacles)")
-    peaks = _peak_torques(fitness, names, limits)
-    if peaks:
-        lines.append(f"peak torque {peaks}")
+    lines += _peak_lines(fitness, names, scenario)
     if retimed:  # short lines: the page's panel is at most half the window wide
         feasible = "" if "feasible" not in planned else f", feasible {'yes' if planned['feasible'] else 'NO'}"
         lines.append(f"planned timing: f {_number(planned.get('f'))}, t_T {_number(planned.get('t_T'), 's')}{feasible}")
-        before = _peak_torques(planned, names, limits)
-        if before:
-            lines.append(f"  peak torque {before}")
+        lines += ["  " + line for line in _peak_lines(planned, names, scenario)]
         if obstacles:
             coal = _coal(planned, between=False)
             clearance = _millimetres(planned.get("min_clearance"))

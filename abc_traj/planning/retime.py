@@ -30,16 +30,18 @@ from typing import Any
 import numpy as np
 
 from ..motion.collision import ExactClearance, exact_clearance
+from ..motion.constraints import broken_constraint
 from ..motion.cost import CostTerms, Motion, combine, evaluate_terms
-from ..motion.infeasibility import JOINT_LIMIT_TOLERANCE_RAD, broken_constraint
+from ..motion.evaluation import Evaluation
 from ..motion.obstacles import link_gaps
+from ..motion.trajectory import Samples
 from .problem import PlanningProblem, Solution
 
 __all__ = ["RetimeError", "TimeOptimal", "time_optimal", "TIGHTENING", "CHECK_BETWEEN"]
 
 TIGHTENING = 12
-"""Times toppra runs at most with its torque limits tightened, each time by the share the check
-found the torques over them (and 0.1 % more), until the check holds."""
+"""Times toppra runs at most with its torque (and velocity) limits tightened, each time by the
+share the check found the torques (speeds) over them (and 0.1 % more), until the check holds."""
 SPEED_BOUNDS_RAD_S = (200.0, 100.0, 50.0)
 """Joint-speed bounds tried in turn (the first with which toppra succeeds is kept)."""
 CHECK_BETWEEN = 8
@@ -74,6 +76,7 @@ class TimeOptimal:
     tau_Nm: np.ndarray
     chain_m: np.ndarray
     peak_torque_Nm: np.ndarray  # (n,)
+    peak_velocity_rad_s: np.ndarray  # (n,)
     torque_limit_factor: float  # toppra ran with the torque limits times this
     speed_bound_rad_s: float  # and with this bound on every joint speed
     speed_bound_reached: bool  # True if that bound, not the torques, limits the timing somewhere
@@ -86,18 +89,14 @@ class TimeOptimal:
     infeasibility: tuple[dict, ...]  # each constraint the retimed motion breaks, as the plan's
     check_samples: int
     feasible: bool
+    # feasible by what a plan's dense check judges (Solution.feasible): every constraint of the
+    # problem, the links as the problem has them (capsules or lines); ``feasible`` asks coal too
+    feasible_without_coal: bool
     timing: Any = field(default=None, repr=False, compare=False)  # toppra's timing: timing(t, order) for any t
 
     def state_at(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q (rad), q̇ (rad/s) and q̈ (rad/s²), each (len(t_s), n), of the retimed motion at any times."""
         return tuple(np.asarray(self.timing(np.asarray(t_s, float), order)) for order in (0, 1, 2))
-
-    @property
-    def feasible_without_coal(self) -> bool:
-        """Feasible by what a plan's dense check judges (:attr:`~abc_traj.planning.problem.Solution.feasible`):
-        torques, joint limits and the links, capsules or lines as the problem has them, clear of
-        the obstacles; :attr:`feasible` asks coal too, as a plan's result does."""
-        return self.within_torque_limits and self.within_joint_limits and self.min_clearance_m > 0
 
     @property
     def saved_s(self) -> float:
@@ -144,6 +143,7 @@ class TimeOptimal:
             "min_clearance_time_s": float(self.min_clearance_time_s) if finite else None,
             "exact_clearance": None if self.exact_clearance is None else self.exact_clearance.as_dict(),
             "peak_torque": self.peak_torque_Nm.tolist(),
+            "peak_velocity": self.peak_velocity_rad_s.tolist(),
             "feasible": self.feasible,
             "infeasibility": [dict(item) for item in self.infeasibility],
             "check_samples": self.check_samples,
@@ -165,17 +165,19 @@ def _path_by_length(q: np.ndarray, knots: int):
     return toppra.SplineInterpolator(even, points)
 
 
-def _toppra_constraints(arm, rnea, torque_limits_Nm: np.ndarray, speed_bound_rad_s: float) -> list:
+def _toppra_constraints(arm, rnea, torque_limits_Nm: np.ndarray, velocity_limits_rad_s: np.ndarray,
+                        speed_bound_rad_s: float) -> list:
     """Every constraint toppra is given, in one place: the torque limits (on RNEA, enforced at
-    the grid points and interpolated between them) and the bound on every joint speed."""
+    the grid points and interpolated between them) and each joint's velocity limit (NaN: none),
+    at most the bound on every joint speed."""
     import toppra.constraint as constraint
 
     torque = constraint.JointTorqueConstraint(
         rnea, np.column_stack([-torque_limits_Nm, torque_limits_Nm]), np.zeros(arm.n),
         discretization_scheme=constraint.DiscretizationType.Interpolation,
     )
-    speed = constraint.JointVelocityConstraint(np.tile([-speed_bound_rad_s, speed_bound_rad_s], (arm.n, 1)))
-    return [torque, speed]
+    speeds = np.fmin(velocity_limits_rad_s, speed_bound_rad_s)  # fmin: a NaN limit leaves the bound
+    return [torque, constraint.JointVelocityConstraint(np.column_stack([-speeds, speeds]))]
 
 
 @dataclass(frozen=True)
@@ -185,12 +187,13 @@ class _Checked:
     t_s: np.ndarray
     q_rad: np.ndarray
     qd_rad_s: np.ndarray
+    qdd_rad_s2: np.ndarray
     tau_Nm: np.ndarray
 
     @classmethod
     def at(cls, arm, trajectory, t_s: np.ndarray) -> _Checked:
         q, qd, qdd = _states(trajectory, t_s)
-        return cls(t_s, q, qd, arm.inverse_dynamics(q, qd, qdd))
+        return cls(t_s, q, qd, qdd, arm.inverse_dynamics(q, qd, qdd))
 
 
 def _states(trajectory, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -239,19 +242,21 @@ def _check(arm, trajectory, also_s: np.ndarray) -> _Checked:
     inside = grid[:-1, None] + steps[:, None] * np.linspace(0.0, 1.0, CHECK_BETWEEN + 2)[1:-1]
     t = np.unique(np.concatenate([grid[[0, -1]], grid[:-1] + 1e-9 * steps, grid[1:] - 1e-9 * steps,
                                   inside.ravel(), also_s]))
-    tau = np.abs(_Checked.at(arm, trajectory, t).tau_Nm)
+    sampled = _Checked.at(arm, trajectory, t)
     refined = []
-    for j in range(arm.n):
-        x = tau[:, j]
-        # Inside a grid interval a torque can rise above both neighbouring samples (by 0.012 % of
-        # its highest at most where measured): every peak within 0.1 % of the highest is searched.
-        k = 1 + np.flatnonzero((x[1:-1] >= x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] >= _PEAK_SHARE * x.max()))
+    for field_name in ("tau_Nm", "qd_rad_s"):  # the torques' peaks and the speeds'
+        values = np.abs(getattr(sampled, field_name))
+        for j in range(arm.n):
+            x = values[:, j]
+            # Inside a grid interval a torque can rise above both neighbouring samples (by 0.012 %
+            # of its highest at most where measured): every peak within 0.1 % of the highest is searched.
+            k = 1 + np.flatnonzero((x[1:-1] >= x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] >= _PEAK_SHARE * x.max()))
 
-        def highest(at: np.ndarray, j: int = j) -> np.ndarray:
-            values = np.abs(_Checked.at(arm, trajectory, at.ravel()).tau_Nm[:, j]).reshape(at.shape)
-            return at[np.arange(len(at)), values.argmax(axis=1)]
+            def highest(at: np.ndarray, j: int = j, field_name: str = field_name) -> np.ndarray:
+                found = np.abs(getattr(_Checked.at(arm, trajectory, at.ravel()), field_name)[:, j]).reshape(at.shape)
+                return at[np.arange(len(at)), found.argmax(axis=1)]
 
-        refined.append(_narrowed(highest, *_around(t, k)))
+            refined.append(_narrowed(highest, *_around(t, k)))
     return _Checked.at(arm, trajectory, np.unique(np.clip(np.concatenate([t, *refined]), grid[0], grid[-1])))
 
 
@@ -279,36 +284,23 @@ def _closest(problem: PlanningProblem, trajectory, checked: _Checked) -> tuple[_
     return _Checked.at(arm, trajectory, np.unique(np.clip(np.concatenate([t, *tried]), t[0], t[-1]))), exact
 
 
-def _broken(problem: PlanningProblem, checked: _Checked, gaps_m: np.ndarray, exact: ExactClearance | None
-            ) -> tuple[dict, ...]:
-    """Each constraint the retimed motion breaks at its check, at its worst instant, in the plan's
-    form (:func:`abc_traj.motion.infeasibility.broken_constraint`); ``gaps_m`` (M, L, K) are the
-    capsule links' gaps to the true obstacles."""
-    arm, t, found = problem.arm, checked.t_s, []
-    tau = np.abs(checked.tau_Nm)
-    for j, limit in enumerate(problem.torque_limits_Nm):
-        k = int(tau[:, j].argmax())
-        if tau[k, j] > limit:
-            found.append(broken_constraint("torque", f"joint {arm.joint_names[j]}", t[k], tau[k, j] - limit,
-                                           limit, "N·m"))
-    q = checked.q_rad
-    for j in np.flatnonzero(arm.position_limits_given):
-        lower, upper = arm.position_lower_rad[j], arm.position_upper_rad[j]
-        over = np.maximum(q[:, j] - upper, lower - q[:, j])
-        k = int(over.argmax())
-        if over[k] > JOINT_LIMIT_TOLERANCE_RAD:
-            found.append(broken_constraint("joint_limit", f"joint {arm.joint_names[j]}", t[k], over[k],
-                                           upper if q[k, j] > upper else lower, "rad"))
-    for m, obstacle in enumerate(problem.obstacles):
-        k, link = np.unravel_index(int(gaps_m[:, :, m].argmin()), gaps_m.shape[:2])
-        if gaps_m[k, link, m] <= 0:
-            found.append(broken_constraint("obstacle", f"obstacle {m + 1} ({obstacle.describe()}), link {link + 1}",
-                                           t[k], -float(gaps_m[k, link, m]), obstacle.size_m, "m"))
-    if exact is not None and exact.clearance_m <= 0:
-        obstacle = problem.obstacles[exact.obstacle]
-        where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
-        found.append(broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"))
-    return tuple(found)
+def _broken(problem: PlanningProblem, checked: _Checked, chain_m: np.ndarray, terms: CostTerms,
+            exact: ExactClearance | None) -> tuple[tuple[dict, ...], tuple[dict, ...]]:
+    """Each constraint the retimed motion breaks at its check, as the plan's dense check finds
+    them: every constraint of the problem on the check's samples (for the obstacles the check's
+    density stands in for the swept bound, which toppra's timing has none of); and coal's."""
+    t = checked.t_s[None]
+    gaps = link_gaps(chain_m, problem.obstacles, problem.margin_m, problem.link_radii_m)[None]
+    unsummed = np.full(1, np.nan)  # the violation is not summed for the retimed motion: only what it breaks
+    evaluation = Evaluation(None, Samples(t, checked.q_rad[None], checked.qd_rad_s[None], checked.qdd_rad_s2[None]),
+                            checked.tau_Nm[None], chain_m[None], checked.q_rad[-1:], terms, unsummed, gaps,
+                            gaps.min(axis=(1, 2), initial=np.inf), unsummed)
+    found = tuple(entry for constraint in problem.constraints for entry in constraint.broken(evaluation))
+    if exact is None or exact.clearance_m > 0:
+        return found, ()
+    obstacle = problem.obstacles[exact.obstacle]
+    where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
+    return found, (broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"),)
 
 
 def time_optimal(
@@ -359,21 +351,30 @@ def time_optimal(
     grid = np.append(knots_s[:-1, None] + np.diff(knots_s)[:, None] * np.arange(per_knot) / per_knot, knots_s[-1])
     samples = dense.samples.t.shape[1]
     result = None
+    speed_limits = np.asarray(problem.velocity_limits_rad_s, float)
     for speed_bound in SPEED_BOUNDS_RAD_S:
-        factor = 1.0
+        factor = speed_factor = 1.0
         for _ in range(TIGHTENING):
-            instance = algo.TOPPRA(_toppra_constraints(arm, rnea, limits * factor, speed_bound), path,
-                                   gridpoints=grid, parametrizer="ParametrizeConstAccel")
+            instance = algo.TOPPRA(_toppra_constraints(arm, rnea, limits * factor, speed_limits * speed_factor,
+                                                       speed_bound),
+                                   path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
             trajectory = instance.compute_trajectory(0.0, 0.0)
             if trajectory is None:
                 break  # badly conditioned at this speed bound: try a tighter one
             t = np.linspace(0.0, float(trajectory.duration), samples)
             checked = _check(arm, trajectory, t)
             peak = np.abs(checked.tau_Nm).max(axis=0)
+            # between grid points the speeds too can pass the limits toppra keeps at them
+            speeds = np.abs(checked.qd_rad_s).max(axis=0)
+            speed_share = np.nanmin(np.divide(speed_limits, speeds, out=np.full(arm.n, np.inf), where=speeds > 0),
+                                    initial=np.inf)
             result = (t, checked, peak, factor, speed_bound, trajectory)
-            if np.all(peak <= limits):
+            if np.all(peak <= limits) and speed_share >= 1.0:
                 break
-            factor *= 0.999 * float(np.min(limits / peak))  # back off by the worst overshoot found
+            if np.any(peak > limits):  # back off by the worst overshoot found
+                factor *= 0.999 * float(np.min(limits / peak))
+            if speed_share < 1.0:
+                speed_factor *= 0.999 * speed_share
         if result is not None:
             break
     if result is None:
@@ -387,14 +388,13 @@ def time_optimal(
     chain = arm.chain_points(checked.q_rad)
     gaps = link_gaps(chain, problem.obstacles, 0.0, problem.link_radii_m)  # (M, L, K), true obstacles
     closest = np.unravel_index(int(gaps.argmin()), gaps.shape) if gaps.size else None
-    broken = _broken(problem, checked, gaps, exact)
     # the cost terms as the plan's, on the check's samples (the margin's penetration too)
-    depth = np.maximum(0.0, -link_gaps(chain, problem.obstacles, problem.margin_m, problem.link_radii_m)
-                       .min(axis=(0, 1), initial=np.inf))
+    depth = np.maximum(0.0, -(gaps.min(axis=(0, 1), initial=np.inf) - problem.margin_m))
     motion = Motion(checked.tau_Nm[None], limits, checked.q_rad[None], checked.qd_rad_s[None], chain[None, :, -1],
                     np.array([duration]))
     terms = combine(evaluate_terms(motion, problem.term_weights), depth.max(initial=0.0)[None], problem.term_weights,
-                    problem.penetration_gain_per_m).row(0)
+                    problem.penetration_gain_per_m)
+    broken, coal = _broken(problem, checked, chain, terms, exact)
     return TimeOptimal(
         duration_s=duration,
         plan_duration_s=plan_duration,
@@ -405,17 +405,19 @@ def time_optimal(
         tau_Nm=arm.inverse_dynamics(q, qd, qdd),
         chain_m=arm.chain_points(q),
         peak_torque_Nm=peak,
+        peak_velocity_rad_s=np.abs(checked.qd_rad_s).max(axis=0),
         torque_limit_factor=float(factor),
         speed_bound_rad_s=float(speed_bound),
         speed_bound_reached=bool(np.abs(checked.qd_rad_s).max() >= 0.99 * speed_bound),
-        within_torque_limits=not any(b["constraint"] == "torque" for b in broken),
-        within_joint_limits=not any(b["constraint"] == "joint_limit" for b in broken),
+        within_torque_limits=all(entry["constraint"] != "torque" for entry in broken),
+        within_joint_limits=all(entry["constraint"] != "joint_limit" for entry in broken),
         min_clearance_m=np.inf if closest is None else float(gaps[closest]),
         min_clearance_time_s=np.nan if closest is None else float(checked.t_s[closest[0]]),
         exact_clearance=exact,
-        terms=terms,
-        infeasibility=broken,
+        terms=terms.row(0),
+        infeasibility=broken + coal,
         check_samples=len(checked.t_s),
-        feasible=not broken,
+        feasible=not (broken or coal),
+        feasible_without_coal=not broken,
         timing=timing,
     )
