@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..model.robot import PlanarArm
 from ..model.urdf import child_link, element_core, package_dirs, urdf_geometry
+from .constraints import broken_constraint
 from .obstacles import Obstacle, segment_distances
 
 __all__ = ["ExactClearance", "urdf_link_radii_m", "collision_geometry", "exact_clearance"]
@@ -49,6 +50,15 @@ class ExactClearance:
         """The result.json form (``fitness.exact_clearance``)."""
         return {"clearance_m": self.clearance_m, "link": self.link, "obstacle": self.obstacle,
                 "obstacle_shape": self.obstacle_shape, "time_s": self.time_s, "checker": "coal"}
+
+    def broken(self, obstacles: Sequence[Obstacle]) -> tuple[dict, ...]:
+        """The entry of a motion's ``infeasibility`` where the collision geometry enters one of the
+        ``obstacles`` (those of the check), or none where it stays clear."""
+        if self.clearance_m > 0:
+            return ()
+        obstacle = obstacles[self.obstacle]
+        where = f"obstacle {self.obstacle + 1} ({obstacle.describe()}), {self.link}'s collision geometry (coal)"
+        return (broken_constraint("obstacle", where, self.time_s, -self.clearance_m, obstacle.size_m, "m"),)
 
     def describe(self) -> str:
         """One line for reports: the distance in mm, the link, the obstacle and the time."""

@@ -28,7 +28,7 @@ from ..optimize import abc
 from ..optimize import registry as optimisers
 from . import hybrid, methods
 from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder, TimeUp
-from .problem import PlanningProblem, Solution, broken_constraint
+from .problem import PlanningProblem, Solution
 from .timing_repair import stretch_timing
 
 __all__ = ["PlanResult", "plan", "HybridSettings", "REPAIR_SHARE", "REPAIR_MIN_EVALS", "stretch_timing", "endpoints",
@@ -69,12 +69,7 @@ class PlanResult:
         """Each constraint the plan breaks: the dense check's, and coal's where the URDF's collision
         geometry enters an obstacle (it can where the links were planned as lines)."""
         exact = self.exact_clearance
-        if exact is None or exact.clearance_m > 0:
-            return self.solution.infeasibility
-        obstacle = self.problem.obstacles[exact.obstacle]
-        where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
-        return (*self.solution.infeasibility,
-                broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"))
+        return self.solution.infeasibility + (() if exact is None else exact.broken(self.problem.obstacles))
 
     @property
     def feasible(self) -> bool:

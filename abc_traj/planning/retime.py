@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 
 from ..motion.collision import ExactClearance, exact_clearance
-from ..motion.constraints import broken_constraint
 from ..motion.cost import CostTerms, Motion, combine, evaluate_terms
 from ..motion.evaluation import Evaluation
 from ..motion.obstacles import link_gaps
@@ -296,11 +295,7 @@ def _broken(problem: PlanningProblem, checked: _Checked, chain_m: np.ndarray, te
                             checked.tau_Nm[None], chain_m[None], checked.q_rad[-1:], terms, unsummed, gaps,
                             gaps.min(axis=(1, 2), initial=np.inf), unsummed)
     found = tuple(entry for constraint in problem.constraints for entry in constraint.broken(evaluation))
-    if exact is None or exact.clearance_m > 0:
-        return found, ()
-    obstacle = problem.obstacles[exact.obstacle]
-    where = f"obstacle {exact.obstacle + 1} ({obstacle.describe()}), {exact.link}'s collision geometry (coal)"
-    return found, (broken_constraint("obstacle", where, exact.time_s, -exact.clearance_m, obstacle.size_m, "m"),)
+    return found, () if exact is None else exact.broken(problem.obstacles)
 
 
 def time_optimal(
