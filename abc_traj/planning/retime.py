@@ -1,17 +1,19 @@
-"""A time-optimal reference for a plan: the fastest timing of its path under the same torque limits.
+"""A time-optimal reference for a plan: the fastest timing of its path under the same limits.
 
 The plan's geometric path — the joint-space curve its motion traces, whatever its timing — is
 handed to toppra (time-optimal path parameterisation by reachability analysis) with a
-``JointTorqueConstraint`` whose inverse dynamics is Pinocchio's RNEA. toppra returns the fastest
-rest-to-rest timing along that path whose torques stay within the limits at its grid points.
+``JointTorqueConstraint`` whose inverse dynamics is Pinocchio's RNEA and a ``JointVelocityConstraint``
+with the joints' velocity limits. toppra returns the fastest rest-to-rest timing along that path
+whose torques and speeds stay within the limits at its grid points.
 The retimed motion itself is then checked, on its own samples, for every constraint the plan is
-checked for (torques, joint limits, the obstacles with the capsule links and with coal on the
-URDF's collision geometry): on both sides of every grid point, where the torques jump (toppra's
+checked for (torques, joint and velocity limits, the obstacles with the capsule links and with
+coal on the URDF's collision geometry): on both sides of every grid point, where the torques jump (toppra's
 timing holds the path acceleration constant between grid points; the path's spline knots, where
-they have kinks, are grid points too), evenly between them, and finely around every torque peak
-near the highest and where the links come closest. Where a torque is over its limit, toppra runs
-again with the limits tightened a little, until the check holds. The retimed motion's cost terms
-are taken on the same samples, so that a retimed result can show its own numbers.
+they have kinks, are grid points too), evenly between them, and finely around every peak of a
+torque or a speed near the highest and where the links come closest. Where a torque or a speed is
+over its limit, toppra runs again with that limit tightened a little, until the check holds. The
+retimed motion's cost terms are taken on the same samples, so that a retimed result can show its
+own numbers.
 
 The path is parameterised by its length in joint space (rad), so that the parts where the plan
 rests (e.g. a wait at the start) take no time and the parameterisation has no singular points.
@@ -111,7 +113,8 @@ class TimeOptimal:
         """The numbers for ``result.json``'s ``time_optimal`` (no samples)."""
         finite = np.isfinite(self.min_clearance_m)
         return {
-            "method": "toppra JointTorqueConstraint (Pinocchio RNEA), path by joint-space length",
+            "method": "toppra JointTorqueConstraint (Pinocchio RNEA) and JointVelocityConstraint, path by "
+                      "joint-space length",
             "duration_s": self.duration_s,
             "plan_duration_s": self.plan_duration_s,
             "saved_s": self.saved_s,
@@ -231,7 +234,7 @@ def _check(arm, trajectory, also_s: np.ndarray) -> _Checked:
     """The retimed motion where it can break a limit: just after and just before each of toppra's
     grid points (the torques jump there), :data:`CHECK_BETWEEN` instants evenly inside each grid
     interval, the instants ``also_s`` (the samples written out), and around every peak of a
-    joint's torque that comes within 0.1 % of its highest, where it is found to 1/8 of the spacing.
+    joint's torque or speed that comes within 0.1 % of its highest, found to 1/8 of the spacing.
 
     The grid intervals are even in path length, so this density also follows the path evenly
     for the clearances, which depend on the path alone.
@@ -301,7 +304,7 @@ def _broken(problem: PlanningProblem, checked: _Checked, chain_m: np.ndarray, te
 def time_optimal(
     problem: PlanningProblem, solution: Solution, *, knots: int = 100, gridpoints: int = 1000
 ) -> TimeOptimal:
-    """The fastest rest-to-rest timing of ``solution``'s path under ``problem``'s torque limits.
+    """The fastest rest-to-rest timing of ``solution``'s path under ``problem``'s torque and velocity limits.
 
     Parameters
     ----------
