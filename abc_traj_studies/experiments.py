@@ -170,21 +170,26 @@ def problem_of(case: str) -> PlanningProblem:
 
 
 class _Recorder:
-    """A vectorised penalty objective that counts rows and keeps the best f after each one."""
+    """A vectorised penalty objective that counts rows and keeps the best f after each one, and
+    the best point; past ``deadline_s`` (a ``time.perf_counter()`` value) it raises TimeUp."""
 
-    def __init__(self, problem: PlanningProblem, budget: int):
+    def __init__(self, problem: PlanningProblem, budget: int, deadline_s: float | None = None):
         self.problem = problem
         self.best = np.full(budget, np.nan)
         self.count = 0
-        self.best_value = np.inf
+        self.best_value, self.best_x = np.inf, None
+        self.deadline_s = deadline_s
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
+        if self.deadline_s is not None and self.best_x is not None and time.perf_counter() > self.deadline_s:
+            raise optimisers.TimeUp
         X = np.atleast_2d(X)
         take = min(len(X), len(self.best) - self.count)
         f = self.problem.fitness(X)
         run = np.minimum.accumulate(np.concatenate([[self.best_value], f]))[1:]
         self.best[self.count : self.count + take] = run[:take]
-        self.best_value = min(self.best_value, float(f[:take].min())) if take else self.best_value
+        if f.min() < self.best_value:
+            self.best_value, self.best_x = float(f.min()), np.array(X[int(f.argmin())], float)
         self.count += len(X)
         return f
 
@@ -197,15 +202,24 @@ def _checkpoints(best_per_eval: np.ndarray, budget: int) -> np.ndarray:
     return filled[at]
 
 
-def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int) -> tuple[np.ndarray, _Recorder]:
-    """A registered optimiser (:mod:`abc_traj.optimize.registry`) on the penalty objective."""
-    recorder = _Recorder(problem, budget)
-    return np.asarray(optimisers.get(name)(recorder, problem.bounds, max_evals=budget, seed=seed).x, float), recorder
+def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int,
+              time_limit_s: float | None = None) -> tuple[np.ndarray, _Recorder]:
+    """A registered optimiser (:mod:`abc_traj.optimize.registry`) on the penalty objective, stopped
+    with its best point so far where ``time_limit_s`` is up."""
+    deadline = None if time_limit_s is None else time.perf_counter() + time_limit_s
+    recorder = _Recorder(problem, budget, deadline)
+    try:
+        x = optimisers.get(name)(recorder, problem.bounds, max_evals=budget, seed=seed).x
+    except optimisers.TimeUp:
+        x = recorder.best_x
+    return np.asarray(x, float), recorder
 
 
-def run_task(task: tuple[str, str, int, int]) -> RunRecord:
-    """One run: (case, optimiser, seed, budget) → :class:`RunRecord`."""
-    case, optimiser, seed, budget = task
+def run_task(task: tuple) -> RunRecord:
+    """One run: (case, optimiser, seed, budget) or (case, optimiser, seed, budget, time limit in s)
+    → :class:`RunRecord`. With a time limit the budget is a cap that the time is meant to reach first."""
+    case, optimiser, seed, budget = task[:4]
+    time_limit_s = task[4] if len(task) > 4 else None
     problem = problem_of(case)
     started = time.perf_counter()
     extra = {}
@@ -213,13 +227,13 @@ def run_task(task: tuple[str, str, int, int]) -> RunRecord:
     if arguments is not None:
         limit_factor = arguments.pop("limit_factor", None)
         limit = None if limit_factor is None else limit_factor * 5 * problem.dim
-        result = plan(problem, max_evals=budget, seed=seed, limit=limit, **arguments)
+        result = plan(problem, max_evals=budget, seed=seed, limit=limit, time_limit_s=time_limit_s, **arguments)
         x, nfev = result.solution.x, int(result.optimizer.nfev)
         history = result.optimizer.history_fun
         extra = {"nscout": int(result.optimizer.nscout), "polish_nfev": int(result.optimizer.polish_nfev)}
         solution = result.solution
     else:
-        x, recorder = _run_peer(optimiser, problem, seed, budget)
+        x, recorder = _run_peer(optimiser, problem, seed, budget, time_limit_s)
         nfev, history = recorder.count, recorder.best[: min(recorder.count, budget)]
         solution = problem.decode(x)
     wall = time.perf_counter() - started
@@ -235,7 +249,7 @@ def run_task(task: tuple[str, str, int, int]) -> RunRecord:
 
 
 def run_tasks(
-    tasks: Sequence[tuple[str, str, int, int]],
+    tasks: Sequence[tuple],
     processes: int,
     progress: Callable[[RunRecord], object] | None = None,
     scheduler: str | None = None,

@@ -6,8 +6,11 @@ A minimiser is called as ``minimiser(func, bounds, *, max_evals, seed) -> Optimi
 callable (``method=``); :mod:`abc_traj_studies.experiments` and ``scripts/bench.py`` use the same entries,
 so every adapter is written once. Like :mod:`abc_traj.optimize.abc`, nothing here knows about robots.
 
-Optional dependencies (``cma``, ``niapy``: the ``bench`` extra) are imported when an entry is
-called; :func:`available` lists the names whose dependencies are installed.
+Optional dependencies (``cma``, ``niapy``, ``nevergrad``, ``pygmo``: the ``bench`` extra) are
+imported when an entry is called; :func:`available` lists the names whose dependencies are installed.
+
+An objective may raise :class:`TimeUp` when its time budget is spent; the entries that call it from
+foreign code (pygmo's C++) stop there too, so that the exception reaches the caller.
 """
 
 from __future__ import annotations
@@ -22,9 +25,13 @@ from scipy.optimize import OptimizeResult, differential_evolution
 from .abc import DEFAULT_COLONY_SIZE
 from .abc import minimize as abc_minimize
 
-__all__ = ["Minimiser", "register", "get", "names", "available", "requirement"]
+__all__ = ["Minimiser", "TimeUp", "register", "get", "names", "available", "requirement"]
 
 Minimiser = Callable[..., OptimizeResult]
+
+
+class TimeUp(Exception):
+    """An objective's time budget is spent: the optimisation stops with the best point so far."""
 
 _REGISTRY: dict[str, tuple[Minimiser, str | None]] = {}
 
@@ -153,3 +160,98 @@ def niapy_abc(func: Callable[[np.ndarray], Any], bounds: Any, *, max_evals: int,
     limit = colony_size // 2 * len(bounds) if limit is None else limit
     best_x, best_f = ArtificialBeeColonyAlgorithm(population_size=colony_size, limit=limit, seed=seed).run(task)
     return OptimizeResult(x=np.asarray(best_x, float), fun=float(best_f), nfev=int(task.evals), success=True)
+
+
+@register("NGOpt", requires="nevergrad")
+def nevergrad_ngopt(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, max_evals: int, seed: int | None,
+                    workers: int = 20) -> OptimizeResult:
+    """nevergrad's NGOpt, its own choice of algorithm for the budget and dimension, asked for
+    ``workers`` points at a time (one vectorised call each)."""
+    import warnings
+
+    import nevergrad as ng
+
+    bounds = np.asarray(bounds, float)
+    parametrization = ng.p.Array(shape=(len(bounds),), lower=bounds[:, 0], upper=bounds[:, 1])
+    parametrization.random_state = np.random.RandomState(np.random.SeedSequence(seed).generate_state(1)[0])
+    optimizer = ng.optimizers.NGOpt(parametrization=parametrization, budget=max_evals, num_workers=workers)
+    best_x, best_f, used = None, np.inf, 0
+    with warnings.catch_warnings():  # its CMA warns on every tell of points asked in a batch
+        warnings.simplefilter("ignore")
+        while used < max_evals:
+            candidates = [optimizer.ask() for _ in range(min(workers, max_evals - used))]
+            X = np.array([c.value for c in candidates])
+            f = func(X)
+            used += len(X)
+            for candidate, value in zip(candidates, f.tolist(), strict=True):
+                optimizer.tell(candidate, value)
+            if f.min() < best_f:
+                best_f, best_x = float(f.min()), X[int(f.argmin())]
+    return OptimizeResult(x=best_x, fun=best_f, nfev=used, success=best_x is not None)
+
+
+def _pygmo(algorithm: Callable[[int, int], Any], func: Callable[[np.ndarray], np.ndarray], bounds: Any,
+           max_evals: int, seed: int | None, population: int, evals_per_generation: int,
+           generations_per_call: int) -> OptimizeResult:
+    """Evolve a pygmo population of ``population`` with ``algorithm(generations, seed)``, a few
+    generations per call, within ``max_evals``. pygmo calls the objective one point at a time from
+    C++: a :class:`TimeUp` there ends the call quickly (the rest of its points cost nothing) and is
+    raised again here."""
+    import pygmo as pg
+
+    bounds = np.asarray(bounds, float)
+    stopped: list[TimeUp] = []
+
+    class _Problem:
+        def fitness(self, x: np.ndarray) -> list[float]:
+            if stopped:
+                return [np.inf]
+            try:
+                return [float(func(np.asarray(x, float)[None, :])[0])]
+            except TimeUp as exc:
+                stopped.append(exc)
+                return [np.inf]
+
+        def get_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+            return bounds[:, 0], bounds[:, 1]
+
+    seeds = np.random.SeedSequence(seed).generate_state(2)
+    problem = pg.problem(_Problem())
+    pop = pg.population(problem, size=population, seed=int(seeds[0]))
+    generations = max((max_evals - population) // evals_per_generation, 1)
+    evolve = pg.algorithm(algorithm(generations_per_call, int(seeds[1])))
+    done = 0
+    while done < generations and not stopped:
+        step = min(generations_per_call, generations - done)
+        if step != generations_per_call:
+            evolve = pg.algorithm(algorithm(step, int(seeds[1]) + done))
+        pop = evolve.evolve(pop)
+        done += step
+    if stopped:
+        raise stopped[0]
+    return OptimizeResult(x=np.asarray(pop.champion_x, float), fun=float(pop.champion_f[0]),
+                          nfev=int(pop.problem.get_fevals()), success=True)
+
+
+@register("pygmo sade", requires="pygmo")
+def pygmo_sade(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, max_evals: int, seed: int | None,
+               population: int = 20) -> OptimizeResult:
+    """pygmo's self-adaptive differential evolution (jDE variant 2, its default), with its F and
+    CR kept between calls and no early stop (it spends the budget as the others do)."""
+    import pygmo as pg
+
+    def sade(generations: int, seed: int) -> Any:
+        return pg.sade(gen=generations, seed=seed, memory=True, ftol=0.0, xtol=0.0)
+
+    return _pygmo(sade, func, bounds, max_evals, seed, population, population, 10)
+
+
+@register("pygmo ABC", requires="pygmo")
+def pygmo_bee_colony(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, max_evals: int, seed: int | None,
+                     population: int = 20, limit: int = 20) -> OptimizeResult:
+    """pygmo's artificial bee colony (employed and onlooker bees: two evaluations per food source
+    and generation)."""
+    import pygmo as pg
+
+    return _pygmo(lambda gen, s: pg.bee_colony(gen=gen, limit=limit, seed=s), func, bounds, max_evals, seed,
+                  population, 2 * population, 50)

@@ -17,10 +17,11 @@ from scipy.optimize import OptimizeResult
 
 from ..optimize import abc, refine
 from ..optimize import rules as abc_rules
+from ..optimize.registry import TimeUp
 from .problem import PlanningProblem
 from .timing_repair import stretch_timing
 
-__all__ = ["HybridSettings", "HYBRID", "Recorder", "TimeUp", "LaunchFace", "launched", "waits", "run", "REPAIR_SHARE",
+__all__ = ["HybridSettings", "HYBRID", "Recorder", "LaunchFace", "launched", "waits", "run", "REPAIR_SHARE",
            "REPAIR_MIN_EVALS", "reporter", "evaluations_within"]
 
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
@@ -112,10 +113,6 @@ def _boolean(text: str) -> bool:
 
 
 HYBRID = HybridSettings()
-
-
-class TimeUp(Exception):
-    """A plan's time limit has passed (raised by a :class:`Recorder` with a deadline)."""
 
 
 class Recorder:

@@ -26,8 +26,9 @@ from ..io import outputs
 from ..motion import collision
 from ..optimize import abc
 from ..optimize import registry as optimisers
+from ..optimize.registry import TimeUp
 from . import hybrid, methods
-from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder, TimeUp
+from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder
 from .problem import PlanningProblem, Solution, broken_constraint
 from .timing_repair import stretch_timing
 
