@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import functools
 import hashlib
+import io
 import json
 import math
 import time
@@ -32,6 +33,15 @@ from pathlib import Path
 from typing import Any
 
 from ..config import DEFAULTS
+from ..io.inputs import (
+    MAX_SCENE_BYTES,
+    MAX_TABLE_BYTES,
+    MAX_URDF_BYTES,
+    InputFileError,
+    check_input_file,
+    check_obstacle_count,
+    read_input_file,
+)
 from ..io.outputs import atomic_path, write_csv, write_json, write_text
 from ..planning import methods
 from .dask_engine import BadBatchInput, map_tasks
@@ -254,10 +264,9 @@ def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **s
     ``name``; each row × seeds × methods. A relative robot path is relative to the CSV's folder."""
     path = Path(path)
     try:
-        with open(path, newline="") as handle:
-            reader = csv.DictReader(handle)
-            header = reader.fieldnames or []
-            rows = list(reader)
+        reader = csv.DictReader(io.StringIO(read_input_file(path, MAX_TABLE_BYTES).decode("utf-8"), newline=""))
+        header = reader.fieldnames or []
+        rows = list(reader)
     except OSError as exc:
         raise BadBatchInput(f"cannot read the task list {path}: {exc.strerror or exc}") from None
     except (csv.Error, UnicodeDecodeError) as exc:
@@ -276,8 +285,13 @@ def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **s
                  for c, text in row.items() if text and text.strip()}
         robot = Path(scene.get("robot", ""))
         robot = robot if robot.is_absolute() else path.parent / robot
-        if not robot.is_file():
+        if not robot.exists():
             raise BadBatchInput(f"{path} line {line}: the robot file {robot} does not exist")
+        try:
+            check_input_file(robot, MAX_URDF_BYTES)
+        except InputFileError as exc:
+            raise BadBatchInput(f"{path} line {line}: the robot file {robot}: {exc}") from None
+        check_obstacle_count(len(scene.get("obstacles", ())), f"{path} line {line}", BadBatchInput)
         scene["robot"] = str(robot.resolve())
         scenes.append(scene)
     return expand(scenes, seeds, methods, **settings)
@@ -298,7 +312,7 @@ class BatchSummary:
 
 def _finished_row(out: Path, task: PlanTask) -> dict | None:
     try:
-        row = json.loads((out / "plans" / task.key / "row.json").read_text())
+        row = json.loads(read_input_file(out / "plans" / task.key / "row.json", MAX_SCENE_BYTES))
     except (OSError, ValueError):
         return None
     return row if row.get("status") == "ok" else None
@@ -357,6 +371,8 @@ def run_batch(
         raise BadBatchInput("the task list holds the same task more than once")
     if Path(table).suffix not in (".csv", ".parquet"):
         raise BadBatchInput(f"the table must be a .csv or .parquet file name, got {table!r}")
+    if Path(table).name != table:  # "../x.csv" or "/tmp/x.csv" would be written outside out
+        raise BadBatchInput(f"the table must be a file name in the output folder, without a folder, got {table!r}")
     if out.exists() and not out.is_dir():
         raise BadBatchInput(f"the output folder {out} exists and is not a folder")
     rows: list[dict | None] = [_finished_row(out, t) for t in tasks]

@@ -13,7 +13,18 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..io.inputs import ArgumentParser, BadInput, output_folder, real, shape_values, whole
+from ..io.inputs import (
+    MAX_URDF_BYTES,
+    ArgumentParser,
+    BadInput,
+    InputFileError,
+    check_input_file,
+    check_obstacle_count,
+    output_folder,
+    real,
+    shape_values,
+    whole,
+)
 
 if TYPE_CHECKING:
     from ..model.robot import PlanarArm
@@ -189,7 +200,7 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
     """Load the robot and set up the problem; every failure is a BadInput line."""
     import numpy as np
 
-    from ..model.robot import PlanarArm, RobotModelError, UnreachableError
+    from ..model.robot import PlanarArm, RobotModelError, UnreachableError, resolve_urdf
     from ..optimize.abc import DEFAULT_POLISH_SHARE as POLISH_SHARE
     from ..planning import methods
     from ..planning.planner import default_colony_size
@@ -214,9 +225,12 @@ def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem,
         raise BadInput(f"--polish leaves {1 - POLISH_SHARE:.0%} of --evals to the ABC, which needs at least "
                        f"colony/2 = {colony // 2}: give --evals {needed} or more")
     try:
+        check_input_file(resolve_urdf(args.urdf), MAX_URDF_BYTES)
         arm = PlanarArm(args.urdf, tip=args.tip, gravity=args.gravity)
     except RobotModelError as exc:
         raise BadInput(str(exc)) from None
+    except InputFileError as exc:
+        raise BadInput(f"cannot read URDF '{args.urdf}': {exc}") from None
     notes = list(arm.notes)
     n = arm.n
     if args.velocity_limits is not None and len(args.velocity_limits) == 1 and math.isnan(args.velocity_limits[0]):
@@ -292,6 +306,7 @@ def _obstacles(args: argparse.Namespace) -> list:
                 made.append(shape(**shape_values(shape, list(numbers), flag)))
             except ValueError as exc:
                 raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
+    check_obstacle_count(len(made), "the command line and scene file")
     return made
 
 

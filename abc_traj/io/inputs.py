@@ -1,17 +1,23 @@
-"""Checked command-line input: numbers with their allowed ranges, folder names, the terminal.
+"""Checked input: numbers with their allowed ranges, folder names, input files, the terminal.
 
 Every subcommand builds its parser from :class:`ArgumentParser` and reads its numbers with
 :func:`real` and :func:`whole`, so bad input always ends the same way: one sentence that names
 the option and its allowed range, raised as :class:`BadInput` (exit code 2), before anything
-runs or is written. Only the standard library is imported here, so a command can set up its
+runs or is written. Every input file (scene, result.json, URDF, task list) is read with
+:func:`read_input_file` or, where a library opens it by name, checked with
+:func:`check_input_file`: a regular file of bounded size, never a FIFO or a device that would
+block or never end. Only the standard library is imported here, so a command can set up its
 signal handling before the slow imports (numpy, Pinocchio) start.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import os
 import re
+import stat
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +33,15 @@ __all__ = [
     "shape_values",
     "output_folder",
     "tolerate_terminal_encoding",
+    "InputFileError",
+    "MAX_SCENE_BYTES",
+    "MAX_RESULT_BYTES",
+    "MAX_URDF_BYTES",
+    "MAX_TABLE_BYTES",
+    "MAX_OBSTACLES",
+    "check_input_file",
+    "read_input_file",
+    "check_obstacle_count",
 ]
 
 EXIT_BAD_INPUT = 2
@@ -182,3 +197,84 @@ def tolerate_terminal_encoding() -> None:
         reconfigure = getattr(stream, "reconfigure", None)
         if reconfigure is not None:
             reconfigure(errors="replace")
+
+
+# ------------------------------------------------------------------------------ input files
+# The most read of each kind of file: far above any real one, far below what exhausts memory
+# (a parsed JSON document takes about ten times its size).
+MAX_SCENE_BYTES = 1 << 20  # a scene file (TOML)
+MAX_RESULT_BYTES = 128 << 20  # a result.json, also as a scene
+MAX_URDF_BYTES = 16 << 20
+MAX_TABLE_BYTES = 16 << 20  # a batch task list
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+class InputFileError(OSError):
+    """An input file that is not a regular file or is too large. An OSError, so that every
+    reader's "cannot read ..." sentence takes its ``strerror``, "it is a named pipe (FIFO), ..."."""
+
+    def __str__(self) -> str:
+        return self.strerror
+
+
+def _too_large(limit_bytes: int) -> InputFileError:
+    return InputFileError(errno.EFBIG, f"it is larger than {limit_bytes / (1 << 20):g} MiB, "
+                                       "the most read of such a file")
+
+
+def _check_status(status: os.stat_result, limit_bytes: int) -> None:
+    if not stat.S_ISREG(status.st_mode):
+        kind = next((name for is_kind, name in _KINDS if is_kind(status.st_mode)), "a special file")
+        raise InputFileError(errno.EINVAL, f"it is {kind}, not a regular file")
+    if status.st_size > limit_bytes:
+        raise _too_large(limit_bytes)
+
+
+def check_input_file(path: str | os.PathLike, limit_bytes: int) -> None:
+    """Raise :class:`InputFileError` if ``path`` is something other than a regular file (a FIFO,
+    a device, a folder) or one larger than ``limit_bytes``; for files that a library opens by
+    name (the URDF parsers). Only the file's status is read: nothing is opened, nothing blocks.
+    A path that does not exist passes: its reader says so in its own words."""
+    try:
+        status = os.stat(path)
+    except FileNotFoundError:
+        return
+    _check_status(status, limit_bytes)
+
+
+def read_input_file(path: str | os.PathLike, limit_bytes: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit_bytes``; else :class:`InputFileError`.
+
+    The status is read before the file is opened (a FIFO opened for reading would wait for a
+    writer, with signals unable to stop it; /dev/zero never ends), the file is opened without
+    blocking and checked again (it may have been swapped in between), and at most one byte
+    more than the limit is read (a file in /proc says it is empty). Other OSErrors (no such
+    file, permission denied) are raised as they are.
+    """
+    _check_status(os.stat(path), limit_bytes)
+    descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    try:
+        _check_status(os.fstat(descriptor), limit_bytes)
+        chunks, size = [], 0
+        while size <= limit_bytes and (chunk := os.read(descriptor, min(1 << 20, limit_bytes + 1 - size))):
+            chunks.append(chunk)
+            size += len(chunk)
+    finally:
+        os.close(descriptor)
+    if size > limit_bytes:
+        raise _too_large(limit_bytes)
+    return b"".join(chunks)
+
+
+# Each obstacle costs about 2 MB and 15 ms in the up-front checks and time in every evaluation:
+# 10 000 would need about 9 GB before the search starts.
+MAX_OBSTACLES = 100
+
+
+def check_obstacle_count(count: int, where: str, error: type[Exception] = BadInput) -> None:
+    """Raise ``error`` (one sentence) if ``where`` (a command line, a scene, a table row) gives
+    more than :data:`MAX_OBSTACLES` obstacles."""
+    if count > MAX_OBSTACLES:
+        raise error(f"{where} gives {count} obstacles; at most {MAX_OBSTACLES} are allowed")

@@ -19,6 +19,7 @@ import numpy as np
 from ..model.robot import PlanarArm, RobotModelError, example_robot_data_dir
 from ..motion.constraints import DESCRIPTIONS
 from ..motion.obstacles import Obstacle, obstacle_from_dict
+from .inputs import MAX_RESULT_BYTES, MAX_URDF_BYTES, InputFileError, check_input_file, read_input_file
 
 __all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "describe_infeasibility"]
 
@@ -114,7 +115,8 @@ def _urdf_candidates(recorded: str, result_path: Path) -> list[Path]:
 def _load_arm(document: dict, path: Path, urdf: Path | None) -> PlanarArm:
     recorded = str(_get(document, path, "robot", "urdf"))
     candidates = [Path(urdf)] if urdf is not None else _urdf_candidates(recorded, path)
-    existing = next((c for c in candidates if c.is_file()), None)
+    # a URDF given by name is taken if it exists at all, so that a FIFO or a folder is named as such
+    existing = next((c for c in candidates if (c.exists() if urdf is not None else c.is_file())), None)
     if existing is None:
         if urdf is not None:
             raise SavedResultError(f"cannot replay '{path}': the URDF '{urdf}' does not exist")
@@ -123,7 +125,10 @@ def _load_arm(document: dict, path: Path, urdf: Path | None) -> PlanarArm:
         )
     gravity = document.get("scenario", {}).get("gravity")
     try:
+        check_input_file(existing, MAX_URDF_BYTES)
         arm = PlanarArm(existing, tip=document["robot"].get("tip"), gravity=gravity, num_threads=1)
+    except InputFileError as exc:
+        raise SavedResultError(f"cannot replay '{path}': its URDF '{existing}': {exc}") from None
     except (RobotModelError, ValueError) as exc:
         raise SavedResultError(f"cannot replay '{path}': {exc}") from None
     joints = document["robot"].get("joints")
@@ -154,7 +159,7 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
     """
     path = Path(path)
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
+        document = json.loads(read_input_file(path, MAX_RESULT_BYTES).decode("utf-8"))
     except FileNotFoundError:
         raise SavedResultError(f"cannot replay '{path}': no such file") from None
     except IsADirectoryError:

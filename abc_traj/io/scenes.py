@@ -32,6 +32,7 @@ import tomllib
 from pathlib import Path
 
 from ..motion.obstacles import SHAPES
+from .inputs import MAX_RESULT_BYTES, MAX_SCENE_BYTES, read_input_file
 
 __all__ = ["SceneError", "scene_arguments", "with_scene"]
 
@@ -169,7 +170,8 @@ def scene_arguments(path: str | Path) -> tuple[str | None, list[tuple[str, list[
     """(robot or None, [(option, values), ...]) of a scene file (``.toml``) or a ``result.json``."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_input_file(path, MAX_RESULT_BYTES if path.suffix.lower() == ".json" else MAX_SCENE_BYTES
+                               ).decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(f"cannot read the scene file '{path}': {getattr(exc, 'strerror', None) or exc}") from None
     if path.suffix.lower() == ".json":
