@@ -306,7 +306,7 @@ def _obstacles(args: argparse.Namespace) -> list:
                 made.append(shape(**shape_values(shape, list(numbers), flag)))
             except ValueError as exc:
                 raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
-    check_obstacle_count(len(made), "the command line and scene file")
+    check_obstacle_count(len(made), "the command line and its scene file")
     return made
 
 

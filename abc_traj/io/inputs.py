@@ -277,4 +277,5 @@ def check_obstacle_count(count: int, where: str, error: type[Exception] = BadInp
     """Raise ``error`` (one sentence) if ``where`` (a command line, a scene, a table row) gives
     more than :data:`MAX_OBSTACLES` obstacles."""
     if count > MAX_OBSTACLES:
-        raise error(f"{where} gives {count} obstacles; at most {MAX_OBSTACLES} are allowed")
+        raise error(f"{where}: {count} obstacles, but at most {MAX_OBSTACLES} are allowed "
+                    "(each costs memory and time in every check)")
