@@ -416,22 +416,26 @@ def test_the_live_replay_of_a_command_started_with_ctrl_c_ignored_stops_on_sigte
         urllib.request.urlopen(url, timeout=2)
 
 
-def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm(default_signals, capsys):
-    from abc_traj.cli.main import _serve
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP])
+def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm_or_sighup(default_signals, capsys,
+                                                                                        stop):
+    from abc_traj.cli.command import _serve
+    from abc_traj.io.outputs import SignalGuard
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     seen = {}
 
     def serve():  # stands in for the live server, which waits for KeyboardInterrupt
-        seen.update({signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)})
+        seen[signal.SIGINT] = signal.getsignal(signal.SIGINT)
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.1)
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), stop)
         time.sleep(5.0)
-        pytest.fail("SIGTERM did not stop the server")
+        pytest.fail(f"{stop.name} did not stop the server")
 
-    assert _serve("abc-traj-plan", serve) == 0
-    assert seen == {signal.SIGINT: signal.SIG_IGN, signal.SIGTERM: signal.default_int_handler}
+    with SignalGuard() as guard:
+        assert _serve("abc-traj-plan", serve, guard) == 0
+    assert seen == {signal.SIGINT: signal.SIG_IGN} and guard.received == stop
     assert "Stopping the replay server." in capsys.readouterr().out
     assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

@@ -51,6 +51,8 @@ ROBOT_SIDE = ("model", "motion", "planning", "io", "replay", "batch", "cli")
 # Calls that create, replace or rename files; only abc_traj/io/outputs.py makes them.
 WRITING_FUNCTIONS = {"write_text", "write_bytes", "mkstemp", "NamedTemporaryFile", "fdopen", "savefig"}
 WRITING_OS_CALLS = {"open", "replace", "rename", "renames"}
+# os.open with flags made of these alone (joined by |) only reads: the input files are opened so
+READING_OS_FLAGS = {"O_RDONLY", "O_NONBLOCK", "O_NOCTTY", "O_CLOEXEC", "O_NOFOLLOW"}
 
 
 def _relative(path: Path) -> str:
@@ -348,7 +350,9 @@ def test_every_moved_module_has_its_old_name():
 
     modules = {name for name, (_, is_package) in _sources().items() if not is_package}
     # batch.runner and cli.main: their old names are the packages abc_traj.batch and abc_traj.cli now
-    stayed = {"abc_traj._moved", "abc_traj.config", "abc_traj.batch.runner", "abc_traj.cli.main"}
+    # cli.command is new: it never had an old name
+    stayed = {"abc_traj._moved", "abc_traj.config", "abc_traj.batch.runner", "abc_traj.cli.main",
+              "abc_traj.cli.command"}
     stayed |= {name for name in modules if name.startswith("abc_traj.replay.")}
     # new since the move, so without an old name
     stayed |= {"abc_traj.motion.evaluation"}
@@ -359,6 +363,14 @@ def test_every_moved_module_has_its_old_name():
 
 
 # --------------------------------------------------------------------------- files are written in one place
+def _reading_flags(flags: ast.expr) -> bool:
+    """True for flags such as ``os.O_RDONLY | os.O_NONBLOCK``: only names of READING_OS_FLAGS."""
+    if isinstance(flags, ast.BinOp) and isinstance(flags.op, ast.BitOr):
+        return _reading_flags(flags.left) and _reading_flags(flags.right)
+    return (isinstance(flags, ast.Attribute) and isinstance(flags.value, ast.Name) and flags.value.id == "os"
+            and flags.attr in READING_OS_FLAGS)
+
+
 def _writes(tree: ast.AST) -> list[str]:
     """The file-writing calls in a module's syntax tree, as 'name at line N'."""
     found = []
@@ -369,7 +381,8 @@ def _writes(tree: ast.AST) -> list[str]:
         if isinstance(function, ast.Attribute):
             name = function.attr
             on_os = isinstance(function.value, ast.Name) and function.value.id == "os"
-            if name in WRITING_FUNCTIONS or (on_os and name in WRITING_OS_CALLS):
+            reads = on_os and name == "open" and len(node.args) > 1 and _reading_flags(node.args[1])
+            if name in WRITING_FUNCTIONS or (on_os and name in WRITING_OS_CALLS and not reads):
                 found.append(f"{name} at line {node.lineno}")
         elif isinstance(function, ast.Name) and function.id == "open":
             mode = node.args[1] if len(node.args) > 1 else next((k.value for k in node.keywords if k.arg == "mode"),
@@ -381,8 +394,9 @@ def _writes(tree: ast.AST) -> list[str]:
 
 def test_the_check_finds_every_kind_of_write():
     source = ("open(p, 'w'); open(p, mode='ab'); open(p, m); os.replace(a, b); os.open(p, flags); p.write_text(t); "
-              "fig.savefig(p); open(p); open(p, 'rb'); text.replace('a', 'b')")
-    assert len(_writes(ast.parse(source))) == 7
+              "fig.savefig(p); open(p); open(p, 'rb'); text.replace('a', 'b'); os.open(p, os.O_RDONLY | os.O_CREAT); "
+              "os.open(p, os.O_RDONLY | os.O_NONBLOCK)")
+    assert len(_writes(ast.parse(source))) == 8  # the last only reads
 
 
 @pytest.mark.parametrize("module", [m for m in MODULES + SCRIPTS if m.name != "outputs.py"], ids=_relative)

@@ -4,6 +4,7 @@ methods, planned on Dask)."""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,12 +12,14 @@ from pathlib import Path
 from ..batch.dask_engine import BadBatchInput
 from ..batch.runner import run_batch, tasks_from_csv
 from ..config import DEFAULTS
+from ..io.inputs import BadInput
+from ..io.outputs import Interrupted, SignalGuard
 from ..planning import methods
+from .command import Done, run_command
 
 __all__ = ["build_parser", "main"]
 
 PROG = "abc-traj batch"
-EXIT_BAD_INPUT = 2
 
 
 def _seeds(text: str) -> list[int]:
@@ -79,39 +82,47 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``abc-traj batch``; returns the exit code (2 for bad input, 1 if a plan failed)."""
+    """``abc-traj batch``; returns the exit code (2 for bad input, 1 if a plan failed; the rest as
+    :func:`~abc_traj.cli.command.run_command` says)."""
+    return run_command(PROG, lambda guard: _batch_command(argv, guard))
+
+
+def _batch_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
     try:
         args = build_parser().parse_args(argv)
         if args.workers is not None and args.workers < 1:
             raise BadBatchInput(f"--workers must be at least 1, got {args.workers}")
         tasks = tasks_from_csv(args.tasks, args.seeds, args.methods, evals=args.evals, colony=args.colony)
-        bar = None
-        if not args.quiet:
-            from tqdm import tqdm
+    except BadBatchInput as exc:
+        raise BadInput(str(exc)) from None
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
 
-            bar = tqdm(total=len(tasks), unit="plan", desc="plans", file=sys.stderr, dynamic_ncols=True)
-        def progress(row: dict) -> None:
-            bar.update()
-            if row["status"] != "ok":
-                bar.write(f"failed: {row['name'] or row['key']} seed {row['seed']} {row['method']}: {row['error']}",
-                          file=sys.stderr)
+        bar = tqdm(total=len(tasks), unit="plan", desc="plans", file=sys.stderr, dynamic_ncols=True)
 
-        try:
+    def progress(row: dict) -> None:
+        bar.update()
+        if row["status"] != "ok":
+            bar.write(f"failed: {row['name'] or row['key']} seed {row['seed']} {row['method']}: {row['error']}",
+                      file=sys.stderr)
+
+    try:
+        # each plan's files are whole once written, and a re-run skips them: the wait may be cut short
+        with guard.raising():
             summary = run_batch(tasks, args.out, table=args.table, scheduler=args.scheduler, workers=args.workers,
                                 progress=progress if bar else None)
-        finally:
-            if bar is not None:
-                bar.close()
     except BadBatchInput as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise BadInput(str(exc)) from None
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; finished plans are kept in {args.out}/plans and a re-run goes on from there",
-              file=sys.stderr)
-        return 130
+        raise Interrupted(guard.received or signal.SIGINT, f"finished plans are kept in {args.out}/plans and a "
+                                                           "re-run goes on from there") from None
+    finally:
+        if bar is not None:
+            bar.close()
     print(f"{summary.planned} planned ({summary.failed} failed), {summary.skipped} already finished, "
           f"{summary.feasible} of {summary.planned + summary.skipped} feasible; wrote {summary.table}")
-    return 1 if summary.failed else 0
+    return Done(1 if summary.failed else 0, f"the table is {summary.table}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -4,24 +4,26 @@
 Bad input ends with exit code 2 and one line on stderr, before anything is written. The arguments
 of ``plan`` and the problem they describe are :mod:`abc_traj.cli.args`, its printed report
 :mod:`abc_traj.cli.report`; here the commands run: plan, write the outputs, serve the replay.
+Every command runs in :func:`~abc_traj.cli.command.run_command`: the same signal guard, a
+terminal that may fail without losing the files, the same exit codes.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..io.inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder, tolerate_terminal_encoding
-from ..io.outputs import Interrupted, SignalGuard, check_output_folder, write_folder, write_json, write_samples_csv
+from ..io.inputs import EXIT_BAD_INPUT, ArgumentParser, BadInput, output_folder
+from ..io.outputs import SignalGuard, check_output_folder, write_folder, write_json, write_samples_csv
 
 # Only the standard library and these modules at import time: the signal guard must be in place
 # before the slow imports (numpy, Pinocchio), which happen inside main().
 from .args import PROG, build_parser, build_problem, with_scene_file
+from .command import Done, run_command
 from .report import format_joint_angles, format_report, format_time_optimal
 
 if TYPE_CHECKING:
@@ -29,7 +31,6 @@ if TYPE_CHECKING:
     from ..planning.planner import PlanResult
     from ..planning.retime import RetimeError, TimeOptimal
 
-EXIT_FAILED = 1  # the run could not finish: writing the results or serving the replay failed
 EXIT_INFEASIBLE = 3  # the plan was written, but it is not feasible (its report says where, when, how much)
 
 
@@ -198,30 +199,6 @@ def _history(document: dict) -> tuple:
     return tuple(columns)
 
 
-def _serve(prog: str, serve: Callable[[], object]) -> int:
-    """Run ``serve()`` (a live replay that waits for Ctrl-C) until Ctrl-C or SIGTERM; either
-    stops the server cleanly. A signal ignored when the command started (SIGINT under nohup or in
-    a background job) stays ignored here too, as it was while planning."""
-    from .. import replay
-
-    previous = {}
-    try:
-        for signum in SignalGuard.SIGNALS:  # as KeyboardInterrupt, which the replay server handles
-            if signal.getsignal(signum) is not signal.SIG_IGN:
-                previous[signum] = signal.signal(signum, signal.default_int_handler)
-        serve()
-    except KeyboardInterrupt:  # while the server was starting
-        print("Stopping the replay server.")
-    except replay.ReplayError as exc:
-        print(f"{prog}: error: the live replay could not be served: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-    return 0
-
-
-
 def _list_robots() -> int:
     from ..model.robot import ERD_PREFIX, PlanarArm, example_robot_data_dir, example_robot_data_planar_arms
 
@@ -237,48 +214,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code.
 
     A feasible plan written: exit code 0; a plan written that is not feasible: 3. Bad input: one
-    line on stderr, exit code 2, nothing written. SIGINT or SIGTERM before the
-    results are in place: one line, exit code 130 or 143, nothing written; an earlier result in
-    --out is left as it was. While the live replay is served, Ctrl-C or SIGTERM stops it (exit 0).
+    line on stderr, exit code 2, nothing written. SIGINT, SIGTERM or SIGHUP before the results
+    are in place: one line, exit code 130, 143 or 129, nothing written; an earlier result in
+    --out is left as it was. While the live replay is served, any of them stops it (exit 0).
+    The rest as :func:`run_command` says.
     """
-    tolerate_terminal_encoding()
-    with SignalGuard() as guard:
-        try:
-            parser = build_parser()
-            args = parser.parse_args(argv)
-            if args.scene is not None:
-                args = with_scene_file(parser, args, list(sys.argv[1:] if argv is None else argv))
-            if args.list_robots:
-                return _list_robots()
-            if args.urdf is None:
-                raise BadInput("give the robot: a URDF file, or erd:NAME (see --list-robots)")
-            result, written, run, document = _plan_and_write(args, guard)
-        except BadInput as exc:
-            print(f"{PROG}: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        except Interrupted as exc:
-            print(f"{PROG}: interrupted ({exc}); nothing written", file=sys.stderr)
-            return exc.exit_code
-        except OSError as exc:  # the folder was checked, but a disk can fill or a file be locked
-            print(f"{PROG}: error: cannot write the results to '{args.out}': {exc.strerror or exc}; "
-                  "earlier files there are as they were", file=sys.stderr)
-            return EXIT_FAILED
-        print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
-        print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
-        # scripts can tell a feasible plan (0) from a written but infeasible one (3)
-        planned = 0 if document["fitness"]["feasible"] else EXIT_INFEASIBLE
-        if planned:
-            print(f"{PROG}: the plan written is not feasible (exit code {EXIT_INFEASIBLE}; see its report)",
-                  file=sys.stderr)
-        if args.no_replay or guard.received:  # a signal as the files were moved: they are complete
-            return planned
-        from .. import replay
-        from ..io.saved import panel_lines
+    return run_command(PROG, lambda guard: _plan_command(argv, guard))
 
-        scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
-        served = _serve(PROG, lambda: replay.serve_until_interrupted(
-            result.problem.arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document), **scene))
-        return served or planned
+
+def _plan_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.scene is not None:
+        args = with_scene_file(parser, args, list(sys.argv[1:] if argv is None else argv))
+    if args.list_robots:
+        return Done(_list_robots())
+    if args.urdf is None:
+        raise BadInput("give the robot: a URDF file, or erd:NAME (see --list-robots)")
+    result, written, run, document = _plan_and_write(args, guard)
+    print(f"wrote {', '.join(p.name for p in written)} to {args.out}/")
+    print(f"replay: open {args.out / 'replay.html'} in a browser (works from disk, no server)", flush=True)
+    # scripts can tell a feasible plan (0) from a written but infeasible one (3)
+    planned = 0 if document["fitness"]["feasible"] else EXIT_INFEASIBLE
+    if planned:
+        print(f"{PROG}: the plan written is not feasible (exit code {EXIT_INFEASIBLE}; see its report)",
+              file=sys.stderr)
+    if args.no_replay:
+        return Done(planned, f"the results are in {args.out}/")
+    from .. import replay
+    from ..io.saved import panel_lines
+
+    scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+    return Done(planned, f"the results are in {args.out}/", lambda: replay.serve_until_interrupted(
+        result.problem.arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document), **scene))
 
 
 # ------------------------------------------------------------------ saved results: replay, plot
@@ -299,22 +267,36 @@ def _load_all(paths: Sequence[Path], urdf: Path | None):
         raise BadInput(str(exc)) from None
 
 
+def _write_checked(out: Path, guard: SignalGuard, write: Callable[[Path], object]) -> list[Path]:
+    """``write(staging)`` made into ``out`` all or nothing (:func:`~abc_traj.io.outputs.write_folder`),
+    stopped by a signal before or after it, never while the files are moved."""
+    def fill(staging: Path) -> None:
+        guard.check()
+        write(staging)
+        guard.check()
+
+    return write_folder(out, fill)
+
+
+REPLAY_PROG = "abc-traj replay"
+PLOT_PROG = "abc-traj plot"
+
+
 def replay_main(argv: Sequence[str] | None = None) -> int:
     """``abc-traj replay RESULT.json [MORE.json ...]``: replay saved results without planning."""
-    tolerate_terminal_encoding()
-    prog = "abc-traj replay"
-    parser = _saved_parser(prog, "Replay saved results (result.json) in the browser; several play together "
-                                 "on one time axis, each arm in its own colour, to compare them.")
+    return run_command(REPLAY_PROG, lambda guard: _replay_command(argv, guard))
+
+
+def _replay_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
+    parser = _saved_parser(REPLAY_PROG, "Replay saved results (result.json) in the browser; several play "
+                                        "together on one time axis, each arm in its own colour, to compare them.")
     parser.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
     parser.add_argument("--no-serve", action="store_true", help="write the page and exit (no live server)")
-    try:
-        args = parser.parse_args(argv)
-        out = args.out or Path("replay")
-        check_output_folder(out)
-        saved = _load_all(args.results, args.urdf)
-    except BadInput as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    args = parser.parse_args(argv)
+    out = args.out or Path("replay")
+    check_output_folder(out)
+    saved = _load_all(args.results, args.urdf)
+    guard.check()
     from .. import replay
     from ..io.saved import panel_lines
 
@@ -325,43 +307,41 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
                                      goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel))
         print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
         print("\n".join("  " + line for line in panel))
-    page = replay.write_motions_html(out / "replay.html", motions)
-    print(f"wrote {page} (open it in a browser; works from disk, no server)", flush=True)
+    _write_checked(out, guard, lambda staging: replay.write_motions_html(staging / "replay.html", motions))
+    print(f"wrote {out / 'replay.html'} (open it in a browser; works from disk, no server)", flush=True)
+    written = f"the page is in {out}/"
     if args.no_serve:
-        return 0
-    return _serve(prog, lambda: replay.wait_until_interrupted(replay.serve_motions(motions)))
+        return Done(0, written)
+    return Done(0, written, lambda: replay.wait_until_interrupted(replay.serve_motions(motions)))
 
 
 def plot_main(argv: Sequence[str] | None = None) -> int:
     """``abc-traj plot RESULT.json``: redraw the figures of a saved result."""
-    tolerate_terminal_encoding()
-    prog = "abc-traj plot"
-    parser = _saved_parser(prog, "Redraw the figures of a saved result (joint_angles.png, torques.png, "
-                                 "convergence.png, motion.png); by default next to the result.")
-    parser.add_argument("result", type=Path, metavar="RESULT.json")
-    try:
-        args = parser.parse_args(argv)
-        (r,) = _load_all([args.result], args.urdf)
-        out = args.out or r.path.parent
-        check_output_folder(out)
-    except BadInput as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    return run_command(PLOT_PROG, lambda guard: _plot_command(argv, guard))
 
+
+def _plot_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
+    parser = _saved_parser(PLOT_PROG, "Redraw the figures of a saved result (joint_angles.png, torques.png, "
+                                      "convergence.png, motion.png); by default next to the result.")
+    parser.add_argument("result", type=Path, metavar="RESULT.json")
+    args = parser.parse_args(argv)
+    (r,) = _load_all([args.result], args.urdf)
+    out = args.out or r.path.parent
+    check_output_folder(out)
+    guard.check()
     from ..io import plots
 
-    out.mkdir(parents=True, exist_ok=True)
     arm = r.arm
-    written = plots.plot_plan(
-        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), out, joint_names=arm.joint_names,
+    written = _write_checked(out, guard, lambda staging: plots.plot_plan(
+        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), staging, joint_names=arm.joint_names,
         torque_limits_Nm=r.torque_limits_Nm, limits_rad=(arm.position_lower_rad, arm.position_upper_rad),
         segment_times_s=[] if r.retimed else r.segment_times_s,
         history=_history(r.document),
         obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
         link_radii_m=r.link_radii_m,
-    )
+    ))
     print(f"wrote {', '.join(p.name for p in written)} to {out}/")
-    return 0
+    return Done(0, f"the figures are in {out}/")
 
 
 def _batch_main(argv: Sequence[str]) -> int:
