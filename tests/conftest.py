@@ -27,16 +27,18 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 # A test run can start with SIGINT ignored (a shell script's background job, nohup from one): the
 # tests of Ctrl-C set the dispositions they assume, for themselves and for the commands they start.
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @pytest.fixture
 def default_signals() -> Iterator[None]:
-    """SIGINT and SIGTERM as in a terminal's foreground (Python's KeyboardInterrupt handler and the
-    default), whatever the test run started with; put back afterwards."""
+    """SIGINT, SIGTERM and SIGHUP as in a terminal's foreground (Python's KeyboardInterrupt
+    handler and the defaults), whatever the test run started with (nohup ignores SIGHUP); put
+    back afterwards."""
     previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
     yield
     for signum, handler in previous.items():
         if handler is not None:  # None: set outside Python, cannot be put back
@@ -44,8 +46,8 @@ def default_signals() -> Iterator[None]:
 
 
 def child_signals(*ignored: signal.Signals) -> Callable[[], None]:
-    """A ``preexec_fn`` that starts a command with SIGINT and SIGTERM at their defaults, but for
-    ``ignored`` (as a background job or nohup starts it), whatever this test run inherited."""
+    """A ``preexec_fn`` that starts a command with SIGINT, SIGTERM and SIGHUP at their defaults,
+    but for ``ignored`` (as a background job or nohup starts it), whatever this test run inherited."""
 
     def set_dispositions() -> None:
         for signum in STOP_SIGNALS:

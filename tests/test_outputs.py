@@ -1,8 +1,12 @@
 """Strict JSON, the signal guard and writing a result folder all or nothing (in-process)."""
 
+import contextlib
 import json
 import os
+import shutil
 import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -10,7 +14,9 @@ import pytest
 from abc_traj.io.inputs import BadInput
 from abc_traj.io.outputs import (
     Interrupted,
+    OutputFolderError,
     SignalGuard,
+    TerminalOutput,
     atomic_path,
     check_output_folder,
     strict_json,
@@ -62,6 +68,35 @@ def test_a_signal_that_was_ignored_stays_ignored(default_signals):
     assert caught.value.signum == signal.SIGTERM
     assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_sighup_is_handled_as_sigterm_and_ignored_when_it_was(default_signals):
+    with SignalGuard() as guard:
+        os.kill(os.getpid(), signal.SIGHUP)  # the terminal closed
+        with pytest.raises(Interrupted) as caught:
+            guard.check()
+    assert caught.value.exit_code == 129 and str(caught.value) == "SIGHUP"
+    assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
+    with SignalGuard() as guard:
+        os.kill(os.getpid(), signal.SIGHUP)
+        guard.check()
+    assert guard.received is None
+
+
+def test_inside_raising_the_first_signal_raises_at_once_and_a_second_is_only_recorded(default_signals):
+    cleaned_up = False
+    with SignalGuard() as guard:
+        with guard.raising():
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                pytest.fail("SIGTERM did not raise")
+            except KeyboardInterrupt:  # e.g. the live server stopping
+                os.kill(os.getpid(), signal.SIGINT)  # recorded only: the cleaning up goes on
+                cleaned_up = True
+        assert cleaned_up and guard.received == signal.SIGTERM
+        with pytest.raises(KeyboardInterrupt), guard.raising():  # a signal received before: at once
+            pytest.fail("not raised on entry")
 
 
 def earlier_result(out):
@@ -172,3 +207,172 @@ def test_samples_are_one_row_each_with_every_column_named_with_its_unit(tmp_path
     with pytest.raises(ValueError):  # one row per sample in every quantity
         write_samples_csv(tmp_path / "bad.csv", ["a"], [0.0], [[1.0], [2.0]], [[0.0]], [[0.0]], [[0.0]], [[0, 0]])
     assert not (tmp_path / "bad.csv").exists()
+
+
+# ------------------------------------------------------------------ a swap that fails part way
+NEW_FILES = {"result.json": '{"new": true}', "torques.png": "new figure", "trajectory.csv": "t_s\nnew\n"}
+
+
+def fill_new(staging):
+    for name, text in NEW_FILES.items():
+        (staging / name).write_text(text)
+
+
+def earlier_run(out):
+    """--out holding an earlier run's files of the same names and a file of the user's."""
+    out.mkdir()
+    for name in NEW_FILES:
+        (out / name).write_text(f"earlier {name}")
+    (out / "notes.txt").write_text("the user's own file")
+    return snapshot(out)
+
+
+def snapshot(folder):
+    return {str(p.relative_to(folder)): p.read_text() if p.is_file() else None for p in sorted(folder.rglob("*"))}
+
+
+def test_an_earlier_entry_that_is_a_folder_is_replaced_with_the_rest(tmp_path):
+    out = tmp_path / "out"
+    earlier_run(out)
+    (out / "torques.png").unlink()
+    (out / "torques.png").mkdir()  # where a result file goes
+    (out / "torques.png" / "inside").write_text("x")
+    write_folder(out, fill_new)
+    assert {name: (out / name).read_text() for name in NEW_FILES} == NEW_FILES
+    assert (out / "notes.txt").read_text() == "the user's own file"
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", *sorted(NEW_FILES)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+@contextlib.contextmanager
+def immutable(path, monkeypatch):
+    """``path`` cannot be renamed or replaced: chattr +i where it works (root on ext4, tmpfs...),
+    else os.rename and os.replace fail for it as they would."""
+    if shutil.which("chattr") and subprocess.run(["chattr", "+i", str(path)], capture_output=True).returncode == 0:
+        try:
+            yield
+        finally:
+            subprocess.run(["chattr", "-i", str(path)], check=True)
+        return
+    for name in ("rename", "replace"):
+        real = getattr(os, name)
+
+        def refuse(source, target, *args, real=real, **kwargs):
+            if os.fspath(source) == os.fspath(path) or os.fspath(target) == os.fspath(path):
+                raise PermissionError(1, "Operation not permitted", os.fspath(path))
+            return real(source, target, *args, **kwargs)
+
+        monkeypatch.setattr(os, name, refuse)
+    yield
+
+
+@pytest.mark.parametrize("locked", ["result.json", "trajectory.csv"])  # the first name moved, the last
+def test_a_file_that_cannot_be_replaced_leaves_the_earlier_run_as_it_was(tmp_path, monkeypatch, locked):
+    out = tmp_path / "out"
+    before = earlier_run(out)
+    with immutable(out / locked, monkeypatch), pytest.raises(OutputFolderError) as failed:
+        write_folder(out, fill_new)
+    assert snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staging folder
+    message = str(failed.value)
+    assert "Operation not permitted" in message and "the earlier files there are as they were" in message
+    assert "\n" not in message
+
+
+def test_a_rename_that_fails_after_some_new_files_are_in_puts_the_earlier_ones_back(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    before = earlier_run(out)
+    real = os.rename
+
+    def rename(source, target):  # the last new file cannot go in; its earlier one can go back
+        if os.fspath(target) == os.fspath(out / "trajectory.csv") and ".abc-traj-earlier" not in os.fspath(source):
+            raise OSError(28, "No space left on device", os.fspath(target))
+        return real(source, target)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OutputFolderError, match="the earlier files there are as they were"):
+        write_folder(out, fill_new)
+    assert snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_when_putting_back_fails_too_the_message_says_where_the_earlier_files_are(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    earlier_run(out)
+    real = os.rename
+
+    def rename(source, target):
+        source, target = os.fspath(source), os.fspath(target)
+        if target == os.fspath(out / "trajectory.csv") and ".abc-traj-earlier" not in source:
+            raise OSError(28, "No space left on device", target)
+        if source.endswith(os.path.join(".abc-traj-earlier", "result.json")):
+            raise OSError(5, "Input/output error", source)  # the earlier result.json cannot go back
+        return real(source, target)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OutputFolderError) as failed:
+        write_folder(out, fill_new)
+    message = str(failed.value)
+    aside = next(out.glob(".abc-traj-staging-*/.abc-traj-earlier"))  # kept: it holds the earlier file
+    assert message.endswith(f"undoing the swap failed too: the earlier result.json is in '{aside}'")
+    assert (aside / "result.json").read_text() == "earlier result.json" and not (out / "result.json").exists()
+    assert (out / "torques.png").read_text() == "earlier torques.png"  # the rest went back
+
+
+def test_a_failure_while_filling_names_the_folder_and_leaves_it(tmp_path):
+    out = tmp_path / "out"
+    before = earlier_run(out)
+
+    def fill(staging):
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OutputFolderError) as failed:
+        write_folder(out, fill)
+    assert str(failed.value) == (f"cannot write the results to '{out}': No space left on device; "
+                                 "the earlier files there are as they were")
+    assert snapshot(out) == before
+
+
+def test_an_out_path_too_long_for_the_files_in_it_is_refused_up_front(tmp_path):
+    parent = tmp_path
+    while len(os.fsencode(parent)) < 3800:  # components well under NAME_MAX, the whole near PATH_MAX
+        parent = parent / ("d" * 200)
+    parent.mkdir(parents=True)
+    out = parent / ("o" * (4050 - len(os.fsencode(parent))))
+    with pytest.raises(BadInput, match="the path is too long"):
+        check_output_folder(out)
+    assert list(parent.iterdir()) == []
+    check_output_folder(parent / "out")  # room enough
+
+
+# ----------------------------------------------------------------------------- the terminal
+class Failing:
+    """A stream whose writes fail as a closed pipe's do."""
+
+    encoding = "utf-8"
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def isatty(self):
+        return False
+
+    def fileno(self):
+        raise OSError("no descriptor")
+
+
+def test_output_that_the_terminal_cannot_take_is_dropped_and_remembered(monkeypatch):
+    monkeypatch.setattr(sys, "stdout", Failing())
+    with TerminalOutput() as terminal:
+        print("the report")
+        print("more", flush=True)
+        assert not sys.stdout.isatty()
+    assert terminal.failure == "Broken pipe"
+    monkeypatch.setattr(sys, "stdout", None)  # started with stdout closed
+    with TerminalOutput() as terminal:
+        print("the report")
+        sys.stdout.flush()
+    assert terminal.failure == "it is closed" and sys.stdout is None

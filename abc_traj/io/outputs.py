@@ -343,6 +343,10 @@ def _reason(exc: OSError) -> str:
     return f"{exc.strerror or exc}{name}"
 
 
+def _verb(names: list[str]) -> str:
+    return "is" if len(names) == 1 else "are"
+
+
 def _swap_in(out: Path, staging: Path, names: list[str]) -> None:
     """Move the entries ``names`` of ``staging`` into the folder ``out``, replacing the entries of
     those names there (files, folders, links), all or none.
@@ -377,9 +381,9 @@ def _swap_in(out: Path, staging: Path, names: list[str]) -> None:
         new = [n for n in placed if not os.path.lexists(staging / n) and (n not in moved_aside or n in earlier)]
         state = "the earlier files there are as they were"
         if earlier or new:
-            state = "undoing the swap failed too: " + "; ".join(
-                ([f"the earlier {', '.join(earlier)} are in '{aside}'"] if earlier else [])
-                + ([f"{', '.join(new)} in '{out}' are new"] if new else []))
+            parts = [f"the earlier {', '.join(earlier)} {_verb(earlier)} in '{aside}'"] if earlier else []
+            parts += [f"{', '.join(new)} in '{out}' {_verb(new)} new"] if new else []
+            state = "undoing the swap failed too: " + "; ".join(parts)
         raise OutputFolderError(exc.errno, f"cannot write the results to '{out}': {_reason(exc)}; {state}") from None
     shutil.rmtree(aside, ignore_errors=True)
     if aside.exists():  # an earlier folder of a result's name holds something that cannot be removed
