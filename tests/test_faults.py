@@ -298,3 +298,183 @@ def test_the_readme_test_command_sets_up_a_fresh_machine_and_ci_runs_it_verbatim
     for step in ("python3 -m venv .venv", "pip install -q -e '.[test]'", "apt-get install -y -qq chromium",
                  ".venv/bin/ruff check .", "-m pytest"):
         assert step in text, step
+
+
+# ---------------------------------------------------------------------------- special files
+ABC_TRAJ = Path(sys.executable).parent / "abc-traj"
+FIRST_FORMAT = REPO / "tests" / "data" / "result_format_0_1_0.json"  # a result.json of version 0.1.0
+
+# (what is given, the command with the special file at {}, the start of the refusal)
+SPECIAL_INPUTS = {
+    "scene": ([sys.executable, PLAN, "--scene", "{}", *SMALL_RUN], "cannot read the scene file"),
+    "urdf": ([sys.executable, PLAN, "{}", *SMALL_RUN], "cannot read URDF"),
+    "replay": ([ABC_TRAJ, "replay", "{}", "--no-serve"], "cannot replay"),
+    "plot": ([ABC_TRAJ, "plot", "{}"], "cannot replay"),
+    "replay --urdf": ([ABC_TRAJ, "replay", FIRST_FORMAT, "--urdf", "{}", "--no-serve", "--out", "page"], "its URDF"),
+    "batch table": ([ABC_TRAJ, "batch", "{}", "--quiet"], "cannot read the task list"),
+    "batch robot": ([ABC_TRAJ, "batch", "tasks.csv", "--quiet"], "the robot file"),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("given, special", [(given, "fifo") for given in SPECIAL_INPUTS]
+                         + [("scene", "/dev/zero"), ("replay", "/dev/zero"), ("batch robot", "/dev/zero")])
+def test_a_fifo_or_a_device_as_an_input_file_is_one_sentence_at_once(tmp_path, given, special):
+    """A FIFO opened for reading would wait for a writer, deaf to SIGINT and SIGTERM; /dev/zero never ends."""
+    path = Path(special)
+    if special == "fifo":
+        path = tmp_path / "special.json" if given in ("replay", "plot") else tmp_path / "special.toml"
+        os.mkfifo(path)
+    (tmp_path / "tasks.csv").write_text(f"robot,start,goal\n{path},0 -0.6,0.6 0\n")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    command, message = SPECIAL_INPUTS[given]
+    proc = subprocess.run([str(part).replace("{}", str(path)) for part in command], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=60)
+    assert_refused(proc.returncode, proc.stderr, message)
+    assert "not a regular file" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+# ----------------------------------------------------------------------------------- sizes
+def test_more_obstacles_than_allowed_are_refused_before_the_checks_that_cost_memory(tmp_path, capfd):
+    far = ["--obstacle", "5", "5", "0.001"] * 101
+    code, _, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, *far, "--out", tmp_path / "out")
+    assert_refused(code, stderr, "101 obstacles, but at most 100 are allowed")
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_out_path_too_long_for_its_files_is_refused_before_planning(tmp_path, capfd):
+    parent = tmp_path
+    while len(os.fsencode(parent)) < 3800:
+        parent = parent / ("d" * 200)
+    parent.mkdir(parents=True)
+    out = parent / ("o" * (4050 - len(os.fsencode(parent))))
+    code, stdout, stderr = run_main(capfd, PLANAR_2R, *SMALL_RUN, "--out", out)
+    assert_refused(code, stderr, "the path is too long")
+    assert "decision vector" not in stdout  # refused up front, not after the plan
+    assert list(parent.iterdir()) == []
+
+
+# ------------------------------------------------------------------------ a failing terminal
+@pytest.mark.slow
+@pytest.mark.parametrize("stdout", ["a full disk", "a pipe closed after one line", "closed"])
+def test_a_report_that_stdout_cannot_take_loses_no_plan(tmp_path, stdout):
+    out = tmp_path / "out"
+    command = [sys.executable, str(PLAN), str(PLANAR_2R), *SMALL_RUN, "--out", str(out)]
+    if stdout == "a full disk":
+        with open("/dev/full", "w") as full:
+            proc = subprocess.run(command, stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
+        stderr = proc.stderr
+    elif stdout == "closed":
+        proc = subprocess.run(command, stderr=subprocess.PIPE, text=True, timeout=300,
+                              preexec_fn=lambda: os.close(1))
+        stderr = proc.stderr
+    else:  # as "plan.py ... | head -1" does
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert proc.stdout.readline().startswith("robot:")
+        proc.stdout.close()
+        stderr = proc.stderr.read()
+        proc.wait(timeout=300)
+    assert "Traceback" not in stderr, stderr
+    lines = stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1, stderr
+    assert "the report could not be written to stdout" in lines[0] and f"the results are in {out}/" in lines[0]
+    assert set(snapshot(out)) == OUTPUTS
+    strict_load((out / "result.json").read_text())
+
+
+# ------------------------------------------------------------- signals in every command
+def start(command: list, *, stdout=subprocess.PIPE) -> subprocess.Popen:
+    return subprocess.Popen([str(part) for part in command], stdout=stdout, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=child_signals())
+
+
+def finish(proc: subprocess.Popen) -> tuple[str, str]:
+    try:
+        return proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+FIGURES = {"joint_angles.png", "torques.png", "convergence.png", "motion.png"}
+SAVED_CASES = [(command, signum, k) for command in ("replay", "plot")
+               for signum, count in ((signal.SIGINT, 1), (signal.SIGTERM, 2), (signal.SIGHUP, 1)) for k in range(count)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command, signum, k", SAVED_CASES,
+                         ids=[f"{c}-{signal.Signals(s).name}-{k}" for c, s, k in SAVED_CASES])
+def test_a_signal_at_a_random_instant_of_replay_or_plot_leaves_the_earlier_or_the_new_files(
+        tmp_path, earlier_result, command, signum, k):
+    """plot writes next to the user's result.json by default; replay into its --out."""
+    saved = tmp_path / "saved"
+    saved.mkdir()
+    for name, data in earlier_result.items():
+        (saved / name).write_bytes(data)
+    folder, names = (saved, FIGURES) if command == "plot" else (tmp_path / "page", {"replay.html"})
+    folder.mkdir(exist_ok=True)
+    (folder / "replay.html").write_bytes(earlier_result["replay.html"])
+    inodes = {name: (folder / name).stat().st_ino for name in names}
+    extra = ["--no-serve", "--out", folder] if command == "replay" else []
+    proc = start([ABC_TRAJ, command, saved / "result.json", *extra])
+    rng = np.random.default_rng([signum, k, command == "plot"])
+    while not handles_sigterm(proc.pid) and proc.poll() is None:
+        time.sleep(0.001)
+    time.sleep(rng.uniform(0.0, 3.0))
+    proc.send_signal(signum)
+    _, stderr = finish(proc)
+    assert "Traceback" not in stderr, stderr
+    assert len(stderr.strip().splitlines()) <= 1, stderr
+    assert proc.returncode in (0, 128 + signum, -signum), (proc.returncode, stderr)
+    assert [p.name for p in tmp_path.rglob(".*")] == []  # no staging folder, no temporary file
+    replaced = {name for name in names if (folder / name).stat().st_ino != inodes[name]}
+    assert replaced in (set(), names), f"a mix of old and new files: {sorted(replaced)} replaced"
+    if proc.returncode == 128 + signum:
+        assert replaced == set() and "nothing written" in stderr
+    else:
+        assert replaced == names
+
+
+@pytest.mark.slow
+def test_sighup_while_planning_is_handled_as_sigterm(tmp_path, out, earlier_result):
+    proc = start([sys.executable, PLAN, PLANAR_2R, "--evals", "10000000", "--no-replay", "--out", out])
+    for line in proc.stdout:  # the optimisation starts after this line
+        if line.startswith("decision vector"):
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGHUP)  # the terminal closed
+    _, stderr = finish(proc)
+    assert proc.returncode == 129 and "interrupted (SIGHUP); nothing written" in stderr, stderr
+    assert "Traceback" not in stderr
+    assert snapshot(out) == earlier_result and staging_left(out.parent) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["plan", "replay"])
+def test_sighup_while_serving_stops_the_live_server(tmp_path, command):
+    import urllib.request
+
+    if command == "plan":
+        proc = start([sys.executable, PLAN, PLANAR_2R, "--evals", "200", "--quiet", "--out", tmp_path / "out"])
+    else:
+        proc = start([ABC_TRAJ, "replay", FIRST_FORMAT, "--out", tmp_path / "page"])
+    try:
+        for line in proc.stdout:
+            match = re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)
+            if match:
+                break
+        else:
+            pytest.fail(f"no replay URL printed: {proc.stderr.read()}")
+        url = match.group(1)
+        assert "<html" in urllib.request.urlopen(url, timeout=10).read().decode().lower()
+        proc.send_signal(signal.SIGHUP)
+        stdout, stderr = finish(proc)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and "Traceback" not in stderr, stderr
+    assert "Stopping the replay server." in stdout
+    with pytest.raises(OSError):  # the server process is gone with it
+        urllib.request.urlopen(url, timeout=2)
+    assert staging_left(tmp_path) == []

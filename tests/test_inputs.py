@@ -1,14 +1,28 @@
-"""Checked numbers and names for the command line: ranges, notation, one-line refusals."""
+"""Checked numbers and names for the command line: ranges, notation, one-line refusals; input files
+read only when they are regular files of bounded size."""
 
 import argparse
 import math
+import os
 import sys
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from abc_traj.io.inputs import ArgumentParser, BadInput, output_folder, real, tolerate_terminal_encoding, whole
+from abc_traj.io.inputs import (
+    MAX_OBSTACLES,
+    ArgumentParser,
+    BadInput,
+    InputFileError,
+    check_input_file,
+    check_obstacle_count,
+    output_folder,
+    read_input_file,
+    real,
+    tolerate_terminal_encoding,
+    whole,
+)
 
 
 def parser_with(name: str, kind, nargs=None) -> ArgumentParser:
@@ -96,3 +110,51 @@ def test_the_terminal_encoding_cannot_break_the_output(tmp_path, monkeypatch):
     print("45 N·m, 9.81 m/s²")
     stream.flush()
     assert stream.buffer.getvalue() == b"45 N?m, 9.81 m/s?\n"
+
+
+# ------------------------------------------------------------------------------ input files
+def test_a_regular_file_is_read_whole(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_bytes(b"robot = 'x'\r\n")
+    assert read_input_file(path, 100) == b"robot = 'x'\r\n"
+    check_input_file(path, 100)
+    check_input_file(tmp_path / "missing.urdf", 100)  # its reader says so in its own words
+    with pytest.raises(FileNotFoundError):
+        read_input_file(tmp_path / "missing.toml", 100)
+
+
+def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path):
+    fifo = tmp_path / "scene.toml"
+    os.mkfifo(fifo)
+    for check in (read_input_file, check_input_file):
+        with pytest.raises(InputFileError, match=r"^it is a named pipe \(FIFO\), not a regular file$"):
+            check(fifo, 1 << 20)
+
+
+@pytest.mark.parametrize("path, kind", [("/dev/zero", "a character device"), ("/", "a folder")])
+def test_devices_and_folders_are_refused(path, kind):
+    with pytest.raises(InputFileError, match=f"it is {kind}, not a regular file") as refused:
+        read_input_file(path, 1 << 20)
+    assert isinstance(refused.value, OSError)  # every reader's "cannot read ..." takes it
+
+
+def test_a_file_over_the_limit_is_refused_also_when_its_size_says_nothing(tmp_path):
+    path = tmp_path / "result.json"
+    path.write_bytes(b"x" * 2049)
+    with pytest.raises(InputFileError, match="^it is larger than 2048 bytes, the most read of such a file$"):
+        read_input_file(path, 2048)
+    with pytest.raises(InputFileError, match="larger than"):
+        check_input_file(path, 2048)
+    assert read_input_file(path, 2049) == b"x" * 2049
+    status = "/proc/self/status"  # its size is 0, its text is not
+    with pytest.raises(InputFileError, match="larger than"):
+        read_input_file(status, 16)
+
+
+def test_more_obstacles_than_the_cap_are_one_sentence():
+    check_obstacle_count(MAX_OBSTACLES, "the command line")
+    with pytest.raises(BadInput, match=f"the command line: {MAX_OBSTACLES + 1} obstacles, but at most "
+                                       f"{MAX_OBSTACLES} are allowed"):
+        check_obstacle_count(MAX_OBSTACLES + 1, "the command line")
+    with pytest.raises(ValueError):
+        check_obstacle_count(10_000, "tasks.csv line 2", ValueError)

@@ -220,8 +220,8 @@ class InputFileError(OSError):
 
 
 def _too_large(limit_bytes: int) -> InputFileError:
-    return InputFileError(errno.EFBIG, f"it is larger than {limit_bytes / (1 << 20):g} MiB, "
-                                       "the most read of such a file")
+    limit = f"{limit_bytes >> 20} MiB" if limit_bytes % (1 << 20) == 0 else f"{limit_bytes} bytes"
+    return InputFileError(errno.EFBIG, f"it is larger than {limit}, the most read of such a file")
 
 
 def _check_status(status: os.stat_result, limit_bytes: int) -> None:
