@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PLANAR_2R, REPO
+from conftest import PLANAR_2R, REPO, child_signals
 
 from abc_traj.batch import runner as batch
 from abc_traj.batch.runner import TIMING_COLUMNS, PlanTask, read_table, run_batch, tasks_from_csv
@@ -151,6 +151,52 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
     assert err.startswith("abc-traj batch: error: ") and message in err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()  # not even an empty folder
+
+
+@pytest.mark.parametrize(
+    "obstacles, argv, message",
+    [
+        ("", ["--table", "../outside.csv"], "the table must be a file name in the output folder"),
+        ("", ["--table", str(Path("/tmp") / "outside.csv")], "the table must be a file name in the output folder"),
+        (";".join(["5 5 0.001"] * 101), [], "tasks.csv line 2: 101 obstacles, but at most 100 are allowed"),
+    ],
+)
+def test_a_table_outside_out_or_too_many_obstacles_are_refused_before_planning(tmp_path, capsys, obstacles, argv,
+                                                                                message):
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text(f"robot,start,goal,obstacles\n{PLANAR_2R},0 -0.6,0.6 0,{obstacles}\n")
+    out = tmp_path / "out"
+    code = batch_cli.main([str(tasks), "--out", str(out), "--quiet", "--evals", "200", "--workers", "1", *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("abc-traj batch: error: ") and message in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tasks.csv"]
+    assert not (Path("/tmp") / "outside.csv").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_or_sighup_stops_a_batch_as_ctrl_c_does(tmp_path, signum):
+    tasks = _write_tasks(tmp_path)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(Path(sys.executable).parent / "abc-traj"), "batch", str(tasks), "--evals",
+                             "10000000", "--workers", "1", "--quiet", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=child_signals())
+    try:
+        deadline = time.monotonic() + 120
+        while not out.exists() and time.monotonic() < deadline:  # made once the cluster answers
+            time.sleep(0.1)
+        time.sleep(1.0)
+        proc.send_signal(signum)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signum, stderr
+    # the last line is ours (a worker of the closing cluster may log a lost heartbeat before it)
+    assert stderr.strip().splitlines()[-1] == (
+        f"abc-traj batch: interrupted ({signal.Signals(signum).name}); finished plans are kept in {out}/plans and "
+        "a re-run goes on from there")
 
 
 # --------------------------------------------------------------------------- the embedded cluster
