@@ -478,3 +478,25 @@ def test_sighup_while_serving_stops_the_live_server(tmp_path, command):
     with pytest.raises(OSError):  # the server process is gone with it
         urllib.request.urlopen(url, timeout=2)
     assert staging_left(tmp_path) == []
+
+
+@pytest.mark.slow
+def test_the_live_server_ends_with_its_command_even_when_that_is_killed(tmp_path):
+    import urllib.request
+
+    proc = start([ABC_TRAJ, "replay", FIRST_FORMAT, "--out", tmp_path / "page"])
+    try:
+        url = next(m.group(1) for line in proc.stdout if (m := re.search(r"(http://127\.0\.0\.1:\d+/static/)", line)))
+        proc.kill()  # no handler runs, no atexit hook
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen(url, timeout=1)
+        except OSError:
+            return
+        time.sleep(0.2)
+    pytest.fail("the live server outlived its command")

@@ -105,17 +105,24 @@ class LoopbackBridge(ZMQWebSocketBridge):
         return socket, stream, socket.getsockopt_string(zmq.LAST_ENDPOINT)
 
 
+def _exit_at_end_of_input() -> None:
+    sys.stdin.buffer.read()
+    os._exit(0)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Run the server: ``python -m abc_traj.replay.server HOST PAGE_FILE``.
 
     Prints ``zmq_url=...`` and ``web_url=...`` (one line each) once it listens, then serves until
-    interrupted.
+    interrupted or until its standard input ends: the client holds a pipe to it and never
+    writes, so that the server ends with the client however the client ends (SIGKILL too).
     """
     args = sys.argv[1:] if argv is None else list(argv)
     if len(args) != 2:
         print("usage: python -m abc_traj.replay.server HOST PAGE_FILE", file=sys.stderr)
         raise SystemExit(2)
     host, page_file = args
+    threading.Thread(target=_exit_at_end_of_input, name="client-watch", daemon=True).start()
     bridge = LoopbackBridge(host, page_file)
     print("zmq_url=" + bridge.zmq_url, flush=True)
     print("web_url=" + bridge.web_url, flush=True)
@@ -158,7 +165,7 @@ def _start_server(timeout_s: float, page_file: Path) -> tuple[subprocess.Popen, 
     stderr = tempfile.TemporaryFile()
     proc = subprocess.Popen(
         [sys.executable, "-u", "-m", "abc_traj.replay.server", LOCALHOST, str(page_file)],
-        stdin=subprocess.DEVNULL,
+        stdin=subprocess.PIPE,  # never written: its end tells the server that this process is gone
         stdout=subprocess.PIPE,
         stderr=stderr,
         env=env,
@@ -207,8 +214,9 @@ def _stop_process(proc: subprocess.Popen, timeout_s: float = 5.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    if proc.stdout is not None:
-        proc.stdout.close()
+    for pipe in (proc.stdin, proc.stdout):
+        if pipe is not None:
+            pipe.close()
 
 
 class ReplayServer:
