@@ -266,6 +266,38 @@ def immutable(path, monkeypatch):
     yield
 
 
+def test_an_earlier_folder_that_cannot_be_removed_is_named_and_the_new_result_is_complete(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    earlier_run(out)
+    (out / "torques.png").unlink()
+    (out / "torques.png").mkdir()
+    inside = out / "torques.png" / "inside"
+    inside.write_text("x")
+    chattr = shutil.which("chattr") and subprocess.run(["chattr", "+i", str(inside)]).returncode == 0
+    if not chattr:  # the removal fails as it would for an immutable file
+        real = os.unlink
+
+        def unlink(path, *args, **kwargs):
+            if os.path.basename(os.fspath(path)) == "inside":
+                raise PermissionError(1, "Operation not permitted", os.fspath(path))
+            return real(path, *args, **kwargs)
+
+        monkeypatch.setattr(os, "unlink", unlink)
+    try:
+        with pytest.raises(OutputFolderError) as failed:
+            write_folder(out, fill_new)
+    finally:
+        for path in tmp_path.rglob("inside"):
+            if chattr:
+                subprocess.run(["chattr", "-i", str(path)], check=True)
+    monkeypatch.undo()
+    aside = next(out.glob(".abc-traj-staging-*/.abc-traj-earlier"))
+    assert str(failed.value) == (f"the results are written to '{out}', but what was there before under their "
+                                 f"names could not all be removed: it is in '{aside}'")
+    assert {name: (out / name).read_text() for name in NEW_FILES} == NEW_FILES
+    assert (aside / "torques.png" / "inside").read_text() == "x"
+
+
 @pytest.mark.parametrize("locked", ["result.json", "trajectory.csv"])  # the first name moved, the last
 def test_a_file_that_cannot_be_replaced_leaves_the_earlier_run_as_it_was(tmp_path, monkeypatch, locked):
     out = tmp_path / "out"

@@ -339,8 +339,9 @@ _ASIDE = ".abc-traj-earlier"  # in the staging folder: the earlier entries while
 
 
 def _reason(exc: OSError) -> str:
-    name = f" '{Path(exc.filename).name}'" if exc.filename else ""
-    return f"{exc.strerror or exc}{name}"
+    """"'result.json': Operation not permitted", the entry by its name."""
+    where = f"'{Path(exc.filename).name}': " if exc.filename else ""
+    return f"{where}{exc.strerror or exc}"
 
 
 def _verb(names: list[str]) -> str:
