@@ -53,10 +53,10 @@ def run_command(prog: str, command: Callable[[SignalGuard], Done]) -> int:
 
     Bad input: one sentence, 2. SIGINT, SIGTERM or SIGHUP before the files are in place: one
     sentence, 130, 143 or 129. Files that cannot be put in place: the sentence of
-    :class:`~abc_traj.io.outputs.OutputFolderError`, 1. A report that stdout could not take (a
-    closed pipe, a full disk): the files are written, one sentence on stderr, 1, and no live
-    replay (its address could not be shown). Otherwise the command's code, after serving its
-    live replay, if it has one, until a signal stops it.
+    :class:`~abc_traj.io.outputs.OutputFolderError`, 1; another OSError: its sentence, 1. A
+    report that stdout could not take (a closed pipe, a full disk): the files are written, one
+    sentence on stderr, 1, and no live replay (its address could not be shown). Otherwise the
+    command's code, after serving its live replay, if it has one, until a signal stops it.
     """
     tolerate_terminal_encoding()
     with SignalGuard() as guard, TerminalOutput() as terminal:
@@ -70,6 +70,10 @@ def run_command(prog: str, command: Callable[[SignalGuard], Done]) -> int:
             return exc.exit_code
         except OutputFolderError as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+        except OSError as exc:  # before the files were made: write_folder names its own
+            where = f" ('{exc.filename}')" if exc.filename else ""
+            print(f"{prog}: error: {exc.strerror or exc}{where}; nothing written", file=sys.stderr)
             return EXIT_FAILED
         if terminal.failure:
             kept = f"; {done.written}" if done.written else ""
