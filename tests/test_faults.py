@@ -419,8 +419,10 @@ def test_a_signal_at_a_random_instant_of_replay_or_plot_leaves_the_earlier_or_th
     extra = ["--no-serve", "--out", folder] if command == "replay" else []
     proc = start([ABC_TRAJ, command, saved / "result.json", *extra])
     rng = np.random.default_rng([signum, k, command == "plot"])
-    while not handles_sigterm(proc.pid) and proc.poll() is None:
+    guarded = False
+    while proc.poll() is None and not (guarded := handles_sigterm(proc.pid)):
         time.sleep(0.001)
+    assert guarded, "the command ended without ever guarding against signals"
     time.sleep(rng.uniform(0.0, 3.0))
     proc.send_signal(signum)
     _, stderr = finish(proc)
