@@ -162,8 +162,6 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         document = json.loads(read_input_file(path, MAX_RESULT_BYTES).decode("utf-8"))
     except FileNotFoundError:
         raise SavedResultError(f"cannot replay '{path}': no such file") from None
-    except IsADirectoryError:
-        raise SavedResultError(f"cannot replay '{path}': it is a folder, not a result.json") from None
     except UnicodeDecodeError:
         raise SavedResultError(f"cannot replay '{path}': it is not a text file") from None
     except json.JSONDecodeError as exc:
