@@ -1,6 +1,7 @@
 """The command line: ``abc-traj plan|replay|plot|batch ...`` and ``abc-traj-plan``.
 
 main    The commands: plan, write the outputs, serve the replay, plot, batch.
+command How every command runs: the signal guard, the terminal, the exit codes, the live replay.
 args    The arguments of ``abc-traj plan`` and the planning problem they describe.
 report  The report of a plan printed on the terminal.
 batch   ``abc-traj batch``: the arguments of a batch of plans.
