@@ -122,7 +122,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         print("usage: python -m abc_traj.replay.server HOST PAGE_FILE", file=sys.stderr)
         raise SystemExit(2)
     host, page_file = args
-    threading.Thread(target=_exit_at_end_of_input, name="client-watch", daemon=True).start()
+    if sys.stdin is not None:  # started with stdin closed: nothing to watch
+        threading.Thread(target=_exit_at_end_of_input, name="client-watch", daemon=True).start()
     bridge = LoopbackBridge(host, page_file)
     print("zmq_url=" + bridge.zmq_url, flush=True)
     print("web_url=" + bridge.web_url, flush=True)
