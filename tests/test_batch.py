@@ -157,7 +157,7 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
     "obstacles, argv, message",
     [
         ("", ["--table", "../outside.csv"], "the table must be a file name in the output folder"),
-        ("", ["--table", str(Path("/tmp") / "outside.csv")], "the table must be a file name in the output folder"),
+        ("", ["--table", "{tmp}/outside.csv"], "the table must be a file name in the output folder"),
         (";".join(["5 5 0.001"] * 101), [], "tasks.csv line 2: 101 obstacles, but at most 100 are allowed"),
     ],
 )
@@ -166,12 +166,12 @@ def test_a_table_outside_out_or_too_many_obstacles_are_refused_before_planning(t
     tasks = tmp_path / "tasks.csv"
     tasks.write_text(f"robot,start,goal,obstacles\n{PLANAR_2R},0 -0.6,0.6 0,{obstacles}\n")
     out = tmp_path / "out"
+    argv = [a.format(tmp=tmp_path) for a in argv]
     code = batch_cli.main([str(tasks), "--out", str(out), "--quiet", "--evals", "200", "--workers", "1", *argv])
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("abc-traj batch: error: ") and message in err, err
     assert len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tasks.csv"]
-    assert not (Path("/tmp") / "outside.csv").exists()
 
 
 @pytest.mark.slow
