@@ -350,12 +350,10 @@ def test_every_moved_module_has_its_old_name():
 
     modules = {name for name, (_, is_package) in _sources().items() if not is_package}
     # batch.runner and cli.main: their old names are the packages abc_traj.batch and abc_traj.cli now
-    # cli.command is new: it never had an old name
-    stayed = {"abc_traj._moved", "abc_traj.config", "abc_traj.batch.runner", "abc_traj.cli.main",
-              "abc_traj.cli.command"}
+    stayed = {"abc_traj._moved", "abc_traj.config", "abc_traj.batch.runner", "abc_traj.cli.main"}
     stayed |= {name for name in modules if name.startswith("abc_traj.replay.")}
     # new since the move, so without an old name
-    stayed |= {"abc_traj.motion.evaluation"}
+    stayed |= {"abc_traj.motion.evaluation", "abc_traj.cli.command"}
     stayed |= {name for name in modules if name.startswith("abc_traj.motion.constraints.")}
     assert modules - stayed <= {new_name(old) for old in _old_names()}
     assert new_name("abc_traj.obstacles.shapes") == "abc_traj.motion.obstacles.shapes"
