@@ -101,6 +101,20 @@ def test_no_obstacles_or_no_collision_geometry_leave_nothing_to_check(tmp_path, 
     assert exact_clearance(arm2, [Circle((0.3, 0.2), 0.05), unknown], np.zeros((1, 2)), np.zeros(1)) is None
 
 
+def test_coal_measures_the_thinnest_polygon_as_the_planner_does(arm2):
+    """coal gets a polygon's prism with its faces (its own hull of a thin prism crashes the process);
+    the thinnest polygon taken, 1.5 µm thick, is measured as the planner's own gap measures it."""
+    sliver = ConvexPolygon(((0.3, 0.2), (0.5, 0.2), (0.4, 0.2 + 1.5e-6)))
+    for q in ([0.0, 0.0], [0.6, -0.4], [1.2, -1.9]):  # apart, and through it
+        q = np.array([q])
+        exact = exact_clearance(arm2, [sliver], q, np.zeros(1)).clearance_m
+        capsules = clearance(arm2.chain_points(q)[:, None], [sliver], urdf_link_radii_m(arm2))[0]
+        if capsules > 0:
+            assert capsules - 1e-9 <= exact <= capsules + ROD_RADIUS_M + 1e-9
+        else:
+            assert exact <= ROD_RADIUS_M + 1e-9
+
+
 @pytest.mark.parametrize("urdf", [PLANAR_2R, HUMAN_ARM], ids=["2R", "3R"])
 def test_coal_is_never_nearer_than_the_capsules_and_at_most_a_radius_farther(urdf):
     arm = PlanarArm(urdf)

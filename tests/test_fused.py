@@ -196,3 +196,18 @@ def test_the_compiled_goal_posture_map_gives_the_posture_maps_angles(arms, goal)
                         arm._link_angles_rad, arm.axis_signs, compiled)
     np.testing.assert_allclose(compiled, problem.q_goal(problem.split(X)[3]), rtol=0, atol=1e-12)
     np.testing.assert_allclose(arm.tip_position(compiled), np.broadcast_to(goal, (len(X), 2)), atol=1e-9)
+
+
+@pytest.mark.parametrize("core, message", [
+    (np.array([[0.3, np.nan]]), "within ±1000 m"),
+    (np.zeros((0, 2)), "within ±1000 m"),
+    (np.array([[0.3, -0.3], [0.5, -0.3], [0.4, -0.3 + 1e-9]]), "at least 1e-06 m thick"),  # a sliver
+    (np.array([[0.0, 0.0], [1.0, 0.0], [0.2, 0.2], [0.0, 1.0]]), "convex"),
+])
+def test_a_users_compiled_core_is_checked_before_the_kernels_see_it(arms, core, message):
+    class Core(Circle):  # a user's shape with a compiled form of its own
+        def compiled_core(self):
+            return core
+
+    with pytest.raises(ValueError, match=f"compiled form of the obstacle circle .*{message}"):
+        fused.compiled_obstacles([Core((0.3, -0.3), 0.05)], 0.01)

@@ -2,6 +2,7 @@
 the JSON form, drawings, and the swept bound between samples for every shape."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -187,8 +188,15 @@ def test_bad_circles_raise(bad, message):
     [
         (lambda: ConvexPolygon(((0, 0), (1, 0))), "at least three"),
         (lambda: ConvexPolygon(((0, 0), (1, 0), (0.2, 0.2), (0, 1))), "convex"),  # a dent
-        (lambda: ConvexPolygon(((0, 0), (1, 0), (2, 0), (1, 1))), "no three in line"),
-        (lambda: ConvexPolygon(((0, 0), (1, 0), (1, 0), (0, 1))), "no repeated vertex"),
+        (lambda: ConvexPolygon(((0.3, -0.3), (0.5, -0.3), (0.4, -0.3 + 1e-9))), "at least 1e-06 m thick"),  # a sliver
+        (lambda: ConvexPolygon(((0, 0), (1, 0), (1, 1e-7), (0, 1e-7))), "at least 1e-06 m thick"),  # a needle
+        (lambda: ConvexPolygon(((0, 0), (1e-7, 0), (0, 1e-7))), "at least 1e-06 m thick"),  # a speck
+        (lambda: ConvexPolygon(((0, 0), (1, 0), (2, 0))), "at least 1e-06 m thick"),  # three in line
+        (lambda: ConvexPolygon(((0, 0), (1, 0), (0, 1e4))), "must lie in [-1000, 1000] m"),
+        (lambda: Rectangle((0, 0), 1e-9, 1.0), "must lie in [1e-06, 1000] m"),
+        (lambda: Circle((0, 0), 1e-300), "must lie in [1e-06, 1000] m"),
+        (lambda: Circle((0, 1e300), 0.1), "must lie in [-1000, 1000] m"),
+        (lambda: Capsule((0, 0), (1, 0), 5e-324), "must lie in [1e-06, 1000] m"),
         (lambda: ConvexPolygon(tuple((np.cos(a), np.sin(a)) for a in np.arange(5) * 4 * np.pi / 5)), "once"),
         (lambda: ConvexPolygon(((0, 0), (1, np.inf), (0, 1))), "finite"),
         (lambda: Rectangle((0, 0), 0.0, 1.0), "positive"),
@@ -198,8 +206,27 @@ def test_bad_circles_raise(bad, message):
     ],
 )
 def test_bad_shapes_raise(make, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match=re.escape(message)):
         make()
+
+
+@pytest.mark.parametrize(
+    "given, robust",
+    [
+        (((0, 0), (1, 0), (2, 0), (1, 1)), ((0, 0), (2, 0), (1, 1))),  # a vertex on an edge
+        (((0, 0), (1, 0), (1, 0), (0, 1)), ((0, 0), (1, 0), (0, 1))),  # a repeated vertex
+        (((0, 0), (1, 0), (1 + 1e-8, 1e-8), (0, 1)), ((0, 0), (1, 0), (0, 1))),  # a near repeat
+        (((0, 0), (1, 0), (1, 1), (0.5, 1 - 1e-7), (0, 1)), ((0, 0), (1, 0), (1, 1), (0, 1))),  # a near dent
+    ],
+)
+def test_polygons_are_made_robust_without_moving_their_boundary(given, robust):
+    polygon = ConvexPolygon(given)
+    assert polygon.vertices == ConvexPolygon(robust).vertices
+    assert obstacle_from_dict(polygon.as_dict()) == polygon
+
+
+def test_a_capsule_whose_ends_nearly_meet_is_a_disc():
+    assert Capsule((0.2, 0.1), (0.2 + 1e-7, 0.1), 0.05).end == (0.2, 0.1)
 
 
 # ---------------------------------------------------------------------- JSON, drawings

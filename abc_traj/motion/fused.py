@@ -39,7 +39,7 @@ import pinocchio as pin
 from ..model.plane_geometry import annulus
 from .cost import PAPER_TERMS
 from .infeasibility import JOINT_LIMIT_TOLERANCE_RAD
-from .obstacles import Obstacle
+from .obstacles import LARGEST_M, ConvexPolygon, Obstacle
 
 if TYPE_CHECKING:
     from ..planning.problem import PlanningProblem
@@ -480,13 +480,29 @@ def missing_compiled_form(problem: PlanningProblem) -> str | None:
     return None
 
 
+def _checked_core(obstacle: Obstacle) -> np.ndarray:
+    """An obstacle's compiled core (V, 2), checked as the shipped shapes check theirs (a shape of
+    the user's may give any): the kernels index and divide by what they are given."""
+    core = np.asarray(obstacle.compiled_core(), float).reshape(-1, 2)
+    sizes = np.array([obstacle.curvature_radius_m, obstacle.size_m], float)
+    what = f"the compiled form of the obstacle {obstacle.describe()}"
+    if len(core) == 0 or not np.all(np.abs(core) <= LARGEST_M) or not np.all(np.isfinite(sizes)) or sizes[1] <= 0:
+        raise ValueError(f"{what} needs vertices within ±{LARGEST_M:g} m and a finite positive size")
+    if len(core) < 3:
+        return core
+    try:
+        return ConvexPolygon(tuple(map(tuple, core))).compiled_core()  # convex, made robust
+    except ValueError as exc:
+        raise ValueError(f"{what} is not a polygon the kernels can take: {exc}") from None
+
+
 def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[np.ndarray, ...]:
     """The obstacles as the kernels read them, each a convex core grown by its curvature radius
     (:meth:`Obstacle.compiled_core <abc_traj.motion.obstacles.Obstacle.compiled_core>`): the cores'
     vertices (M, V, 2), padded, and their counts (M,), the polygon edges' outward unit normals
     (M, V, 2) and offsets (M, V), the curvature radii inflated by ``margin_m`` (M,), and the
     inflated and true sizes that make depths relative (M,), m."""
-    cores = [np.asarray(o.compiled_core(), float).reshape(-1, 2) for o in obstacles]
+    cores = [_checked_core(o) for o in obstacles]
     most = max((len(c) for c in cores), default=1)
     vertices = np.zeros((len(cores), most, 2))
     normals, offsets = np.zeros((len(cores), most, 2)), np.zeros((len(cores), most))

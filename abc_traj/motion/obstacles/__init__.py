@@ -15,7 +15,9 @@ import numpy as np
 
 from .geometry import segment_distances
 from .shapes import (
+    LARGEST_M,
     SHAPES,
+    TOLERANCE_M,
     Capsule,
     Circle,
     ConvexPolygon,
@@ -34,6 +36,8 @@ __all__ = [
     "ConvexPolygon",
     "Capsule",
     "SHAPES",
+    "TOLERANCE_M",
+    "LARGEST_M",
     "obstacles_from",
     "obstacle_from_dict",
     "segment_distances",

@@ -17,6 +17,14 @@ other change (docs/EXTENDING.md shows one).
 
 Lengths are in m, angles in the JSON and on the command line in degrees. The distances are
 computed in :mod:`abc_traj.motion.obstacles.geometry` (docs/METHOD.md §3); §4 has the swept bound.
+
+Every shape is checked and made robust when it is made, so the native code that measures it (the
+compiled kernels, coal) never sees degenerate geometry: numbers within ±:data:`LARGEST_M`;
+polygon vertices within :data:`TOLERANCE_M` of the one before are merged, and a vertex within it
+of the line through its neighbours is dropped (it changes the shape by less than that); a capsule
+whose ends are that close is a disc; and what is still thinner than :data:`TOLERANCE_M` (a sliver
+polygon, a rectangle, a radius) is refused with one sentence. coal gets a polygon's prism with its
+faces given, never a hull to find (its hull of a thin prism crashes the process).
 """
 
 from __future__ import annotations
@@ -40,13 +48,20 @@ __all__ = [
     "ConvexPolygon",
     "Capsule",
     "SHAPES",
+    "TOLERANCE_M",
+    "LARGEST_M",
 ]
 
+# Lengths below this are rounding noise to the native code: vertices closer are one, a vertex this
+# near the line through its neighbours lies on it, and nothing thinner is an obstacle. It is far
+# above double rounding at LARGEST_M (1e-13 m) and far below any safety margin.
+TOLERANCE_M = 1e-6
+LARGEST_M = 1e3  # every coordinate and size within ±1 km, so that squares and sums stay exact enough
 
-def _prism(outline: np.ndarray, height_m: float):
-    """A meshcat triangle mesh: the convex ``outline`` (V, 2) extruded ±height/2 along z."""
-    import meshcat.geometry as mg
 
+def _prism_mesh(outline: np.ndarray, height_m: float) -> tuple[np.ndarray, list[tuple[int, int, int]]]:
+    """The convex counter-clockwise ``outline`` (V, 2) extruded ±height/2 along z: its corners
+    (2V, 3), bottom then top, and its outward triangles."""
     count = len(outline)
     bottom = np.column_stack([outline, np.full(count, -0.5 * height_m)])
     top = np.column_stack([outline, np.full(count, 0.5 * height_m)])
@@ -55,7 +70,15 @@ def _prism(outline: np.ndarray, height_m: float):
     for i in range(count):
         j = (i + 1) % count
         faces += [(i, j, j + count), (i, j + count, i + count)]
-    return mg.TriangularMeshGeometry(np.vstack([bottom, top]), np.array(faces))
+    return np.vstack([bottom, top]), faces
+
+
+def _prism(outline: np.ndarray, height_m: float):
+    """A meshcat triangle mesh of the prism of ``outline`` (:func:`_prism_mesh`)."""
+    import meshcat.geometry as mg
+
+    corners, faces = _prism_mesh(outline, height_m)
+    return mg.TriangularMeshGeometry(corners, np.array(faces))
 
 
 def _plane_pose(rotation_2d: Sequence[Sequence[float]], center: Sequence[float]) -> np.ndarray:
@@ -73,9 +96,48 @@ def _finite(values: Sequence[float], size: int, what: str) -> np.ndarray:
     return array
 
 
+def _lengths(values: Sequence[float], what: str, least_m: float = -LARGEST_M) -> None:
+    """Refuse lengths (m) outside [least_m, LARGEST_M] (coordinates: within ±LARGEST_M)."""
+    array = np.asarray(values, float)
+    if not np.all((array >= least_m) & (array <= LARGEST_M)):
+        got = ", ".join(f"{v:g}" for v in array.ravel())
+        raise ValueError(f"{what} must lie in [{least_m:g}, {LARGEST_M:g}] m, got {got}")
+
+
 def _point(value, what: str) -> tuple[float, float]:
     x, y = _finite(value, 2, what)
+    _lengths((x, y), what)
     return (float(x), float(y))
+
+
+def _robust_outline(points: np.ndarray) -> np.ndarray:
+    """A polygon's vertices (V, 2) in order, less each vertex within :data:`TOLERANCE_M` of the
+    one before it or of the line through its two neighbours, until none is: either moves the
+    boundary by less than the tolerance."""
+    kept = [np.asarray(p, float) for p in points]
+    dropped = True
+    while dropped and len(kept) >= 3:
+        dropped = False
+        for i in range(len(kept) - 1, -1, -1):  # from the end, so that deletions keep indices
+            if len(kept) < 3:
+                break
+            before, here, after = kept[i - 1], kept[i], kept[(i + 1) % len(kept)]
+            chord = after - before
+            chord_m = float(np.hypot(*chord))
+            off_line_m = abs(float(cross(chord, here - before))) / chord_m if chord_m > TOLERANCE_M else 0.0
+            if float(np.hypot(*(here - before))) <= TOLERANCE_M or off_line_m <= TOLERANCE_M:
+                del kept[i]
+                dropped = True
+    return np.array(kept).reshape(-1, 2)
+
+
+def _width_m(ccw: np.ndarray) -> float:
+    """The width (m) of a convex counter-clockwise polygon: the least, over its edges, of the
+    farthest vertex's height above the edge's line."""
+    edges = np.roll(ccw, -1, axis=0) - ccw
+    inward = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1)[:, None]
+    heights = np.einsum("ek,vek->ve", inward, ccw[:, None, :] - ccw[None, :, :])
+    return float(heights.max(axis=0).min())
 
 
 # ----------------------------------------------------------------------------- registry
@@ -254,6 +316,7 @@ class Circle(Obstacle):
             raise ValueError(f"an obstacle needs a finite centre (x, y) and radius, got {self}")
         if self.radius <= 0:
             raise ValueError(f"an obstacle radius must be positive, got {self.radius:g} m")
+        _lengths([self.radius], "a circle's radius", TOLERANCE_M)
         object.__setattr__(self, "center", _point(self.center, "a circle's centre"))  # hashable, floats
         object.__setattr__(self, "radius", float(self.radius))
 
@@ -317,18 +380,24 @@ class ConvexPolygon(Obstacle):
         points = np.asarray(self.vertices, float)
         if points.ndim != 2 or points.shape[1] != 2 or len(points) < 3 or not np.all(np.isfinite(points)):
             raise ValueError(f"a polygon needs at least three finite vertices (x, y), got {self.vertices}")
+        _lengths(points, "a polygon's vertices")
+        points = _robust_outline(points)
+        if len(points) < 3:
+            raise ValueError(f"a polygon must enclose an area at least {TOLERANCE_M:g} m thick, but its vertices lie "
+                             f"within {TOLERANCE_M:g} m of a line (give a thin obstacle as a capsule)")
         object.__setattr__(self, "vertices", tuple((float(x), float(y)) for x, y in points))
         edges = np.roll(points, -1, axis=0) - points
         turns = cross(edges, np.roll(edges, -1, axis=0))
-        scale = float(np.max(np.linalg.norm(edges, axis=1))) ** 2
-        if np.any(np.linalg.norm(edges, axis=1) == 0) or not (np.all(turns > 1e-12 * scale)
-                                                             or np.all(turns < -1e-12 * scale)):
-            raise ValueError("a polygon's vertices must go round a convex shape in order, "
-                             "with no repeated vertex and no three in line")
+        if not (np.all(turns > 0) or np.all(turns < 0)):
+            raise ValueError("a polygon's vertices must go round a convex shape in order")
         angles = np.arctan2(turns, np.sum(edges * np.roll(edges, -1, axis=0), axis=1))
         if abs(abs(angles.sum()) - 2 * np.pi) > 1e-6:  # a star turns 4π or more
             raise ValueError("a polygon's vertices must go round a convex shape once, not cross over")
-        object.__setattr__(self, "_ccw", points if turns[0] > 0 else points[::-1].copy())
+        ccw = points if turns[0] > 0 else points[::-1].copy()
+        if _width_m(ccw) < TOLERANCE_M:
+            raise ValueError(f"a polygon must be at least {TOLERANCE_M:g} m thick, got {_width_m(ccw):.3g} m "
+                             "(give a thin obstacle as a capsule)")
+        object.__setattr__(self, "_ccw", ccw)
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
         return polygon_gaps(np.asarray(chain_points, float), self._ccw) - link_radii_m
@@ -369,11 +438,14 @@ class ConvexPolygon(Obstacle):
     def coal_geometry(self, height_m):
         import coal
 
-        corners = coal.StdVec_Vec3s()
-        for x, y in self._ccw:
-            for z in (-0.5 * height_m, 0.5 * height_m):
-                corners.append(np.array([x, y, z]))
-        return coal.ConvexBase.convexHull(corners, False, ""), np.eye(4)
+        # The prism's faces are known: coal's own hull (qhull) of a thin prism crashes the process.
+        points, faces = _prism_mesh(self._ccw, height_m)
+        corners, triangles = coal.StdVec_Vec3s(), coal.StdVec_Triangle()
+        for corner in points:
+            corners.append(corner)
+        for face in faces:
+            triangles.append(coal.Triangle(*face))
+        return coal.Convex(corners, triangles), np.eye(4)
 
     def describe(self) -> str:
         corners = ", ".join(f"({x:g}, {y:g})" for x, y in self.vertices)
@@ -402,6 +474,7 @@ class Rectangle(ConvexPolygon):
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"a rectangle's width and height must be positive, got {self.width:g} m "
                              f"and {self.height:g} m")
+        _lengths([self.width, self.height], "a rectangle's width and height", TOLERANCE_M)
         for name in ("width", "height", "angle_deg"):
             object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "center", _point(self.center, "a rectangle's centre"))
@@ -452,8 +525,12 @@ class Capsule(Obstacle):
         _finite([*self.start, *self.end, self.radius], 5, "a capsule")
         if self.radius <= 0:
             raise ValueError(f"a capsule's radius must be positive, got {self.radius:g} m")
-        object.__setattr__(self, "start", _point(self.start, "a capsule's start"))
-        object.__setattr__(self, "end", _point(self.end, "a capsule's end"))
+        _lengths([self.radius], "a capsule's radius", TOLERANCE_M)
+        start, end = _point(self.start, "a capsule's start"), _point(self.end, "a capsule's end")
+        if math.dist(start, end) <= TOLERANCE_M:  # ends this close make a disc
+            end = start
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "end", end)
         object.__setattr__(self, "radius", float(self.radius))
 
     def link_gaps(self, chain_points, link_radii_m=0.0):
