@@ -314,3 +314,52 @@ def test_a_pose_that_cannot_be_held_against_gravity_is_said_before_planning(arm2
         f"holding the goal pose against gravity alone needs {elbow:.4g} N·m at joint elbow, above its limit 0.2 N·m")
     assert PlanningProblem(arm2, (0, -0.6096), (0.6096, 0), torque_limits_Nm=(1.1, 0.3)).no_feasible_motion == ()
     assert PlanningProblem(arm2, (0, -0.6096), (0.6096, 0)).no_feasible_motion == ()
+
+
+def _flat_2r_facing_back(tmp_path, shoulder_limit: str):
+    """The 2R arm lying flat (gravity along the joint axes), pointing along −x at q = 0, with the
+    shoulder's limits ±shoulder_limit: its default goal (reach, 0) needs the shoulder at ±π."""
+    from conftest import broken_2r
+
+    from abc_traj.model.robot import PlanarArm
+
+    shoulder = "joint[@name='shoulder']"
+    return PlanarArm(broken_2r(tmp_path, (f"{shoulder}/origin", "rpy", "0 0 3.141592653589793"),
+                               (f"{shoulder}/limit", "lower", f"-{shoulder_limit}"),
+                               (f"{shoulder}/limit", "upper", shoulder_limit)))
+
+
+def test_an_end_point_just_past_a_joint_limit_is_planned_at_the_limit(tmp_path):
+    arm = _flat_2r_facing_back(tmp_path, "3.14159")  # π written to six figures: 2.7e-6 rad short of it
+    reach = arm.reach_m[1]
+    problem = PlanningProblem(arm, (0, -reach), (reach, 0))
+    q_goal = problem.q_goal(np.zeros((1, 0)))[0]
+    assert abs(q_goal[0]) == 3.14159
+    np.testing.assert_allclose(arm.tip_position(q_goal), (reach, 0), atol=1e-5)
+    assert plan(problem, max_evals=200, seed=0).solution.feasible
+
+
+def test_an_end_point_past_a_joint_limit_is_refused_naming_the_joint_and_its_limits(tmp_path):
+    from abc_traj.model.robot import PlanarArm
+
+    arm = PlanarArm("erd:borinot_flying_arm_2")  # its default goal needs the shoulder 1 rad past its limit
+    reach = arm.reach_m[1]
+    with pytest.raises(ValueError, match=r"^the goal point needs joint 'flying_arm_2__j_bl_link1' at 2.677945 rad, "
+                                         r"outside its limits \[-1.670796, 1.670796\] rad \(also a whole turn away\)$"):
+        PlanningProblem(arm, (0, -reach), (reach, 0))
+    arm = _flat_2r_facing_back(tmp_path, "3.1")
+    with pytest.raises(ValueError, match=r"joint 'shoulder' at -3.141593 rad, outside its limits \[-3.1, 3.1\]"):
+        PlanningProblem(arm, (0, -arm.reach_m[1]), (arm.reach_m[1], 0))
+
+
+def test_a_goal_branch_past_a_joint_limit_gives_way_to_the_other(arm2, tmp_path):
+    from conftest import broken_2r
+
+    from abc_traj.model.robot import PlanarArm
+
+    arm = PlanarArm(broken_2r(tmp_path, ("joint[@name='elbow']/limit", "upper", "0.0")))  # the elbow bends one way
+    free = PlanningProblem(arm2, (0, -0.6096), (0.3, 0.2))
+    assert free.q_goal(np.zeros((1, 0)))[0, 1] > 0  # the nearer branch, which this arm cannot take
+    q_goal = PlanningProblem(arm, (0, -0.6096), (0.3, 0.2)).q_goal(np.zeros((1, 0)))[0]
+    assert q_goal[1] < 0
+    np.testing.assert_allclose(arm.tip_position(q_goal), (0.3, 0.2), atol=1e-9)

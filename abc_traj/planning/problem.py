@@ -30,6 +30,10 @@ __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RA
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
+# An angle solved from a point may lie this far past a joint limit, and is then taken at the limit
+# (the tip moves by this times the reach at most): a limit written to a few decimals, 3.14159 for π,
+# must not refuse a point that the arm reaches at the limit.
+ENDPOINT_LIMIT_TOLERANCE_RAD = 1e-4
 # How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
 # (the paper's, where the safety margin stands for their thickness).
 LINK_RADII = ("urdf", "none")
@@ -197,8 +201,9 @@ class PlanningProblem:
         self.goal_point = None if goal is None else arm.check_reachable(_vector(goal, 2, "goal"), "goal")
         if start_q is not None:
             self.q_start = self._checked_angles(start_q, "start")
-        elif n == 2:
-            self.q_start = arm.ik_two_link(self.start_point, elbow or 1)
+        elif n == 2:  # the elbow branch asked for, else the first within the joint limits
+            branches = [arm.ik_two_link(self.start_point, b) for b in ([elbow] if elbow else [1, -1])]
+            self.q_start = next((q for q in branches if all(self._turns_within_limits(q, True))), branches[0])
         else:
             self.q_start = arm.ik_posture(self.start_point, np.zeros(n - 2))
         if goal_q is not None:
@@ -209,8 +214,9 @@ class PlanningProblem:
             distances = [np.linalg.norm(wrap_angle(c - self.q_start)) for c in candidates]
             nearest_first = sorted(range(len(candidates)), key=distances.__getitem__)
             walled = self._walled_off(candidates) if len(candidates) > 1 else [False]
-            open_ = [i for i in nearest_first if not walled[i]]
-            self._q_goal_fixed = candidates[(open_ or nearest_first)[0]]
+            fits = [i for i in nearest_first if all(self._turns_within_limits(candidates[i], True))]
+            open_ = [i for i in fits if not walled[i]]
+            self._q_goal_fixed = candidates[(open_ or fits or nearest_first)[0]]  # none fits: refused below
         else:
             self._q_goal_fixed = None
         if self._q_goal_fixed is not None and (start_q is None or goal_q is None):
@@ -254,23 +260,31 @@ class PlanningProblem:
                          for q in (self.q_start, *q_goals))
         return [bool(start and goal and start != goal) for goal in goals]
 
+    def _turns_within_limits(self, q: np.ndarray, free: bool) -> list[list[float]]:
+        """For each joint, the angles q[j] + 2πk (k = 0, or with ``free`` also ±1) within its limits
+        widened by :data:`ENDPOINT_LIMIT_TOLERANCE_RAD`; an empty list where none is."""
+        lower = self.arm.position_lower_rad - ENDPOINT_LIMIT_TOLERANCE_RAD
+        upper = self.arm.position_upper_rad + ENDPOINT_LIMIT_TOLERANCE_RAD
+        turns = (-1, 0, 1) if free else (0,)
+        return [[angle + 2 * np.pi * k for k in turns if lower[j] <= angle + 2 * np.pi * k <= upper[j]]
+                for j, angle in enumerate(q)]
+
     def _shortest_way_round(self, start_free: bool, goal_free: bool) -> tuple[np.ndarray, np.ndarray]:
         """Start and goal angles, those solved from points moved by whole turns within the joint
         limits, so that each joint's straight path from start to goal is the short one (on a tie,
-        the angles as solved). A turn may overshoot a limit by the solver's 1e-6 rad: it is clipped."""
-        q_start, q_goal = self.q_start.copy(), self._q_goal_fixed.copy()
-        lower, upper = self.arm.position_lower_rad - 1e-6, self.arm.position_upper_rad + 1e-6
-        turns = (-1, 0, 1)
-        for j in range(self.arm.n):
-            options = [
-                (round(abs(g - s), 12), abs(a) + abs(b), s, g)
-                for a in (turns if start_free else (0,))
-                for b in (turns if goal_free else (0,))
-                for s, g in [(q_start[j] + 2 * np.pi * a, q_goal[j] + 2 * np.pi * b)]
-                if lower[j] <= s <= upper[j] and lower[j] <= g <= upper[j]
-            ]
-            _, _, q_start[j], q_goal[j] = min(options)
-        arm = self.arm
+        the fewest turns). An angle just past a limit (:data:`ENDPOINT_LIMIT_TOLERANCE_RAD`) is
+        taken at the limit; one that no turn brings within its limits is refused (ValueError)."""
+        arm, q_start, q_goal = self.arm, self.q_start.copy(), self._q_goal_fixed.copy()
+        starts, goals = self._turns_within_limits(q_start, start_free), self._turns_within_limits(q_goal, goal_free)
+        for j in range(arm.n):
+            for what, angle, found in (("start", q_start[j], starts[j]), ("goal", q_goal[j], goals[j])):
+                if not found:
+                    raise ValueError(
+                        f"the {what} point needs joint '{arm.joint_names[j]}' at {angle:.7g} rad, outside its limits "
+                        f"[{arm.position_lower_rad[j]:.7g}, {arm.position_upper_rad[j]:.7g}] rad (also a whole turn "
+                        "away)")
+            _, _, q_start[j], q_goal[j] = min((round(abs(g - s), 12), round(abs(s - q_start[j]) + abs(g - q_goal[j])),
+                                               s, g) for s in starts[j] for g in goals[j])
         return (np.clip(q_start, arm.position_lower_rad, arm.position_upper_rad),
                 np.clip(q_goal, arm.position_lower_rad, arm.position_upper_rad))
 
