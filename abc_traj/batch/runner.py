@@ -32,9 +32,9 @@ from pathlib import Path
 from typing import Any
 
 from ..config import DEFAULTS
-from ..io.outputs import atomic_path, write_csv, write_json, write_text
+from ..io.outputs import atomic_path, write_csv, write_json
 from ..planning import methods
-from .dask_engine import BadBatchInput, map_tasks
+from .dask_engine import Attempts, BadBatchInput, map_tasks
 
 __all__ = [
     "PlanTask",
@@ -294,6 +294,8 @@ class BatchSummary:
     failed: int  # plans that ended with an error in this call
     wall_time_s: float  # from submitting the plans to the last result (cluster start-up excluded)
     feasible: int = 0  # plans of the whole table (this call's and earlier ones') that are feasible
+    lost_workers: int = 0  # workers that died while this call ran (their plans ran again elsewhere)
+    retries: int = 0  # plans run again after their worker died, once for each time
 
 
 def _finished_row(out: Path, task: PlanTask) -> dict | None:
@@ -309,7 +311,7 @@ def _record(out: Path, row: dict, document: dict | None) -> None:
     if document is not None:
         write_json(folder / "result.json", document)
         row["result"] = str(Path("plans") / row["key"] / "result.json")
-    write_text(folder / "row.json", json.dumps(row))  # last: marks the plan finished
+    write_json(folder / "row.json", row)  # strict JSON (null where not finite), last: marks the plan finished
 
 
 def _write_table(path: Path, rows: list[dict]) -> None:
@@ -367,6 +369,7 @@ def run_batch(
                 progress(row)
     failed = 0
     started = []
+    attempts = Attempts()
 
     def start(client) -> None:
         out.mkdir(parents=True, exist_ok=True)  # only once the cluster answers: nothing written before
@@ -375,11 +378,13 @@ def run_batch(
         started.append(time.perf_counter())
 
     for j, row_and_document, error in map_tasks(plan_task, [tasks[i] for i in todo], scheduler=scheduler,
-                                                 workers=workers, on_start=start):
+                                                 workers=workers, on_start=start, attempts=attempts):
         if error is None:
             row, document = row_and_document
         else:  # the plan never returned: its workers died, or it could not be sent
             row, document = {**_task_columns(tasks[todo[j]]), **_failure(f"{type(error).__name__}: {error}")}, None
+        # the time of the attempts whose worker died counts too
+        row["wall_time_s"] = (row["wall_time_s"] or 0.0) + attempts.lost_time_s(j)
         _record(out, row, document)
         failed += row["status"] != "ok"
         rows[todo[j]] = row
@@ -392,4 +397,4 @@ def run_batch(
         _write_table(path, rows)
     feasible = sum(bool(row and row.get("feasible")) for row in rows)
     return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall,
-                        feasible=feasible)
+                        feasible=feasible, lost_workers=attempts.lost_workers, retries=attempts.retries)
