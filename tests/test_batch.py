@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PLANAR_2R, REPO
+from conftest import PLANAR_2R, REPO, child_signals
 
 from abc_traj.batch import runner as batch
 from abc_traj.batch.runner import TIMING_COLUMNS, PlanTask, read_table, run_batch, tasks_from_csv
@@ -136,14 +136,27 @@ def test_a_task_plans_with_a_registered_optimiser_as_the_planner_does(method):
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--seeds", "2-x"], "seeds are whole numbers"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--colony", "7"], "colony must be an even"),
         ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--table", "plans.xlsx"], ".csv or .parquet"),
-        pytest.param("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:9"], "cannot reach",
-                     marks=pytest.mark.slow),  # waits for the connection to time out
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:9"],
+         "cannot reach the dask scheduler at tcp://127.0.0.1:9: Connection refused"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:1"], "Connection refused"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "tcp://127.0.0.1:99999"], "port from 1 to 65535"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "bogus"], "is not tcp://HOST:PORT"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler="], "is not tcp://HOST:PORT"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--scheduler", "http://127.0.0.1:8786"], "must start with tcp://"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--seeds", "0-99999999"],
+         "name 100000000 seeds, more than the 100000 plans a batch may hold"),
+        ("robot,start,goal\n{robot},0 -0.6,0.6 0\n", ["--seeds", "0-49999", "--methods", "paper,polish,hybrid"],
+         "1 task row × 50000 seeds × 3 methods make 150000 plans, more than the 100000 a batch may hold"),
+        ("robot,start,goal\nnot_xml.urdf,0 -0.6,0.6 0\n", [], "not_xml.urdf' is not valid XML"),
+        ("robot,start,goal,obstacles\n{robot},0 -0.6,0.6 0,polygon 0.3 -0.3 0.5 -0.3 0.4 -0.299999999\n", [],
+         "a polygon must enclose an area at least 1e-06 m thick"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys, csv_text, argv, message):
     tasks = tmp_path / "tasks.csv"
     if csv_text is not None:
         tasks.write_text(csv_text.format(robot=PLANAR_2R))
+    (tmp_path / "not_xml.urdf").write_text("robot: 2R\n")
     out = tmp_path / "out"
     code = batch_cli.main([str(tasks), "--out", str(out), "--quiet", *argv])
     err = capsys.readouterr().err
@@ -151,6 +164,92 @@ def test_bad_input_is_one_line_and_exit_2_with_nothing_written(tmp_path, capsys,
     assert err.startswith("abc-traj batch: error: ") and message in err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()  # not even an empty folder
+
+
+@pytest.mark.parametrize("fault, message", [
+    ("out under a file", "the output folder {tmp}/file/out cannot be made: {tmp}/file is not a folder"),
+    ("table is a folder", "the table {tmp}/out/plans.csv exists and is a folder"),
+    ("plans is a file", "the plans' folder {tmp}/out/plans exists and is not a folder"),
+    ("read-only", "the output folder {tmp}/out cannot be written: {tmp}/out is read-only"),
+])
+def test_folder_faults_are_one_line_and_exit_2_with_nothing_written(tmp_path, capsys, monkeypatch, fault, message):
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text(f"robot,start,goal\n{PLANAR_2R},0 -0.6,0.6 0\n")
+    out = tmp_path / "out"
+    (tmp_path / "file").write_text("")
+    if fault == "out under a file":
+        out = tmp_path / "file" / "out"
+    elif fault == "table is a folder":
+        (out / "plans.csv").mkdir(parents=True)
+    elif fault == "plans is a file":
+        out.mkdir()
+        (out / "plans").write_text("")
+    else:  # as root every folder can be written: the check is os.access's
+        out.mkdir()
+        real_access = os.access
+        monkeypatch.setattr(batch.os, "access", lambda path, mode: Path(path) != out and real_access(path, mode))
+    before = sorted(tmp_path.rglob("*"))
+    code = batch_cli.main([str(tasks), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip() == f"abc-traj batch: error: {message.format(tmp=tmp_path)}"
+    assert sorted(tmp_path.rglob("*")) == before
+
+
+def test_row_files_are_strict_json_and_a_failed_write_is_one_sentence(tmp_path, monkeypatch, capsys):
+    row = {**batch._task_columns(PlanTask(str(PLANAR_2R), (0, -0.6), (0.6, 0))), "status": "ok", "f": float("inf"),
+           "min_clearance_m": float("nan")}
+    batch._record(tmp_path, row, None)
+    written = json.loads((tmp_path / "plans" / row["key"] / "row.json").read_text(), parse_constant=_refuse)
+    assert written["f"] is None and written["min_clearance_m"] is None
+    assert batch._finished_row(tmp_path, PlanTask(str(PLANAR_2R), (0, -0.6), (0.6, 0)))["key"] == row["key"]
+
+    def full(*args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(batch, "write_json", full)
+    with pytest.raises(batch.BatchWriteError, match=r"^cannot write .*: No space left on device$"):
+        batch._record(tmp_path, row, None)
+    monkeypatch.setattr(batch_cli, "run_batch", lambda *args, **kwargs: batch._record(tmp_path, row, None))
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text(f"robot,start,goal\n{PLANAR_2R},0 -0.6,0.6 0\n")
+    assert batch_cli.main([str(tasks), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("abc-traj batch: error: cannot write") and len(err.strip().splitlines()) == 1
+
+
+def test_the_end_line_counts_lost_workers_and_plans_run_again(tmp_path, monkeypatch, capsys):
+    summary = batch.BatchSummary(tmp_path / "plans.csv", planned=3, skipped=0, failed=0, wall_time_s=1.0, feasible=3,
+                                 lost_workers=1, retries=2)
+    monkeypatch.setattr(batch_cli, "run_batch", lambda *args, **kwargs: summary)
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text(f"robot,start,goal\n{PLANAR_2R},0 -0.6,0.6 0\n")
+    assert batch_cli.main([str(tasks), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert capsys.readouterr().out.strip() == (f"3 planned (0 failed), 0 already finished, 3 of 3 feasible; 1 worker "
+                                               f"lost, 2 plans run again; wrote {tmp_path / 'plans.csv'}")
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path):
+    """SIGINT arrives while the embedded cluster is half-started (from inside its start)."""
+    tasks = tmp_path / "tasks.csv"
+    tasks.write_text(f"robot,start,goal\n{PLANAR_2R},0 -0.6,0.6 0\n")
+    script = f"""
+import os, signal, sys
+from distributed.deploy.spec import SpecCluster
+from abc_traj.cli import batch
+start = SpecCluster._start
+async def interrupted_start(self):
+    os.kill(os.getpid(), signal.SIGINT)
+    return await start(self)
+SpecCluster._start = interrupted_start
+sys.exit(batch.main([{str(tasks)!r}, "--out", {str(tmp_path / "out")!r}, "--quiet", "--workers", "1"]))
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                          preexec_fn=child_signals())
+    assert proc.returncode == 130, proc.stderr
+    kept = f"finished plans are kept in {tmp_path / 'out'}/plans and a re-run goes on from there"
+    assert proc.stderr.strip().splitlines() == [f"abc-traj batch: interrupted; {kept}"]
+    assert not (tmp_path / "out").exists()
 
 
 # --------------------------------------------------------------------------- the embedded cluster

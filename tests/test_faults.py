@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import PLANAR_2R, REPO, broken_2r, child_signals
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
 
 from abc_traj.cli import main
 
@@ -298,3 +300,146 @@ def test_the_readme_test_command_sets_up_a_fresh_machine_and_ci_runs_it_verbatim
     for step in ("python3 -m venv .venv", "pip install -q -e '.[test]'", "apt-get install -y -qq chromium",
                  ".venv/bin/ruff check .", "-m pytest"):
         assert step in text, step
+
+
+# ------------------------------------------------------------------ degenerate geometry
+# Shapes as a hostile user writes them: slivers, needles, specks, repeated and collinear vertices,
+# capsules whose ends nearly meet, sizes of rounding noise. Each is refused in one sentence or made
+# robust; none may reach native code (coal, the compiled kernels) in a form that crashes it.
+SLIVER = ["--polygon", "0.3", "-0.3", "0.5", "-0.3", "0.4", "-0.299999999"]  # 1e-9 m thick: coal's hull crashed
+THICKNESS_M = st.sampled_from([0.0, 1e-300, 1e-15, 1e-12, 1e-9, 1e-7, 9.99e-7, 1.5e-6, 1e-5, 0.02])
+
+
+@st.composite
+def degenerate_shapes(draw) -> tuple[str, list[float]]:
+    """A shape's option and numbers: (shape, [numbers of its command-line option])."""
+    x, y = draw(st.floats(-0.5, 0.5)), draw(st.floats(-0.5, 0.5))
+    length = draw(st.sampled_from([0.0, 1e-9, 1e-6, 0.05, 0.2]))
+    turn = draw(st.floats(0, 2 * np.pi))
+    thin = draw(THICKNESS_M)
+    u, v = np.array([np.cos(turn), np.sin(turn)]), np.array([-np.sin(turn), np.cos(turn)])
+    kind = draw(st.sampled_from(["triangle", "needle", "repeats", "collinear", "rectangle", "capsule", "circle"]))
+    start, end = np.array([x, y]), np.array([x, y]) + length * u
+    if kind == "triangle":  # a sliver: its apex `thin` off the base
+        points = [start, end, 0.5 * (start + end) + thin * v]
+    elif kind == "needle":
+        points = [start, end, end + thin * v, start + thin * v]
+    elif kind == "repeats":  # a triangle with a vertex given twice, or nearly so
+        points = [start, start + thin * u, end, end + 0.05 * v]
+    elif kind == "collinear":  # a vertex on an edge, or `thin` off it
+        points = [start, 0.5 * (start + end) - thin * v, end, end + 0.05 * v]
+    if kind in ("triangle", "needle", "repeats", "collinear"):
+        return "--polygon", [float(c) for point in points for c in point]
+    if kind == "rectangle":
+        return "--rectangle", [x, y, length, thin, float(np.degrees(turn))]
+    if kind == "capsule":
+        return "--capsule", [*start, *end, thin]
+    return "--obstacle", [x, y, thin]
+
+
+def _shape(option: str, numbers: list[float]):
+    from abc_traj.batch.runner import _obstacle
+
+    name = {"--polygon": "polygon", "--rectangle": "rectangle", "--capsule": "capsule", "--obstacle": "circle"}[option]
+    return _obstacle((name, *numbers))
+
+
+def _one_sentence(error: str) -> None:
+    assert error and "\n" not in error.strip() and "Traceback" not in error, error
+
+
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(degenerate_shapes())
+def test_a_degenerate_shape_is_refused_in_one_sentence_or_measured_by_coal_and_the_kernels(arm2, shape):
+    """The shape as the command line, scene files and the batch's task lists make it (one
+    constructor), then every native measure of it: coal's clearance and the compiled kernels."""
+    from abc_traj.motion import fused
+    from abc_traj.motion.collision import exact_clearance
+
+    try:
+        obstacle = _shape(*shape)
+    except ValueError as exc:
+        _one_sentence(str(exc))
+        return
+    q = np.array([[-1.5, 0.0], [0.3, 0.8], [-0.6, -1.2]])
+    exact = exact_clearance(arm2, [obstacle], q, np.arange(3.0))
+    assert exact is not None and np.isfinite(exact.clearance_m) and abs(exact.clearance_m) < 2
+    vertices, counts, normals, offsets, *sizes = fused.compiled_obstacles([obstacle], 0.01)
+    assert all(np.all(np.isfinite(a)) for a in (vertices, normals, offsets, *sizes)) and np.all(sizes[-1] > 0)
+
+
+@pytest.mark.slow
+# capfd is shared by the examples: each reads what it printed, so nothing carries over
+@settings(max_examples=4, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(shape=degenerate_shapes())
+@example(shape=("--polygon", [0.3, -0.3, 0.5, -0.3, 0.4, -0.3 + 1.5e-6]))  # the thinnest taken: planned
+@example(shape=("--capsule", [0.3, -0.3, 0.3 + 1e-9, -0.3, 0.05]))  # ends that nearly meet: a disc
+def test_degenerate_shapes_are_planned_batched_and_replayed_or_refused_in_one_sentence(
+        tmp_path_factory, capfd, earlier_result, shape):
+    from abc_traj.batch.runner import BadBatchInput, plan_task, tasks_from_csv
+    from abc_traj.cli import tool_main
+
+    option, numbers = shape
+    tmp = tmp_path_factory.mktemp("shape")
+    capfd.readouterr()
+    # plan
+    code, _, err = run_main(capfd, PLANAR_2R, option, *numbers, "--evals", "60", "--no-replay", "--quiet",
+                            "--seed", "0", "--out", tmp / "plan")
+    assert code in (0, 2, 3), err
+    if code == 2:
+        _one_sentence(err)
+        assert not (tmp / "plan").exists()
+    # batch: the task list is read and the plan run in this process, as a worker runs it
+    name = {"--polygon": "polygon ", "--rectangle": "rectangle ", "--capsule": "capsule ", "--obstacle": ""}[option]
+    tasks = tmp / "tasks.csv"
+    cell = name + " ".join(map(repr, numbers))
+    tasks.write_text(f"robot,start,goal,obstacles\n{PLANAR_2R},0 -0.6096,0.6096 0,{cell}\n")
+    try:
+        (task,) = tasks_from_csv(tasks, [0], ["paper"], evals=60)
+    except BadBatchInput as exc:
+        _one_sentence(str(exc))
+        assert code == 2  # refused alike
+    else:
+        row, document = plan_task(task)
+        assert row["status"] == "ok" or (row["status"] == "error" and "\n" not in row["error"]), row["error"]
+    # replay: a result.json that holds the shape
+    document = strict_load(earlier_result["result.json"].decode())
+    document["scenario"]["obstacles"] = [_shape_dict(option, numbers)]
+    saved = tmp / "result.json"
+    saved.write_text(json.dumps(document))
+    replayed = tool_main(["replay", str(saved), "--no-serve", "--out", str(tmp / "replay")])
+    err = capfd.readouterr().err
+    assert replayed in (0, 2), err
+    if replayed == 2:
+        _one_sentence(err)
+
+
+def _shape_dict(option: str, numbers: list[float]) -> dict:
+    """The JSON form of a shape as it is given, unchecked (as a hostile result.json holds it)."""
+    if option == "--polygon":
+        return {"shape": "polygon", "vertices": [numbers[i:i + 2] for i in range(0, len(numbers), 2)]}
+    if option == "--rectangle":
+        return {"shape": "rectangle", "center": numbers[:2], "width": numbers[2], "height": numbers[3],
+                "angle_deg": numbers[4]}
+    if option == "--capsule":
+        return {"shape": "capsule", "start": numbers[:2], "end": numbers[2:4], "radius": numbers[4]}
+    return {"shape": "circle", "center": numbers[:2], "radius": numbers[2]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["plan", "batch"])
+def test_a_sliver_polygon_is_refused_in_one_sentence_not_a_crash(tmp_path, command):
+    """A convex polygon 1 nm thick: coal's hull of it crashed the process (exit 139), and on a
+    batch every worker in turn."""
+    if command == "plan":
+        argv = [str(PLAN), str(PLANAR_2R), *SLIVER, *SMALL_RUN, "--out", str(tmp_path / "out")]
+    else:
+        tasks = tmp_path / "tasks.csv"
+        tasks.write_text(f"robot,start,goal,obstacles\n{PLANAR_2R},0 -0.6096,0.6096 0,polygon {' '.join(SLIVER[1:])}\n")
+        argv = [str(REPO / "scripts" / "batch.py"), str(tasks), "--evals", "300", "--quiet", "--workers", "1",
+                "--out", str(tmp_path / "out")]
+    proc = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    _one_sentence(proc.stderr)
+    assert "a polygon must enclose an area at least 1e-06 m thick" in proc.stderr
+    assert not (tmp_path / "out").exists()

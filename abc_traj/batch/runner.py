@@ -20,13 +20,15 @@ plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and a 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import hashlib
 import json
 import math
+import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -40,6 +42,8 @@ __all__ = [
     "PlanTask",
     "BatchSummary",
     "BadBatchInput",
+    "BatchWriteError",
+    "MAX_TASKS",
     "map_tasks",
     "plan_task",
     "expand",
@@ -50,6 +54,11 @@ __all__ = [
 
 # --------------------------------------------------------------------------- plan tasks
 Point = tuple[float, float]
+MAX_TASKS = 100_000  # plans in one batch: days of work on a small cluster, and a task list that fits in memory
+
+
+class BatchWriteError(OSError):
+    """A batch's files could not be written (the message is one sentence)."""
 
 
 @dataclass(frozen=True)
@@ -242,7 +251,14 @@ CSV_COLUMNS: dict[str, Callable[[str, str], Any]] = {
 
 
 def expand(scenes: Iterable[dict], seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
-    """Every scene (a dict of :class:`PlanTask` fields) × seed × method, as tasks in that order."""
+    """Every scene (a dict of :class:`PlanTask` fields) × seed × method, as tasks in that order;
+    BadBatchInput for more than :data:`MAX_TASKS` (counted before they are made)."""
+    scenes, seeds, methods = list(scenes), list(seeds), list(methods)
+    count = len(scenes) * len(seeds) * len(methods)
+    if count > MAX_TASKS:
+        rows = f"{len(scenes)} task row{'s' * (len(scenes) != 1)}"
+        raise BadBatchInput(f"{rows} × {len(seeds)} seeds × {len(methods)} methods make {count} plans, more than "
+                            f"the {MAX_TASKS} a batch may hold")
     return [PlanTask(**scene, seed=seed, method=method, **settings)
             for scene in scenes for seed in seeds for method in methods]
 
@@ -279,8 +295,18 @@ def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **s
         if not robot.is_file():
             raise BadBatchInput(f"{path} line {line}: the robot file {robot} does not exist")
         scene["robot"] = str(robot.resolve())
+        _check_robot(scene["robot"], f"{path} line {line}")
         scenes.append(scene)
     return expand(scenes, seeds, methods, **settings)
+
+
+@functools.lru_cache(maxsize=64)
+def _check_robot(urdf: str, where: str) -> None:
+    """BadBatchInput unless ``urdf`` is a planar arm (once per file: every plan of it would fail)."""
+    try:
+        _arm(urdf)
+    except ValueError as exc:  # RobotModelError and the planar arm's own checks: one sentence each
+        raise BadBatchInput(f"{where}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- the batch
@@ -306,15 +332,47 @@ def _finished_row(out: Path, task: PlanTask) -> dict | None:
     return row if row.get("status") == "ok" else None
 
 
+def _check_out(out: Path, table: Path) -> None:
+    """BadBatchInput with one sentence unless ``out`` can be made or written in and ``table`` and
+    the plans' folder in it written (before the cluster starts, so that nothing is written)."""
+    if out.exists() and not out.is_dir():
+        raise BadBatchInput(f"the output folder {out} exists and is not a folder")
+    existing = next(folder for folder in (out, *out.absolute().parents) if folder.exists())
+    if not existing.is_dir():
+        raise BadBatchInput(f"the output folder {out} cannot be made: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise BadBatchInput(f"the output folder {out} cannot be written: {existing} is read-only")
+    for path, kind in ((table, "table"), (out / "plans", "plans' folder")):
+        if path.exists() and path.is_dir() != (kind == "plans' folder"):
+            raise BadBatchInput(f"the {kind} {path} exists and is {'' if path.is_dir() else 'not '}a folder")
+
+
+@contextlib.contextmanager
+def _writing(what: Path) -> Iterator[None]:
+    """BatchWriteError with one sentence for an OSError while ``what`` is written."""
+    try:
+        yield
+    except BatchWriteError:
+        raise
+    except OSError as exc:
+        raise BatchWriteError(f"cannot write {what}: {exc.strerror or exc}") from None
+
+
 def _record(out: Path, row: dict, document: dict | None) -> None:
     folder = out / "plans" / row["key"]
-    if document is not None:
-        write_json(folder / "result.json", document)
-        row["result"] = str(Path("plans") / row["key"] / "result.json")
-    write_json(folder / "row.json", row)  # strict JSON (null where not finite), last: marks the plan finished
+    with _writing(folder):
+        if document is not None:
+            write_json(folder / "result.json", document)
+            row["result"] = str(Path("plans") / row["key"] / "result.json")
+        write_json(folder / "row.json", row)  # strict JSON (null where not finite), last: marks the plan finished
 
 
 def _write_table(path: Path, rows: list[dict]) -> None:
+    with _writing(path):
+        _write_rows(path, rows)
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
     if path.suffix == ".parquet":
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -359,8 +417,7 @@ def run_batch(
         raise BadBatchInput("the task list holds the same task more than once")
     if Path(table).suffix not in (".csv", ".parquet"):
         raise BadBatchInput(f"the table must be a .csv or .parquet file name, got {table!r}")
-    if out.exists() and not out.is_dir():
-        raise BadBatchInput(f"the output folder {out} exists and is not a folder")
+    _check_out(out, out / table)
     rows: list[dict | None] = [_finished_row(out, t) for t in tasks]
     todo = [i for i, row in enumerate(rows) if row is None]
     if progress is not None:
@@ -372,7 +429,8 @@ def run_batch(
     attempts = Attempts()
 
     def start(client) -> None:
-        out.mkdir(parents=True, exist_ok=True)  # only once the cluster answers: nothing written before
+        with _writing(out):  # only once the cluster answers: nothing written before
+            out.mkdir(parents=True, exist_ok=True)
         if on_start is not None:
             on_start(client)
         started.append(time.perf_counter())
@@ -393,7 +451,8 @@ def run_batch(
     wall = time.perf_counter() - started[0] if started else 0.0
     path = out / table
     if rows:
-        out.mkdir(parents=True, exist_ok=True)
+        with _writing(out):
+            out.mkdir(parents=True, exist_ok=True)
         _write_table(path, rows)
     feasible = sum(bool(row and row.get("feasible")) for row in rows)
     return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall,

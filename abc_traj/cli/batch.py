@@ -8,29 +8,43 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..batch.dask_engine import BadBatchInput
-from ..batch.runner import run_batch, tasks_from_csv
+from ..batch.dask_engine import BadBatchInput, scheduler_address
+from ..batch.runner import MAX_TASKS, BatchWriteError, run_batch, tasks_from_csv
 from ..config import DEFAULTS
+from ..io.outputs import Interrupted
 from ..planning import methods
 
 __all__ = ["build_parser", "main"]
 
 PROG = "abc-traj batch"
 EXIT_BAD_INPUT = 2
+EXIT_NOT_WRITTEN = 1
 
 
 def _seeds(text: str) -> list[int]:
-    """``"0-2"`` → 0, 1, 2; ``"5,7-8"`` → 5, 7, 8."""
+    """``"0-2"`` → 0, 1, 2; ``"5,7-8"`` → 5, 7, 8; at most :data:`MAX_TASKS` of them."""
     try:
-        seeds = []
+        ranges = []
         for part in text.split(","):
             low, _, high = part.strip().partition("-")
-            seeds += list(range(int(low), int(high or low) + 1))
+            ranges.append(range(int(low), int(high or low) + 1))
     except ValueError:
         raise argparse.ArgumentTypeError(f"seeds are whole numbers and ranges like 0-29,40, got {text!r}") from None
+    if sum(map(len, ranges)) > MAX_TASKS:  # counted before they are listed
+        raise argparse.ArgumentTypeError(f"the seeds {text!r} name {sum(map(len, ranges))} seeds, more than the "
+                                         f"{MAX_TASKS} plans a batch may hold")
+    seeds = [seed for seeds in ranges for seed in seeds]
     if not seeds or len(set(seeds)) != len(seeds):
         raise argparse.ArgumentTypeError(f"the seeds {text!r} must name at least one seed, each once")
     return seeds
+
+
+def _scheduler(text: str) -> str:
+    try:
+        scheduler_address(text)
+    except BadBatchInput as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
 
 
 def _methods(text: str) -> list[str]:
@@ -71,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--table", default="plans.csv", metavar="FILE",
                    help="table file name in --out, .csv or .parquet (default plans.csv)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this dask scheduler's cluster")
+    where.add_argument("--scheduler", type=_scheduler, metavar="tcp://HOST:PORT",
+                       help="run on this dask scheduler's cluster")
     where.add_argument("--workers", type=int, metavar="N",
                        help="worker processes of the embedded cluster (default: the cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -79,7 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``abc-traj batch``; returns the exit code (2 for bad input, 1 if a plan failed)."""
+    """``abc-traj batch``; returns the exit code (2 for bad input, 1 if a plan failed or the
+    results could not be written, 130 or 143 when stopped by Ctrl-C or SIGTERM)."""
+    args = None
     try:
         args = build_parser().parse_args(argv)
         if args.workers is not None and args.workers < 1:
@@ -105,12 +122,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BadBatchInput as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; finished plans are kept in {args.out}/plans and a re-run goes on from there",
-              file=sys.stderr)
-        return 130
+    except BatchWriteError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return EXIT_NOT_WRITTEN
+    except (KeyboardInterrupt, Interrupted) as exc:
+        kept = f"; finished plans are kept in {args.out}/plans and a re-run goes on from there" if args else ""
+        print(f"{PROG}: interrupted{kept}", file=sys.stderr)
+        return exc.exit_code if isinstance(exc, Interrupted) else 130
+    lost = ""
+    if summary.lost_workers or summary.retries:
+        lost = (f"; {summary.lost_workers} worker{'s' * (summary.lost_workers != 1)} lost, "
+                f"{summary.retries} plan{'s' * (summary.retries != 1)} run again")
     print(f"{summary.planned} planned ({summary.failed} failed), {summary.skipped} already finished, "
-          f"{summary.feasible} of {summary.planned + summary.skipped} feasible; wrote {summary.table}")
+          f"{summary.feasible} of {summary.planned + summary.skipped} feasible{lost}; wrote {summary.table}")
     return 1 if summary.failed else 0
 
 
