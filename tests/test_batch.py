@@ -388,6 +388,8 @@ def test_real_cluster_survives_a_killed_worker_with_every_plan_once(embedded, ta
         (name, keys), = killed.items()
         assert workers[name].returncode == -signal.SIGKILL and len(keys) >= 1
         assert (summary.planned, summary.failed) == (12, 4)
+        # the lost worker and the plans it was running are counted, and so is the time they ran there
+        assert summary.lost_workers == 1 and summary.retries >= 1
         rows = read_table(out / "plans.csv")
         assert [r["key"] for r in rows] == [t.key for t in task_list]  # every plan exactly once
         assert len({r["key"] for r in rows}) == len(rows)
