@@ -108,8 +108,9 @@ class Attempts:
     scheduler logs every worker it removes."""
 
     def __init__(self) -> None:  # noqa: D107
-        self.lost_workers = 0
+        self.lost_workers = 0  # any worker of the cluster, while the tasks ran: each costs its tasks
         self._keys: list[str] = []
+        self._ours: set[str] = set()  # a shared scheduler reports other clients' tasks too
         self._starts: dict[str, int] = defaultdict(int)
         self._running: dict[str, dict[str, float]] = defaultdict(dict)  # worker → key → start time
         self._lost_s: dict[str, float] = defaultdict(float)
@@ -125,7 +126,7 @@ class Attempts:
 
     def _watch(self, client, keys: list[str]) -> None:
         """Follow the events of the tasks ``keys`` (in task order), from before they are submitted."""
-        self._keys = keys
+        self._keys, self._ours = keys, set(keys)
         client.subscribe_topic(ATTEMPTS_TOPIC, self._on_attempt)
         client.subscribe_topic("all", self._on_cluster_event)
 
@@ -135,6 +136,8 @@ class Attempts:
 
     def _on_attempt(self, event: tuple[float, dict]) -> None:
         started, message = event
+        if message.get("key") not in self._ours:
+            return
         self._starts[message["key"]] += 1
         self._running[message["worker"]][message["key"]] = started
 
@@ -146,8 +149,10 @@ class Attempts:
         if message.get("expected"):  # closed on purpose: nothing was lost
             return
         self.lost_workers += 1
+        processing = set(message.get("processing-tasks") or ())  # the attempts it took with it; the rest ended
         for key, started in running.items():
-            self._lost_s[key] += max(0.0, removed - started)
+            if key in processing:
+                self._lost_s[key] += max(0.0, removed - started)
 
 
 def _attempt(function: Callable[[Any], Any], task: Any) -> Any:

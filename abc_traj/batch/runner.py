@@ -300,9 +300,8 @@ def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **s
     return expand(scenes, seeds, methods, **settings)
 
 
-@functools.lru_cache(maxsize=64)
 def _check_robot(urdf: str, where: str) -> None:
-    """BadBatchInput unless ``urdf`` is a planar arm (once per file: every plan of it would fail)."""
+    """BadBatchInput unless ``urdf`` is a planar arm (here, where every plan of it would fail)."""
     try:
         _arm(urdf)
     except ValueError as exc:  # RobotModelError and the planar arm's own checks: one sentence each
