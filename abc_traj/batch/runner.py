@@ -368,19 +368,15 @@ def _record(out: Path, row: dict, document: dict | None) -> None:
 
 def _write_table(path: Path, rows: list[dict]) -> None:
     with _writing(path):
-        _write_rows(path, rows)
+        if path.suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
 
-
-def _write_rows(path: Path, rows: list[dict]) -> None:
-    if path.suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        with atomic_path(path) as temporary:
-            pq.write_table(pa.Table.from_pylist(rows), temporary)
-        return
-    columns = list(rows[0])
-    write_csv(path, columns, ([row.get(column) for column in columns] for row in rows))
+            with atomic_path(path) as temporary:
+                pq.write_table(pa.Table.from_pylist(rows), temporary)
+            return
+        columns = list(rows[0])
+        write_csv(path, columns, ([row.get(column) for column in columns] for row in rows))
 
 
 def read_table(path: Path) -> list[dict]:
