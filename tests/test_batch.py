@@ -230,18 +230,19 @@ def test_the_end_line_counts_lost_workers_and_plans_run_again(tmp_path, monkeypa
 
 @pytest.mark.slow
 def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path):
-    """SIGINT arrives while the embedded cluster is half-started (from inside its start)."""
+    """SIGINT arrives while the embedded cluster's workers start (from inside their start)."""
     tasks = tmp_path / "tasks.csv"
     tasks.write_text(f"robot,start,goal\n{PLANAR_2R},0 -0.6,0.6 0\n")
     script = f"""
 import os, signal, sys
 from distributed.deploy.spec import SpecCluster
 from abc_traj.cli import batch
-start = SpecCluster._start
-async def interrupted_start(self):
+start_workers = SpecCluster._correct_state_internal
+async def interrupted(self):  # the first call starts the workers (later ones stop them)
+    SpecCluster._correct_state_internal = start_workers
     os.kill(os.getpid(), signal.SIGINT)
-    return await start(self)
-SpecCluster._start = interrupted_start
+    return await start_workers(self)
+SpecCluster._correct_state_internal = interrupted
 sys.exit(batch.main([{str(tasks)!r}, "--out", {str(tmp_path / "out")!r}, "--quiet", "--workers", "1"]))
 """
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
