@@ -1,7 +1,6 @@
 """The optimiser registry's stock peers (the studies' comparisons): each spends its budget on a
 known bowl and stops where the objective's time is up."""
 
-import time
 
 import numpy as np
 import pytest
