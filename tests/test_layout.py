@@ -352,6 +352,7 @@ def test_every_moved_module_has_its_old_name():
     # batch.runner and cli.main: their old names are the packages abc_traj.batch and abc_traj.cli now
     stayed = {"abc_traj._moved", "abc_traj.config", "abc_traj.batch.runner", "abc_traj.cli.main"}
     stayed |= {name for name in modules if name.startswith("abc_traj.replay.")}
+    stayed |= {"abc_traj.io.schema", "abc_traj.planning.scene_problem"}  # new since the flat layout
     assert modules - stayed <= {new_name(old) for old in _old_names()}
     assert new_name("abc_traj.obstacles.shapes") == "abc_traj.motion.obstacles.shapes"
     assert new_name("abc_traj.planning.problem") is None and new_name("abc_traj.config") is None

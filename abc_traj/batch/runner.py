@@ -15,7 +15,8 @@ so workers need no shared file system and an interrupted run leaves no half-writ
 
 Tasks come from a CSV (:func:`tasks_from_csv`, one row per start/goal/obstacle set, times seeds,
 times methods) or are built in Python; :mod:`abc_traj.cli.batch` is ``abc-traj batch``. A task is
-plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and a use in :func:`plan_task`.
+plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and its place in
+:meth:`PlanTask.scene`, which :func:`plan_task` sets up as the command line sets up its scene.
 """
 
 from __future__ import annotations
@@ -29,12 +30,15 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..config import DEFAULTS
 from ..io.outputs import atomic_path, write_csv, write_json, write_text
 from ..planning import methods
 from .dask_engine import BadBatchInput, map_tasks
+
+if TYPE_CHECKING:
+    from ..io.scenes import Scene
 
 __all__ = [
     "PlanTask",
@@ -98,6 +102,14 @@ class PlanTask:
                 f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles"
             )
 
+    def scene(self) -> Scene:
+        """The task as a scene (ValueError with one sentence on a bad obstacle)."""
+        from ..io.scenes import Scene
+
+        return Scene(robot=self.robot, start=self.start, goal=self.goal, start_q=self.start_q, goal_q=self.goal_q,
+                     obstacles=tuple(_obstacle(o) for o in self.obstacles), link_radius=self.link_radius,
+                     seed=self.seed, method=self.method, evals=self.evals, colony=self.colony)
+
     @property
     def key(self) -> str:
         """A stable name of the task, from all its fields: its folder under ``plans/``."""
@@ -124,12 +136,10 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
     started = time.perf_counter()
     try:
         from ..planning.planner import finite_or_none, plan, result_dict
-        from ..planning.problem import PlanningProblem
+        from ..planning.scene_problem import problem_from_scene
 
-        problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
-                                  goal_q=task.goal_q, obstacles=[_obstacle(o) for o in task.obstacles],
-                                  link_radius=task.link_radius)
-        result = plan(problem, method=task.method, colony_size=task.colony, max_evals=task.evals, seed=task.seed)
+        made = problem_from_scene(task.scene(), arm=_arm(task.robot))
+        result = plan(made.problem, **made.settings.plan_arguments())
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
         row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
         return row, None

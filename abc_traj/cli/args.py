@@ -1,5 +1,5 @@
-"""The arguments of ``abc-traj plan``: the parser, each number's allowed range, a scene file's
-values put first, and the planning problem they describe (its robot, its notes).
+"""The arguments of ``abc-traj plan``: the parser, the scene they give (a scene file's values
+under the command line's) and the planning problem it describes (its robot, its notes).
 
 Every failure is a :class:`~abc_traj.io.inputs.BadInput` sentence. Only the standard library and
 :mod:`abc_traj.io.inputs` at import time (see :mod:`abc_traj.cli`); the rest is imported inside.
@@ -12,10 +12,31 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..io.inputs import ArgumentParser, BadInput, output_folder, real, shape_values, whole
+from ..io.inputs import (  # noqa: F401 - the ranges, importable from here as before
+    ANGLE_RAD,
+    COLONY,
+    COORDINATE_LIMIT,
+    COORDINATE_M,
+    EVALS,
+    GRAVITY_M_S2,
+    JOINT_MARGIN,
+    MARGIN_M,
+    SAMPLES,
+    SEED,
+    TORQUE_LIMIT_NM,
+    VIA_POINTS,
+    WEIGHT,
+    ArgumentParser,
+    BadInput,
+    output_folder,
+    shape_number,
+    shape_values,
+)
 
 if TYPE_CHECKING:
+    from ..io.scenes import Scene
     from ..model.robot import PlanarArm
+    from ..motion.obstacles import Obstacle
     from ..planning.problem import PlanningProblem
 
 PROG = "abc-traj-plan"
@@ -36,27 +57,18 @@ example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 """
 
 
-# The allowed range of every number (SI units). Wide enough for any real arm, tight enough that
-# no value overflows the cost, exhausts memory up front or runs for hours.
-COORDINATE_LIMIT = 1e3  # m for points and lengths, degrees for a shape's angles
-COORDINATE_M = real(-COORDINATE_LIMIT, COORDINATE_LIMIT, unit="m")
-ANGLE_RAD = real(-100.0, 100.0, unit="rad")
-MARGIN_M = real(0.0, 100.0, unit="m")
-JOINT_MARGIN = real(0.0, 1.0, unit="rad")
-WEIGHT = real(0.0, 1e6)
-TORQUE_LIMIT_NM = real(0.0, 1e6, low_open=True, unit="N·m")
-GRAVITY_M_S2 = real(-1e3, 1e3, unit="m/s²")
-VIA_POINTS = whole(1, 20)
-SAMPLES = whole(2, 1000)
-COLONY = whole(4, 1000)
-EVALS = whole(2, 10_000_000)
-SEED = whole(0, 2**32 - 1)
+# The allowed range of every number: abc_traj.io.inputs holds them, for scene files too.
+_OBSTACLES_IN_ORDER = "obstacles_in_order"  # (option, numbers) of every obstacle option, as typed
 
 
-def shape_number(unit: str) -> Callable[[str], float]:
-    """The argparse ``type`` of an obstacle shape's numbers: within ±COORDINATE_LIMIT in ``unit``
-    (m; "" where lengths in m and angles in degrees mix)."""
-    return COORDINATE_M if unit == "m" else real(-COORDINATE_LIMIT, COORDINATE_LIMIT, unit=unit)
+class _Obstacle(argparse.Action):
+    """Appends an obstacle option's numbers to its own list and, with its option, to the list of
+    every obstacle in the order typed (a problem's obstacles keep that order)."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:  # argparse API
+        setattr(namespace, self.dest, [*(getattr(namespace, self.dest, None) or []), values])
+        typed = getattr(namespace, _OBSTACLES_IN_ORDER, None) or []
+        setattr(namespace, _OBSTACLES_IN_ORDER, [*typed, (self.option_strings[0], values)])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "for a robot of example-robot-data (see --list-robots)")
     p.add_argument("--scene", metavar="FILE",
                    help="a scene file (.toml: robot, start, goal, obstacles, weights, limits, optimiser; see "
-                        "scenes/) or a result.json to plan again; options given here override it")
+                        "scenes/ and docs/SCENES.md) or a result.json to plan again; options given here override it")
     p.add_argument("--list-robots", action="store_true",
                    help="list the planar arms of example-robot-data, usable as erd:NAME, and exit")
     where = p.add_argument_group("start and goal (plane coordinates, m; or joint angles, rad)")
@@ -106,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
         option = shape.cli_option
         numbers = [spec.numbers for spec in shape.json_fields]
         scene.add_argument(option.flag, nargs="+" if None in numbers else sum(numbers), type=shape_number(option.unit),
-                           action="append", default=[], metavar=option.metavar, help=f"{option.help}; repeatable")
+                           action=_Obstacle, default=[], metavar=option.metavar, help=f"{option.help}; repeatable")
     scene.add_argument("--margin", type=MARGIN_M, default=DEFAULTS.margin_m, metavar="M",
                        help="safety margin in m by which every obstacle grows while optimising (default "
                             f"{DEFAULTS.margin_m:g}); the reported clearance is against the true obstacle")
@@ -168,116 +180,41 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def build_problem(args: argparse.Namespace) -> tuple[PlanarArm, PlanningProblem, list[str]]:
-    """Load the robot and set up the problem; every failure is a BadInput line."""
-    import numpy as np
+def build_problem(args: argparse.Namespace | Scene) -> tuple[PlanarArm, PlanningProblem, list[str]]:
+    """Load the robot and set up the problem of parsed arguments or of a scene; every failure is
+    a BadInput line. (:func:`abc_traj.planning.scene_problem.problem_from_scene` gives the
+    planner's settings too.)"""
+    from ..io.scenes import Scene
+    from ..planning.scene_problem import problem_from_scene
 
-    from ..model.robot import PlanarArm, RobotModelError, UnreachableError
-    from ..optimize.abc import DEFAULT_POLISH_SHARE as POLISH_SHARE
-    from ..planning import methods
-    from ..planning.planner import default_colony_size
-    from ..planning.problem import PlanningProblem
-
-    if methods.requirement(args.method):
-        raise BadInput(f"--method {args.method} needs the Python module {methods.requirement(args.method)}, "
-                       "which is not installed (it comes with the bench extra)")
-    if not methods.runs_colony(args.method) and args.colony is not None:
-        raise BadInput(f"--colony sets the bee colony of --method hybrid, paper and its variants, not of "
-                       f"--method {args.method}")
-    if args.colony is not None and args.colony % 2:
-        raise BadInput(f"--colony must be an even number, got {args.colony}")
-    colony = args.colony or default_colony_size(args.method)
-    if args.evals < colony // 2:
-        raise BadInput(f"--evals must be at least colony/2 = {colony // 2}, got {args.evals}")
-    if args.method != "paper" and (args.mode or args.update != "batch" or args.polish):
-        raise BadInput("--mode, --update and --polish choose variants of the paper's ABC: add --method paper")
-    polish = args.polish or methods.plan_arguments(args.method).get("polish", False)
-    if polish and args.evals - round(POLISH_SHARE * args.evals) < colony // 2:
-        needed = next(e for e in range(args.evals, 2 * colony) if e - round(POLISH_SHARE * e) >= colony // 2)
-        raise BadInput(f"--polish leaves {1 - POLISH_SHARE:.0%} of --evals to the ABC, which needs at least "
-                       f"colony/2 = {colony // 2}: give --evals {needed} or more")
-    try:
-        arm = PlanarArm(args.urdf, tip=args.tip, gravity=args.gravity)
-    except RobotModelError as exc:
-        raise BadInput(str(exc)) from None
-    notes = list(arm.notes)
-    n = arm.n
-    for name in ("start_q", "goal_q", "torque_limits"):
-        values = getattr(args, name)
-        if values is not None and len(values) != n:
-            raise BadInput(f"--{name.replace('_', '-')} needs {n} numbers for the {n} joints, got {len(values)}")
-    if args.elbow and n != 2:
-        raise BadInput(f"--elbow applies to 2-link arms; '{args.urdf}' has {n} joints")
-    reach = arm.reach_m[1]
-    start, goal = args.start, args.goal
-    vertical = _plane_is_vertical(arm)
-    if start is None and args.start_q is None:
-        start = (0.0, -reach)
-        where = "straight down" if vertical else "along -y (the plane is not vertical: -y is not down)"
-        notes.append(f"start: (0, {-reach:.4g}) m, {where} at full reach (the paper's start direction)")
-    if goal is None and args.goal_q is None:
-        goal = (reach, 0.0)
-        where = "straight out along +x" if vertical else "along +x"
-        notes.append(f"goal: ({reach:.4g}, 0) m, {where} at full reach (the paper's goal direction)")
-    limits = args.torque_limits
-    if limits is None:
-        missing = [name for name, t in zip(arm.joint_names, arm.torque_limits_Nm, strict=False) if np.isnan(t)]
-        if missing:
-            notes.append(
-                f"no torque limit is given for joint(s) {', '.join(missing)} in the URDF; "
-                "running without one (pass --torque-limits to set them)"
-            )
-    if arm.tip_from_geometry:
-        notes.append(
-            f"the tip frame '{arm.tip_name}' lies on the last joint's axis; the tip is the far end of the "
-            f"last link's geometry, {arm.link_lengths_m[-1]:.4f} m from that joint (pass --tip to choose a frame)"
-        )
-    elif np.allclose(arm.link_lengths_m[-1], 0.0):
-        notes.append(
-            f"the tip frame '{arm.tip_name}' lies on the last joint's axis, so the last link adds no "
-            "length; pass --tip to choose another frame"
-        )
-    try:
-        problem = PlanningProblem(
-            arm,
-            start=start,
-            goal=goal,
-            start_q=args.start_q,
-            goal_q=args.goal_q,
-            obstacles=_obstacles(args),
-            weights=_weights(args.weights),
-            torque_limits_Nm=limits,
-            via_points=args.via_points,
-            samples_per_segment=args.samples,
-            margin_m=args.margin,
-            link_radius=args.link_radius,
-            joint_margin_rad=args.joint_margin,
-            elbow={"up": -1, "down": 1, None: None}[args.elbow],
-        )
-    except (UnreachableError, ValueError) as exc:
-        raise BadInput(str(exc)) from None
-    return arm, problem, notes
+    made = problem_from_scene(args if isinstance(args, Scene) else scene_from_arguments(args))
+    return made.arm, made.problem, list(made.notes)
 
 
-def _obstacles(args: argparse.Namespace) -> list:
-    """The obstacles of every shape's option (--obstacle, --rectangle, ...), shape by shape in the
-    order of :data:`~abc_traj.motion.obstacles.SHAPES`; a bad shape is a BadInput line naming its option."""
+def scene_from_arguments(args: argparse.Namespace) -> Scene:
+    """The scene of the parsed command line alone (its defaults where an option is not given)."""
+    from ..io.scenes import Scene
+
+    return Scene.from_arguments(args, obstacles=_obstacles(args), weights=_weights(args.weights))
+
+
+def _obstacles(args: argparse.Namespace) -> list[Obstacle]:
+    """The obstacles of every shape's option (--obstacle, --rectangle, ...) in the order typed; a
+    bad shape is a BadInput line naming its option."""
     from ..motion.obstacles import SHAPES
 
+    by_flag = {shape.cli_option.flag: shape for shape in SHAPES.values()}
+    typed = getattr(args, _OBSTACLES_IN_ORDER, None)
+    if typed is None:  # a Namespace not made by this parser: shape by shape
+        typed = [(flag, numbers) for flag in by_flag for numbers in getattr(args, flag.lstrip("-").replace("-", "_"))]
     made = []
-    for shape in SHAPES.values():
-        flag = shape.cli_option.flag
-        for numbers in getattr(args, flag.lstrip("-").replace("-", "_")):
-            try:
-                made.append(shape(**shape_values(shape, list(numbers), flag)))
-            except ValueError as exc:
-                raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
+    for flag, numbers in typed:
+        shape = by_flag[flag]
+        try:
+            made.append(shape(**shape_values(shape, list(numbers), flag)))
+        except ValueError as exc:
+            raise BadInput(f"{flag} {' '.join(f'{v:g}' for v in numbers)}: {exc}") from None
     return made
-
-
-def _plane_is_vertical(arm: PlanarArm) -> bool:
-    """True when the motion plane contains world up, so that its ŷ is up and gravity acts in it."""
-    return abs(float(arm.plane.y_axis[2])) > 1 - 1e-9
 
 
 def _weights(values: list[str] | None) -> list[float] | dict[str, float] | None:
@@ -299,30 +236,41 @@ def _checked(kind: Callable[[str], float], text: str, option: str) -> float:
         raise BadInput(f"argument {option}: {exc}") from None
 
 
-def _options_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
-    """The options (their first spelling) that ``argv`` gives, abbreviations resolved."""
-    actions = {o: a for a in parser._actions for o in a.option_strings if o.startswith("--")}
-    given = set()
-    for token in argv:
-        if not token.startswith("--"):
-            continue
-        name = token.split("=", 1)[0]
-        matches = [o for o in actions if o == name] or [o for o in actions if o.startswith(name)]
-        if len({actions[o].dest for o in matches}) == 1:
-            given.add(actions[matches[0]].option_strings[0])
-    return given
+# The Scene field that each option's destination sets (the obstacle options: all obstacles).
+_SCENE_FIELDS = {
+    "start": "start", "start_q": "start_q", "goal": "goal", "goal_q": "goal_q", "elbow": "elbow", "tip": "tip",
+    "margin": "margin_m", "link_radius": "link_radius", "joint_margin": "joint_margin_rad", "weights": "weights",
+    "torque_limits": "torque_limits_Nm", "velocity_limits": "velocity_limits_rad_s", "gravity": "gravity_m_s2",
+    "via_points": "via_points", "samples": "samples_per_segment", "method": "method", "evals": "evals",
+    "seed": "seed", "colony": "colony", "mode": "mode", "update": "update", "polish": "polish",
+    _OBSTACLES_IN_ORDER: "obstacles",
+}
 
 
-def with_scene_file(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: list[str]) -> argparse.Namespace:
-    """The arguments with the scene file's put first (docs in :mod:`abc_traj.io.scenes`)."""
-    from ..io.scenes import SceneError, with_scene
+def _fields_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
+    """The Scene fields that ``argv`` gives: it is parsed again with no defaults, so that only
+    the options it names are set (abbreviations and ``--opt=value`` alike)."""
+    import copy
 
+    bare = copy.deepcopy(parser)
+    for action in bare._actions:
+        action.default = argparse.SUPPRESS
+    given = vars(bare.parse_args(list(argv)))
+    return {_SCENE_FIELDS[dest] for dest in given if dest in _SCENE_FIELDS}
+
+
+def scene_of(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: Sequence[str]) -> Scene:
+    """The scene to plan: the command line's, over the ``--scene`` file's when one is given (an
+    option given replaces the file's value; docs/SCENES.md)."""
+    from ..io.scenes import SceneError, read_scene
+    from ..planning import methods
+
+    command_line = scene_from_arguments(args)
+    if args.scene is None:
+        return command_line
     try:
-        merged = with_scene(args.scene, argv, _options_given(parser, argv), args.urdf is not None)
+        from_file = read_scene(args.scene, methods=methods.names)
     except SceneError as exc:
         raise BadInput(str(exc)) from None
-    try:  # the file's own values, checked alone, so that a bad one is named as the file's
-        parser.parse_args(merged[: len(merged) - len(argv)])
-    except BadInput as exc:
-        raise BadInput(f"scene file '{args.scene}': {exc}") from None
-    return parser.parse_args(merged)
+    given = _fields_given(parser, argv) | ({"robot"} if args.urdf is not None else set())
+    return from_file.overridden_by(command_line, given)

@@ -21,11 +21,12 @@ from ..io.outputs import Interrupted, SignalGuard, check_output_folder, write_fo
 
 # Only the standard library and these modules at import time: the signal guard must be in place
 # before the slow imports (numpy, Pinocchio), which happen inside main().
-from .args import PROG, build_parser, build_problem, with_scene_file
+from .args import PROG, build_parser, scene_of
 from .report import format_joint_angles, format_report, format_time_optimal
 
 if TYPE_CHECKING:
     from ..io.plots import Run
+    from ..io.scenes import Scene
     from ..planning.planner import PlanResult
     from ..planning.retime import RetimeError, TimeOptimal
 
@@ -113,24 +114,29 @@ def _write_outputs(
     return run, document
 
 
-def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanResult, list[Path], Run, dict]:
+def _plan_and_write(
+    args: argparse.Namespace, scene: Scene, guard: SignalGuard
+) -> tuple[PlanResult, list[Path], Run, dict]:
     """Everything from the URDF to the files in --out (returned with the motion they show and the
     result document); after SIGINT or SIGTERM the next ``guard.check()`` (between steps, in
     every optimiser cycle) raises Interrupted."""
     guard.check()
-    arm, problem, notes = build_problem(args)
+    from ..planning.scene_problem import problem_from_scene
+
+    made = problem_from_scene(scene)
+    arm, problem, settings = made.arm, made.problem, made.settings
     check_output_folder(args.out)
     from ..planning.methods import runs_colony
-    from ..planning.planner import default_colony_size, plan
+    from ..planning.planner import plan
 
     guard.check()
     print(f"robot: {arm.urdf_path} ({arm.n} joints: {', '.join(arm.joint_names)}; tip '{arm.tip_name}'; "
           f"reach {arm.reach_m[1]:.4g} m)")
-    for note in notes:
+    for note in made.notes:
         print(note)
-    colony = f", ABC colony {args.colony or default_colony_size(args.method)}" if runs_colony(args.method) else ""
-    print(f"decision vector: {problem.dim} parameters; method {args.method}{colony}, "
-          f"{args.evals} evaluations, seed {args.seed}", flush=True)
+    colony = f", ABC colony {settings.colony_size}" if runs_colony(settings.method) else ""
+    print(f"decision vector: {problem.dim} parameters; method {settings.method}{colony}, "
+          f"{settings.evals} evaluations, seed {settings.seed}", flush=True)
     for reason in problem.no_feasible_motion:
         print(f"note: no motion can be feasible: {reason}; planning the least infeasible one", flush=True)
     if problem.numpy_reason:
@@ -140,7 +146,7 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
     if not args.quiet:
         from tqdm import tqdm
 
-        bar = tqdm(total=args.evals, unit="eval", desc="ABC", file=sys.stderr, dynamic_ncols=True)
+        bar = tqdm(total=settings.evals, unit="eval", desc="ABC", file=sys.stderr, dynamic_ncols=True)
 
     def progress(nfev: int, best: float) -> None:
         guard.check()
@@ -150,8 +156,7 @@ def _plan_and_write(args: argparse.Namespace, guard: SignalGuard) -> tuple[PlanR
                                 refresh=False)
 
     try:
-        result = plan(problem, method=args.method, colony_size=args.colony, max_evals=args.evals,
-                      seed=args.seed, mode=args.mode, update=args.update, polish=args.polish, progress=progress)
+        result = plan(problem, **settings.plan_arguments(), progress=progress)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
     finally:
@@ -244,13 +249,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             parser = build_parser()
             args = parser.parse_args(argv)
-            if args.scene is not None:
-                args = with_scene_file(parser, args, list(sys.argv[1:] if argv is None else argv))
             if args.list_robots:
                 return _list_robots()
-            if args.urdf is None:
+            scene = scene_of(parser, args, list(sys.argv[1:] if argv is None else argv))
+            if scene.robot is None:
                 raise BadInput("give the robot: a URDF file, or erd:NAME (see --list-robots)")
-            result, written, run, document = _plan_and_write(args, guard)
+            result, written, run, document = _plan_and_write(args, scene, guard)
         except BadInput as exc:
             print(f"{PROG}: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT

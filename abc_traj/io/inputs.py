@@ -27,6 +27,26 @@ __all__ = [
     "shape_values",
     "output_folder",
     "tolerate_terminal_encoding",
+    "shape_number",
+    "COORDINATE_LIMIT",
+    "COORDINATE_M",
+    "ANGLE_RAD",
+    "MARGIN_M",
+    "JOINT_MARGIN",
+    "WEIGHT",
+    "TORQUE_LIMIT_NM",
+    "VELOCITY_LIMIT_RAD_S",
+    "GRAVITY_M_S2",
+    "VIA_POINTS",
+    "SAMPLES",
+    "COLONY",
+    "EVALS",
+    "SEED",
+    "MAX_OBSTACLES",
+    "LINK_RADII",
+    "MODES",
+    "UPDATES",
+    "ELBOWS",
 ]
 
 EXIT_BAD_INPUT = 2
@@ -96,29 +116,34 @@ def real(
     """An argparse ``type`` for a finite number in a range (``low_open``: ``low`` itself excluded).
 
     The refusal says the range, e.g. "must be a number in (0, 1000] m, got '-1'". The returned
-    function's ``allowed`` attribute holds that range text for help strings.
+    function's ``allowed`` attribute holds that range text for help strings, its ``contains(value)``
+    tells whether a number (not a text) is in the range.
     """
     allowed = _range_text(low, high, low_open, high_open) + (f" {unit}" if unit else "")
+
+    def contains(value: float) -> bool:
+        return math.isfinite(value) and (
+            (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+        )
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             value = math.nan
-        inside = math.isfinite(value) and (
-            (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
-        )
-        if not inside:
+        if not contains(value):
             raise argparse.ArgumentTypeError(f"must be a number in {allowed}, got '{text}'")
         return value
 
     parse.__name__ = "number"
     parse.allowed = allowed
+    parse.contains = contains  # the same range for values that are numbers already (scene files)
     return parse
 
 
 def whole(low: int, high: int) -> Callable[[str], int]:
-    """An argparse ``type`` for a whole number in [low, high]; "2e4" and "20_000" read as 20000."""
+    """An argparse ``type`` for a whole number in [low, high]; "2e4" and "20_000" read as 20000.
+    Its ``allowed`` attribute is the range text, its ``contains(value)`` checks an int."""
     allowed = f"{_format(low)} to {_format(high)}"
 
     def parse(text: str) -> int:
@@ -136,7 +161,41 @@ def whole(low: int, high: int) -> Callable[[str], int]:
 
     parse.__name__ = "whole number"
     parse.allowed = allowed
+    parse.contains = lambda value: low <= value <= high  # for values that are whole numbers already
     return parse
+
+
+# The allowed range of every number of a plan (SI units), for the command line and scene files
+# alike. Wide enough for any real arm, tight enough that no value overflows the cost, exhausts
+# memory up front or runs for hours.
+COORDINATE_LIMIT = 1e3  # m for points and lengths, degrees for a shape's angles
+COORDINATE_M = real(-COORDINATE_LIMIT, COORDINATE_LIMIT, unit="m")
+ANGLE_RAD = real(-100.0, 100.0, unit="rad")
+MARGIN_M = real(0.0, 100.0, unit="m")
+JOINT_MARGIN = real(0.0, 1.0, unit="rad")
+WEIGHT = real(0.0, 1e6)
+TORQUE_LIMIT_NM = real(0.0, 1e6, low_open=True, unit="N·m")
+VELOCITY_LIMIT_RAD_S = real(0.0, 1e6, low_open=True, unit="rad/s")
+GRAVITY_M_S2 = real(-1e3, 1e3, unit="m/s²")
+VIA_POINTS = whole(1, 20)
+SAMPLES = whole(2, 1000)
+COLONY = whole(4, 1000)
+EVALS = whole(2, 10_000_000)
+SEED = whole(0, 2**32 - 1)
+
+
+MAX_OBSTACLES = 1000  # the up-front checks cost the obstacles' number times the samples'
+# The allowed words of a plan's text settings (tests/test_scenes.py checks them against the planner's).
+LINK_RADII = ("urdf", "none")  # abc_traj.planning.problem.LINK_RADII
+MODES = ("penalty", "feasibility")  # abc_traj.planning.planner.MODES
+UPDATES = ("batch", "sequential")  # the ABC's update of --method paper
+ELBOWS = ("up", "down")
+
+
+def shape_number(unit: str) -> Callable[[str], float]:
+    """The argparse ``type`` of an obstacle shape's numbers: within ±COORDINATE_LIMIT in ``unit``
+    (m; "" where lengths in m and angles in degrees mix)."""
+    return COORDINATE_M if unit == "m" else real(-COORDINATE_LIMIT, COORDINATE_LIMIT, unit=unit)
 
 
 def points(numbers: list[float], option: str, at_least: int) -> list[tuple[float, float]]:

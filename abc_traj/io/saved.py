@@ -2,24 +2,29 @@
 
 :func:`load_result` accepts every format ``result.json`` has had (keys are only ever added), and
 refuses anything else with a :class:`SavedResultError` whose message is one sentence naming the
-file and what is missing. :func:`panel_lines` gives the lines of a plan's numbers that the
-replay page shows next to the motion.
+file, the field, the type wanted and the type found: the file is checked against
+:func:`result_schema` (docs/SCENES.md) before any value is used. :func:`panel_lines` gives the
+lines of a plan's numbers that the replay page shows next to the motion.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..model.robot import PlanarArm, RobotModelError, example_robot_data_dir
-from ..motion.obstacles import Obstacle, obstacle_from_dict
+from ..motion.obstacles import SHAPES, Obstacle
+from . import inputs
+from .schema import Array, Either, Field, Flag, Nullable, Number, SchemaError, Spec, Table, Text, Whole, check_document
 
-__all__ = ["SavedResultError", "SavedResult", "load_result", "panel_lines", "describe_infeasibility"]
+__all__ = ["SavedResultError", "SavedResult", "load_result", "check_result", "result_schema", "found_urdf",
+           "panel_lines", "describe_infeasibility", "MAX_REPLAY_SPAN_S"]
 
 _PACKAGE_ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 _ERD_MARKER = "example-robot-data/robots/"
@@ -69,29 +74,168 @@ class SavedResult:
         return np.asarray(self.document.get("solution", {}).get("segment_times", []), float)
 
 
-def _get(document: dict, path: Path, *keys: str):
-    value = document
-    for depth, key in enumerate(keys):
-        if not isinstance(value, dict) or key not in value:
-            where = " → ".join(f"'{k}'" for k in keys[: depth + 1])
-            raise SavedResultError(
-                f"cannot replay '{path}': it has no {where} (is it a result.json written by abc-traj?)"
-            )
-        value = value[key]
-    return value
+# --------------------------------------------------------------------------- the schema of result.json
+MAX_SAMPLES = 1_000_000  # dense samples of one motion; a plan writes at most about 200 000
+MAX_REPLAY_SPAN_S = 3600.0  # a motion longer than this is no plan of ours, and its frames would fill memory
+_FINITE = inputs.real()
+_SPAN = inputs.real(0.0, MAX_REPLAY_SPAN_S, unit="s")
+_JOINTS = 64  # joints of an arm, at most
 
 
-def _array(document: dict, path: Path, *keys: str, ndim: int) -> np.ndarray:
-    value = _get(document, path, *keys)
+def point_spec() -> Array:
+    """A point of the plane, (x, y) in m."""
+    return Array(Number(inputs.COORDINATE_M), length=2)
+
+
+def angles_spec() -> Array:
+    """Joint angles, one per joint, in rad."""
+    return Array(Number(inputs.ANGLE_RAD), min_length=1, max_length=_JOINTS)
+
+
+def cost_term_names() -> list[str]:
+    """The cost terms' names, those a user registered included: the keys of weights by name."""
+    from ..motion.cost import TERMS
+
+    return list(TERMS)
+
+
+class ObstacleSpec(Spec):
+    """An obstacle's table (its JSON form, :meth:`~abc_traj.motion.obstacles.Obstacle.as_dict`):
+    ``shape`` (default circle, as in files from before the shapes) and that shape's fields, each
+    number within ±COORDINATE_LIMIT, no other key; checked into the obstacle itself."""
+
+    wanted = "a table with a shape and its fields"
+
+    def check(self, value: Any, where: str) -> Obstacle:
+        shapes = Text(tuple(SHAPES))
+        if not isinstance(value, dict):
+            raise self.refuse(value, where)
+        name = shapes.check(value.get("shape", "circle"), f"{where}.shape")
+        cls = SHAPES[name]
+        number = Number(inputs.shape_number(cls.cli_option.unit))
+        table = {"shape": Field(shapes)}
+        for spec in cls.json_fields:
+            if spec.numbers == 1:
+                kind = number
+            elif spec.numbers is None:
+                kind = Array(Array(number, length=2), min_length=spec.at_least, max_length=inputs.MAX_OBSTACLES)
+            else:
+                kind = Array(number, length=spec.numbers)
+            table[spec.name] = Field(kind, required=spec.default is None)
+        values = Table(table, what=f"a {name}").check(value, where)
+        values.pop("shape", None)
+        try:
+            return cls(**values)
+        except (TypeError, ValueError) as exc:
+            raise SchemaError(f"{where} is not a valid {name}: {exc}") from None
+
+
+OBSTACLE = ObstacleSpec()
+
+
+def _samples() -> Table:
+    rows = Array(Array(Number(_FINITE), min_length=1, max_length=_JOINTS), min_length=1, max_length=MAX_SAMPLES)
+    return Table({"t": Field(Array(Number(_FINITE), min_length=1, max_length=MAX_SAMPLES), required=True),
+                  "q": Field(rows, required=True), "tau": Field(rows, required=True)}, open=True)
+
+
+def result_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = None) -> Table:
+    """The schema of a ``result.json`` (docs/SCENES.md): every key a reader uses, by type. Its
+    tables are open, because later versions add keys, except the obstacles' (a shape's fields
+    exactly). ``methods``: the planning methods' names, or None for any name."""
+    shown = Nullable(Number())  # a number only shown: null where it was not finite
+    text = Text(max_length=1000)
+    robot = Table({
+        "urdf": Field(Text(), required=True),
+        "joints": Field(Array(Text(max_length=256), min_length=1, max_length=_JOINTS)),
+        "tip": Field(Nullable(Text(max_length=256))),
+        "tip_from_geometry": Field(Flag()),
+    }, open=True)
+    scenario = Table({
+        "start": Field(Nullable(point_spec())),
+        "goal": Field(Nullable(point_spec())),
+        "obstacles": Field(Array(OBSTACLE, max_length=inputs.MAX_OBSTACLES)),
+        "margin_m": Field(Number(inputs.MARGIN_M)),
+        "link_radius": Field(Text(inputs.LINK_RADII)),
+        "link_radii_m": Field(Nullable(Array(Number(inputs.real(0.0, inputs.COORDINATE_LIMIT, unit="m")),
+                                             min_length=1, max_length=_JOINTS))),
+        "joint_margin_rad": Field(Number(inputs.JOINT_MARGIN)),
+        "weights": Field(Array(Number(inputs.WEIGHT), length=4)),
+        "term_weights": Field(Table(other=Number(inputs.WEIGHT), names=cost_term_names, what="weights by term name")),
+        "torque_limits": Field(Array(Nullable(Number(inputs.TORQUE_LIMIT_NM)), min_length=1, max_length=_JOINTS)),
+        "velocity_limits": Field(Either((Text(("none",)), Array(Number(inputs.VELOCITY_LIMIT_RAD_S), min_length=1,
+                                                                  max_length=_JOINTS)))),
+        "gravity": Field(Array(Number(inputs.GRAVITY_M_S2), length=3)),
+        "via_points": Field(Whole(inputs.VIA_POINTS)),
+        "samples_per_segment": Field(Whole(inputs.SAMPLES)),
+        "mode": Field(Text(inputs.MODES)),
+    }, open=True)
+    optimizer = Table({
+        "name": Field(Text(max_length=256)),
+        "method": Field(Text(methods)),
+        "seed": Field(Nullable(Whole(inputs.SEED))),
+        "max_evals": Field(Whole(inputs.EVALS)),
+        "colony_size": Field(Whole(inputs.whole(0, 1000))),  # 0: a method without a bee colony
+        "update": Field(Text(inputs.UPDATES)),
+        "polish": Field(Either((Flag(), Number(inputs.real(0.0, 1.0))))),  # or the budget's share
+    }, open=True)
+    solution = Table({
+        "q_start": Field(angles_spec()),
+        "q_goal": Field(angles_spec()),
+        "z": Field(Array(Number(_FINITE), max_length=_JOINTS)),
+        "segment_times": Field(Array(Number(_SPAN), max_length=1000)),
+    }, open=True)
+    infeasibility = Table({
+        "constraint": Field(text), "where": Field(text), "unit": Field(Text(max_length=32)),
+        "time_s": Field(shown), "amount": Field(shown), "limit": Field(shown),
+    }, open=True)
+    fitness = Table({
+        **{key: Field(shown) for key in ("f", "f_f", "f_ob", "f_ot", "f_q", "f_c", "t_T", "min_clearance")},
+        "feasible": Field(Flag()),
+        "infeasibility": Field(Nullable(Array(infeasibility, max_length=10_000))),
+        "no_feasible_motion": Field(Nullable(Array(text, max_length=1000))),
+        "exact_clearance": Field(Nullable(Table({
+            "clearance_m": Field(shown), "link": Field(text), "time_s": Field(shown),
+            "obstacle": Field(Nullable(Whole(inputs.whole(0, inputs.MAX_OBSTACLES)))),
+        }, open=True))),
+        "peak_torque": Field(Nullable(Array(shown, max_length=_JOINTS))),
+    }, open=True)
+    time_optimal = Table({"duration_s": Field(shown), "applied": Field(Flag()), "feasible": Field(Nullable(Flag())),
+                          "error": Field(text)}, open=True)
+    history = Table({key: Field(Array(shown, max_length=MAX_SAMPLES)) for key in ("nfev", "best_f", "best_violation")},
+                    open=True)
+    return Table({
+        "robot": Field(robot, required=True),
+        "scenario": Field(scenario), "optimizer": Field(optimizer), "solution": Field(solution),
+        "fitness": Field(fitness), "time_optimal": Field(Nullable(time_optimal)), "history": Field(history),
+        "samples": Field(_samples()), "retimed_samples": Field(_samples()),
+    }, open=True)
+
+
+def check_result(document: Any, methods: Sequence[str] | Callable[[], Sequence[str]] | None = None) -> dict:
+    """The values of a result.json document, checked by :func:`result_schema` (SchemaError, one
+    sentence without the file's name, on the first that does not fit)."""
+    return check_document(result_schema(methods), document, "object")
+
+
+def _read(path: Path) -> Any:
     try:
-        array = np.asarray(value, float)
-    except (TypeError, ValueError):
-        array = np.empty(0)
-    if array.ndim != ndim or array.size == 0 or not np.all(np.isfinite(array)):
-        raise SavedResultError(
-            f"cannot replay '{path}': {' → '.join(keys)} is not a finite {ndim}-D array of numbers"
-        )
-    return array
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SavedResultError(f"cannot replay '{path}': no such file") from None
+    except IsADirectoryError:
+        raise SavedResultError(f"cannot replay '{path}': it is a folder, not a result.json") from None
+    except UnicodeDecodeError:
+        raise SavedResultError(f"cannot replay '{path}': it is not a text file") from None
+    except json.JSONDecodeError as exc:
+        raise SavedResultError(f"cannot replay '{path}': it is not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except RecursionError:
+        raise SavedResultError(f"cannot replay '{path}': it nests arrays or objects too deeply to be read") from None
+    except ValueError:  # Python refuses to read a whole number of more than 4300 digits
+        raise SavedResultError(f"cannot replay '{path}': it holds a whole number too long to read "
+                               "(more than 4300 digits)") from None
+    except OSError as exc:
+        raise SavedResultError(f"cannot replay '{path}': {exc.strerror}") from None
 
 
 def _urdf_candidates(recorded: str, result_path: Path) -> list[Path]:
@@ -110,22 +254,28 @@ def _urdf_candidates(recorded: str, result_path: Path) -> list[Path]:
     return found
 
 
-def _load_arm(document: dict, path: Path, urdf: Path | None) -> PlanarArm:
-    recorded = str(_get(document, path, "robot", "urdf"))
-    candidates = [Path(urdf)] if urdf is not None else _urdf_candidates(recorded, path)
-    existing = next((c for c in candidates if c.is_file()), None)
-    if existing is None:
+def found_urdf(recorded: str, result_path: Path) -> Path | None:
+    """The robot file of a result (its recorded path, tried as is, then relative to the result's
+    folders, then among the robots shipped here and example-robot-data's), or None."""
+    return next((c for c in _urdf_candidates(recorded, result_path) if c.is_file()), None)
+
+
+def _load_arm(values: dict, path: Path, urdf: Path | None) -> PlanarArm:
+    robot = values["robot"]
+    recorded = robot["urdf"]
+    existing = Path(urdf) if urdf is not None else found_urdf(recorded, path)
+    if existing is None or not existing.is_file():
         if urdf is not None:
             raise SavedResultError(f"cannot replay '{path}': the URDF '{urdf}' does not exist")
         raise SavedResultError(
             f"cannot replay '{path}': its robot '{recorded}' is not found (pass --urdf to give it)"
         )
-    gravity = document.get("scenario", {}).get("gravity")
+    gravity = values.get("scenario", {}).get("gravity")
     try:
-        arm = PlanarArm(existing, tip=document["robot"].get("tip"), gravity=gravity, num_threads=1)
+        arm = PlanarArm(existing, tip=robot.get("tip"), gravity=gravity, num_threads=1)
     except (RobotModelError, ValueError) as exc:
         raise SavedResultError(f"cannot replay '{path}': {exc}") from None
-    joints = document["robot"].get("joints")
+    joints = robot.get("joints")
     if joints is not None and list(joints) != arm.joint_names:
         raise SavedResultError(
             f"cannot replay '{path}': it moves the joints {', '.join(joints)} but '{existing}' has "
@@ -136,6 +286,8 @@ def _load_arm(document: dict, path: Path, urdf: Path | None) -> PlanarArm:
 
 def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult:
     """Read a saved ``result.json`` and the robot it was planned for.
+
+    The file is checked against :func:`result_schema` before any value is used.
 
     Parameters
     ----------
@@ -152,41 +304,37 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         The file cannot be read, is not a result of abc-traj, or its robot is not found.
     """
     path = Path(path)
+    document = _read(path)
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SavedResultError(f"cannot replay '{path}': no such file") from None
-    except IsADirectoryError:
-        raise SavedResultError(f"cannot replay '{path}': it is a folder, not a result.json") from None
-    except UnicodeDecodeError:
-        raise SavedResultError(f"cannot replay '{path}': it is not a text file") from None
-    except json.JSONDecodeError as exc:
-        raise SavedResultError(f"cannot replay '{path}': it is not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    except OSError as exc:
-        raise SavedResultError(f"cannot replay '{path}': {exc.strerror}") from None
-    if not isinstance(document, dict):
-        raise SavedResultError(f"cannot replay '{path}': it is JSON but not a result.json written by abc-traj")
-    samples = "retimed_samples" if "retimed_samples" in document else "samples"
-    t = _array(document, path, samples, "t", ndim=1)
-    q = _array(document, path, samples, "q", ndim=2)
-    tau = _array(document, path, samples, "tau", ndim=2)
+        values = check_result(document)
+    except SchemaError as exc:
+        raise SavedResultError(f"cannot replay '{path}': {exc}") from None
+    kind = "retimed_samples" if "retimed_samples" in values else "samples"
+    if kind not in values:
+        raise SavedResultError(f"cannot replay '{path}': it has no 'samples' (is it a result.json of abc-traj?)")
+    samples = values[kind]
+    t = np.asarray(samples["t"], float)
+    widths = {len(row) for rows in (samples["q"], samples["tau"]) for row in rows}
+    if len(widths) != 1:
+        raise SavedResultError(f"cannot replay '{path}': the rows of {kind}.q and {kind}.tau differ in length")
+    q, tau = np.asarray(samples["q"], float), np.asarray(samples["tau"], float)
     if q.shape[0] != t.size or tau.shape != q.shape:
         raise SavedResultError(
             f"cannot replay '{path}': its samples disagree in length (t {t.size}, q {q.shape[0]}, tau {tau.shape[0]})"
         )
     if np.any(np.diff(t) <= 0):
         raise SavedResultError(f"cannot replay '{path}': its sample times do not increase")
-    arm = _load_arm(document, path, None if urdf is None else Path(urdf))
+    if t[-1] - t[0] > MAX_REPLAY_SPAN_S:
+        raise SavedResultError(f"cannot replay '{path}': its motion lasts {t[-1] - t[0]:.4g} s, more than the "
+                               f"{MAX_REPLAY_SPAN_S:g} s a replay shows")
+    arm = _load_arm(values, path, None if urdf is None else Path(urdf))
     if q.shape[1] != arm.n:
         raise SavedResultError(
             f"cannot replay '{path}': its samples have {q.shape[1]} joints but its robot has {arm.n}"
         )
-    scenario = document.get("scenario", {})
-    try:
-        obstacles = tuple(obstacle_from_dict(o) for o in scenario.get("obstacles", []))
-    except (TypeError, ValueError) as exc:
-        raise SavedResultError(f"cannot replay '{path}': its obstacles are not readable ({exc})") from None
+    scenario = values.get("scenario", {})
     limits = scenario.get("torque_limits") or [None] * arm.n
+    radii = scenario.get("link_radii_m")
     return SavedResult(
         path=path,
         document=document,
@@ -195,24 +343,15 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         q_rad=q,
         tau_Nm=tau,
         chain_m=arm.chain_points(q),
-        obstacles=obstacles,
+        obstacles=tuple(scenario.get("obstacles", ())),
         margin_m=float(scenario.get("margin_m", 0.0)),
         start=None if scenario.get("start") is None else np.asarray(scenario["start"], float),
         goal=None if scenario.get("goal") is None else np.asarray(scenario["goal"], float),
         torque_limits_Nm=np.array([np.nan if v is None else float(v) for v in limits]),
-        retimed=samples == "retimed_samples",
-        link_radii_m=_link_radii(scenario.get("link_radii_m"), arm.n),
+        retimed=kind == "retimed_samples",
+        # older files have none: line links; radii of another arm's count are not this one's
+        link_radii_m=None if radii is None or len(radii) != arm.n else np.asarray(radii, float),
     )
-
-
-def _link_radii(values, n: int) -> np.ndarray | None:
-    """The file's link radii (m) when they are n finite non-negative numbers, else None (lines)."""
-    try:
-        radii = np.asarray(values, float).ravel()
-    except (TypeError, ValueError):
-        return None
-    ok = values is not None and radii.size == n and np.all(np.isfinite(radii)) and np.all(radii >= 0)
-    return radii if ok else None
 
 
 def _number(value, unit: str = "") -> str:
@@ -266,7 +405,8 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
         for j, peak in enumerate(peaks):
             name = names[j] if j < len(names) else f"joint {j + 1}"
             limit = limits[j] if j < len(limits) else None
-            parts.append(f"{name} {peak:.3g}" + (f"/{limit:g}" if limit is not None else ""))
+            shown = "-" if peak is None else f"{peak:.3g}"
+            parts.append(f"{name} {shown}" + (f"/{limit:g}" if limit is not None else ""))
         lines.append("peak torque " + ", ".join(parts) + " N·m")
     reference = document.get("time_optimal") or {}
     if reference.get("duration_s") is not None:

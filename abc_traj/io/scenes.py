@@ -1,14 +1,18 @@
-"""Scene files: a robot, its start and goal, obstacles, weights, limits and optimiser settings.
+"""Scenes: a robot, its start and goal, obstacles, weights, limits and optimiser settings, as one
+checked value, :class:`Scene`.
 
-A scene is a TOML file (read with the standard library's ``tomllib``)::
+A scene comes from the command line (:meth:`Scene.from_arguments`), a scene file or a saved
+``result.json`` (:func:`read_scene`), or a batch task (:meth:`abc_traj.batch.PlanTask.scene`);
+:func:`abc_traj.planning.scene_problem.problem_from_scene` turns it into the planning problem and
+the planner's settings. A scene file is TOML (read with the standard library's ``tomllib``)::
 
     robot = "../robots/planar_2r.urdf"    # relative to this file, or "erd:NAME"
     start = [0.0, -0.6096]                # m, plane coordinates; or start_q = [...] in rad
     goal = [0.6096, 0.0]                  # or goal_q
     margin = 0.01                         # and link_radius ("urdf" or "none"), joint_margin,
                                           # weights (four numbers, or a table
-                                          # by term name), torque_limits, gravity,
-                                          # via_points, samples, elbow, tip
+                                          # by term name), torque_limits, velocity_limits,
+                                          # gravity, via_points, samples, elbow, tip
     [optimizer]                           # method, evals, seed, colony, mode, update, polish
     seed = 3
 
@@ -17,186 +21,304 @@ A scene is a TOML file (read with the standard library's ``tomllib``)::
     center = [0.30, -0.30]                # circle: center, radius; rectangle: center, width, height,
     radius = 0.05                         # angle_deg; polygon: vertices; capsule: start, end, radius
 
-or a ``result.json`` written by a plan, whose robot and scenario are planned again (its start
-and goal angles, so that the same seed gives the same plan). Either becomes command-line
-arguments placed before the user's own, so every value goes through the command line's checks
-and the command line overrides the file: an option given there replaces the file's (any
-obstacle option replaces all of the file's obstacles).
+A ``result.json`` written by a plan is read as the scene it was planned in (its start and goal
+angles, so that the same seed gives the same plan). Every value is checked against the schema of
+docs/SCENES.md before anything runs: a wrong one is a :class:`SceneError`, one sentence that
+names the file, the field, the type wanted and the type found. On the command line an option
+given replaces the file's value (:meth:`Scene.overridden_by`).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import tomllib
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import Any
 
-from ..motion.obstacles import SHAPES
+from ..config import DEFAULTS
+from ..motion.obstacles import Obstacle
+from . import inputs
+from .saved import OBSTACLE, angles_spec, check_result, cost_term_names, found_urdf, point_spec
+from .schema import Array, Either, Field, Flag, Number, SchemaError, Table, Text, Whole, check_document
 
-__all__ = ["SceneError", "scene_arguments", "with_scene"]
+__all__ = ["Scene", "SceneError", "read_scene", "scene_schema"]
 
-ROBOT_KEY = "robot"
-SCENE_OPTIONS = {  # TOML key → command-line option
-    "start": "--start", "start_q": "--start-q", "goal": "--goal", "goal_q": "--goal-q", "elbow": "--elbow",
-    "tip": "--tip", "margin": "--margin", "link_radius": "--link-radius", "joint_margin": "--joint-margin",
-    "weights": "--weights", "torque_limits": "--torque-limits", "gravity": "--gravity", "via_points": "--via-points",
-    "samples": "--samples",
-}
-OPTIMIZER_OPTIONS = {"method": "--method", "evals": "--evals", "seed": "--seed", "colony": "--colony",
-                     "mode": "--mode", "update": "--update", "polish": "--polish"}
-# Options that stand for one another: the command line giving one drops the file's others (and
-# any obstacle option all of the file's obstacles, see _alternatives).
-ALTERNATIVES = {"--start": ("--start", "--start-q"), "--start-q": ("--start", "--start-q"),
-                "--goal": ("--goal", "--goal-q"), "--goal-q": ("--goal", "--goal-q")}
+NO_VELOCITY_LIMITS = "none"  # velocity_limits = "none": the joints' speeds are not limited
 
 
 class SceneError(ValueError):
     """A scene file that cannot be read (the message is one sentence naming the file)."""
 
 
-def _numbers(value, where: str) -> list[str]:
-    values = value if isinstance(value, list) else [value]
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        raise SceneError(f"{where} must be a number or a list of numbers, got {value!r}")
-    return [repr(float(v)) if isinstance(v, float) else str(v) for v in values]
+Numbers = tuple[float, ...]
 
 
-def _value(option: str, value, where: str) -> list[tuple[str, list[str]]]:
-    if isinstance(value, dict):  # weights by term name
-        numbers = _numbers(list(value.values()), where)
-        return [(option, [f"{name}={number}" for name, number in zip(value, numbers, strict=True)])]
-    if isinstance(value, bool):
-        return [(option, [])] if value else []
-    if isinstance(value, str):
-        return [(option, [value])]
-    return [(option, _numbers(value, where))]
+@dataclass(frozen=True)
+class Scene:
+    """Everything a plan is made from, checked: the robot, start and goal, obstacles (in the
+    order given), the cost and its limits, and the optimiser's settings.
+
+    ``robot`` is a URDF path or ``erd:NAME`` (None: not given yet). The start is a tip point
+    ``start`` (m, plane coordinates) or joint angles ``start_q`` (rad), likewise the goal; None
+    for both: the paper's default for the robot. ``weights`` are four numbers (β1..β4) or weights
+    by cost term name; ``torque_limits_Nm`` None: the URDF's (NaN: no limit for that joint);
+    ``velocity_limits_rad_s`` None: the URDF's, ``"none"``: no limit; ``gravity_m_s2`` None: the
+    world's (0, 0, -9.81). ``colony`` None: the method's default.
+    """
+
+    robot: str | None = None
+    start: tuple[float, float] | None = None
+    start_q: Numbers | None = None
+    goal: tuple[float, float] | None = None
+    goal_q: Numbers | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    margin_m: float = DEFAULTS.margin_m
+    link_radius: str = DEFAULTS.link_radius
+    joint_margin_rad: float = DEFAULTS.joint_margin_rad
+    weights: Numbers | Mapping[str, float] | None = None
+    torque_limits_Nm: Numbers | None = None
+    velocity_limits_rad_s: Numbers | str | None = None
+    gravity_m_s2: tuple[float, float, float] | None = None
+    via_points: int = DEFAULTS.via_points
+    samples_per_segment: int = DEFAULTS.samples_per_segment
+    elbow: str | None = None  # "up" or "down" (2-link arms)
+    tip: str | None = None  # the tip frame; None: the URDF's last
+    method: str = DEFAULTS.method
+    evals: int = DEFAULTS.max_evals
+    seed: int = DEFAULTS.seed
+    colony: int | None = None
+    mode: str | None = None
+    update: str = "batch"
+    polish: bool = False
+    # where the values came from, for messages: ``origin`` ("scene file 'a.toml'") gave the
+    # fields ``from_origin``, the command line the others
+    origin: str | None = field(default=None, compare=False)
+    from_origin: frozenset[str] = field(default=frozenset(), compare=False)
+
+    def __post_init__(self) -> None:
+        if self.start is not None and self.start_q is not None:
+            raise SceneError("a scene has its start as a point (start) or as joint angles (start_q), not both")
+        if self.goal is not None and self.goal_q is not None:
+            raise SceneError("a scene has its goal as a point (goal) or as joint angles (goal_q), not both")
+        if isinstance(self.weights, Mapping):  # frozen: a mapping of its own, not the caller's
+            object.__setattr__(self, "weights", _FrozenDict(self.weights))
+
+    # Which fields stand for one another: the command line giving one drops the file's others.
+    ALTERNATIVES = {"start": ("start", "start_q"), "start_q": ("start", "start_q"),
+                    "goal": ("goal", "goal_q"), "goal_q": ("goal", "goal_q")}
+
+    def overridden_by(self, other: Scene, given: Iterable[str]) -> Scene:
+        """This scene with the fields ``given`` taken from ``other`` (the command line over a
+        file): a start or goal given either way replaces both of this scene's forms, and
+        ``obstacles`` all of this scene's obstacles."""
+        changes: dict[str, Any] = {}
+        for name in given:
+            for alternative in self.ALTERNATIVES.get(name, (name,)):
+                changes[alternative] = getattr(other, alternative)
+        return replace(self, **changes, from_origin=frozenset(self.from_origin - set(changes)))
+
+    def named(self, name: str, key: str, option: str) -> str:
+        """How a message names the field ``name``: by its ``key`` in the file it came from
+        ("scene file 'a.toml': start_q"), else by its command-line ``option`` ("--start-q")."""
+        return f"{self.origin}: {key}" if self.origin and name in self.from_origin else option
+
+    @classmethod
+    def from_arguments(cls, args: Any, obstacles: Sequence[Obstacle] = (),
+                       weights: Numbers | Mapping[str, float] | None = None) -> Scene:
+        """The scene of ``abc-traj plan``'s parsed arguments (an argparse Namespace), its
+        ``obstacles`` (in the order typed) and ``weights`` already made from their options."""
+        velocity = getattr(args, "velocity_limits", None)  # an option newer than this reader
+        return cls(
+            robot=None if args.urdf is None else str(args.urdf),
+            start=_tuple(args.start), start_q=_tuple(args.start_q),
+            goal=_tuple(args.goal), goal_q=_tuple(args.goal_q),
+            obstacles=tuple(obstacles), margin_m=args.margin, link_radius=args.link_radius,
+            joint_margin_rad=args.joint_margin, weights=_tuple(weights) if isinstance(weights, list) else weights,
+            torque_limits_Nm=_tuple(args.torque_limits),
+            velocity_limits_rad_s=_velocity_limits(velocity), gravity_m_s2=_tuple(args.gravity),
+            via_points=args.via_points, samples_per_segment=args.samples, elbow=args.elbow, tip=args.tip,
+            method=args.method, evals=args.evals, seed=args.seed, colony=args.colony, mode=args.mode,
+            update=args.update, polish=args.polish,
+        )
 
 
-def _obstacle(item: dict, where: str) -> tuple[str, list[str]]:
-    """An obstacle's JSON or TOML form → its command-line option and numbers."""
-    if not isinstance(item, dict):
-        raise SceneError(f"{where} must be a table with a shape, got {item!r}")
-    shape = item.get("shape", "circle")  # result files from before the shapes have no shape key
-    if shape not in SHAPES:
-        *others, last = SHAPES
-        raise SceneError(f"{where}: unknown shape {shape!r} ({', '.join(others)} or {last})")
-    fields = SHAPES[shape].json_fields
-    missing = [spec.name for spec in fields if spec.name not in item and spec.default is None]
-    if missing:
-        raise SceneError(f"{where}: a {shape} needs {', '.join(spec.name for spec in fields)}; "
-                         f"{', '.join(missing)} missing")
-    values = []
-    for spec in fields:
-        value = item.get(spec.name, spec.default)
-        if isinstance(value, list):
-            value = [v for row in value for v in (row if isinstance(row, list) else [row])]
-        values += _numbers(value, f"{where}: {spec.name}")
-    return SHAPES[shape].cli_option.flag, values
+class _FrozenDict(dict):
+    """A dict that cannot change after it is made (a Scene's weights by name)."""
+
+    def _refuse(self, *args, **kwargs):
+        raise TypeError("a Scene's weights cannot change; make a new Scene with dataclasses.replace")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _refuse
+
+    def __hash__(self) -> int:  # type: ignore[override]
+        return hash(tuple(self.items()))
 
 
-def _from_toml(path: Path, document: dict) -> tuple[str | None, list[tuple[str, list[str]]]]:
-    known = {ROBOT_KEY, "obstacles", "optimizer", *SCENE_OPTIONS}
-    unknown = sorted(set(document) - known)
-    if unknown:
-        raise SceneError(f"scene file '{path}': unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-    robot = document.get(ROBOT_KEY)
-    if robot is not None and not isinstance(robot, str):
-        raise SceneError(f"scene file '{path}': robot must be a URDF path or erd:NAME, got {robot!r}")
+def _tuple(values: Sequence[float] | None) -> tuple | None:
+    return None if values is None else tuple(values)
+
+
+def _velocity_limits(value: Any) -> Numbers | str | None:
+    if value is None:
+        return None
+    if isinstance(value, str) or (isinstance(value, list | tuple) and list(value) == [NO_VELOCITY_LIMITS]):
+        return NO_VELOCITY_LIMITS
+    return tuple(float(v) for v in value)
+
+
+# --------------------------------------------------------------------------- the scene file's schema
+def scene_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = None) -> Table:
+    """The schema of a scene file (docs/SCENES.md); ``methods``: the planning methods' names, or
+    None to take any name (checked when the plan is set up)."""
+    optimizer = Table({
+        "method": Field(Text(methods)),
+        "evals": Field(Whole(inputs.EVALS)),
+        "seed": Field(Whole(inputs.SEED)),
+        "colony": Field(Whole(inputs.COLONY)),
+        "mode": Field(Text(inputs.MODES)),
+        "update": Field(Text(inputs.UPDATES)),
+        "polish": Field(Flag()),
+    })
+    return Table({
+        "robot": Field(Text()),
+        "start": Field(point_spec()),
+        "start_q": Field(angles_spec()),
+        "goal": Field(point_spec()),
+        "goal_q": Field(angles_spec()),
+        "margin": Field(Number(inputs.MARGIN_M)),
+        "link_radius": Field(Text(inputs.LINK_RADII)),
+        "joint_margin": Field(Number(inputs.JOINT_MARGIN)),
+        "weights": Field(Either((Array(Number(inputs.WEIGHT), length=4),
+                                 Table(other=Number(inputs.WEIGHT), names=cost_term_names,
+                                       what="weights by term name")))),
+        "torque_limits": Field(Array(Number(inputs.TORQUE_LIMIT_NM), min_length=1, max_length=64)),
+        "velocity_limits": Field(Either((Text((NO_VELOCITY_LIMITS,)),
+                                         Array(Number(inputs.VELOCITY_LIMIT_RAD_S), min_length=1, max_length=64)))),
+        "gravity": Field(Array(Number(inputs.GRAVITY_M_S2), length=3)),
+        "via_points": Field(Whole(inputs.VIA_POINTS)),
+        "samples": Field(Whole(inputs.SAMPLES)),
+        "elbow": Field(Text(inputs.ELBOWS)),
+        "tip": Field(Text(max_length=256)),
+        "optimizer": Field(optimizer),
+        "obstacles": Field(Array(OBSTACLE, max_length=inputs.MAX_OBSTACLES)),
+    })
+
+
+def _from_toml(path: Path, document: dict, methods) -> Scene:
+    values = check_document(scene_schema(methods), document, "table")
+    robot = values.get("robot")
     if robot is not None and not robot.startswith("erd:") and not Path(robot).is_absolute():
-        robot = str((path.parent / robot).resolve())
-    arguments = []
-    for key, option in SCENE_OPTIONS.items():
-        if key in document:
-            arguments += _value(option, document[key], f"scene file '{path}': {key}")
-    optimizer = document.get("optimizer", {})
-    if not isinstance(optimizer, dict) or set(optimizer) - set(OPTIMIZER_OPTIONS):
-        raise SceneError(f"scene file '{path}': [optimizer] takes {', '.join(OPTIMIZER_OPTIONS)}")
-    for key, option in OPTIMIZER_OPTIONS.items():
-        if key in optimizer:
-            arguments += _value(option, optimizer[key], f"scene file '{path}': optimizer.{key}")
-    obstacles = document.get("obstacles", [])
-    if not isinstance(obstacles, list):
-        raise SceneError(f"scene file '{path}': obstacles must be an array of tables ([[obstacles]])")
-    arguments += [_obstacle(item, f"scene file '{path}': obstacle {i + 1}") for i, item in enumerate(obstacles)]
-    return robot, arguments
+        robot = str((path.parent / robot).resolve())  # relative to the file, not to where it is run
+    optimizer = values.get("optimizer", {})
+    weights = values.get("weights")
+    return Scene(
+        robot=robot, start=values.get("start"), start_q=values.get("start_q"), goal=values.get("goal"),
+        goal_q=values.get("goal_q"), obstacles=values.get("obstacles", ()),
+        margin_m=values.get("margin", DEFAULTS.margin_m), link_radius=values.get("link_radius", DEFAULTS.link_radius),
+        joint_margin_rad=values.get("joint_margin", DEFAULTS.joint_margin_rad),
+        weights=weights, torque_limits_Nm=values.get("torque_limits"),
+        velocity_limits_rad_s=values.get("velocity_limits"), gravity_m_s2=values.get("gravity"),
+        via_points=values.get("via_points", DEFAULTS.via_points),
+        samples_per_segment=values.get("samples", DEFAULTS.samples_per_segment),
+        elbow=values.get("elbow"), tip=values.get("tip"),
+        method=optimizer.get("method", DEFAULTS.method), evals=optimizer.get("evals", DEFAULTS.max_evals),
+        seed=optimizer.get("seed", DEFAULTS.seed), colony=optimizer.get("colony"), mode=optimizer.get("mode"),
+        update=optimizer.get("update", "batch"), polish=optimizer.get("polish", False),
+    )
 
 
-def _from_result(path: Path, document: dict) -> tuple[str | None, list[tuple[str, list[str]]]]:
-    try:
-        robot, scenario, solution = document["robot"], document["scenario"], document["solution"]
-        optimizer = document.get("optimizer", {})
-        arguments = [("--start-q", _numbers(solution["q_start"], "q_start"))]
-        if solution.get("z"):  # the goal posture was free: plan to the point again
-            arguments.append(("--goal", _numbers(scenario["goal"], "goal")))
-        else:
-            arguments.append(("--goal-q", _numbers(solution["q_goal"], "q_goal")))
-        limits = scenario.get("torque_limits")
-        if limits is not None:
-            arguments.append(("--torque-limits", ["nan" if v is None else repr(float(v)) for v in limits]))
-        weights = scenario.get("term_weights") or scenario.get("weights")
-        if weights is not None:
-            arguments += _value("--weights", weights, "weights")
+def _needed(document: dict, *keys: str):
+    value = document
+    for depth, key in enumerate(keys):
+        if key not in value:
+            raise SchemaError(f"{'.'.join(keys[:depth + 1])} is missing: a result.json to plan again needs it")
+        value = value[key]
+    return value
+
+
+def _from_result(path: Path, document: dict, methods) -> Scene:
+    values = check_result(document, methods=methods)
+    robot, scenario, solution = _needed(values, "robot"), _needed(values, "scenario"), _needed(values, "solution")
+    optimizer = values.get("optimizer", {})
+    q_start, q_goal = _needed(values, "solution", "q_start"), _needed(values, "solution", "q_goal")
+    if len(q_start) != len(q_goal):
+        raise SchemaError(f"solution.q_start has {len(q_start)} angles but solution.q_goal {len(q_goal)}")
+    goal, goal_q = None, q_goal
+    if solution.get("z"):  # the goal posture was free: plan to the point again
+        goal, goal_q = _needed(values, "scenario", "goal"), None
+        if goal is None:
+            raise SchemaError("scenario.goal must be an array of 2 numbers when solution.z is not empty, got null")
+    limits = scenario.get("torque_limits")
+    weights = scenario.get("term_weights") or scenario.get("weights")
+    method = optimizer.get("method", "paper")  # files from before the default planner
+    paper = method == "paper"
+    recorded = robot["urdf"]
+    urdf = found_urdf(recorded, path)
+    tip = robot.get("tip") if robot.get("tip") and not robot.get("tip_from_geometry", False) else None
+    return Scene(
+        robot=str(urdf.resolve()) if urdf is not None else recorded,
+        start_q=q_start, goal=goal, goal_q=goal_q,
+        obstacles=scenario.get("obstacles", ()),
+        margin_m=_given(scenario, "margin_m", DEFAULTS.margin_m),
         # files from before the links had thickness were planned with line links
-        arguments.append(("--link-radius", [scenario.get("link_radius", "none")]))
-        for key, option in (("margin_m", "--margin"), ("joint_margin_rad", "--joint-margin"), ("gravity", "--gravity"),
-                            ("via_points", "--via-points"), ("samples_per_segment", "--samples")):
-            if scenario.get(key) is not None:
-                arguments.append((option, _numbers(scenario[key], key)))
-        if robot.get("tip") and not robot.get("tip_from_geometry", False):
-            arguments.append(("--tip", [robot["tip"]]))
-        method = optimizer.get("method", "paper")  # files from before the default planner
-        arguments.append(("--method", [method]))
-        for key, option in (("seed", "--seed"), ("max_evals", "--evals"), ("colony_size", "--colony")):
-            if optimizer.get(key) not in (None, 0):  # colony 0: a method without a bee colony
-                arguments.append((option, _numbers(optimizer[key], key)))
-        if method == "paper":
-            arguments += [("--mode", [scenario.get("mode", "penalty")]),
-                          ("--update", [optimizer.get("update", "batch")])]
-            if optimizer.get("polish"):
-                arguments.append(("--polish", []))
-        obstacles = scenario.get("obstacles", [])
-        arguments += [_obstacle(item, f"'{path}': obstacle {i + 1}") for i, item in enumerate(obstacles)]
-        return robot["urdf"], arguments
-    except (KeyError, TypeError) as exc:
-        raise SceneError(f"'{path}' is not a scene file nor a result.json of a plan (missing {exc})") from None
+        link_radius=scenario.get("link_radius", "none"),
+        joint_margin_rad=_given(scenario, "joint_margin_rad", DEFAULTS.joint_margin_rad),
+        weights=weights,
+        torque_limits_Nm=None if limits is None else tuple(math.nan if v is None else v for v in limits),
+        velocity_limits_rad_s=scenario.get("velocity_limits"),
+        gravity_m_s2=scenario.get("gravity"),
+        via_points=_given(scenario, "via_points", DEFAULTS.via_points),
+        samples_per_segment=_given(scenario, "samples_per_segment", DEFAULTS.samples_per_segment),
+        tip=tip, method=method,
+        evals=optimizer.get("max_evals") or DEFAULTS.max_evals,
+        seed=DEFAULTS.seed if optimizer.get("seed") is None else optimizer["seed"],
+        colony=optimizer.get("colony_size") or None,  # 0: a method without a bee colony
+        mode=scenario.get("mode", "penalty") if paper else None,
+        update=optimizer.get("update", "batch") if paper else "batch",
+        polish=bool(optimizer.get("polish")) if paper else False,
+    )
 
 
-def scene_arguments(path: str | Path) -> tuple[str | None, list[tuple[str, list[str]]]]:
-    """(robot or None, [(option, values), ...]) of a scene file (``.toml``) or a ``result.json``."""
+def _given(table: dict, key: str, default):
+    return default if table.get(key) is None else table[key]
+
+
+def _with_origin(scene: Scene, origin: str) -> Scene:
+    every = frozenset(f.name for f in fields(Scene) if f.compare)
+    return replace(scene, origin=origin, from_origin=every)
+
+
+def read_scene(path: str | Path, methods: Sequence[str] | Callable[[], Sequence[str]] | None = None) -> Scene:
+    """The scene of a scene file (``.toml``) or a ``result.json`` of a plan, checked against its
+    schema before any value is used; ``methods`` the planning methods' names (None: any).
+
+    Raises
+    ------
+    SceneError
+        One sentence that names the file and, for a bad value, the field, the type wanted and
+        the type found.
+    """
     path = Path(path)
+    is_json = path.suffix.lower() == ".json"
+    name = f"result file '{path}'" if is_json else f"scene file '{path}'"
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(f"cannot read the scene file '{path}': {getattr(exc, 'strerror', None) or exc}") from None
-    if path.suffix.lower() == ".json":
-        try:
-            document = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise SceneError(f"'{path}' is not valid JSON: {exc.msg} (line {exc.lineno})") from None
-        if not isinstance(document, dict):
-            raise SceneError(f"'{path}' is not a result.json of a plan")
-        return _from_result(path, document)
     try:
-        document = tomllib.loads(text)
+        document = json.loads(text) if is_json else tomllib.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"{name} is not valid JSON: {exc.msg} (line {exc.lineno})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"scene file '{path}' is not valid TOML: {exc}") from None
-    return _from_toml(path, document)
-
-
-def _alternatives() -> dict[str, tuple[str, ...]]:
-    """:data:`ALTERNATIVES` and every obstacle shape's option standing for all of them."""
-    obstacle_options = tuple(shape.cli_option.flag for shape in SHAPES.values())
-    return {**ALTERNATIVES, **dict.fromkeys(obstacle_options, obstacle_options)}
-
-
-def with_scene(scene: str | Path, user_argv: list[str], given: set[str], robot_given: bool) -> list[str]:
-    """The command line with the scene's arguments put first: those of options in ``given``
-    (the options on the user's command line) and their alternatives are left out, and so is the
-    robot where the user names one."""
-    robot, arguments = scene_arguments(scene)
-    alternatives = _alternatives()
-    dropped = {alternative for option in given for alternative in alternatives.get(option, (option,))}
-    argv = [] if robot is None or robot_given else [robot]
-    for option, values in arguments:
-        if option not in dropped:
-            argv += [option, *values]
-    return argv + list(user_argv)
+        raise SceneError(f"{name} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise SceneError(f"{name} nests arrays or {'objects' if is_json else 'tables'} too deeply to be read") from None
+    except ValueError:  # Python refuses to read a whole number of more than 4300 digits
+        raise SceneError(f"{name} holds a whole number too long to read (more than 4300 digits)") from None
+    try:
+        return _with_origin((_from_result if is_json else _from_toml)(path, document, methods), name)
+    except (SchemaError, SceneError) as exc:
+        raise SceneError(f"{name}: {exc}") from None

@@ -268,7 +268,7 @@ def result_dict(result: PlanResult) -> dict:
     start, goal = endpoints(result)
     return {
         "robot": {
-            "urdf": str(arm.urdf_path),
+            "urdf": str(Path(arm.urdf_path).resolve()),  # absolute: planned again from any folder
             "joints": arm.joint_names,
             "tip": arm.tip_name,
             "tip_from_geometry": arm.tip_from_geometry,
