@@ -1,10 +1,15 @@
-"""Reading saved results back, including the first result.json format (tests/data)."""
+"""Reading saved results back, including the first result.json format (tests/data), and the
+schema every file is checked against first."""
 
+import copy
 import json
+import math
 
 import numpy as np
 import pytest
 from conftest import PLANAR_2R, REPO
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from abc_traj.io.saved import SavedResultError, describe_infeasibility, load_result, panel_lines
 
@@ -83,13 +88,41 @@ def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
     "change, message",
     [
         (lambda d: d.pop("samples"), "it has no 'samples'"),
-        (lambda d: d["samples"].pop("q"), "it has no 'samples' → 'q'"),
+        (lambda d: d["samples"].pop("q"), "samples.q is missing: samples needs an array of 1 to 1000000 items"),
         (lambda d: d["samples"].update(t=d["samples"]["t"][:-1]), "disagree in length"),
         (lambda d: d["samples"].update(t=d["samples"]["t"][::-1]), "do not increase"),
         (lambda d: d["robot"].update(urdf="robots/unknown_arm.urdf"),
          "its robot 'robots/unknown_arm.urdf' is not found"),
         (lambda d: d["robot"].update(joints=["a", "b"]), "moves the joints a, b"),
-        (lambda d: d["scenario"].update(obstacles=[{"centre": [0, 0]}]), "needs the key 'center'"),
+        (lambda d: d["scenario"].update(obstacles=[{"centre": [0, 0]}]),
+         "scenario.obstacles[1].center is missing: scenario.obstacles[1] (a circle) needs an array of 2 numbers"),
+        # a wrong type anywhere a reader looks: one sentence with the field, the type wanted and found
+        (lambda d: d["scenario"].update(margin_m="0.01"),
+         "scenario.margin_m must be a number in [0, 100] m, got a string ('0.01')"),
+        (lambda d: d["scenario"].update(obstacles=5), "scenario.obstacles must be an array of at most 1000 items"),
+        (lambda d: d["scenario"]["obstacles"][0].update(colour="red"),
+         "scenario.obstacles[1] (a circle) has an unknown key 'colour' (known: shape, center, radius)"),
+        (lambda d: d.update(samples=[1, 2]), "samples must be an object, got an array of 2 items"),
+        (lambda d: d["samples"].update(q=5), "samples.q must be an array of 1 to 1000000 items, each an array"),
+        (lambda d: d["samples"]["q"][3].append(0.0), "the rows of samples.q and samples.tau differ in length"),
+        (lambda d: d["samples"]["t"].__setitem__(2, math.nan), "samples.t[3] must be a finite number, got nan"),
+        (lambda d: d["robot"].update(urdf=5), "robot.urdf must be a string, got an integer (5)"),
+        (lambda d: d.update(robot=[]), "robot must be an object, got an array of 0 items"),
+        (lambda d: d["robot"].update(joints="shoulder"), "robot.joints must be an array of 1 to 64 items, each a string"),
+        (lambda d: d["scenario"].update(gravity=[0, 0, "down"]), "scenario.gravity[3] must be a number in [-1000, 1000]"),
+        (lambda d: d["scenario"].update(torque_limits=["45", 20]), "scenario.torque_limits[1] must be a number in (0,"),
+        (lambda d: d["fitness"].update(peak_torque=["a", "b"]), "fitness.peak_torque[1] must be a number, got a str"),
+        (lambda d: d["fitness"].update(f={"value": 1}), "fitness.f must be a number, got an object"),
+        (lambda d: d["fitness"].update(infeasibility=[{"time_s": "now"}]), "fitness.infeasibility[1].time_s must be"),
+        (lambda d: d["fitness"].update(exact_clearance={"obstacle": -1}), "fitness.exact_clearance.obstacle must be"),
+        (lambda d: d.update(time_optimal={"duration_s": "long"}), "time_optimal.duration_s must be a number"),
+        (lambda d: d["history"].update(best_f=[[1.0]]), "history.best_f[1] must be a number, got an array of 1 item"),
+        (lambda d: d["optimizer"].update(seed=-1), "optimizer.seed must be a whole number from 0 to 4294967295, got -1"),
+        (lambda d: d["scenario"].update(term_weights={"--out": 7}), "has an unknown name '--out' (known: f_ot"),
+        (lambda d: d["scenario"].update(start=[[[[[[[[[[[[[[[[[0]]]]]]]]]]]]]]]]]), "deeper than 16 levels"),
+        # a motion that no plan makes, whose replay frames would fill the memory
+        (lambda d: d["samples"].update(t=[0.0, 1e12], q=[[0, 0], [1, 1]], tau=[[0, 0], [0, 0]]),
+         "its motion lasts 1e+12 s, more than the 3600 s a replay shows"),
     ],
 )
 def test_files_that_cannot_be_replayed_say_why_in_one_sentence(tmp_path, change, message):
@@ -103,8 +136,30 @@ def test_files_that_cannot_be_replayed_say_why_in_one_sentence(tmp_path, change,
     assert "\n" not in str(info.value)
 
 
+def test_a_result_with_keys_that_a_later_version_added_is_read(tmp_path):
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["a_later_key"] = {"anything": [1, "x"]}
+    document["fitness"]["a_later_term"] = "shown elsewhere"
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    assert load_result(path).document["a_later_key"] == {"anything": [1, "x"]}
+
+
+def test_a_huge_or_deep_document_is_refused_before_its_values_are_checked():
+    from abc_traj.io.schema import SchemaError, check_shape
+
+    with pytest.raises(SchemaError, match="deeper than 3 levels"):
+        check_shape({"a": [[[1]]]}, max_depth=3)
+    with pytest.raises(SchemaError, match="more than 10 values"):
+        check_shape({"a": list(range(20))}, max_values=10)
+    check_shape({"a": [[1, 2], [3, 4]]}, max_depth=3, max_values=10)
+
+
 @pytest.mark.parametrize(
-    "content, message", [(None, "no such file"), ("{not json", "not valid JSON"), ("[1, 2]", "not a result.json")]
+    "content, message",
+    [(None, "no such file"), ("{not json", "not valid JSON"), ("[1, 2]", "it must be an object, got an array"),
+     ("[" * 100_000 + "]" * 100_000, "nests arrays or objects too deeply to be read"),
+     ('{"robot": ' + "9" * 5000 + "}", "a whole number too long to read")],
 )
 def test_unreadable_files_say_why(tmp_path, content, message):
     path = tmp_path / "result.json"
@@ -112,3 +167,54 @@ def test_unreadable_files_say_why(tmp_path, content, message):
         path.write_text(content)
     with pytest.raises(SavedResultError, match=message):
         load_result(path)
+
+
+# --------------------------------------------------------------------------- results of any shape
+_SCALARS = st.one_of(st.none(), st.integers(-10, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+                     st.booleans(), st.text(max_size=6))
+_VALUES = st.recursive(_SCALARS, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(
+    st.sampled_from(["t", "q", "tau", "urdf", "shape", "center", "radius", "x"]), inner, max_size=3), max_leaves=6)
+
+
+def _places(document, where=()):
+    """Every (container, key) of a document, for one value to be replaced, removed or added."""
+    items = document.items() if isinstance(document, dict) else enumerate(document)
+    for key, value in items:
+        yield where + (key,)
+        if isinstance(value, dict | list) and len(value) < 50:  # not into the samples' long arrays
+            yield from _places(value, where + (key,))
+
+
+_BASE = json.loads(FIRST_FORMAT.read_text())
+_PLACES = list(_places(_BASE))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(changes=st.lists(st.tuples(st.sampled_from(_PLACES), st.sampled_from(["set", "drop", "add"]), _VALUES),
+                        min_size=1, max_size=3))
+def test_a_result_of_any_shape_is_read_or_refused_in_one_sentence(tmp_path_factory, changes):
+    document = copy.deepcopy(_BASE)
+    for place, how, value in changes:
+        container = document
+        try:
+            for key in place[:-1]:
+                container = container[key]
+            if how == "set":
+                container[place[-1]] = value
+            elif how == "drop":
+                del container[place[-1]]
+            elif isinstance(container, dict):
+                container[f"{place[-1]}_added"] = value
+            else:
+                container.append(value)
+        except (KeyError, IndexError, TypeError):  # an earlier change removed or replaced that place
+            continue
+    path = tmp_path_factory.mktemp("result") / "result.json"
+    path.write_text(json.dumps(document))
+    try:
+        saved = load_result(path)
+    except SavedResultError as exc:
+        assert str(path) in str(exc) and "\n" not in str(exc)
+    else:  # what was read can be shown
+        assert saved.q_rad.shape == (len(saved.t_s), saved.arm.n)
+        assert all(isinstance(line, str) for line in panel_lines(saved.document, saved.arm.joint_names))

@@ -104,7 +104,12 @@ class Number(Spec):
     kind: Callable | None = None
 
     def __post_init__(self) -> None:
-        self.wanted = f"a number in {self.kind.allowed}" if self.kind else "a number"
+        if self.kind is None:
+            self.wanted = "a number"
+        elif self.kind.allowed.startswith("any finite"):
+            self.wanted = "a finite number"
+        else:
+            self.wanted = f"a number in {self.kind.allowed}"
 
     def check(self, value: Any, where: str) -> float:
         if not _is_number(value):
@@ -190,9 +195,11 @@ class Array(Spec):
             count = f"{self.min_length} to {self.max_length}" if self.min_length else f"at most {self.max_length}"
         else:
             count = f"at least {self.min_length}" if self.min_length else "any number of"
-        plural = self.item.wanted.replace("a number", "numbers").replace("a whole number", "whole numbers")
-        self.wanted = f"an array of {count} items, each {self.item.wanted}" if plural == self.item.wanted \
-            else f"an array of {count} {plural}"
+        if isinstance(self.item, Number):  # "an array of 2 numbers in [-1000, 1000] m"
+            plural = self.item.wanted.replace("a finite number", "finite numbers").replace("a number", "numbers")
+            self.wanted = f"an array of {count} {plural}"
+        else:
+            self.wanted = f"an array of {count} items, each {self.item.wanted}"
 
     def check(self, value: Any, where: str) -> tuple:
         if not isinstance(value, list | tuple):
@@ -292,24 +299,21 @@ class Nullable(Spec):
 def check_shape(document: Any, max_depth: int = MAX_DEPTH, max_values: int = MAX_VALUES) -> None:
     """Refuse a document nested deeper than ``max_depth`` or holding more than ``max_values``
     values (SchemaError), walking it without recursion."""
-    stack = [(document, 0, "")]
-    count = 0
+    stack = [(document, 0, "")]  # the containers still to look into
+    count = 1
     while stack:
         value, depth, where = stack.pop()
-        count += 1
+        if not isinstance(value, dict | list):
+            continue
+        if depth >= max_depth:
+            tables = "objects" if _TABLE_WORD.get() == "object" else "tables"
+            raise SchemaError(f"{where or 'it'} nests arrays or {tables} deeper than {max_depth} levels")
+        count += len(value)
         if count > max_values:
             raise SchemaError(f"it holds more than {max_values} values")
-        if isinstance(value, dict | list):
-            if depth >= max_depth:
-                tables = "objects" if _TABLE_WORD.get() == "object" else "tables"
-                raise SchemaError(f"{where or 'it'} nests arrays or {tables} deeper than {max_depth} levels")
-            items = value.items() if isinstance(value, dict) else enumerate(value, start=1)
-            if isinstance(value, list) and value and not isinstance(value[0], dict | list):
-                count += len(value) - 1  # a flat row: counted, not walked one by one
-                stack += [(v, depth + 1, f"{where}[{i}]") for i, v in items if isinstance(v, dict | list)]
-                continue
-            for key, item in items:
-                stack.append((item, depth + 1, f"{where}[{key}]" if isinstance(key, int) else _join(where, str(key))))
+        items = value.items() if isinstance(value, dict) else enumerate(value, start=1)
+        stack += [(item, depth + 1, f"{where}[{key}]" if isinstance(key, int) else _join(where, str(key)))
+                  for key, item in items if isinstance(item, dict | list)]
 
 
 def check_document(spec: Spec, document: Any, table_word: str = "table") -> Any:
