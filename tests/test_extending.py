@@ -69,7 +69,7 @@ def test_a_new_obstacle_shape_is_one_module_and_every_reader_takes_it(user_modul
 
     # the command line and scene files take it without a change of theirs
     from abc_traj.cli.args import build_parser, build_problem
-    from abc_traj.io.scenes import scene_arguments
+    from abc_traj.io.scenes import read_scene
 
     parser = build_parser()
     assert "--regular-polygon CX CY R N ANGLE" in parser.format_help()
@@ -77,7 +77,7 @@ def test_a_new_obstacle_shape_is_one_module_and_every_reader_takes_it(user_modul
     assert build_problem(args)[1].obstacles == (hexagon,)
     toml = EXTENDING.read_text(encoding="utf-8").split("```toml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "hexagon.toml").write_text(f'robot = "{PLANAR_2R}"\n{toml}', encoding="utf-8")
-    assert scene_arguments(tmp_path / "hexagon.toml")[1] == [("--regular-polygon", ["0.3", "-0.3", "0.05", "6", "0.0"])]
+    assert read_scene(tmp_path / "hexagon.toml").obstacles == (hexagon,)
 
 
 def test_a_new_optimiser_is_one_module_and_plans_at_once(monkeypatch, user_module):

@@ -2,7 +2,8 @@
 
 inputs   Checked command-line numbers (with their ranges) and folder names.
 outputs  Strict JSON, SIGINT/SIGTERM handling and result folders written all or nothing.
-scenes   Scene files (TOML or JSON): obstacles and endpoints as command-line arguments.
-saved    Reading a saved result back (robot, motion, obstacles, panel).
+schema   The small schema that scene files and saved results are checked against.
+scenes   A scene as one checked value (Scene): from the command line, a TOML file or a result.json.
+saved    Reading a saved result back (robot, motion, obstacles, panel) and its schema.
 plots    Figures in the manner of the paper.
 """

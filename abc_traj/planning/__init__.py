@@ -6,4 +6,5 @@ hybrid         The default planner: the ABC with local refinements and timing re
 timing_repair  Stretching a motion's segment times until its limits hold.
 retime         The time-optimal retiming of a planned path (TOPP-RA).
 methods        The planning methods by name.
+scene_problem  A Scene as its robot, planning problem and planner settings (:func:`problem_from_scene`).
 """

@@ -101,8 +101,8 @@ class ShapeOption:
     unit: str = "m"  # of every number, for the allowed range; "" where lengths and angles mix
 
 
-# shape name → class, in the order the command line and scene files take them (and so the order
-# of a problem's obstacles): a shape that refines another (a subclass) comes before it.
+# shape name → class, in registration order (as --help lists their options): a shape that refines
+# another (a subclass) comes before it. A problem's obstacles keep the order they are given in.
 SHAPES: dict[str, type[Obstacle]] = {}
 
 
