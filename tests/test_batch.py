@@ -302,3 +302,14 @@ def test_real_cluster_survives_a_killed_worker_with_every_plan_once(embedded, ta
     finally:
         for process in reversed(processes):
             _stop(process)
+
+
+def test_a_task_is_the_scene_its_command_line_gives():
+    from abc_traj.cli.args import build_parser, scene_of
+
+    task = PlanTask(str(PLANAR_2R), (0, -0.6096), (0.6096, 0), obstacles=((0.3, -0.3, 0.05),
+                    ("rectangle", 0.1, 0.4, 0.2, 0.1, 15.0)), link_radius="none", seed=3, evals=300)
+    argv = [str(PLANAR_2R), "--start", "0", "-0.6096", "--goal", "0.6096", "0", "--obstacle", "0.3", "-0.3", "0.05",
+            "--rectangle", "0.1", "0.4", "0.2", "0.1", "15", "--link-radius", "none", "--seed", "3", "--evals", "300"]
+    parser = build_parser()
+    assert task.scene() == scene_of(parser, parser.parse_args(argv), argv)

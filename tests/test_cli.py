@@ -551,3 +551,106 @@ def test_a_plan_written_that_is_not_feasible_exits_with_3(tmp_path):
     fitness = load_result(tmp_path / "out")["fitness"]
     assert fitness["feasible"] is False and len(fitness["no_feasible_motion"]) == 2
     assert proc.stdout.count("no motion can be feasible: holding the goal pose against gravity alone") == 4
+
+
+# --------------------------------------------------------------------------- result.json checked first
+FIRST_RESULT = REPO / "tests" / "data" / "result_format_0_1_0.json"
+
+
+def _in_process(argv: list[str]) -> tuple[int, str]:
+    """``abc-traj ARGV`` run in this process: its exit code and stderr (an uncaught exception
+    fails the test with its traceback)."""
+    import contextlib
+    import io
+
+    from abc_traj.cli import tool_main
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = tool_main(argv)
+    return code, err.getvalue()
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["fitness"].update(peak_torque=["a", "b"]), "fitness.peak_torque[1] must be a number, got a string"),
+    (lambda d: d.update(time_optimal={"duration_s": "long"}), "time_optimal.duration_s must be a number, got a str"),
+    (lambda d: d["scenario"].update(obstacles={"shape": "circle"}), "scenario.obstacles must be an array"),
+    (lambda d: d["scenario"].update(gravity=[0, 0, "down"]), "scenario.gravity[3] must be a number in"),
+    (lambda d: d["samples"].update(q=[[0.0, 0.0]] * 100), "its samples disagree in length"),
+    (lambda d: d["history"].update(nfev="all"), "history.nfev must be an array"),
+    (lambda d: d["samples"].update(t=[0.0, 1e12], q=[[0, 0], [1, 1]], tau=[[0, 0], [0, 0]]),
+     "its motion lasts 1e+12 s"),
+])
+@pytest.mark.parametrize("command", ["replay", "plot"])
+def test_replay_and_plot_refuse_a_result_that_does_not_fit_its_schema_in_one_sentence(tmp_path, command, change,
+                                                                                     message):
+    document = json.loads(FIRST_RESULT.read_text())
+    change(document)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    extra = ["--no-serve"] if command == "replay" else []
+    code, error = _in_process([command, str(path), *extra, "--out", str(tmp_path / "out")])
+    assert code == 2 and len(error.strip().splitlines()) == 1 and message in error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+
+def _mutations():
+    from hypothesis import strategies as st
+
+    scalars = st.one_of(st.none(), st.integers(-10, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+                        st.booleans(), st.text(max_size=6))
+    values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(
+        st.sampled_from(["urdf", "shape", "center", "radius", "seed", "x"]), inner, max_size=3), max_leaves=6)
+    places = [("robot", "urdf"), ("robot", "tip"), ("robot", "joints"), ("scenario", "goal"), ("scenario", "margin_m"),
+              ("scenario", "obstacles"), ("scenario", "torque_limits"), ("scenario", "weights"), ("scenario", "mode"),
+              ("scenario", "gravity"), ("scenario", "via_points"), ("optimizer", "seed"), ("optimizer", "method"),
+              ("optimizer", "max_evals"), ("optimizer", "colony_size"), ("solution", "q_start"), ("solution", "z"),
+              ("fitness", "f"), ("fitness", "peak_torque"), ("samples", "t"), ("samples", "q"), ("history", "best_f"),
+              ("scenario",), ("solution",), ("optimizer",), ("time_optimal",)]
+    return st.lists(st.tuples(st.sampled_from(places), st.booleans(), values), min_size=1, max_size=2)
+
+
+@pytest.mark.slow
+def test_a_result_of_any_shape_replays_and_plans_again_or_is_one_sentence_and_exit_2(tmp_path_factory):
+    from hypothesis import HealthCheck, given, settings
+
+    base = json.loads(FIRST_RESULT.read_text())
+    base["robot"]["urdf"] = str(PLANAR_2R)
+
+    @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(changes=_mutations())
+    def check(changes):
+        document = json.loads(json.dumps(base))
+        for place, drop, value in changes:
+            container = document
+            for key in place[:-1]:
+                container = container.setdefault(key, {}) if isinstance(container, dict) else {}
+            if isinstance(container, dict):
+                if drop:
+                    container.pop(place[-1], None)
+                else:
+                    container[place[-1]] = value
+        folder = tmp_path_factory.mktemp("result")
+        path = folder / "result.json"
+        path.write_text(json.dumps(document))
+        for argv in (["replay", str(path), "--no-serve", "--out", str(folder / "replay")],
+                     ["plan", "--scene", str(path), "--evals", "200", "--samples", "8", "--no-replay", "--quiet",
+                      "--out", str(folder / "plan")]):
+            code, error = _in_process(argv)
+            assert "Traceback" not in error
+            if code == 2:
+                assert len(error.strip().splitlines()) == 1 and ": error: " in error
+            else:
+                assert code in (0, 3), error
+
+    check()
+
+
+def test_a_scene_file_is_never_command_line_text(tmp_path, monkeypatch):
+    """A scene's values are values, not options: a robot or tip that reads like an option is a
+    file name or a frame name."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scene.toml").write_text('robot = "--out=7"\n')
+    code, error = _in_process(["plan", "--scene", "scene.toml", "--no-replay", "--quiet", "--out", "out"])
+    assert code == 2 and len(error.strip().splitlines()) == 1 and "--out=7" in error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]

@@ -62,7 +62,7 @@ def found(value: Any) -> str:
     if isinstance(value, bool):
         return f"a boolean ({str(value).lower()})"
     if isinstance(value, int):
-        return f"an integer ({value})"
+        return f"an integer ({_shown(value)})"
     if isinstance(value, float):
         return f"a number ({value!r})"
     if isinstance(value, str):
@@ -73,6 +73,12 @@ def found(value: Any) -> str:
     if isinstance(value, dict):
         return _a(_TABLE_WORD.get())
     return f"a {type(value).__name__} value"  # a TOML date or time
+
+
+def _shown(number: int | float) -> str:
+    """A number as the message shows it: at most 40 characters."""
+    text = repr(number)
+    return text if len(text) <= 40 else f"{text[:20]}... ({len(text)} digits)"
 
 
 def _join(where: str, key: str) -> str:
@@ -116,7 +122,7 @@ class Number(Spec):
             raise self.refuse(value, where)
         number = float(value) if not isinstance(value, int) or abs(value) < 2**1023 else math.inf
         if self.kind is not None and not self.kind.contains(number):
-            raise SchemaError(f"{where} must be {self.wanted}, got {value!r}")
+            raise SchemaError(f"{where} must be {self.wanted}, got {_shown(value)}")
         return number
 
 
@@ -136,7 +142,7 @@ class Whole(Spec):
         if not isinstance(value, int) or isinstance(value, bool):
             raise self.refuse(value, where)
         if not self.kind.contains(value):
-            raise SchemaError(f"{where} must be {self.wanted}, got {value}")
+            raise SchemaError(f"{where} must be {self.wanted}, got {_shown(value)}")
         return value
 
 
