@@ -318,3 +318,24 @@ def test_a_scene_file_of_any_shape_plans_or_is_one_sentence_and_exit_2(tmp_path_
         assert not out.exists()
     else:
         assert code in (0, 3) and (out / "result.json").is_file()
+
+
+def test_a_result_whose_robot_is_lost_names_the_file_unless_the_robot_is_given(tmp_path):
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["robot"]["urdf"] = "/nowhere/lost_arm.urdf"
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    code, error = _run(main, ["--scene", str(path), "--no-replay", "--out", str(tmp_path / "out")])
+    assert code == 2 and f"result file '{path}': its robot '/nowhere/lost_arm.urdf' is not found" in error
+    assert _scene(tmp_path, [str(PLANAR_2R), "--scene", str(path)]).robot == str(PLANAR_2R)
+
+
+def test_velocity_limits_are_read_and_given_to_the_problem_only_when_a_scene_has_them(tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text(ROBOT_LINE + "velocity_limits = [10, 10]\n")
+    assert read_scene(path).velocity_limits_rad_s == (10.0, 10.0)
+    path.write_text(ROBOT_LINE + 'velocity_limits = "none"\n')
+    assert read_scene(path).velocity_limits_rad_s == "none"
+    path.write_text(ROBOT_LINE)
+    assert read_scene(path).velocity_limits_rad_s is None
+    assert build_problem(read_scene(path))[1].arm.n == 2  # no velocity keyword given to the problem

@@ -272,5 +272,8 @@ def scene_of(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: Se
         from_file = read_scene(args.scene, methods=methods.names)
     except SceneError as exc:
         raise BadInput(str(exc)) from None
+    robot = from_file.robot
+    if args.urdf is None and robot is not None and not robot.startswith("erd:") and not Path(robot).is_file():
+        raise BadInput(f"{from_file.origin}: its robot '{robot}' is not found (give the robot's URDF as an argument)")
     given = _fields_given(parser, argv) | ({"robot"} if args.urdf is not None else set())
     return from_file.overridden_by(command_line, given)

@@ -8,6 +8,7 @@ The command line, scene files, saved results and batch tasks all become a
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Any
 
@@ -151,6 +152,9 @@ def problem_from_scene(scene: Scene, *, arm: PlanarArm | None = None) -> ScenePl
     # the velocity limits go to the problem only when the scene gives them: the URDF's otherwise
     extra = {} if velocity is None else {
         "velocity_limits_rad_s": NO_VELOCITY_LIMITS if velocity == NO_VELOCITY_LIMITS else list(velocity)}
+    if extra and "velocity_limits_rad_s" not in inspect.signature(PlanningProblem).parameters:
+        raise BadInput(f"{scene.named('velocity_limits_rad_s', 'velocity_limits', '--velocity-limits')}: "
+                       "this version of the planner has no velocity limits")
     weights = scene.weights
     try:
         problem = PlanningProblem(
