@@ -330,12 +330,25 @@ def test_a_result_whose_robot_is_lost_names_the_file_unless_the_robot_is_given(t
     assert _scene(tmp_path, [str(PLANAR_2R), "--scene", str(path)]).robot == str(PLANAR_2R)
 
 
-def test_velocity_limits_are_read_and_given_to_the_problem_only_when_a_scene_has_them(tmp_path):
+def test_velocity_limits_are_the_urdfs_unless_a_scene_gives_them(tmp_path):
     path = tmp_path / "scene.toml"
-    path.write_text(ROBOT_LINE + "velocity_limits = [10, 10]\n")
-    assert read_scene(path).velocity_limits_rad_s == (10.0, 10.0)
-    path.write_text(ROBOT_LINE + 'velocity_limits = "none"\n')
-    assert read_scene(path).velocity_limits_rad_s == "none"
     path.write_text(ROBOT_LINE)
     assert read_scene(path).velocity_limits_rad_s is None
-    assert build_problem(read_scene(path))[1].arm.n == 2  # no velocity keyword given to the problem
+    assert build_problem(read_scene(path))[1].velocity_limits_rad_s.tolist() == [10.0, 10.0]  # the URDF's
+    path.write_text(ROBOT_LINE + 'velocity_limits = [5, "none"]\n')
+    scene = read_scene(path)
+    assert scene.velocity_limits_rad_s[0] == 5.0 and math.isnan(scene.velocity_limits_rad_s[1])
+    path.write_text(ROBOT_LINE + 'velocity_limits = "none"\n')
+    assert read_scene(path).velocity_limits_rad_s == "none"
+    assert all(map(math.isnan, build_problem(read_scene(path))[1].velocity_limits_rad_s))
+    # on the command line: 'none' for every joint, or per joint
+    assert _scene(tmp_path, [str(PLANAR_2R), "--velocity-limits", "none"]).velocity_limits_rad_s == "none"
+    assert _scene(tmp_path, ["--scene", str(path), "--velocity-limits", "3", "4"]).velocity_limits_rad_s == (3.0, 4.0)
+    # a result of a version before the velocity limits was planned without them
+    assert read_scene(FIRST_FORMAT).velocity_limits_rad_s == "none"
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["scenario"]["velocity_limits"] = [10.0, None]
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    speeds = read_scene(path).velocity_limits_rad_s
+    assert speeds[0] == 10.0 and math.isnan(speeds[1])

@@ -141,7 +141,8 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
         made = problem_from_scene(task.scene(), arm=_arm(task.robot))
         result = plan(made.problem, **made.settings.plan_arguments())
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
-        row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
+        cause = exc.__cause__ or exc  # the planner's own error (UnreachableError ...) that a BadInput says
+        row.update(_failure(f"{type(cause).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
         return row, None
     document = result_dict(result)
     fitness, solution = document["fitness"], result.solution

@@ -8,6 +8,7 @@ Every failure is a :class:`~abc_traj.io.inputs.BadInput` sentence. Only the stan
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -23,6 +24,7 @@ from ..io.inputs import (  # noqa: F401 - the ranges, importable from here as be
     MARGIN_M,
     SAMPLES,
     SEED,
+    SPEED_RAD_S,
     TORQUE_LIMIT_NM,
     VIA_POINTS,
     WEIGHT,
@@ -58,6 +60,12 @@ example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 
 
 # The allowed range of every number: abc_traj.io.inputs holds them, for scene files too.
+def VELOCITY_LIMIT_RAD_S(text: str) -> float:  # noqa: N802 - an argparse type, named as the others
+    """A velocity limit in rad/s, or NaN for "none" (no limit)."""
+    return math.nan if text.strip().lower() == "none" else SPEED_RAD_S(text)
+
+
+VELOCITY_LIMIT_RAD_S.__name__ = "number"
 _OBSTACLES_IN_ORDER = "obstacles_in_order"  # (option, numbers) of every obstacle option, as typed
 
 
@@ -136,6 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "(they change the defaults)")
     scene.add_argument("--torque-limits", nargs="+", type=TORQUE_LIMIT_NM, metavar="T",
                        help="torque limits in N·m, one per joint (default: the URDF's effort limits)")
+    scene.add_argument("--velocity-limits", nargs="+", type=VELOCITY_LIMIT_RAD_S, metavar="V",
+                       help="joint velocity limits in rad/s, one per joint, or 'none' (one for all, or per joint) "
+                            "for no limit (default: the URDF's velocity limits)")
     scene.add_argument("--gravity", nargs=3, type=GRAVITY_M_S2, metavar=("GX", "GY", "GZ"),
                        help="world gravity in m/s² (default 0 0 -9.81)")
     scene.add_argument("--via-points", type=VIA_POINTS, default=DEFAULTS.via_points, metavar="N",

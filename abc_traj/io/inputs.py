@@ -35,7 +35,7 @@ __all__ = [
     "JOINT_MARGIN",
     "WEIGHT",
     "TORQUE_LIMIT_NM",
-    "VELOCITY_LIMIT_RAD_S",
+    "SPEED_RAD_S",
     "GRAVITY_M_S2",
     "VIA_POINTS",
     "SAMPLES",
@@ -175,7 +175,7 @@ MARGIN_M = real(0.0, 100.0, unit="m")
 JOINT_MARGIN = real(0.0, 1.0, unit="rad")
 WEIGHT = real(0.0, 1e6)
 TORQUE_LIMIT_NM = real(0.0, 1e6, low_open=True, unit="N·m")
-VELOCITY_LIMIT_RAD_S = real(0.0, 1e6, low_open=True, unit="rad/s")
+SPEED_RAD_S = real(0.0, 1e6, low_open=True, unit="rad/s")  # a joint's velocity limit
 GRAVITY_M_S2 = real(-1e3, 1e3, unit="m/s²")
 VIA_POINTS = whole(1, 20)
 SAMPLES = whole(2, 1000)

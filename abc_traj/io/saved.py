@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..model.robot import PlanarArm, RobotModelError, example_robot_data_dir
+from ..motion.constraints import DESCRIPTIONS
 from ..motion.obstacles import SHAPES, Obstacle
 from . import inputs
 from .schema import Array, Either, Field, Flag, Nullable, Number, SchemaError, Spec, Table, Text, Whole, check_document
@@ -163,8 +164,8 @@ def result_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = 
         "weights": Field(Array(Number(inputs.WEIGHT), length=4)),
         "term_weights": Field(Table(other=Number(inputs.WEIGHT), names=cost_term_names, what="weights by term name")),
         "torque_limits": Field(Array(Nullable(Number(inputs.TORQUE_LIMIT_NM)), min_length=1, max_length=_JOINTS)),
-        "velocity_limits": Field(Either((Text(("none",)), Array(Number(inputs.VELOCITY_LIMIT_RAD_S), min_length=1,
-                                                                  max_length=_JOINTS)))),
+        # rad/s, null: no limit for that joint (files from before the velocity limits have none)
+        "velocity_limits": Field(Array(Nullable(Number(inputs.SPEED_RAD_S)), min_length=1, max_length=_JOINTS)),
         "gravity": Field(Array(Number(inputs.GRAVITY_M_S2), length=3)),
         "via_points": Field(Whole(inputs.VIA_POINTS)),
         "samples_per_segment": Field(Whole(inputs.SAMPLES)),
@@ -185,9 +186,11 @@ def result_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = 
         "z": Field(Array(Number(_FINITE), max_length=_JOINTS)),
         "segment_times": Field(Array(Number(_SPAN), max_length=1000)),
     }, open=True)
+    interval = Table({key: Field(shown) for key in ("start_s", "end_s", "worst_s", "amount")}, open=True)
     infeasibility = Table({
         "constraint": Field(text), "where": Field(text), "unit": Field(Text(max_length=32)),
         "time_s": Field(shown), "amount": Field(shown), "limit": Field(shown),
+        "intervals": Field(Nullable(Array(interval, max_length=MAX_SAMPLES))),
     }, open=True)
     fitness = Table({
         **{key: Field(shown) for key in ("f", "f_f", "f_ob", "f_ot", "f_q", "f_c", "t_T", "min_clearance")},
@@ -199,6 +202,7 @@ def result_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = 
             "obstacle": Field(Nullable(Whole(inputs.whole(0, inputs.MAX_OBSTACLES)))),
         }, open=True))),
         "peak_torque": Field(Nullable(Array(shown, max_length=_JOINTS))),
+        "peak_velocity": Field(Nullable(Array(shown, max_length=_JOINTS))),
     }, open=True)
     time_optimal = Table({"duration_s": Field(shown), "applied": Field(Flag()), "feasible": Field(Nullable(Flag())),
                           "error": Field(text)}, open=True)
@@ -360,22 +364,41 @@ def _number(value, unit: str = "") -> str:
     return f"{value:.4g}" + (f" {unit}" if unit else "")
 
 
+def _amount(value, unit: str) -> str:
+    if unit == "m" and isinstance(value, (int, float)):
+        return _number(1000.0 * value, "mm")
+    return _number(value, unit)
+
+
+def _interval(run: dict) -> str:
+    start, end = run.get("start_s"), run.get("end_s")
+    if not isinstance(start, (int, float)) or not isinstance(end, (int, float)):
+        return "?"
+    return f"{start:.3f}" if start == end else f"{start:.3f}–{end:.3f}"
+
+
 def describe_infeasibility(item: dict) -> str:
-    """One line for one entry of ``fitness`` → ``infeasibility``: which constraint, where,
-    when and by how much."""
+    """One line for one entry of ``fitness`` → ``infeasibility`` (the report's and the replay
+    panel's): which constraint, where, by how much at its worst instant, and the intervals where
+    it is broken (files written before the intervals were kept give the worst instant only)."""
     unit = item.get("unit", "")
-    text = f"{item.get('constraint', '?')}: {item.get('where', '?')}"
-    if item.get("time_s") is not None:
+    what = DESCRIPTIONS.get(item.get("constraint"), item.get("constraint", "?"))
+    text = f"{what}: {item.get('where', '?')}, by {_amount(item.get('amount'), unit)}"
+    if isinstance(item.get("time_s"), (int, float)):
         text += f" at t = {item['time_s']:.3f} s"
-    text += f", by {_number(item.get('amount'), unit)}"
     if item.get("limit") is not None:
-        text += f" (limit {_number(item['limit'], unit)})"
+        text += f" (limit {_amount(item['limit'], unit)})"
+    runs = [run for run in item.get("intervals") or [] if isinstance(run, dict)]
+    if runs and not (len(runs) == 1 and runs[0].get("start_s") == runs[0].get("end_s")):
+        shown = ", ".join(_interval(run) for run in runs[:3]) + (", …" if len(runs) > 3 else "")
+        text += f"; broken over {shown} s" + (f" ({len(runs)} intervals)" if len(runs) > 1 else "")
     return text
 
 
 def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> list[str]:
     """The lines of a plan's numbers for the replay page: f and its terms, feasibility (with
-    the reasons when the file gives them), clearance, peak torques, the time-optimal reference."""
+    the reasons when the file gives them), clearance, peak torques and speeds, the time-optimal
+    reference."""
     fitness = document.get("fitness", {})
     names = list(joint_names or document.get("robot", {}).get("joints", []))
     lines = [
@@ -398,16 +421,18 @@ def panel_lines(document: dict, joint_names: Sequence[str] | None = None) -> lis
                          f"{'?' if obstacle is None else obstacle + 1} at t = {_number(exact.get('time_s'), 's')}")
     else:
         lines.append("min clearance - (no obstacles)")
-    peaks = fitness.get("peak_torque")
-    limits = document.get("scenario", {}).get("torque_limits") or []
-    if peaks:
-        parts = []
-        for j, peak in enumerate(peaks):
-            name = names[j] if j < len(names) else f"joint {j + 1}"
-            limit = limits[j] if j < len(limits) else None
-            shown = "-" if peak is None else f"{peak:.3g}"
-            parts.append(f"{name} {shown}" + (f"/{limit:g}" if limit is not None else ""))
-        lines.append("peak torque " + ", ".join(parts) + " N·m")
+    scenario = document.get("scenario", {})
+    for label, key, limits_key, unit in (("peak torque", "peak_torque", "torque_limits", "N·m"),
+                                         ("peak speed", "peak_velocity", "velocity_limits", "rad/s")):
+        peaks, limits = fitness.get(key), scenario.get(limits_key) or []
+        if peaks:
+            parts = []
+            for j, peak in enumerate(peaks):
+                name = names[j] if j < len(names) else f"joint {j + 1}"
+                limit = limits[j] if j < len(limits) else None
+                shown = "-" if peak is None else f"{peak:.3g}"
+                parts.append(f"{name} {shown}" + (f"/{limit:g}" if limit is not None else ""))
+            lines.append(f"{label} " + ", ".join(parts) + f" {unit}")
     reference = document.get("time_optimal") or {}
     if reference.get("duration_s") is not None:
         applied = "shown, " if reference.get("applied") else ""

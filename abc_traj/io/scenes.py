@@ -65,7 +65,8 @@ class Scene:
     ``start`` (m, plane coordinates) or joint angles ``start_q`` (rad), likewise the goal; None
     for both: the paper's default for the robot. ``weights`` are four numbers (β1..β4) or weights
     by cost term name; ``torque_limits_Nm`` None: the URDF's (NaN: no limit for that joint);
-    ``velocity_limits_rad_s`` None: the URDF's, ``"none"``: no limit; ``gravity_m_s2`` None: the
+    ``velocity_limits_rad_s`` None: the URDF's, ``"none"``: no limits (NaN: none for that joint);
+    ``gravity_m_s2`` None: the
     world's (0, 0, -9.81). ``colony`` None: the method's default.
     """
 
@@ -130,7 +131,6 @@ class Scene:
                        weights: Numbers | Mapping[str, float] | None = None) -> Scene:
         """The scene of ``abc-traj plan``'s parsed arguments (an argparse Namespace), its
         ``obstacles`` (in the order typed) and ``weights`` already made from their options."""
-        velocity = getattr(args, "velocity_limits", None)  # an option newer than this reader
         return cls(
             robot=None if args.urdf is None else str(args.urdf),
             start=_tuple(args.start), start_q=_tuple(args.start_q),
@@ -138,7 +138,7 @@ class Scene:
             obstacles=tuple(obstacles), margin_m=args.margin, link_radius=args.link_radius,
             joint_margin_rad=args.joint_margin, weights=_tuple(weights) if isinstance(weights, list) else weights,
             torque_limits_Nm=_tuple(args.torque_limits),
-            velocity_limits_rad_s=_velocity_limits(velocity), gravity_m_s2=_tuple(args.gravity),
+            velocity_limits_rad_s=_speeds(args.velocity_limits), gravity_m_s2=_tuple(args.gravity),
             via_points=args.via_points, samples_per_segment=args.samples, elbow=args.elbow, tip=args.tip,
             method=args.method, evals=args.evals, seed=args.seed, colony=args.colony, mode=args.mode,
             update=args.update, polish=args.polish,
@@ -161,12 +161,13 @@ def _tuple(values: Sequence[float] | None) -> tuple | None:
     return None if values is None else tuple(values)
 
 
-def _velocity_limits(value: Any) -> Numbers | str | None:
-    if value is None:
-        return None
-    if isinstance(value, str) or (isinstance(value, list | tuple) and list(value) == [NO_VELOCITY_LIMITS]):
-        return NO_VELOCITY_LIMITS
-    return tuple(float(v) for v in value)
+def _speeds(value: Any) -> Numbers | str | None:
+    """Velocity limits as a Scene holds them: None (the URDF's), "none" (no limits), or one per
+    joint with NaN for a joint without one (given as NaN, null or "none"); a single NaN is "none"."""
+    if value is None or value == NO_VELOCITY_LIMITS:
+        return value
+    speeds = tuple(math.nan if v is None or v == NO_VELOCITY_LIMITS else float(v) for v in value)
+    return NO_VELOCITY_LIMITS if len(speeds) == 1 and math.isnan(speeds[0]) else speeds
 
 
 # --------------------------------------------------------------------------- the scene file's schema
@@ -195,8 +196,8 @@ def scene_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = N
                                  Table(other=Number(inputs.WEIGHT), names=cost_term_names,
                                        what="weights by term name")))),
         "torque_limits": Field(Array(Number(inputs.TORQUE_LIMIT_NM), min_length=1, max_length=64)),
-        "velocity_limits": Field(Either((Text((NO_VELOCITY_LIMITS,)),
-                                         Array(Number(inputs.VELOCITY_LIMIT_RAD_S), min_length=1, max_length=64)))),
+        "velocity_limits": Field(Either((Text((NO_VELOCITY_LIMITS,)), Array(
+            Either((Number(inputs.SPEED_RAD_S), Text((NO_VELOCITY_LIMITS,)))), min_length=1, max_length=64)))),
         "gravity": Field(Array(Number(inputs.GRAVITY_M_S2), length=3)),
         "via_points": Field(Whole(inputs.VIA_POINTS)),
         "samples": Field(Whole(inputs.SAMPLES)),
@@ -220,7 +221,7 @@ def _from_toml(path: Path, document: dict, methods) -> Scene:
         margin_m=values.get("margin", DEFAULTS.margin_m), link_radius=values.get("link_radius", DEFAULTS.link_radius),
         joint_margin_rad=values.get("joint_margin", DEFAULTS.joint_margin_rad),
         weights=weights, torque_limits_Nm=values.get("torque_limits"),
-        velocity_limits_rad_s=values.get("velocity_limits"), gravity_m_s2=values.get("gravity"),
+        velocity_limits_rad_s=_speeds(values.get("velocity_limits")), gravity_m_s2=values.get("gravity"),
         via_points=values.get("via_points", DEFAULTS.via_points),
         samples_per_segment=values.get("samples", DEFAULTS.samples_per_segment),
         elbow=values.get("elbow"), tip=values.get("tip"),
@@ -268,7 +269,8 @@ def _from_result(path: Path, document: dict, methods) -> Scene:
         joint_margin_rad=_given(scenario, "joint_margin_rad", DEFAULTS.joint_margin_rad),
         weights=weights,
         torque_limits_Nm=None if limits is None else tuple(math.nan if v is None else v for v in limits),
-        velocity_limits_rad_s=scenario.get("velocity_limits"),
+        # files from before the velocity limits were kept were planned without them
+        velocity_limits_rad_s=_speeds(scenario.get("velocity_limits", NO_VELOCITY_LIMITS)),
         gravity_m_s2=scenario.get("gravity"),
         via_points=_given(scenario, "via_points", DEFAULTS.via_points),
         samples_per_segment=_given(scenario, "samples_per_segment", DEFAULTS.samples_per_segment),

@@ -8,14 +8,13 @@ The command line, scene files, saved results and batch tasks all become a
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..io.inputs import BadInput
-from ..io.scenes import NO_VELOCITY_LIMITS, Scene
+from ..io.scenes import Scene
 from ..model.robot import PlanarArm, RobotModelError, UnreachableError
 from ..optimize.abc import DEFAULT_POLISH_SHARE
 from . import methods
@@ -106,7 +105,7 @@ def problem_from_scene(scene: Scene, *, arm: PlanarArm | None = None) -> ScenePl
             gravity = None if scene.gravity_m_s2 is None else list(scene.gravity_m_s2)
             arm = PlanarArm(scene.robot, tip=scene.tip, gravity=gravity)
         except RobotModelError as exc:
-            raise BadInput(str(exc)) from None
+            raise BadInput(str(exc)) from exc  # the cause: what a batch row names
     notes = list(arm.notes)
     n = arm.n
     velocity = scene.velocity_limits_rad_s
@@ -149,12 +148,6 @@ def problem_from_scene(scene: Scene, *, arm: PlanarArm | None = None) -> ScenePl
             f"the tip frame '{arm.tip_name}' lies on the last joint's axis, so the last link adds no "
             "length; pass --tip to choose another frame"
         )
-    # the velocity limits go to the problem only when the scene gives them: the URDF's otherwise
-    extra = {} if velocity is None else {
-        "velocity_limits_rad_s": NO_VELOCITY_LIMITS if velocity == NO_VELOCITY_LIMITS else list(velocity)}
-    if extra and "velocity_limits_rad_s" not in inspect.signature(PlanningProblem).parameters:
-        raise BadInput(f"{scene.named('velocity_limits_rad_s', 'velocity_limits', '--velocity-limits')}: "
-                       "this version of the planner has no velocity limits")
     weights = scene.weights
     try:
         problem = PlanningProblem(
@@ -172,8 +165,8 @@ def problem_from_scene(scene: Scene, *, arm: PlanarArm | None = None) -> ScenePl
             link_radius=scene.link_radius,
             joint_margin_rad=scene.joint_margin_rad,
             elbow={"up": -1, "down": 1, None: None}[scene.elbow],
-            **extra,
+            velocity_limits_rad_s=velocity if velocity is None or isinstance(velocity, str) else list(velocity),
         )
     except (UnreachableError, ValueError) as exc:
-        raise BadInput(str(exc)) from None
+        raise BadInput(str(exc)) from exc  # the cause: what a batch row names
     return ScenePlan(arm=arm, problem=problem, settings=settings, notes=tuple(notes))
