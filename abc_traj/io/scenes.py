@@ -36,7 +36,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from ..config import DEFAULTS
 from ..motion.obstacles import Obstacle
@@ -58,16 +58,17 @@ Numbers = tuple[float, ...]
 
 @dataclass(frozen=True)
 class Scene:
-    """Everything a plan is made from, checked: the robot, start and goal, obstacles (in the
-    order given), the cost and its limits, and the optimiser's settings.
+    """Everything a plan is made from: the robot, start and goal, obstacles (in the order given),
+    the cost and its limits, and the optimiser's settings. Its readers (:func:`read_scene`, the
+    command line's parser) check every value before they make one; what depends on the robot
+    (one angle per joint, ...) is checked when the plan is set up.
 
     ``robot`` is a URDF path or ``erd:NAME`` (None: not given yet). The start is a tip point
     ``start`` (m, plane coordinates) or joint angles ``start_q`` (rad), likewise the goal; None
     for both: the paper's default for the robot. ``weights`` are four numbers (β1..β4) or weights
     by cost term name; ``torque_limits_Nm`` None: the URDF's (NaN: no limit for that joint);
     ``velocity_limits_rad_s`` None: the URDF's, ``"none"``: no limits (NaN: none for that joint);
-    ``gravity_m_s2`` None: the
-    world's (0, 0, -9.81). ``colony`` None: the method's default.
+    ``gravity_m_s2`` None: the world's (0, 0, -9.81). ``colony`` None: the method's default.
     """
 
     robot: str | None = None
@@ -108,8 +109,10 @@ class Scene:
             object.__setattr__(self, "weights", _FrozenDict(self.weights))
 
     # Which fields stand for one another: the command line giving one drops the file's others.
-    ALTERNATIVES = {"start": ("start", "start_q"), "start_q": ("start", "start_q"),
-                    "goal": ("goal", "goal_q"), "goal_q": ("goal", "goal_q")}
+    ALTERNATIVES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "start": ("start", "start_q"), "start_q": ("start", "start_q"),
+        "goal": ("goal", "goal_q"), "goal_q": ("goal", "goal_q"),
+    }
 
     def overridden_by(self, other: Scene, given: Iterable[str]) -> Scene:
         """This scene with the fields ``given`` taken from ``other`` (the command line over a

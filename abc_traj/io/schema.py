@@ -167,9 +167,11 @@ class Text(Spec):
             raise self.refuse(value, where, wanted)
         if choices is not None and value not in choices:
             raise SchemaError(f"{where} must be {wanted}, got {found(value)}")
-        if len(value) > self.max_length or "\0" in value:
-            raise SchemaError(f"{where} must be a string of at most {self.max_length} characters without NUL, "
+        if len(value) > self.max_length:
+            raise SchemaError(f"{where} must be a string of at most {self.max_length} characters, "
                               f"got one of {len(value)}")
+        if any(ord(c) < 32 or ord(c) == 127 for c in value):  # a message shows it on one line
+            raise SchemaError(f"{where} must be a string without control characters, got {found(value)}")
         return value
 
 
