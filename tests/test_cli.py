@@ -269,6 +269,7 @@ def test_help_explains_options_with_units():
         ([PLANAR_2R, "--torque-limits", 45, 20, 10], "needs 2 numbers"),
         ([PLANAR_2R, "--velocity-limits", 10, 10, 10], "--velocity-limits needs 2 numbers"),
         ([PLANAR_2R, "--velocity-limits", 0, 10], "must be a number in (0, 1000000] rad/s, got '0'"),
+        ([PLANAR_2R, "--time-limit", 0], "argument --time-limit: must be a number in (0, 1000000] s, got '0'"),
         ([PLANAR_2R, "--weights", 1, 2, 2], "--weights takes four numbers"),
         ([PLANAR_2R, "--weights", "jerk=1"], "no cost term named 'jerk'"),
         ([PLANAR_2R, "--weights", "f_q=-1"], "argument --weights f_q: must be a number in [0, 1000000]"),
@@ -307,7 +308,9 @@ def test_broken_xml_is_one_line(tmp_path):
 
 @pytest.mark.slow
 def test_polish_spends_its_share_inside_the_budget(tmp_path):
-    proc = run_plan(PLANAR_2R, "--method", "paper", "--evals", 600, "--polish", "--out", tmp_path / "out")
+    # the paper's model: its penalised f knows no velocity limits, so its short run would break them
+    proc = run_plan(PLANAR_2R, "--method", "paper", "--evals", 600, "--polish", "--velocity-limits", "none",
+                    "--out", tmp_path / "out")
     assert proc.returncode == 0, proc.stderr
     optimizer = load_result(tmp_path / "out")["optimizer"]
     assert optimizer["nfev"] <= 600 and optimizer["polish"] is True

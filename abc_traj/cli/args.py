@@ -31,6 +31,7 @@ from ..io.inputs import (  # noqa: F401 - the ranges, importable from here as be
     ArgumentParser,
     BadInput,
     output_folder,
+    real,
     shape_number,
     shape_values,
 )
@@ -66,6 +67,7 @@ def VELOCITY_LIMIT_RAD_S(text: str) -> float:  # noqa: N802 - an argparse type, 
 
 
 VELOCITY_LIMIT_RAD_S.__name__ = "number"
+TIME_LIMIT_S = real(0.0, 1e6, low_open=True, unit="s")  # --time-limit: the command line's alone
 _OBSTACLES_IN_ORDER = "obstacles_in_order"  # (option, numbers) of every obstacle option, as typed
 
 
@@ -168,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
                           f"{default_colony_size('paper')} for paper)")
     opt.add_argument("--evals", type=EVALS, default=DEFAULTS.max_evals, metavar="N",
                      help=f"evaluation budget (default {DEFAULTS.max_evals})")
+    opt.add_argument("--time-limit", type=TIME_LIMIT_S, metavar="S",
+                     help="a budget in seconds beside --evals: the search stops when either is spent, with the best "
+                          "plan so far (give a large --evals for the time alone)")
     opt.add_argument("--seed", type=SEED, default=DEFAULTS.seed, metavar="N",
                      help=f"seed of every random choice (default {DEFAULTS.seed})")
     opt.add_argument("--mode", choices=MODES, default=None,

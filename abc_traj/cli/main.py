@@ -135,8 +135,9 @@ def _plan_and_write(
     for note in made.notes:
         print(note)
     colony = f", ABC colony {settings.colony_size}" if runs_colony(settings.method) else ""
-    print(f"decision vector: {problem.dim} parameters; method {settings.method}{colony}, "
-          f"{settings.evals} evaluations, seed {settings.seed}", flush=True)
+    budget = f"{settings.evals} evaluations" + (f" or {args.time_limit:g} s" if args.time_limit else "")
+    print(f"decision vector: {problem.dim} parameters; method {settings.method}{colony}, {budget}, "
+          f"seed {settings.seed}", flush=True)
     for reason in problem.no_feasible_motion:
         print(f"note: no motion can be feasible: {reason}; planning the least infeasible one", flush=True)
     if problem.numpy_reason:
@@ -156,7 +157,7 @@ def _plan_and_write(
                                 refresh=False)
 
     try:
-        result = plan(problem, **settings.plan_arguments(), progress=progress)
+        result = plan(problem, **settings.plan_arguments(), progress=progress, time_limit_s=args.time_limit)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
     finally:
