@@ -352,3 +352,19 @@ def test_velocity_limits_are_the_urdfs_unless_a_scene_gives_them(tmp_path):
     path.write_text(json.dumps(document))
     speeds = read_scene(path).velocity_limits_rad_s
     assert speeds[0] == 10.0 and math.isnan(speeds[1])
+
+
+def test_the_result_of_every_method_fits_the_schema_and_plans_again(tmp_path, arm2):
+    from abc_traj.io.outputs import write_json
+    from abc_traj.planning import methods
+    from abc_traj.planning.planner import plan, result_dict
+    from abc_traj.planning.problem import PlanningProblem
+
+    problem = PlanningProblem(arm2, (0.0, -0.6096), (0.6096, 0.0), samples_per_segment=8)
+    for method in [m for m in methods.names() if not methods.requirement(m)]:
+        path = tmp_path / f"{method.replace(' ', '_')}.json"
+        document = result_dict(plan(problem, method=method, max_evals=60, seed=1))
+        write_json(path, document)
+        scene = read_scene(path, methods=methods.names)
+        recorded = document["optimizer"]["method"]  # a preset of the paper's ABC is "paper" and its settings
+        assert (scene.method, scene.seed, scene.evals, scene.samples_per_segment) == (recorded, 1, 60, 8), method

@@ -177,7 +177,7 @@ def result_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = 
         "seed": Field(Nullable(Whole(inputs.SEED))),
         "max_evals": Field(Whole(inputs.EVALS)),
         "colony_size": Field(Whole(inputs.whole(0, 1000))),  # 0: a method without a bee colony
-        "update": Field(Text(inputs.UPDATES)),
+        "update": Field(Text((*inputs.UPDATES, ""))),  # "": a method without a bee colony
         "polish": Field(Either((Flag(), Number(inputs.real(0.0, 1.0))))),  # or the budget's share
     }, open=True)
     solution = Table({
