@@ -416,22 +416,26 @@ def test_the_live_replay_of_a_command_started_with_ctrl_c_ignored_stops_on_sigte
         urllib.request.urlopen(url, timeout=2)
 
 
-def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm(default_signals, capsys):
-    from abc_traj.cli.main import _serve
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGHUP])
+def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm_or_sighup(default_signals, capsys,
+                                                                                        stop):
+    from abc_traj.cli.command import _serve
+    from abc_traj.io.outputs import SignalGuard
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     seen = {}
 
     def serve():  # stands in for the live server, which waits for KeyboardInterrupt
-        seen.update({signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)})
+        seen[signal.SIGINT] = signal.getsignal(signal.SIGINT)
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.1)
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), stop)
         time.sleep(5.0)
-        pytest.fail("SIGTERM did not stop the server")
+        pytest.fail(f"{stop.name} did not stop the server")
 
-    assert _serve("abc-traj-plan", serve) == 0
-    assert seen == {signal.SIGINT: signal.SIG_IGN, signal.SIGTERM: signal.default_int_handler}
+    with SignalGuard() as guard:
+        assert _serve("abc-traj-plan", serve, guard) == 0
+    assert seen == {signal.SIGINT: signal.SIG_IGN} and guard.received == stop
     assert "Stopping the replay server." in capsys.readouterr().out
     assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
@@ -612,3 +616,106 @@ def test_a_retimed_plan_reports_the_retimed_motions_numbers_with_the_planned_tim
     assert replayed.returncode == 0, replayed.stderr
     assert f"  t_T {retimed['t_T']:.4g} s" in replayed.stdout and f"t = {coal['time_s']:.4g} s" in replayed.stdout
     assert f"planned timing: f {planned['f']:.4g}, t_T {planned['t_T']:.4g} s, feasible yes" in replayed.stdout
+
+
+# --------------------------------------------------------------------------- result.json checked first
+FIRST_RESULT = REPO / "tests" / "data" / "result_format_0_1_0.json"
+
+
+def _in_process(argv: list[str]) -> tuple[int, str]:
+    """``abc-traj ARGV`` run in this process: its exit code and stderr (an uncaught exception
+    fails the test with its traceback)."""
+    import contextlib
+    import io
+
+    from abc_traj.cli import tool_main
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = tool_main(argv)
+    return code, err.getvalue()
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["fitness"].update(peak_torque=["a", "b"]), "fitness.peak_torque[1] must be a number, got a string"),
+    (lambda d: d.update(time_optimal={"duration_s": "long"}), "time_optimal.duration_s must be a number, got a str"),
+    (lambda d: d["scenario"].update(obstacles={"shape": "circle"}), "scenario.obstacles must be an array"),
+    (lambda d: d["scenario"].update(gravity=[0, 0, "down"]), "scenario.gravity[3] must be a number in"),
+    (lambda d: d["samples"].update(q=[[0.0, 0.0]] * 100), "its samples disagree in length"),
+    (lambda d: d["history"].update(nfev="all"), "history.nfev must be an array"),
+    (lambda d: d["samples"].update(t=[0.0, 1e12], q=[[0, 0], [1, 1]], tau=[[0, 0], [0, 0]]),
+     "its motion lasts 1e+12 s"),
+])
+@pytest.mark.parametrize("command", ["replay", "plot"])
+def test_replay_and_plot_refuse_a_result_that_does_not_fit_its_schema_in_one_sentence(tmp_path, command, change,
+                                                                                     message):
+    document = json.loads(FIRST_RESULT.read_text())
+    change(document)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(document))
+    extra = ["--no-serve"] if command == "replay" else []
+    code, error = _in_process([command, str(path), *extra, "--out", str(tmp_path / "out")])
+    assert code == 2 and len(error.strip().splitlines()) == 1 and message in error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+
+def _mutations():
+    from hypothesis import strategies as st
+
+    scalars = st.one_of(st.none(), st.integers(-10, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+                        st.booleans(), st.text(max_size=6))
+    values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(
+        st.sampled_from(["urdf", "shape", "center", "radius", "seed", "x"]), inner, max_size=3), max_leaves=6)
+    places = [("robot", "urdf"), ("robot", "tip"), ("robot", "joints"), ("scenario", "goal"), ("scenario", "margin_m"),
+              ("scenario", "obstacles"), ("scenario", "torque_limits"), ("scenario", "weights"), ("scenario", "mode"),
+              ("scenario", "gravity"), ("scenario", "via_points"), ("optimizer", "seed"), ("optimizer", "method"),
+              ("optimizer", "max_evals"), ("optimizer", "colony_size"), ("solution", "q_start"), ("solution", "z"),
+              ("fitness", "f"), ("fitness", "peak_torque"), ("samples", "t"), ("samples", "q"), ("history", "best_f"),
+              ("scenario",), ("solution",), ("optimizer",), ("time_optimal",)]
+    return st.lists(st.tuples(st.sampled_from(places), st.booleans(), values), min_size=1, max_size=2)
+
+
+@pytest.mark.slow
+def test_a_result_of_any_shape_replays_and_plans_again_or_is_one_sentence_and_exit_2(tmp_path_factory):
+    from hypothesis import HealthCheck, given, settings
+
+    base = json.loads(FIRST_RESULT.read_text())
+    base["robot"]["urdf"] = str(PLANAR_2R)
+
+    @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(changes=_mutations())
+    def check(changes):
+        document = json.loads(json.dumps(base))
+        for place, drop, value in changes:
+            container = document
+            for key in place[:-1]:
+                container = container.setdefault(key, {}) if isinstance(container, dict) else {}
+            if isinstance(container, dict):
+                if drop:
+                    container.pop(place[-1], None)
+                else:
+                    container[place[-1]] = value
+        folder = tmp_path_factory.mktemp("result")
+        path = folder / "result.json"
+        path.write_text(json.dumps(document))
+        for argv in (["replay", str(path), "--no-serve", "--out", str(folder / "replay")],
+                     ["plan", "--scene", str(path), "--evals", "200", "--samples", "8", "--no-replay", "--quiet",
+                      "--out", str(folder / "plan")]):
+            code, error = _in_process(argv)
+            assert "Traceback" not in error
+            if code == 2:
+                assert len(error.strip().splitlines()) == 1 and ": error: " in error
+            else:
+                assert code in (0, 3), error
+
+    check()
+
+
+def test_a_scene_file_is_never_command_line_text(tmp_path, monkeypatch):
+    """A scene's values are values, not options: a robot or tip that reads like an option is a
+    file name or a frame name."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scene.toml").write_text('robot = "--out=7"\n')
+    code, error = _in_process(["plan", "--scene", "scene.toml", "--no-replay", "--quiet", "--out", "out"])
+    assert code == 2 and len(error.strip().splitlines()) == 1 and "--out=7" in error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]

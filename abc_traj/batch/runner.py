@@ -15,31 +15,49 @@ so workers need no shared file system and an interrupted run leaves no half-writ
 
 Tasks come from a CSV (:func:`tasks_from_csv`, one row per start/goal/obstacle set, times seeds,
 times methods) or are built in Python; :mod:`abc_traj.cli.batch` is ``abc-traj batch``. A task is
-plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and a use in :func:`plan_task`.
+plain data: a new field needs a default, a parser in :data:`CSV_COLUMNS`, and its place in
+:meth:`PlanTask.scene`, which :func:`plan_task` sets up as the command line sets up its scene.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import functools
 import hashlib
+import io
 import json
 import math
+import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..config import DEFAULTS
-from ..io.outputs import atomic_path, write_csv, write_json, write_text
+from ..io.inputs import (
+    MAX_SCENE_BYTES,
+    MAX_TABLE_BYTES,
+    MAX_URDF_BYTES,
+    InputFileError,
+    check_input_file,
+    check_obstacle_count,
+    read_input_file,
+)
+from ..io.outputs import atomic_path, write_csv, write_json
 from ..planning import methods
-from .dask_engine import BadBatchInput, map_tasks
+from .dask_engine import Attempts, BadBatchInput, map_tasks
+
+if TYPE_CHECKING:
+    from ..io.scenes import Scene
 
 __all__ = [
     "PlanTask",
     "BatchSummary",
     "BadBatchInput",
+    "BatchWriteError",
+    "MAX_TASKS",
     "map_tasks",
     "plan_task",
     "expand",
@@ -50,6 +68,11 @@ __all__ = [
 
 # --------------------------------------------------------------------------- plan tasks
 Point = tuple[float, float]
+MAX_TASKS = 100_000  # plans in one batch: days of work on a small cluster, and a task list that fits in memory
+
+
+class BatchWriteError(OSError):
+    """A batch's files could not be written (the message is one sentence)."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +121,14 @@ class PlanTask:
                 f"task {self.name or self.robot!r} needs its start and its goal, each as a point or as joint angles"
             )
 
+    def scene(self) -> Scene:
+        """The task as a scene (ValueError with one sentence on a bad obstacle)."""
+        from ..io.scenes import Scene
+
+        return Scene(robot=self.robot, start=self.start, goal=self.goal, start_q=self.start_q, goal_q=self.goal_q,
+                     obstacles=tuple(_obstacle(o) for o in self.obstacles), link_radius=self.link_radius,
+                     seed=self.seed, method=self.method, evals=self.evals, colony=self.colony)
+
     @property
     def key(self) -> str:
         """A stable name of the task, from all its fields: its folder under ``plans/``."""
@@ -124,14 +155,13 @@ def plan_task(task: PlanTask) -> tuple[dict, dict | None]:
     started = time.perf_counter()
     try:
         from ..planning.planner import finite_or_none, plan, result_dict
-        from ..planning.problem import PlanningProblem
+        from ..planning.scene_problem import problem_from_scene
 
-        problem = PlanningProblem(_arm(task.robot), task.start, task.goal, start_q=task.start_q,
-                                  goal_q=task.goal_q, obstacles=[_obstacle(o) for o in task.obstacles],
-                                  link_radius=task.link_radius)
-        result = plan(problem, method=task.method, colony_size=task.colony, max_evals=task.evals, seed=task.seed)
+        made = problem_from_scene(task.scene(), arm=_arm(task.robot))
+        result = plan(made.problem, **made.settings.plan_arguments())
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the batch goes on
-        row.update(_failure(f"{type(exc).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
+        cause = exc.__cause__ or exc  # the planner's own error (UnreachableError ...) that a BadInput says
+        row.update(_failure(f"{type(cause).__name__}: {exc}"), wall_time_s=time.perf_counter() - started)
         return row, None
     document = result_dict(result)
     fitness, solution = document["fitness"], result.solution
@@ -242,7 +272,14 @@ CSV_COLUMNS: dict[str, Callable[[str, str], Any]] = {
 
 
 def expand(scenes: Iterable[dict], seeds: Iterable[int], methods: Iterable[str], **settings: Any) -> list[PlanTask]:
-    """Every scene (a dict of :class:`PlanTask` fields) × seed × method, as tasks in that order."""
+    """Every scene (a dict of :class:`PlanTask` fields) × seed × method, as tasks in that order;
+    BadBatchInput for more than :data:`MAX_TASKS` (counted before they are made)."""
+    scenes, seeds, methods = list(scenes), list(seeds), list(methods)
+    count = len(scenes) * len(seeds) * len(methods)
+    if count > MAX_TASKS:
+        rows = f"{len(scenes)} task row{'s' * (len(scenes) != 1)}"
+        raise BadBatchInput(f"{rows} × {len(seeds)} seeds × {len(methods)} methods make {count} plans, more than "
+                            f"the {MAX_TASKS} a batch may hold")
     return [PlanTask(**scene, seed=seed, method=method, **settings)
             for scene in scenes for seed in seeds for method in methods]
 
@@ -254,10 +291,9 @@ def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **s
     ``name``; each row × seeds × methods. A relative robot path is relative to the CSV's folder."""
     path = Path(path)
     try:
-        with open(path, newline="") as handle:
-            reader = csv.DictReader(handle)
-            header = reader.fieldnames or []
-            rows = list(reader)
+        reader = csv.DictReader(io.StringIO(read_input_file(path, MAX_TABLE_BYTES).decode("utf-8"), newline=""))
+        header = reader.fieldnames or []
+        rows = list(reader)
     except OSError as exc:
         raise BadBatchInput(f"cannot read the task list {path}: {exc.strerror or exc}") from None
     except (csv.Error, UnicodeDecodeError) as exc:
@@ -276,11 +312,25 @@ def tasks_from_csv(path: Path, seeds: Iterable[int], methods: Iterable[str], **s
                  for c, text in row.items() if text and text.strip()}
         robot = Path(scene.get("robot", ""))
         robot = robot if robot.is_absolute() else path.parent / robot
-        if not robot.is_file():
+        if not robot.exists():
             raise BadBatchInput(f"{path} line {line}: the robot file {robot} does not exist")
+        try:
+            check_input_file(robot, MAX_URDF_BYTES)
+        except InputFileError as exc:
+            raise BadBatchInput(f"{path} line {line}: the robot file {robot}: {exc}") from None
+        check_obstacle_count(len(scene.get("obstacles", ())), f"{path} line {line}", BadBatchInput)
         scene["robot"] = str(robot.resolve())
+        _check_robot(scene["robot"], f"{path} line {line}")
         scenes.append(scene)
     return expand(scenes, seeds, methods, **settings)
+
+
+def _check_robot(urdf: str, where: str) -> None:
+    """BadBatchInput unless ``urdf`` is a planar arm (here, where every plan of it would fail)."""
+    try:
+        _arm(urdf)
+    except ValueError as exc:  # RobotModelError and the planar arm's own checks: one sentence each
+        raise BadBatchInput(f"{where}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- the batch
@@ -294,34 +344,64 @@ class BatchSummary:
     failed: int  # plans that ended with an error in this call
     wall_time_s: float  # from submitting the plans to the last result (cluster start-up excluded)
     feasible: int = 0  # plans of the whole table (this call's and earlier ones') that are feasible
+    lost_workers: int = 0  # workers that died while this call ran (their plans ran again elsewhere)
+    retries: int = 0  # plans run again after their worker died, once for each time
 
 
 def _finished_row(out: Path, task: PlanTask) -> dict | None:
     try:
-        row = json.loads((out / "plans" / task.key / "row.json").read_text())
+        row = json.loads(read_input_file(out / "plans" / task.key / "row.json", MAX_SCENE_BYTES))
     except (OSError, ValueError):
         return None
     return row if row.get("status") == "ok" else None
 
 
+def _check_out(out: Path, table: Path) -> None:
+    """BadBatchInput with one sentence unless ``out`` can be made or written in and ``table`` and
+    the plans' folder in it written (before the cluster starts, so that nothing is written)."""
+    if out.exists() and not out.is_dir():
+        raise BadBatchInput(f"the output folder {out} exists and is not a folder")
+    existing = next(folder for folder in (out, *out.absolute().parents) if folder.exists())
+    if not existing.is_dir():
+        raise BadBatchInput(f"the output folder {out} cannot be made: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise BadBatchInput(f"the output folder {out} cannot be written: {existing} is read-only")
+    for path, kind in ((table, "table"), (out / "plans", "plans' folder")):
+        if path.exists() and path.is_dir() != (kind == "plans' folder"):
+            raise BadBatchInput(f"the {kind} {path} exists and is {'' if path.is_dir() else 'not '}a folder")
+
+
+@contextlib.contextmanager
+def _writing(what: Path) -> Iterator[None]:
+    """BatchWriteError with one sentence for an OSError while ``what`` is written."""
+    try:
+        yield
+    except BatchWriteError:
+        raise
+    except OSError as exc:
+        raise BatchWriteError(f"cannot write {what}: {exc.strerror or exc}") from None
+
+
 def _record(out: Path, row: dict, document: dict | None) -> None:
     folder = out / "plans" / row["key"]
-    if document is not None:
-        write_json(folder / "result.json", document)
-        row["result"] = str(Path("plans") / row["key"] / "result.json")
-    write_text(folder / "row.json", json.dumps(row))  # last: marks the plan finished
+    with _writing(folder):
+        if document is not None:
+            write_json(folder / "result.json", document)
+            row["result"] = str(Path("plans") / row["key"] / "result.json")
+        write_json(folder / "row.json", row)  # strict JSON (null where not finite), last: marks the plan finished
 
 
 def _write_table(path: Path, rows: list[dict]) -> None:
-    if path.suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+    with _writing(path):
+        if path.suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
 
-        with atomic_path(path) as temporary:
-            pq.write_table(pa.Table.from_pylist(rows), temporary)
-        return
-    columns = list(rows[0])
-    write_csv(path, columns, ([row.get(column) for column in columns] for row in rows))
+            with atomic_path(path) as temporary:
+                pq.write_table(pa.Table.from_pylist(rows), temporary)
+            return
+        columns = list(rows[0])
+        write_csv(path, columns, ([row.get(column) for column in columns] for row in rows))
 
 
 def read_table(path: Path) -> list[dict]:
@@ -357,8 +437,9 @@ def run_batch(
         raise BadBatchInput("the task list holds the same task more than once")
     if Path(table).suffix not in (".csv", ".parquet"):
         raise BadBatchInput(f"the table must be a .csv or .parquet file name, got {table!r}")
-    if out.exists() and not out.is_dir():
-        raise BadBatchInput(f"the output folder {out} exists and is not a folder")
+    if Path(table).name != table:  # "../x.csv" or "/tmp/x.csv" would be written outside out
+        raise BadBatchInput(f"the table must be a file name in the output folder, without a folder, got {table!r}")
+    _check_out(out, out / table)
     rows: list[dict | None] = [_finished_row(out, t) for t in tasks]
     todo = [i for i, row in enumerate(rows) if row is None]
     if progress is not None:
@@ -367,19 +448,23 @@ def run_batch(
                 progress(row)
     failed = 0
     started = []
+    attempts = Attempts()
 
     def start(client) -> None:
-        out.mkdir(parents=True, exist_ok=True)  # only once the cluster answers: nothing written before
+        with _writing(out):  # only once the cluster answers: nothing written before
+            out.mkdir(parents=True, exist_ok=True)
         if on_start is not None:
             on_start(client)
         started.append(time.perf_counter())
 
     for j, row_and_document, error in map_tasks(plan_task, [tasks[i] for i in todo], scheduler=scheduler,
-                                                 workers=workers, on_start=start):
+                                                 workers=workers, on_start=start, attempts=attempts):
         if error is None:
             row, document = row_and_document
         else:  # the plan never returned: its workers died, or it could not be sent
             row, document = {**_task_columns(tasks[todo[j]]), **_failure(f"{type(error).__name__}: {error}")}, None
+        # the time of the attempts whose worker died counts too
+        row["wall_time_s"] = (row["wall_time_s"] or 0.0) + attempts.lost_time_s(j)
         _record(out, row, document)
         failed += row["status"] != "ok"
         rows[todo[j]] = row
@@ -388,8 +473,9 @@ def run_batch(
     wall = time.perf_counter() - started[0] if started else 0.0
     path = out / table
     if rows:
-        out.mkdir(parents=True, exist_ok=True)
+        with _writing(out):
+            out.mkdir(parents=True, exist_ok=True)
         _write_table(path, rows)
     feasible = sum(bool(row and row.get("feasible")) for row in rows)
     return BatchSummary(path, planned=len(todo), skipped=len(tasks) - len(todo), failed=failed, wall_time_s=wall,
-                        feasible=feasible)
+                        feasible=feasible, lost_workers=attempts.lost_workers, retries=attempts.retries)

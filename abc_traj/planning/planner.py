@@ -26,8 +26,9 @@ from ..io import outputs
 from ..motion import collision
 from ..optimize import abc
 from ..optimize import registry as optimisers
+from ..optimize.registry import TimeUp
 from . import hybrid, methods
-from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder, TimeUp
+from .hybrid import REPAIR_MIN_EVALS, REPAIR_SHARE, HybridSettings, Recorder
 from .problem import PlanningProblem, Solution
 from .timing_repair import stretch_timing
 
@@ -298,7 +299,7 @@ def result_dict(result: PlanResult) -> dict:
     start, goal = endpoints(result)
     return {
         "robot": {
-            "urdf": str(arm.urdf_path),
+            "urdf": str(Path(arm.urdf_path).resolve()),  # absolute: planned again from any folder
             "joints": arm.joint_names,
             "tip": arm.tip_name,
             "tip_from_geometry": arm.tip_from_geometry,
