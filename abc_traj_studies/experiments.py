@@ -9,6 +9,7 @@ so the runs go through the Dask engine of :mod:`abc_traj.batch.dask_engine`, on 
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import tempfile
 import time
@@ -221,6 +222,8 @@ def run_task(task: tuple) -> RunRecord:
     case, optimiser, seed, budget = task[:4]
     time_limit_s = task[4] if len(task) > 4 else None
     problem = problem_of(case)
+    if optimiser in optimisers.names() and optimisers.requirement(optimiser):
+        importlib.import_module(optimisers.requirement(optimiser))  # once per process, not in the run's time
     started = time.perf_counter()
     extra = {}
     arguments = _colony_arguments(optimiser)

@@ -17,35 +17,61 @@ from .experiments import CASES, RunRecord, cpu_count, problem_of
 __all__ = ["write_study"]
 
 
-def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budget: int, wall_time_s: float) -> Path:
+def _run_gaps(records: Sequence[RunRecord], best: dict[str, float]) -> np.ndarray:
+    """Each run's gap to its scene's best feasible f, +inf for a run that is not feasible (on
+    scenes where some run is)."""
+    return np.array([(r.f - best[r.case]) / best[r.case] if r.feasible else np.inf
+                     for r in records if r.case in best])
+
+
+def _percent(value: float) -> str:
+    return "∞" if not np.isfinite(value) else f"{100 * value:+.2f} %"
+
+
+def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budget: int, wall_time_s: float,
+                families: dict[str, str] | None = None, equal_time: bool = False) -> Path:
     """``docs/PLANNER_STUDY.md``: every method on random arms and scenes, gaps to the best run.
 
     The reference of a scene is the lowest f of any run of any method on it that is feasible at
-    the dense check (no better optimum is known for a random scene).
+    the dense check (no better optimum is known for a random scene). Beside each method's median
+    of the scenes' median gaps, the 90th percentile and the worst of its single runs' gaps (a run
+    that is not feasible counts as an infinite gap), overall and per family (``families``: case →
+    family name). With ``equal_time`` every method but the default had the default's wall time on
+    the same scene and seed.
     """
     scenes = sorted({r.case for r in records}, key=lambda c: [r.case for r in records].index(c))
     methods = sorted({r.optimiser for r in records}, key=lambda o: [r.optimiser for r in records].index(o))
+    families = families or {scene: "all scenes" for scene in scenes}
     paper = all(c in CASES for c in scenes)
     about = ("The paper's four cases (docs/METHOD.md §7)." if paper else
              "Each scene comes from `abc_traj_studies.random_scenes` (2 to 4 uniform rods in a vertical or "
-             "horizontal plane, random lengths, masses and torque limits, start and goal in reach, 0 to 3 "
-             "circles); docs/METHOD.md §6 says on which families the planner's settings were chosen.")
+             "horizontal plane, random lengths, masses and torque limits, joint velocity limits of 10 rad/s, "
+             "start and goal in reach, 0 to 3 circles); a family is the scenes of one scene seed, drawn "
+             "afresh for each measurement; docs/METHOD.md §6 says on which families the planner's settings "
+             "were chosen.")
+    budget_text = (f"The default planner has {budget} evaluations a run; every other method has the default's "
+                   "wall time on the same scene and seed, on the same machine in the same run (its evaluations "
+                   f"capped at {50 * budget})." if equal_time else f"Every run has {budget} evaluations.")
     lines = [
-        f"# The planner on {'the paper' + chr(39) + 's cases' if paper else 'random arms and scenes'}\n",
+        f"# The planner on {'the paper' + chr(39) + 's cases' if paper else 'random arms and scenes'}"
+        f"{', at equal wall time' if equal_time else ''}\n",
         f"Regenerate this page with `{command}`. Last run: {datetime.date.today().isoformat()}, "
         f"{platform.machine()}, {cpu_count()} cores, {wall_time_s / 60:.1f} min, on a machine shared with "
-        f"other work (wall times are only comparable within the page). {about} Every run has {budget} "
-        "evaluations. *Gap* is the median f over the seeds against the best f that any run of any "
-        "method found feasible on that scene; *feasible* counts the runs that pass the dense re-check "
-        "(torque and joint limits, no link in a circle, between the samples too).\n",
+        f"other work (wall times are only comparable within the page). {about} {budget_text} *Gap* is the "
+        "median f over the seeds against the best f that any run of any method found feasible on that "
+        "scene; *feasible* counts the runs that pass the dense re-check (torque, joint and velocity limits, "
+        "no link in an obstacle, between the samples too). A run's gap is ∞ where it is not feasible on a "
+        "scene where some run is.\n",
         "| scene | " + " | ".join(f"{m}: gap, feasible" for m in methods) + " |",
         "|---|" + "---|" * len(methods),
     ]
-    summary = {m: {"gaps": [], "feasible": 0, "runs": 0, "walls": []} for m in methods}
+    summary = {m: {"gaps": [], "feasible": 0, "runs": 0, "walls": [], "evals": []} for m in methods}
+    best: dict[str, float] = {}
     for scene in scenes:
         runs = [r for r in records if r.case == scene]
         feasible = [r.f for r in runs if r.feasible]
-        best = min(feasible) if feasible else None
+        if feasible:
+            best[scene] = min(feasible)
         cells = []
         for m in methods:
             mine = [r for r in runs if r.optimiser == m]
@@ -53,19 +79,37 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
             summary[m]["feasible"] += ok
             summary[m]["runs"] += len(mine)
             summary[m]["walls"] += [r.wall_time_s for r in mine]
-            if best is None:
+            summary[m]["evals"] += [r.nfev for r in mine]
+            if scene not in best:
                 cells.append(f"– , {ok}/{len(mine)}")
                 continue
-            gap = (np.median([r.f for r in mine]) - best) / best
+            gap = (np.median([r.f for r in mine]) - best[scene]) / best[scene]
             summary[m]["gaps"].append(gap)
             cells.append(f"{100 * gap:+.2f} %, {ok}/{len(mine)}")
-        lines.append(f"| {problem_of(scene).arm.n} links, {len(problem_of(scene).obstacles)} circles ({scene}) | "
+        problem = problem_of(scene)
+        lines.append(f"| {problem.arm.n} links, {len(problem.obstacles)} obstacles ({scene}) | "
                      + " | ".join(cells) + " |")
     lines += ["",
-              "| method | median of the scenes' gaps | worst scene's gap | feasible runs | median wall time per run |",
-              "|---|---|---|---|---|"]
+              "| method | median of the scenes' gaps | worst scene's gap | runs: 90th percentile gap | "
+              "worst run's gap | feasible runs | median wall time per run | median evaluations |",
+              "|---|---|---|---|---|---|---|---|"]
     for m in methods:
         g = np.array(summary[m]["gaps"])
-        lines.append(f"| {m} | {100 * np.median(g):+.2f} % | {100 * g.max():+.2f} % | "
-                     f"{summary[m]['feasible']}/{summary[m]['runs']} | {np.median(summary[m]['walls']):.1f} s |")
+        runs = _run_gaps([r for r in records if r.optimiser == m], best)
+        lines.append(f"| {m} | {_percent(np.median(g))} | {_percent(g.max())} | "
+                     f"{_percent(np.percentile(runs, 90, method='higher'))} | {_percent(runs.max())} | "
+                     f"{summary[m]['feasible']}/{summary[m]['runs']} | {np.median(summary[m]['walls']):.1f} s | "
+                     f"{int(np.median(summary[m]['evals']))} |")
+    names = list(dict.fromkeys(families[s] for s in scenes))
+    if len(names) > 1:
+        lines += ["", "Per family, each method's runs: median, 90th percentile and worst gap.", "",
+                  "| method | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for m in methods:
+            cells = []
+            for name in names:
+                runs = _run_gaps([r for r in records if r.optimiser == m and families[r.case] == name], best)
+                cells.append("–" if not len(runs) else
+                             f"{_percent(np.median(runs))}, {_percent(np.percentile(runs, 90, method='higher'))}, "
+                             f"{_percent(runs.max())}")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return write_text(path, "\n".join(lines) + "\n")

@@ -15,7 +15,7 @@ def _bowl(X: np.ndarray) -> np.ndarray:
     return ((np.atleast_2d(X) - CENTRE) ** 2).sum(axis=1)
 
 
-@pytest.mark.parametrize("name, module", [("NGOpt", "nevergrad"), ("pygmo sade", "pygmo"), ("pygmo ABC", "pygmo")])
+@pytest.mark.parametrize("name, module", [("NGOptBase", "nevergrad"), ("pygmo sade", "pygmo"), ("pygmo ABC", "pygmo")])
 def test_a_stock_peer_finds_the_bottom_of_a_bowl_within_its_budget(name, module):
     pytest.importorskip(module)
     calls = []
@@ -31,7 +31,7 @@ def test_a_stock_peer_finds_the_bottom_of_a_bowl_within_its_budget(name, module)
     np.testing.assert_array_equal(again.x, result.x)  # one seed, one run
 
 
-@pytest.mark.parametrize("name, module", [("pygmo sade", "pygmo"), ("NGOpt", "nevergrad"), ("scipy DE", "scipy")])
+@pytest.mark.parametrize("name, module", [("pygmo sade", "pygmo"), ("NGOptBase", "nevergrad"), ("scipy DE", "scipy")])
 def test_time_up_in_the_objective_stops_a_peer_even_from_foreign_code(name, module):
     pytest.importorskip(module)
     counted = []

@@ -105,7 +105,7 @@ def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
         # a wrong type anywhere a reader looks: one sentence with the field, the type wanted and found
         (lambda d: d["scenario"].update(margin_m="0.01"),
          "scenario.margin_m must be a number in [0, 100] m, got a string ('0.01')"),
-        (lambda d: d["scenario"].update(obstacles=5), "scenario.obstacles must be an array of at most 1000 items"),
+        (lambda d: d["scenario"].update(obstacles=5), "scenario.obstacles must be an array of at most 100 items"),
         (lambda d: d["scenario"]["obstacles"][0].update(colour="red"),
          "scenario.obstacles[1] (a circle) has an unknown key 'colour' (known: shape, center, radius)"),
         (lambda d: d.update(samples=[1, 2]), "samples must be an object, got an array of 2 items"),

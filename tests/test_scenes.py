@@ -180,7 +180,7 @@ ROBOT_LINE = f'robot = "{PLANAR_2R}"\n'
         (ROBOT_LINE + "start = {x = 1}\n", "start must be an array of 2 numbers in [-1000, 1000] m, got a table"),
         ("robot = 5\n", "robot must be a string, got an integer (5)"),
         (ROBOT_LINE + "optimizer = 3\n", "optimizer must be a table, got an integer (3)"),
-        (ROBOT_LINE + "obstacles = {a = 1}\n", "obstacles must be an array of at most 1000 items"),
+        (ROBOT_LINE + "obstacles = {a = 1}\n", "obstacles must be an array of at most 100 items"),
         (ROBOT_LINE + "obstacles = [1]\n", "obstacles[1] must be a table with a shape and its fields, got an integer"),
         (ROBOT_LINE + '[[obstacles]]\nshape = "star"\n', "obstacles[1].shape must be one of 'circle'"),
         (ROBOT_LINE + '[[obstacles]]\nshape = "circle"\ncenter = [0, 0]\n', "obstacles[1].radius is missing"),

@@ -162,11 +162,12 @@ def niapy_abc(func: Callable[[np.ndarray], Any], bounds: Any, *, max_evals: int,
     return OptimizeResult(x=np.asarray(best_x, float), fun=float(best_f), nfev=int(task.evals), success=True)
 
 
-@register("NGOpt", requires="nevergrad")
+@register("NGOptBase", requires="nevergrad")
 def nevergrad_ngopt(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, max_evals: int, seed: int | None,
                     workers: int = 20) -> OptimizeResult:
-    """nevergrad's NGOpt, its own choice of algorithm for the budget and dimension, asked for
-    ``workers`` points at a time (one vectorised call each)."""
+    """nevergrad's NGOptBase, its own choice of algorithm for the budget and dimension, asked for
+    ``workers`` points at a time (one vectorised call each). Not NGOpt itself: in nevergrad 1.0.12
+    NGOpt picks its MetaModel here, which fails under NumPy 2 (``float()`` of a one-element array)."""
     import warnings
 
     import nevergrad as ng
@@ -174,7 +175,7 @@ def nevergrad_ngopt(func: Callable[[np.ndarray], np.ndarray], bounds: Any, *, ma
     bounds = np.asarray(bounds, float)
     parametrization = ng.p.Array(shape=(len(bounds),), lower=bounds[:, 0], upper=bounds[:, 1])
     parametrization.random_state = np.random.RandomState(np.random.SeedSequence(seed).generate_state(1)[0])
-    optimizer = ng.optimizers.NGOpt(parametrization=parametrization, budget=max_evals, num_workers=workers)
+    optimizer = ng.optimizers.NGOptBase(parametrization=parametrization, budget=max_evals, num_workers=workers)
     best_x, best_f, used = None, np.inf, 0
     with warnings.catch_warnings():  # its CMA warns on every tell of points asked in a batch
         warnings.simplefilter("ignore")
