@@ -403,3 +403,17 @@ def _joint_axis(urdf_path, name):
     axis = ET.parse(urdf_path).getroot().find(f"joint[@name='{name}']/axis")
     values = np.array([float(v) for v in axis.get("xyz").split()])
     return values / np.linalg.norm(values)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+def test_a_mesh_that_is_not_a_regular_file_is_refused_before_anything_reads_it(tmp_path, kind):
+    import os
+
+    mesh = tmp_path / "link.stl"
+    os.mkfifo(mesh) if kind == "fifo" else mesh.mkdir()  # a FIFO would block its reader forever
+    text = PLANAR_2R.read_text().replace('<geometry><cylinder radius="0.0125" length="0.3048"/></geometry>',
+                                         '<geometry><mesh filename="link.stl"/></geometry>', 1)
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text)
+    with pytest.raises(RobotModelError, match=r"the mesh 'link.stl' is not a regular file"):
+        PlanarArm(urdf)

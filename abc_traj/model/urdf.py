@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -186,6 +187,7 @@ def read_urdf(path: Path) -> tuple[pin.Model, list[str]]:
                 "only independent revolute joints are supported"
             )
     notes = check_urdf_physics(root, path)
+    _check_mesh_files(root, path)
     with _c_stderr_captured() as parser_lines:
         try:
             model = pin.buildModelFromUrdf(str(path))
@@ -200,6 +202,32 @@ def read_urdf(path: Path) -> tuple[pin.Model, list[str]]:
         reason = errors[0].rstrip(".") if errors else (text.splitlines()[0] if text else type(failure).__name__)
         raise RobotModelError(f"Pinocchio cannot build a model from '{path}': {reason}")
     return model, notes
+
+
+MAX_MESH_BYTES = 256 * 2**20  # a mesh file larger than this is refused before any reader opens it
+
+
+def _check_mesh_files(root: ET.Element, path: Path) -> None:
+    """Refuse, in one sentence, a mesh the URDF names that is there but is not a regular file (a
+    FIFO would block its reader forever, a device never ends) or is larger than
+    :data:`MAX_MESH_BYTES`. A mesh that is missing is left to the readers, which do without it."""
+    dirs = package_dirs(path)
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename") or ""
+        if name.startswith("package://"):
+            candidates = [Path(folder) / name[len("package://"):] for folder in dirs]
+        else:
+            candidates = [Path(name) if Path(name).is_absolute() else path.parent / name]
+        for candidate in candidates:
+            try:
+                status = candidate.stat()
+            except OSError:
+                continue
+            if not stat.S_ISREG(status.st_mode):
+                raise RobotModelError(f"'{path}': the mesh '{name}' is not a regular file ({candidate})")
+            if status.st_size > MAX_MESH_BYTES:
+                raise RobotModelError(f"'{path}': the mesh '{name}' is larger than {MAX_MESH_BYTES // 2**20} MiB")
+            break
 
 
 @contextlib.contextmanager
