@@ -61,7 +61,11 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
         "median f over the seeds against the best f that any run of any method found feasible on that "
         "scene; *feasible* counts the runs that pass the dense re-check (torque, joint and velocity limits, "
         "no link in an obstacle, between the samples too). A run's gap is ∞ where it is not feasible on a "
-        "scene where some run is.\n",
+        "scene where some run is. The bee colonies of this project (the default and the paper's ABC) and "
+        "every other optimiser minimise what they always have: the default the cost under Deb's rules on "
+        "every constraint, the others the paper's penalised fitness f / f_ob, which has a term for the "
+        "torque excess and the obstacles but none for the joint and velocity limits, so their plans can "
+        "break those.\n",
         "| scene | " + " | ".join(f"{m}: gap, feasible" for m in methods) + " |",
         "|---|" + "---|" * len(methods),
     ]
