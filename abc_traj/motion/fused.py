@@ -537,7 +537,7 @@ class FusedEvaluator:
         self.true_limits = np.array([arm.position_lower_rad, arm.position_upper_rad,
                                      arm.position_upper_rad - arm.position_lower_rad], float)
         speeds = [c for c in problem.constraints if isinstance(c, VelocityLimits)]
-        self.velocity_limits = speeds[0].limits_rad_s if speeds else None
+        self.velocity_limits = speeds[0].limits if speeds else None
         self.margin = float(problem.margin_m)
         self.shapes = compiled_obstacles(problem.obstacles, self.margin)
         self.link_radii = np.ascontiguousarray(problem.link_radii_m, float)

@@ -4,13 +4,14 @@ local solver and what it breaks at the dense check (docs/METHOD.md §4)."""
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
 from ..evaluation import Evaluation
 
-__all__ = ["Constraint", "broken_constraint", "broken_intervals", "worst_of"]
+__all__ = ["Constraint", "JointPeakLimit", "broken_constraint", "broken_intervals", "worst_of"]
 
 
 class Constraint(ABC):
@@ -45,6 +46,46 @@ class Constraint(ABC):
     @abstractmethod
     def broken(self, dense: Evaluation) -> list[dict]:
         """What the first motion of a dense evaluation breaks (entries of :func:`broken_constraint`)."""
+
+
+class JointPeakLimit(Constraint):
+    """A limit on the size of one quantity per joint at the samples (a torque, a speed): each
+    limited joint's largest ``|value|`` over its limit, relative to the limit. A subclass says
+    which quantity (:meth:`values`) and its unit.
+
+    Parameters
+    ----------
+    limits
+        (n,) the limits, in :attr:`unit`; NaN where a joint has none.
+    joint_names
+        The joints' names, for the report.
+    """
+
+    unit: ClassVar[str]
+
+    def __init__(self, limits: np.ndarray, joint_names: Sequence[str]) -> None:
+        self.limits = np.ascontiguousarray(limits, float)
+        self.given = ~np.isnan(self.limits)
+        self.joint_names = list(joint_names)
+
+    @abstractmethod
+    def values(self, evaluation: Evaluation) -> np.ndarray:
+        """(B, N, n) the limited quantity at every sample."""
+
+    def excess(self, evaluation: Evaluation) -> np.ndarray:
+        limits = self.limits[self.given]
+        relative = (np.abs(self.values(evaluation)[..., self.given]).max(axis=1) - limits) / limits
+        return np.maximum(relative, 0.0).sum(axis=1)
+
+    def slacks(self, evaluation: Evaluation) -> np.ndarray:
+        slack = 1.0 - np.abs(self.values(evaluation)[..., self.given]) / self.limits[self.given]
+        return slack.reshape(len(slack), -1)
+
+    def broken(self, dense: Evaluation) -> list[dict]:
+        t, size = dense.samples.t[0], np.abs(self.values(dense)[0])
+        found = (worst_of(t, size[:, j] - limit, self.name, f"joint {self.joint_names[j]}", limit, self.unit)
+                 for j, limit in enumerate(self.limits) if np.isfinite(limit))
+        return [entry for entry in found if entry]
 
 
 def broken_intervals(t_s: np.ndarray, over: np.ndarray, tolerance: float = 0.0) -> list[dict]:

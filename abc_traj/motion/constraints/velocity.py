@@ -4,13 +4,12 @@ joint, the URDF's ``velocity`` attributes by default."""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numba
 import numpy as np
 
 from ..evaluation import Evaluation
-from .base import Constraint, worst_of
+from .base import JointPeakLimit
 
 __all__ = ["VelocityLimits", "add_velocity_excess"]
 
@@ -33,37 +32,19 @@ def add_velocity_excess(qd, per, limits, excess):
             excess[b] += max((peak - limit) / limit, 0.0)
 
 
-class VelocityLimits(Constraint):
-    """Each limited joint's largest |q̇| over its limit, relative to the limit.
-
-    Parameters
-    ----------
-    limits_rad_s
-        (n,) velocity limits in rad/s, NaN where a joint has none.
-    joint_names
-        The joints' names, for the report.
-    """
+class VelocityLimits(JointPeakLimit):
+    """Each limited joint's largest |q̇| over its limit (rad/s, NaN: none), relative to the limit;
+    its excess is :func:`add_velocity_excess`, which the compiled evaluation calls too."""
 
     name = "velocity"
     description = "joint speed over its limit"
+    unit = "rad/s"
 
-    def __init__(self, limits_rad_s: np.ndarray, joint_names: Sequence[str]) -> None:
-        self.limits_rad_s = np.ascontiguousarray(limits_rad_s, float)
-        self.given = ~np.isnan(self.limits_rad_s)
-        self.joint_names = list(joint_names)
+    def values(self, evaluation: Evaluation) -> np.ndarray:
+        return evaluation.samples.qd
 
     def excess(self, evaluation: Evaluation) -> np.ndarray:
         qd = evaluation.samples.qd
         excess = np.zeros(len(qd))
-        add_velocity_excess(np.ascontiguousarray(qd.reshape(-1, qd.shape[2])), qd.shape[1], self.limits_rad_s, excess)
+        add_velocity_excess(np.ascontiguousarray(qd.reshape(-1, qd.shape[2])), qd.shape[1], self.limits, excess)
         return excess
-
-    def slacks(self, evaluation: Evaluation) -> np.ndarray:
-        speed = 1.0 - np.abs(evaluation.samples.qd[..., self.given]) / self.limits_rad_s[self.given]
-        return speed.reshape(len(speed), -1)
-
-    def broken(self, dense: Evaluation) -> list[dict]:
-        t, qd = dense.samples.t[0], np.abs(dense.samples.qd[0])
-        found = (worst_of(t, qd[:, j] - limit, self.name, f"joint {self.joint_names[j]}", limit, "rad/s")
-                 for j, limit in enumerate(self.limits_rad_s) if np.isfinite(limit))
-        return [entry for entry in found if entry]
