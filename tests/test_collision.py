@@ -174,3 +174,18 @@ def test_a_plan_whose_real_links_enter_an_obstacle_is_not_feasible(arm2):
     assert fitness["feasible"] is False and fitness["infeasibility"] == [broken]
     report = format_report(result)
     assert "feasible       NO" in report and "line links leave out the links' thickness" in report
+
+
+def test_a_flat_mesh_along_a_link_is_a_line_link_and_the_plan_is_drawn(tmp_path):
+    from abc_traj.cli.main import main as plan_main
+
+    # one triangle in the link's own plane, 1e-9 m wide: its radius about the link is rounding
+    (tmp_path / "flat.stl").write_text("solid flat\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n"
+                                       "  vertex 0.3 0 0\n  vertex 0 0.000000001 0\n endloop\nendfacet\nendsolid flat\n")
+    cylinder = '<geometry><cylinder radius="0.0125" length="0.3048"/></geometry>'
+    urdf = tmp_path / "flat.urdf"
+    urdf.write_text(PLANAR_2R.read_text().replace(cylinder, '<geometry><mesh filename="flat.stl"/></geometry>'))
+    np.testing.assert_array_equal(urdf_link_radii_m(PlanarArm(urdf)), [0.0, 0.0])
+    code = plan_main([str(urdf), "--obstacle", "0.3", "-0.3", "0.05", "--evals", "300", "--no-replay",
+                      "--quiet", "--out", str(tmp_path / "out")])
+    assert code in (0, 3) and (tmp_path / "out" / "motion.png").is_file()

@@ -28,7 +28,7 @@ import pinocchio as pin
 from ..model.robot import PlanarArm
 from ..model.urdf import child_link, element_core, package_dirs, urdf_geometry
 from .constraints import broken_constraint
-from .obstacles import Obstacle, segment_distances
+from .obstacles import TOLERANCE_M, Obstacle, segment_distances
 
 __all__ = ["ExactClearance", "urdf_link_radii_m", "collision_geometry", "exact_clearance"]
 
@@ -75,7 +75,8 @@ def urdf_link_radii_m(arm: PlanarArm) -> np.ndarray:
     or mesh its vertices: the radius is the largest in-plane distance of those points from the
     segment plus their own radius (distance to a segment is convex, so the farthest point of a
     convex core is one of its vertices). A cylinder along its link gives its own radius, a box
-    along its link, no longer than it, half its width in the plane.
+    along its link, no longer than it, half its width in the plane. A radius under
+    :data:`~abc_traj.motion.obstacles.TOLERANCE_M` (a flat mesh along the link: rounding) is 0, a line.
     """
     robot, resolve = urdf_geometry(arm.urdf_path)
     data = arm.model.createData()  # the arm's own data stays as it is
@@ -90,7 +91,7 @@ def urdf_link_radii_m(arm: PlanarArm) -> np.ndarray:
                 in_plane = arm.plane.to_plane(points @ placement.rotation.T + placement.translation)
                 distances = segment_distances(chain[k : k + 2], in_plane)[0]
                 radii[k] = max(radii[k], float(distances.max()) + radius)
-    return radii
+    return np.where(radii < TOLERANCE_M, 0.0, radii)
 
 
 def _carried_links(robot, link) -> list:
