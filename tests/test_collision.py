@@ -180,8 +180,8 @@ def test_a_flat_mesh_along_a_link_is_a_line_link_and_the_plan_is_drawn(tmp_path)
     from abc_traj.cli.main import main as plan_main
 
     # one triangle in the link's own plane, 1e-9 m wide: its radius about the link is rounding
-    (tmp_path / "flat.stl").write_text("solid flat\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n"
-                                       "  vertex 0.3 0 0\n  vertex 0 0.000000001 0\n endloop\nendfacet\nendsolid flat\n")
+    (tmp_path / "flat.stl").write_text("solid flat\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 0.3 0 0\n"
+                                       "  vertex 0 0.000000001 0\n endloop\nendfacet\nendsolid flat\n")
     cylinder = '<geometry><cylinder radius="0.0125" length="0.3048"/></geometry>'
     urdf = tmp_path / "flat.urdf"
     urdf.write_text(PLANAR_2R.read_text().replace(cylinder, '<geometry><mesh filename="flat.stl"/></geometry>'))
