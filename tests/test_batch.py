@@ -295,7 +295,7 @@ sys.exit(batch.main([{str(tasks)!r}, "--out", {str(tmp_path / "out")!r}, "--quie
                           preexec_fn=child_signals())
     assert proc.returncode == 130, proc.stderr
     kept = f"finished plans are kept in {tmp_path / 'out'}/plans and a re-run goes on from there"
-    assert proc.stderr.strip().splitlines() == [f"abc-traj batch: interrupted; {kept}"]
+    assert proc.stderr.strip().splitlines() == [f"abc-traj batch: interrupted (SIGINT); {kept}"]
     assert not (tmp_path / "out").exists()
 
 
