@@ -170,9 +170,11 @@ def _chain(q, r, arm, px, py):
 
 
 @_inline
-def _point_distance(ax, ay, bx, by, cx, cy):
-    """Distance (m) from the point (cx, cy) to the segment a → b, as
-    :func:`abc_traj.motion.obstacles.geometry.segment_distances` computes it."""
+def _point_distance_sq(ax, ay, bx, by, cx, cy):
+    """Squared distance (m²) from the point (cx, cy) to the segment a → b, as
+    :func:`abc_traj.motion.obstacles.geometry.segment_distances` computes the distance: the
+    nearest of several is found on squares and rooted once (the root is monotone and correctly
+    rounded, so the distance is the same to the bit)."""
     ux, uy = bx - ax, by - ay
     length_sq = ux * ux + uy * uy
     along = (cx - ax) * ux + (cy - ay) * uy
@@ -184,62 +186,80 @@ def _point_distance(ax, ay, bx, by, cx, cy):
     else:
         fraction = along / length_sq
     dx, dy = cx - (ax + fraction * ux), cy - (ay + fraction * uy)
-    return math.sqrt(dx * dx + dy * dy)
+    return dx * dx + dy * dy
 
 
 @_inline
-def _largest_height(ax, ay, bx, by, normals, offsets, count, s):
-    """The largest signed distance to a polygon's edge lines of the point at fraction s of a → b."""
+def _edge_height(x, y, normals, offsets, m, e):
+    """Signed distance (m) of the point (x, y) to edge e's line of polygon m (positive outside)."""
+    return x * normals[m, e, 0] + y * normals[m, e, 1] - offsets[m, e]
+
+
+@_inline
+def _largest_height(ax, ay, bx, by, normals, offsets, m, count, s):
+    """The largest signed distance to polygon m's edge lines of the point at fraction s of a → b."""
     largest = -np.inf
     for e in range(count):
-        h0 = ax * normals[e, 0] + ay * normals[e, 1] - offsets[e]
-        h1 = bx * normals[e, 0] + by * normals[e, 1] - offsets[e]
+        h0 = _edge_height(ax, ay, normals, offsets, m, e)
+        h1 = _edge_height(bx, by, normals, offsets, m, e)
         largest = max(largest, h0 + s * (h1 - h0))
     return largest
 
 
 @_inline
-def _core_gap(ax, ay, bx, by, cores, counts, all_normals, all_offsets, m):
-    """Signed distance (m) from the link segment a → b to a convex core (negative inside): a point
-    (``count`` 1), a segment (2) or a counter-clockwise polygon (≥ 3) of ``core`` (V, 2), whose
-    edges have the outward unit ``normals`` (V, 2) and ``offsets`` (V,). The same cases as the
-    shapes' numpy gaps (:mod:`abc_traj.motion.obstacles.geometry`)."""
-    core, count, normals, offsets = cores[m], counts[m], all_normals[m], all_offsets[m]
-    if count == 1:
-        return _point_distance(ax, ay, bx, by, core[0, 0], core[0, 1])
-    distance = np.inf
+def _segment_core_gap(ax, ay, bx, by, sx, sy, ex, ey):
+    """Distance (m) from the link segment a → b to the segment core s → e: the nearest of the core's
+    ends to the link and of the link's ends to the core, or 0 where the two cross at one interior
+    point. Scalars only: an array argument costs reference counting on every call."""
+    nearest_sq = min(_point_distance_sq(ax, ay, bx, by, sx, sy), _point_distance_sq(ax, ay, bx, by, ex, ey),
+                     _point_distance_sq(sx, sy, ex, ey, ax, ay), _point_distance_sq(sx, sy, ex, ey, bx, by))
+    cx, cy, lx, ly = ex - sx, ey - sy, bx - ax, by - ay
+    sides_link = (cx * (ay - sy) - cy * (ax - sx)) * (cx * (by - sy) - cy * (bx - sx))
+    sides_core = (lx * (sy - ay) - ly * (sx - ax)) * (lx * (ey - ay) - ly * (ex - ax))
+    return 0.0 if sides_link < 0 and sides_core < 0 else math.sqrt(nearest_sq)
+
+
+@_inline
+def _polygon_core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m):
+    """Signed distance (m) from the link segment a → b to the counter-clockwise polygon core m
+    (negative inside), whose edges have the outward unit ``normals[m]`` (V, 2) and ``offsets[m]``
+    (V,)."""
+    count = counts[m]
+    nearest_sq = np.inf  # the nearest of its vertices to the link and of the link's ends to its edges
     for v in range(count):
-        distance = min(distance, _point_distance(ax, ay, bx, by, core[v, 0], core[v, 1]))
-    edges = 1 if count == 2 else count
-    for e in range(edges):
-        w = (e + 1) % count
-        sx, sy, ex, ey = core[e, 0], core[e, 1], core[w, 0], core[w, 1]
-        distance = min(distance, _point_distance(sx, sy, ex, ey, ax, ay), _point_distance(sx, sy, ex, ey, bx, by))
-    if count == 2:  # a segment core: 0 where the link crosses it at one interior point
-        sx, sy, ex, ey = core[0, 0], core[0, 1], core[1, 0], core[1, 1]
-        cx, cy, lx, ly = ex - sx, ey - sy, bx - ax, by - ay
-        sides_link = (cx * (ay - sy) - cy * (ax - sx)) * (cx * (by - sy) - cy * (bx - sx))
-        sides_core = (lx * (sy - ay) - ly * (sx - ax)) * (lx * (ey - ay) - ly * (ex - ax))
-        return 0.0 if sides_link < 0 and sides_core < 0 else distance
-    # A polygon: inside, the deepest point of the link, where the largest of the edge lines'
-    # signed distances is least (at an end or where two edges' lines cross); an edge line with
-    # both ends outside it keeps the link out.
+        w = (v + 1) % count
+        sx, sy, ex, ey = cores[m, v, 0], cores[m, v, 1], cores[m, w, 0], cores[m, w, 1]
+        nearest_sq = min(nearest_sq, _point_distance_sq(ax, ay, bx, by, sx, sy),
+                         _point_distance_sq(sx, sy, ex, ey, ax, ay), _point_distance_sq(sx, sy, ex, ey, bx, by))
+    distance = math.sqrt(nearest_sq)
+    # Inside, the deepest point of the link, where the largest of the edge lines' signed distances
+    # is least (at an end or where two edges' lines cross); an edge line with both ends outside it
+    # keeps the link out.
     for e in range(count):
-        if (ax * normals[e, 0] + ay * normals[e, 1] - offsets[e] > 0
-                and bx * normals[e, 0] + by * normals[e, 1] - offsets[e] > 0):
+        if _edge_height(ax, ay, normals, offsets, m, e) > 0 and _edge_height(bx, by, normals, offsets, m, e) > 0:
             return distance
-    deepest = min(_largest_height(ax, ay, bx, by, normals, offsets, count, 0.0),
-                  _largest_height(ax, ay, bx, by, normals, offsets, count, 1.0))
+    deepest = min(_largest_height(ax, ay, bx, by, normals, offsets, m, count, 0.0),
+                  _largest_height(ax, ay, bx, by, normals, offsets, m, count, 1.0))
     for first in range(count):
-        h0_first = ax * normals[first, 0] + ay * normals[first, 1] - offsets[first]
-        slope_first = bx * normals[first, 0] + by * normals[first, 1] - offsets[first] - h0_first
+        h0_first = _edge_height(ax, ay, normals, offsets, m, first)
+        slope_first = _edge_height(bx, by, normals, offsets, m, first) - h0_first
         for second in range(first + 1, count):
-            h0_second = ax * normals[second, 0] + ay * normals[second, 1] - offsets[second]
-            slope_second = bx * normals[second, 0] + by * normals[second, 1] - offsets[second] - h0_second
+            h0_second = _edge_height(ax, ay, normals, offsets, m, second)
+            slope_second = _edge_height(bx, by, normals, offsets, m, second) - h0_second
             s = (h0_second - h0_first) / (slope_first - slope_second) if slope_first != slope_second else 0.0
             s = min(max(s, 0.0), 1.0) if math.isfinite(s) else 0.0
-            deepest = min(deepest, _largest_height(ax, ay, bx, by, normals, offsets, count, s))
+            deepest = min(deepest, _largest_height(ax, ay, bx, by, normals, offsets, m, count, s))
     return deepest if deepest < 0 else distance
+
+
+def core_kinds(counts: np.ndarray) -> np.ndarray:
+    """The point, segment and polygon cores among ``counts`` (M,), as the kernels loop over them:
+    row k holds how many of kind k there are, then their indices (3, M + 1)."""
+    kinds = np.zeros((3, len(counts) + 1), np.int64)
+    for k, of_kind in enumerate((counts == 1, counts == 2, counts >= 3)):
+        indices = np.flatnonzero(of_kind)
+        kinds[k, 0], kinds[k, 1: len(indices) + 1] = len(indices), indices
+    return kinds
 
 
 @_jit
@@ -284,45 +304,40 @@ def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance
                 excess[b] += max(over - tolerance, 0.0) / true_limits[2, j]
 
 
-_FACTORIALS = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
+# Binomial coefficients C(p, k) in row k: the k-th Taylor coefficient of Σ_p θ_p s^p about s0 is
+# Σ_p θ_p C(p, k) s0^(p − k).
+_BINOMIAL = np.array([[math.comb(p, k) for p in range(6)] for k in range(6)], float)
 
 
 @_inline
-def _plane_angle(coefficients, b, i, link, arm, theta):
-    """The coefficients (6,) into ``theta`` of the plane angle of ``link`` over segment i of candidate
-    b: the axis-signed sum of the joints' polynomials up to it."""
+def _add_link_angle(coefficients, b, i, link, arm, theta):
+    """Add ``link``'s axis-signed joint polynomial (segment i of candidate b) to ``theta`` (6,),
+    which holds the plane angle of the link before it: the plane angle of ``link``."""
     for p in range(6):
-        theta[p] = 0.0
-        for j in range(link + 1):
-            theta[p] += arm[0, j] * coefficients[b, i, j, p]
+        theta[p] += arm[0, link] * coefficients[b, i, link, p]
 
 
 @_jit
-def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement, speed, acceleration):
+def _interval_motion(coefficients, b, i, start, h, arm, theta, movement, speed, acceleration):
     """Bounds over the interval [start, start + h] of segment i of candidate b (s) on how far,
     how fast and how sharply any point of each link moves (m, m/s, m/s²) into ``movement``,
     ``speed``, ``acceleration`` (n,): the Taylor terms of the plane angles at the interval's
     start (:meth:`ViaPointTrajectory.interval_bounds` and :meth:`PlanarArm.link_motion_bounds`)."""
-    n = movement.shape[0]
-    for link in range(n):  # Taylor terms of the plane angle of this link at the start
-        _plane_angle(coefficients, b, i, link, arm, theta)
-        for order in range(1, 6):
-            value = 0.0
-            for p in range(order, 6):
-                # order-th derivative coefficient of s^(p − order), rising powers
-                scale = 1.0
-                for e in range(p - order + 1, p + 1):
-                    scale *= e
-                value += theta[p] * scale * start ** (p - order)
-            taylor[link, order] = abs(value) / _FACTORIALS[order]
+    theta[:] = 0.0
     total_movement, total_speed, total_acceleration = 0.0, 0.0, 0.0
-    for link in range(n):
+    for link in range(movement.shape[0]):
+        _add_link_angle(coefficients, b, i, link, arm, theta)
         variation, rate, bend = 0.0, 0.0, 0.0
+        h_below, h_power = 0.0, 1.0  # h^(order − 2) and h^(order − 1)
         for order in range(1, 6):
-            variation += taylor[link, order] * h**order
-            rate += taylor[link, order] * order * h ** (order - 1)
-            if order >= 2:
-                bend += taylor[link, order] * order * (order - 1) * h ** (order - 2)
+            value = 0.0  # Horner in start: the order-th Taylor coefficient at the interval's start
+            for p in range(5, order - 1, -1):
+                value = value * start + theta[p] * _BINOMIAL[order, p]
+            term = abs(value)
+            rate += term * order * h_power
+            bend += term * order * (order - 1) * h_below
+            h_below, h_power = h_power, h_power * h
+            variation += term * h_power
         total_movement += arm[2, link] * variation
         total_speed += arm[2, link] * rate
         total_acceleration += arm[2, link] * (bend + rate**2)
@@ -333,19 +348,18 @@ def _interval_motion(coefficients, b, i, start, h, arm, theta, taylor, movement,
 def _segment_movement(coefficients, b, i, duration, h, arm, theta, most_movement):
     """An upper bound (m) on :func:`_interval_motion`'s movement of each link over any interval of
     length h (s) of segment i of candidate b, which lasts ``duration`` (s), into ``most_movement``
-    (n,): each Taylor term |θ⁽ᵏ⁾(s₀)| at most Σ_p |θ_p|·p!/(p − k)!·duration^(p − k)."""
+    (n,): each Taylor term |θ⁽ᵏ⁾(s₀)|/k! at most Σ_p |θ_p|·C(p, k)·duration^(p − k)."""
+    theta[:] = 0.0
     total = 0.0
     for link in range(most_movement.shape[0]):
-        _plane_angle(coefficients, b, i, link, arm, theta)
-        variation = 0.0
+        _add_link_angle(coefficients, b, i, link, arm, theta)
+        variation, h_power = 0.0, 1.0
         for order in range(1, 6):
             bound = 0.0
-            for p in range(order, 6):
-                scale = 1.0
-                for e in range(p - order + 1, p + 1):
-                    scale *= e
-                bound += abs(theta[p]) * scale * duration ** (p - order)
-            variation += bound / _FACTORIALS[order] * h**order
+            for p in range(5, order - 1, -1):
+                bound = bound * duration + abs(theta[p]) * _BINOMIAL[order, p]
+            h_power *= h
+            variation += bound * h_power
         total += arm[2, link] * variation
         most_movement[link] = total
     return most_movement
@@ -389,13 +403,13 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
     the larger of the first- and second-order lower bounds on each gap, never above the sampled
     gaps (:func:`abc_traj.motion.obstacles.swept_gaps`).
     """
-    core, counts, normals, offsets, reach, inflated_sizes, sizes = shapes
+    cores, counts, normals, offsets, reach, inflated_sizes, sizes, kinds = shapes
     batch, n, count = X.shape[0], q.shape[1], counts.shape[0]
     times0 = 2 * mp * arm.shape[1]
     px, py = np.empty(n + 1), np.empty(n + 1)
-    gaps_before, gaps_now = np.empty((n, count)), np.empty((n, count))
+    gaps = np.empty((2, n, count))  # at the sample before and at this one, by the row's parity
     sampled, swept = np.empty(count), np.empty(count)
-    theta, taylor = np.empty(6), np.empty((n, 6))
+    theta = np.empty(6)
     movement, speed, acceleration, most_movement = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for b in range(batch):
         first = b * per
@@ -423,17 +437,33 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
             sampled[m], swept[m] = np.inf, np.inf
         f_c, tip_x, tip_y = 0.0, 0.0, 0.0
         for r in range(first, first + per):
+            now = (r - first) & 1
+            before = 1 - now
             _chain(q, r, arm, px, py)
             x, y = px[n], py[n]
             if r > first:
                 f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
             tip_x, tip_y = x, y
-            for j in range(n):
+            # The gaps of each link to each inflated obstacle (the shapes' numpy gaps,
+            # abc_traj.motion.obstacles.geometry), one loop per kind of core (kinds: core_kinds)
+            # with only its own arithmetic inside, written out here: a loop that branches on the
+            # kind, or a helper given arrays, costs several times the distances.
+            for j in range(n if count else 0):
+                ax, ay, bx, by, radius = px[j], py[j], px[j + 1], py[j + 1], link_radii[j]
+                for k in range(kinds[0, 0]):
+                    m = kinds[0, k + 1]
+                    gaps[now, j, m] = (math.sqrt(_point_distance_sq(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1]))
+                                       - reach[m] - radius)
+                for k in range(kinds[1, 0]):
+                    m = kinds[1, k + 1]
+                    gaps[now, j, m] = (_segment_core_gap(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1], cores[m, 1, 0],
+                                                         cores[m, 1, 1]) - reach[m] - radius)
+                for k in range(kinds[2, 0]):
+                    m = kinds[2, k + 1]
+                    gaps[now, j, m] = (_polygon_core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m)
+                                       - reach[m] - radius)
                 for m in range(count):
-                    gap = (_core_gap(px[j], py[j], px[j + 1], py[j + 1], core, counts, normals, offsets, m)
-                           - reach[m] - link_radii[j])
-                    gaps_now[j, m] = gap
-                    sampled[m] = min(sampled[m], gap)
+                    sampled[m] = min(sampled[m], gaps[now, j, m])
             if with_swept and count and r > first:
                 interval = r - 1 - first
                 i, kk = interval // (k_count - 1), interval % (k_count - 1)
@@ -446,14 +476,13 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
                 needed = False
                 for j in range(n):
                     for m in range(count):
-                        needed |= 0.5 * (gaps_before[j, m] + gaps_now[j, m] - most_movement[j]) < -margin
+                        needed |= 0.5 * (gaps[before, j, m] + gaps[now, j, m] - most_movement[j]) < -margin
                 if needed:
-                    _interval_motion(coefficients, b, i, h * kk, h, arm, theta, taylor, movement, speed, acceleration)
+                    _interval_motion(coefficients, b, i, h * kk, h, arm, theta, movement, speed, acceleration)
                     for j in range(n):
                         for m in range(count):
-                            swept[m] = min(swept[m], _swept_low(gaps_before[j, m], gaps_now[j, m], movement[j],
+                            swept[m] = min(swept[m], _swept_low(gaps[before, j, m], gaps[now, j, m], movement[j],
                                                                 speed[j], acceleration[j], reach[m] + link_radii[j], h))
-            gaps_before, gaps_now = gaps_now, gaps_before
         penetration, obstacles = 0.0, 0.0
         for m in range(count):
             penetration = max(penetration, max(0.0, -sampled[m]))
@@ -501,8 +530,9 @@ def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[
     """The obstacles as the kernels read them, each a convex core grown by its curvature radius
     (:meth:`Obstacle.compiled_core <abc_traj.motion.obstacles.Obstacle.compiled_core>`): the cores'
     vertices (M, V, 2), padded, and their counts (M,), the polygon edges' outward unit normals
-    (M, V, 2) and offsets (M, V), the curvature radii inflated by ``margin_m`` (M,), and the
-    inflated and true sizes that make depths relative (M,), m."""
+    (M, V, 2) and offsets (M, V), the curvature radii inflated by ``margin_m`` (M,), the
+    inflated and true sizes that make depths relative (M,), m, and the cores by kind
+    (:func:`core_kinds`)."""
     cores = [_checked_core(o) for o in obstacles]
     most = max((len(c) for c in cores), default=1)
     vertices = np.zeros((len(cores), most, 2))
@@ -515,7 +545,8 @@ def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[
             normals[m, : len(core)], offsets[m, : len(core)] = unit, np.sum(unit * core, axis=1)
     sizes = np.array([o.size_m for o in obstacles], float)
     reach = np.array([o.curvature_radius_m for o in obstacles], float) + margin_m
-    return (vertices, np.array([len(c) for c in cores], np.int64), normals, offsets, reach, sizes + margin_m, sizes)
+    counts = np.array([len(c) for c in cores], np.int64)
+    return vertices, counts, normals, offsets, reach, sizes + margin_m, sizes, core_kinds(counts)
 
 
 class FusedEvaluator:
