@@ -8,6 +8,7 @@ README prints it with, against the result.json that the command writes.
 import json
 import re
 import shlex
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -105,3 +106,17 @@ def test_the_shapes_example_gives_the_readmes_numbers(tmp_path):
         "coal clearance mm": (1000 * fitness["exact_clearance"]["clearance_m"], coal_mm),
         "capsule clearance mm": (1000 * fitness["min_clearance"], capsules_mm),
     })
+
+
+def test_the_exit_codes_the_readme_gives_are_the_commands():
+    from abc_traj.cli.command import EXIT_BAD_INPUT, EXIT_FAILED
+    from abc_traj.cli.main import EXIT_INFEASIBLE
+    from abc_traj.io.outputs import Interrupted
+
+    said = prose(README)
+    assert "Exit codes: 0 for a feasible plan written;" in said
+    assert f"; {EXIT_INFEASIBLE} when the plan written is not feasible" in said
+    assert f"; {EXIT_BAD_INPUT} for bad input (nothing written); {EXIT_FAILED} when the files could not" in said
+    on = {name: Interrupted(getattr(signal, name)).exit_code for name in ("SIGINT", "SIGTERM", "SIGHUP")}
+    codes = f"{on['SIGINT']}, {on['SIGTERM']} and {on['SIGHUP']}"
+    assert f"{codes} for Ctrl-C, SIGTERM and SIGHUP" in said
