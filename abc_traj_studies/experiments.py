@@ -216,17 +216,28 @@ def _run_peer(name: str, problem: PlanningProblem, seed: int, budget: int,
     return np.asarray(x, float), recorder
 
 
+PEER_OBJECTIVES = ("paper", "constrained")  # what the other optimisers minimise in a run (see run_task)
+
+
 def run_task(task: tuple) -> RunRecord:
-    """One run: (case, optimiser, seed, budget) or (case, optimiser, seed, budget, time limit in s)
-    → :class:`RunRecord`. With a time limit the budget is a cap that the time is meant to reach first."""
+    """One run: (case, optimiser, seed, budget[, time limit in s or None[, peer objective]])
+    → :class:`RunRecord`. With a time limit the budget is a cap that the time is meant to reach first.
+    An optimiser other than the bee colonies minimises the paper's penalised fitness f (peer objective
+    ``"paper"``, the default: the paper's comparison) or, with ``"constrained"``, what ``plan()``
+    gives it, ``PlanningProblem.constrained_fitness``, which counts every constraint."""
     case, optimiser, seed, budget = task[:4]
     time_limit_s = task[4] if len(task) > 4 else None
+    objective = task[5] if len(task) > 5 else "paper"
+    if objective not in PEER_OBJECTIVES:
+        raise ValueError(f"the peer objective is one of {PEER_OBJECTIVES}, not {objective!r}")
     problem = problem_of(case)
     if optimiser in optimisers.names() and optimisers.requirement(optimiser):
         importlib.import_module(optimisers.requirement(optimiser))  # once per process, not in the run's time
     started = time.perf_counter()
     extra = {}
     arguments = _colony_arguments(optimiser)
+    if arguments is None and objective == "constrained":
+        arguments = {"method": optimiser}
     if arguments is not None:
         limit_factor = arguments.pop("limit_factor", None)
         limit = None if limit_factor is None else limit_factor * 5 * problem.dim

@@ -61,11 +61,11 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
         "median f over the seeds against the best f that any run of any method found feasible on that "
         "scene; *feasible* counts the runs that pass the dense re-check (torque, joint and velocity limits, "
         "no link in an obstacle, between the samples too). A run's gap is ∞ where it is not feasible on a "
-        "scene where some run is. The bee colonies of this project (the default and the paper's ABC) and "
-        "every other optimiser minimise what they always have: the default the cost under Deb's rules on "
-        "every constraint, the others the paper's penalised fitness f / f_ob, which has a term for the "
-        "torque excess and the obstacles but none for the joint and velocity limits, so their plans can "
-        "break those.\n",
+        "scene where some run is. The default minimises the cost under Deb's rules on every constraint; "
+        "the paper's ABC the paper's penalised fitness f / f_ob, as the paper does, which has a term for "
+        "the torque excess and the obstacles but none for the joint and velocity limits, so its plans can "
+        "break those; every other optimiser what `plan()` gives it, f times 1 + 1000 · violation, which "
+        "counts every constraint, and its plan is the best point it evaluated under Deb's rules.\n",
         "| scene | " + " | ".join(f"{m}: gap, feasible" for m in methods) + " |",
         "|---|" + "---|" * len(methods),
     ]

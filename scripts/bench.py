@@ -22,7 +22,7 @@ thick as the URDF's collision geometry, the robot's default threads), whole 20 0
 runs of the paper's ABC (``run``) and of the default planner (``planner``) against the RNEA floor of
 their own samples (``rneaInParallel`` alone on the samples of every batch the run evaluated),
 and the default planner against scipy's ``differential_evolution`` (vectorized, no polish) on the
-same fitness and budget.
+objective plan() gives it (every constraint counted) and the same budget.
 
 Section ``batch``: ``abc-traj batch`` (the Dask engine, embedded cluster) on 1 and 2 worker
 processes, for eight 2R plans of the default method, against the same plans one after the other
@@ -410,10 +410,12 @@ def _floor_of(arm: PlanarArm, rows: list[int]) -> float:
 
 
 def _de_run(problem: PlanningProblem, budget: int, seed: int) -> tuple[float, float]:
-    """scipy's DE on the same fitness and budget, vectorized and without its polish: (wall s, best f)."""
+    """scipy's DE, vectorized and without its polish, on the objective ``plan()`` gives it
+    (``PlanningProblem.constrained_fitness``: every constraint counts, so it evaluates what the
+    default planner does) and the same budget: (wall s, best f)."""
     popsize = 15
     t0 = time.perf_counter()
-    result = differential_evolution(lambda X: problem.fitness(X.T), problem.bounds, popsize=popsize,
+    result = differential_evolution(lambda X: problem.constrained_fitness(X.T)[0], problem.bounds, popsize=popsize,
                                     maxiter=budget // (popsize * problem.dim) - 1, tol=0.0, atol=0.0, polish=False,
                                     vectorized=True, updating="deferred", rng=seed)
     return time.perf_counter() - t0, float(result.fun)
@@ -469,7 +471,8 @@ def section_planner(args: argparse.Namespace) -> None:
     print(f"plan.py's problem for each case (links as thick as the URDF's collision geometry, default robot "
           f"threads), the default method, {budget} evaluations, seed 0, best of 3 runs; the floor is "
           "rneaInParallel alone on the samples of every batch the run evaluated (best of 3 rounds); scipy DE: "
-          f"differential_evolution(vectorized=True, polish=False, popsize 15) on the same fitness f and budget, "
+          f"differential_evolution(vectorized=True, polish=False, popsize 15) on f·(1 + 1000·violation), as plan() "
+          "gives it, and the same budget, "
           "best of 3:\n")
     print(_table(["case", "evaluation", "default run", "RNEA floor (its samples)", "run / floor", "scipy DE run",
                   "default / DE", "default f", "DE f"], rows))

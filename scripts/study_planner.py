@@ -83,13 +83,15 @@ def main(argv: list[str] | None = None) -> int:
     cases = list(families)
     methods = list(dict.fromkeys(methods))
     first = [DEFAULT_OPTIMISER] if args.equal_time else methods
-    tasks = [(case, method, seed, args.evals) for case in cases for method in first for seed in range(args.seeds)]
+    # every optimiser sees every constraint: the others minimise what plan() gives them
+    tasks = [(case, method, seed, args.evals, None, "constrained") for case in cases for method in first
+             for seed in range(args.seeds)]
     started = time.perf_counter()
     with tqdm(total=len(tasks) * (len(methods) if args.equal_time else 1), unit="run", desc="runs") as bar:
         records = run_tasks(tasks, args.processes, progress=lambda r: bar.update())
         if args.equal_time:  # the peers, each in the default's time on the same scene and seed
             wall = {(r.case, r.seed): r.wall_time_s for r in records}
-            timed = [(case, method, seed, 50 * args.evals, wall[case, seed]) for case in cases
+            timed = [(case, method, seed, 50 * args.evals, wall[case, seed], "constrained") for case in cases
                      for method in methods if method != DEFAULT_OPTIMISER for seed in range(args.seeds)]
             records += run_tasks(timed, args.processes, progress=lambda r: bar.update())
     given = sys.argv[1:] if argv is None else list(argv)

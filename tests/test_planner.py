@@ -61,7 +61,7 @@ def test_options_of_the_papers_abc_are_refused_with_the_default(arm2, kwargs):
         plan(problem, max_evals=200, **kwargs)
 
 
-def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
+def test_any_registered_or_given_minimiser_plans_on_every_constraint(arm2):
     from scipy.optimize import OptimizeResult
 
     from abc_traj.optimize import registry as optimisers
@@ -69,15 +69,17 @@ def test_any_registered_or_given_minimiser_plans_on_the_penalised_fitness(arm2):
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
     result = plan(problem, method="scipy DE", max_evals=600, seed=1)
     assert result.method == "scipy DE" and result.optimizer.nfev <= 600
-    assert result.solution.terms.f == pytest.approx(result.optimizer.fun)
-    assert np.all(np.diff(result.optimizer.history_fun) <= 0)
+    assert result.optimizer.violation == 0 and result.solution.terms.f == pytest.approx(result.optimizer.fun)
+    # the best so far never worsens in Deb's order: the violation falls, then f among feasible points
+    f, v = result.optimizer.history_fun, result.optimizer.history_violation
+    assert np.all(np.diff(v) <= 0) and np.all(np.diff(f[v == 0]) <= 0)
 
     def corner(func, bounds, *, max_evals, seed):  # a minimiser of our own: the lower corner
         x = np.asarray(bounds, float)[:, 0]
         return OptimizeResult(x=x, fun=float(func(x[None])[0]), nfev=1)
 
     own = plan(problem, method=corner, max_evals=10, seed=0)
-    assert own.method == "corner" and own.optimizer.nfev == 1
+    assert own.method == "corner" and own.optimizer.history_nfev[-1] == 1
     np.testing.assert_array_equal(own.solution.x, problem.bounds[:, 0])
     assert own.solution.terms.f == pytest.approx(problem.fitness(problem.bounds[:, 0][None])[0])
     assert "scipy DE" in optimisers.available() and "random search" in optimisers.names()
@@ -138,6 +140,19 @@ def test_a_plan_is_the_same_bits_whatever_the_blas_threads():
                            env={**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}).stdout
             for threads in ("1", "2")]
     assert runs[0] == runs[1] and len(runs[0].strip()) == 2 * 8 * 9  # nine float64s, bit for bit
+
+
+@pytest.mark.slow
+def test_a_registered_optimiser_keeps_the_velocity_limits_the_papers_fitness_has_no_term_for(arm2):
+    # The free 2R case's optimum under the paper's fitness turns the shoulder at 29.5 rad/s; the
+    # URDF allows 10. DE on that fitness ends there; on the constrained one, within the limit.
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0))
+    assert np.all(problem.velocity_limits_rad_s == 10.0)
+    result = plan(problem, method="scipy DE", max_evals=20_000, seed=0)
+    assert result.solution.feasible and result.solution.peak_velocity_rad_s.max() <= 10.0
+    fastest = problem.decode(np.array([-np.pi / 2, 0, 0, 0, 0.1, 0.1]))  # the paper's optimum (docs/RESULTS.md)
+    assert fastest.peak_velocity_rad_s.max() > 29 and not fastest.feasible
+    assert result.solution.terms.f > fastest.terms.f
 
 
 @pytest.mark.parametrize("method", ["hybrid", "paper", "scipy DE"])

@@ -165,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "ABC (penalty), as it is; feasibility, polish, sequential: the paper's ABC with --mode "
                           "feasibility, --polish or --update sequential; or any optimiser of "
                           f"abc_traj.optimize.registry ({', '.join(others)}) on the paper's penalised fitness "
+                          "times 1 + 1000·violation, keeping its best point under Deb's rules "
                           f"(default {DEFAULTS.method})")
     opt.add_argument("--colony", type=COLONY, default=None, metavar="N",
                      help=f"ABC colony size, even (default {default_colony_size('hybrid')} for hybrid, "

@@ -22,7 +22,7 @@ from .problem import PlanningProblem
 from .timing_repair import stretch_timing
 
 __all__ = ["HybridSettings", "HYBRID", "Recorder", "LaunchFace", "launched", "waits", "run", "REPAIR_SHARE",
-           "REPAIR_MIN_EVALS", "reporter", "evaluations_within"]
+           "REPAIR_MIN_EVALS", "reporter", "evaluations_within", "repair_evaluations"]
 
 REPAIR_SHARE = 0.02  # share of the budget kept for stretching the timing at the dense check
 REPAIR_MIN_EVALS = 250  # but at least this (three rounds of 8 dense candidates), small budgets allowing
@@ -263,6 +263,11 @@ def evaluations_within(problem: PlanningProblem, seconds: float, colony_size: in
     return int(0.8 * seconds * batches * colony_size / elapsed), 1 + batches * colony_size
 
 
+def repair_evaluations(max_evals: int) -> int:
+    """The evaluations of a budget kept for the timing repair (:func:`stretch_timing`)."""
+    return max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
+
+
 def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, max_evals: int, seed: int | None,
         limit: int | None, progress: Callable[[int, float], object] | None, time_limit_s: float | None = None,
         ) -> tuple[OptimizeResult, np.ndarray, float, int]:
@@ -278,7 +283,7 @@ def run(problem: PlanningProblem, settings: HybridSettings, colony_size: int, ma
         fit, pilot_nfev = evaluations_within(problem, time_limit_s, colony_size, seed)
         max_evals = max(min(max_evals - pilot_nfev, fit), colony_size)
     record = Recorder(problem.evaluate, deadline_s=None if time_limit_s is None else started + time_limit_s)
-    repair_evals = max(int(REPAIR_SHARE * max_evals), min(REPAIR_MIN_EVALS, max_evals // 4))
+    repair_evals = repair_evaluations(max_evals)
     search_evals = max_evals - repair_evals
     searches: list[_Search] = []
     polish_counts, stopped_by_time = (0, 0, 0), False

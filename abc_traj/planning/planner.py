@@ -130,8 +130,11 @@ def plan(
         ``"sequential"`` are its variants of :data:`abc_traj.planning.methods.PRESETS` (the result names
         ``"paper"`` and the variant's settings). Any name registered in :mod:`abc_traj.optimize.registry`
         (``"scipy DE"``, ``"CMA-ES"``, ...), or any scipy-style minimiser
-        ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises the paper's
-        penalised fitness f / f_ob. :func:`abc_traj.planning.methods.names` lists every name.
+        ``minimiser(func, bounds, *, max_evals, seed) -> OptimizeResult``, minimises
+        :meth:`PlanningProblem.constrained_fitness`, the paper's penalised fitness times
+        1 + 1000 · violation; the plan is the best point it evaluated in Deb's order, its timing
+        repaired as the default's is (from the same 2 % of the budget).
+        :func:`abc_traj.planning.methods.names` lists every name.
     colony_size, max_evals, limit
         ABC settings (see :func:`abc_traj.optimize.abc.minimize`); default colony 20 for the hybrid and
         the paper's 10 for the paper's method.
@@ -231,34 +234,41 @@ def _until(started: float, time_limit_s: float | None,
 
 def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser, max_evals: int, seed: int | None,
                     progress: Callable[[int, float], object] | None, time_limit_s: float | None = None) -> PlanResult:
-    """Plan with a registered or given scipy-style minimiser on the penalised fitness (stopped
-    with the best point so far where ``time_limit_s`` is up)."""
+    """Plan with a registered or given scipy-style minimiser on
+    :meth:`PlanningProblem.constrained_fitness` (stopped where ``time_limit_s`` is up); the plan is
+    the best point it evaluated in Deb's order, its timing repaired as the default planner's is,
+    with the same share of the budget."""
     minimiser = optimisers.get(method) if isinstance(method, str) else method
     started = time.perf_counter()
-    record = Recorder(lambda X: (problem.fitness(X), np.zeros(len(X))),
-                      deadline_s=None if time_limit_s is None else started + time_limit_s)
+    repair_evals = hybrid.repair_evaluations(max_evals)
+    record = Recorder(problem.constrained_fitness, deadline_s=None if time_limit_s is None else started + time_limit_s)
 
     def objective(X: np.ndarray) -> np.ndarray:
-        f = record(np.atleast_2d(X))[0]
+        values = record(np.atleast_2d(X))[0]
         if progress is not None:
-            progress(record.nfev, record.best[1])
-        return f
+            progress(record.nfev, hybrid.feasible_value(*record.best[1:]))
+        return values
 
     try:
-        result = minimiser(objective, problem.bounds, max_evals=max_evals, seed=seed)
+        result = minimiser(objective, problem.bounds, max_evals=max_evals - repair_evals, seed=seed)
     except TimeUp:
-        result = OptimizeResult(x=record.best[0], fun=record.best[1], success=False, stopped_by_time=True,
+        result = OptimizeResult(success=False, stopped_by_time=True,
                                 message=f"stopped when the time limit of {time_limit_s:g} s was up")
+    history_f, history_v = record.history()
+    best_x, best_value, best_violation = record.best
+    # stopped by the time limit, the repair keeps its own share, as the default planner's does
+    x, scale, repair_nfev = stretch_timing(problem, best_x, repair_evals if result.get("stopped_by_time")
+                                           else max_evals - record.nfev)
     wall_time = time.perf_counter() - started
-    history_f, _ = record.history()
-    result.update(nfev=record.nfev, nit=result.get("nit", 0), nscout=result.get("nscout", 0),
-                  polish_nfev=result.get("polish_nfev", 0), limit=result.get("limit", np.nan),
-                  history_nfev=np.arange(1, record.nfev + 1), history_fun=history_f)
+    result.update(x=x, fun=best_value, violation=best_violation, nfev=record.nfev + repair_nfev,
+                  nit=result.get("nit", 0), nscout=result.get("nscout", 0), polish_nfev=result.get("polish_nfev", 0),
+                  limit=result.get("limit", np.nan), history_nfev=np.arange(1, record.nfev + 1),
+                  history_fun=history_f, history_violation=history_v)
     name = method if isinstance(method, str) else getattr(method, "__name__", type(method).__name__)
-    return PlanResult(problem=problem, solution=problem.decode(result.x), optimizer=result, mode="penalty",
+    return PlanResult(problem=problem, solution=problem.decode(x), optimizer=result, mode="penalty",
                       update="", polish=False, seed=seed, colony_size=0, max_evals=max_evals, limit=result.limit,
-                      wall_time_s=wall_time, method=name, time_limit_s=time_limit_s,
-                      stopped_by_time=bool(result.get("stopped_by_time", False)))
+                      wall_time_s=wall_time, method=name, time_scale=scale, repair_nfev=repair_nfev,
+                      time_limit_s=time_limit_s, stopped_by_time=bool(result.get("stopped_by_time", False)))
 
 
 def default_colony_size(method: str) -> int:

@@ -30,6 +30,9 @@ __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RA
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
 VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
 SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
+# ρ of the objective other optimisers minimise, f·(1 + ρ·violation): the steep exact penalty the
+# default planner's refinements rank by (docs/METHOD.md §6)
+CONSTRAINT_PENALTY = 1000.0
 # An angle solved from a point may lie this far past a joint limit, and is then taken at the limit
 # (the tip moves by this times the reach at most): a limit written to a few decimals, 3.14159 for π,
 # must not refuse a point that the arm reaches at the limit.
@@ -459,6 +462,15 @@ class PlanningProblem:
         if self.fused:
             return self._fused_evaluator()(X)[0]
         return self.evaluate_batch(X).terms.f
+
+    def constrained_fitness(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What an optimiser other than the bee colonies minimises (docs/METHOD.md §6): the
+        paper's penalised fitness f times 1 + :data:`CONSTRAINT_PENALTY` · violation, so that
+        every constraint counts (the joint and velocity limits and the swept obstacle check,
+        which f has no term for), with f unchanged where none is broken; and the violation (B,).
+        f > 0, so the factor needs no scale of f's units."""
+        f, violation = self.evaluate(X)
+        return f * (1.0 + CONSTRAINT_PENALTY * violation), violation
 
     def _fused_evaluator(self):
         if self._fused is None:  # its kernels compile (or load from numba's cache) on first use
