@@ -252,7 +252,7 @@ def _polygon_core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m):
     return deepest if deepest < 0 else distance
 
 
-def core_kinds(counts: np.ndarray) -> np.ndarray:
+def _core_kinds(counts: np.ndarray) -> np.ndarray:
     """The point, segment and polygon cores among ``counts`` (M,), as the kernels loop over them:
     row k holds how many of kind k there are, then their indices (3, M + 1)."""
     kinds = np.zeros((3, len(counts) + 1), np.int64)
@@ -445,7 +445,7 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
                 f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
             tip_x, tip_y = x, y
             # The gaps of each link to each inflated obstacle (the shapes' numpy gaps,
-            # abc_traj.motion.obstacles.geometry), one loop per kind of core (kinds: core_kinds)
+            # abc_traj.motion.obstacles.geometry), one loop per kind of core (kinds: _core_kinds)
             # with only its own arithmetic inside, written out here: a loop that branches on the
             # kind, or a helper given arrays, costs several times the distances.
             for j in range(n if count else 0):
@@ -532,7 +532,7 @@ def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[
     vertices (M, V, 2), padded, and their counts (M,), the polygon edges' outward unit normals
     (M, V, 2) and offsets (M, V), the curvature radii inflated by ``margin_m`` (M,), the
     inflated and true sizes that make depths relative (M,), m, and the cores by kind
-    (:func:`core_kinds`)."""
+    (:func:`_core_kinds`)."""
     cores = [_checked_core(o) for o in obstacles]
     most = max((len(c) for c in cores), default=1)
     vertices = np.zeros((len(cores), most, 2))
@@ -546,7 +546,7 @@ def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[
     sizes = np.array([o.size_m for o in obstacles], float)
     reach = np.array([o.curvature_radius_m for o in obstacles], float) + margin_m
     counts = np.array([len(c) for c in cores], np.int64)
-    return vertices, counts, normals, offsets, reach, sizes + margin_m, sizes, core_kinds(counts)
+    return vertices, counts, normals, offsets, reach, sizes + margin_m, sizes, _core_kinds(counts)
 
 
 class FusedEvaluator:
