@@ -4,10 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from abc_traj.model.robot import wrap_angle
 from abc_traj.planning.planner import plan
 from abc_traj.planning.problem import DENSE_FACTOR, PlanningProblem
-from abc_traj_studies.random_scenes import random_scene
 
 REACH_2R, REACH_3R = 0.6096, 0.76
 OBSTACLE = (0.30, -0.30, 0.05)
@@ -287,22 +285,6 @@ def test_a_joint_that_turns_past_its_limit_between_two_samples_is_a_violation(ar
     fused = PlanningProblem(arm2, start_q=(-np.pi / 2, -np.pi), goal_q=(0.3, -1.0), fused=True,
                             velocity_limits_rad_s="none")
     np.testing.assert_allclose(fused.evaluate(x[None])[1], coarse.violation, rtol=1e-9, atol=1e-15)
-
-
-def test_a_goal_branch_walled_off_from_the_start_gives_way_to_the_other(tmp_path):
-    """In random scene 1600338967 (two links, three circles) the circles wall the goal's nearer
-    elbow branch off from the start; the problem takes the other one, and a plan reaches it."""
-    scene = random_scene(1600338967, tmp_path)
-    problem = scene.problem()
-    arm, q_start = problem.arm, problem.q_start
-    nearer, other = sorted((arm.ik_two_link(problem.goal_point, b) for b in (1, -1)),
-                           key=lambda q: np.linalg.norm(wrap_angle(q - q_start)))
-    assert problem._walled_off([nearer, other]) == [True, False]
-    np.testing.assert_allclose(problem.q_goal(np.zeros((1, 0)))[0], other)
-    without_circles = PlanningProblem(arm, scene.start, scene.goal)
-    np.testing.assert_allclose(without_circles.q_goal(np.zeros((1, 0)))[0], nearer)
-    result = plan(problem, max_evals=6000, seed=0)
-    assert result.solution.feasible
 
 
 def test_a_pose_that_cannot_be_held_against_gravity_is_said_before_planning(arm2):

@@ -13,10 +13,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from ..config import DEFAULTS
-from ..model.robot import PlanarArm, wrap_angle
+from ..model.robot import PlanarArm
 from ..motion.collision import urdf_link_radii_m
 from ..motion.constraints import Clearance, Constraint, JointLimits, TorqueLimits, VelocityLimits, broken_constraint
 from ..motion.cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
@@ -24,6 +23,7 @@ from ..motion.evaluation import Evaluation
 from ..motion.fused import FusedEvaluator, missing_compiled_form
 from ..motion.obstacles import Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
 from ..motion.trajectory import ViaPointTrajectory
+from .end_poses import checked_vector, end_poses
 
 __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII", "broken_constraint"]
 
@@ -33,10 +33,6 @@ SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
 # ρ of the objective other optimisers minimise, f·(1 + ρ·violation): the steep exact penalty the
 # default planner's refinements rank by (docs/METHOD.md §6)
 CONSTRAINT_PENALTY = 1000.0
-# An angle solved from a point may lie this far past a joint limit, and is then taken at the limit
-# (the tip moves by this times the reach at most): a limit written to a few decimals, 3.14159 for π,
-# must not refuse a point that the arm reaches at the limit.
-ENDPOINT_LIMIT_TOLERANCE_RAD = 1e-4
 # How thick the links are to the obstacles: capsules of the URDF's collision geometry, or lines
 # (the paper's, where the safety margin stands for their thickness).
 LINK_RADII = ("urdf", "none")
@@ -65,15 +61,6 @@ class Solution:
     @property
     def trajectory(self) -> ViaPointTrajectory:
         return self.dense.trajectory
-
-
-def _vector(values: Sequence[float] | np.ndarray, size: int, what: str) -> np.ndarray:
-    array = np.asarray(values, float).ravel()
-    if array.size != size:
-        raise ValueError(f"{what} needs {size} numbers, got {array.size}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{what} must be finite numbers, got {array.tolist()}")
-    return array
 
 
 class PlanningProblem:
@@ -166,7 +153,7 @@ class PlanningProblem:
         self.term_weights = term_weights(weights)
         # β1..β4 of the paper's terms (0 where one is left out), as result.json has always had them
         self.weights = tuple(self.term_weights.get(name, 0.0) for name in PAPER_TERMS)
-        self.margin_m = float(_vector([margin_m], 1, "margin")[0])
+        self.margin_m = float(checked_vector([margin_m], 1, "margin")[0])
         if self.margin_m < 0:
             raise ValueError(f"the safety margin must not be negative, got {self.margin_m:g} m")
         self.penetration_gain_per_m = float(penetration_gain_per_m)
@@ -180,7 +167,7 @@ class PlanningProblem:
         self._inflated_sizes_m = self._sizes_m + self.margin_m
         curvature_radii_m = np.array([o.curvature_radius_m for o in self.obstacles]) + self.margin_m
         self._inflated_curvature_radii_m = curvature_radii_m + self.link_radii_m[:, None]  # (L, M), capsule links
-        self.joint_margin_rad = float(_vector([joint_margin_rad], 1, "joint margin")[0])
+        self.joint_margin_rad = float(checked_vector([joint_margin_rad], 1, "joint margin")[0])
         if self.joint_margin_rad < 0:
             raise ValueError(f"the joint margin must not be negative, got {self.joint_margin_rad:g} rad")
         limits = arm.torque_limits_Nm if torque_limits_Nm is None else np.asarray(torque_limits_Nm, float).ravel()
@@ -195,30 +182,10 @@ class PlanningProblem:
             raise ValueError(f"velocity limits need {n} positive numbers (rad/s)")
         self.velocity_limits_rad_s = speeds
 
-        self.start_point = None if start is None else arm.check_reachable(_vector(start, 2, "start"), "start")
-        self.goal_point = None if goal is None else arm.check_reachable(_vector(goal, 2, "goal"), "goal")
-        if start_q is not None:
-            self.q_start = self._checked_angles(start_q, "start")
-        elif n == 2:  # the elbow branch asked for, else the first within the joint limits
-            branches = [arm.ik_two_link(self.start_point, b) for b in ([elbow] if elbow else [1, -1])]
-            self.q_start = next((q for q in branches if all(self._turns_within_limits(q, True))), branches[0])
-        else:
-            self.q_start = arm.ik_posture(self.start_point, np.zeros(n - 2))
-        if goal_q is not None:
-            self._q_goal_fixed = self._checked_angles(goal_q, "goal")
-        elif n == 2:
-            branches = [elbow] if elbow else [1, -1]
-            candidates = [arm.ik_two_link(self.goal_point, b) for b in branches]
-            distances = [np.linalg.norm(wrap_angle(c - self.q_start)) for c in candidates]
-            nearest_first = sorted(range(len(candidates)), key=distances.__getitem__)
-            walled = self._walled_off(candidates) if len(candidates) > 1 else [False]
-            fits = [i for i in nearest_first if all(self._turns_within_limits(candidates[i], True))]
-            open_ = [i for i in fits if not walled[i]]
-            self._q_goal_fixed = candidates[(open_ or fits or nearest_first)[0]]  # none fits: refused below
-        else:
-            self._q_goal_fixed = None
-        if self._q_goal_fixed is not None and (start_q is None or goal_q is None):
-            self.q_start, self._q_goal_fixed = self._shortest_way_round(start_q is None, goal_q is None)
+        self.start_point = None if start is None else arm.check_reachable(checked_vector(start, 2, "start"), "start")
+        self.goal_point = None if goal is None else arm.check_reachable(checked_vector(goal, 2, "goal"), "goal")
+        self.q_start, self._q_goal_fixed = end_poses(arm, self.start_point, self.goal_point, start_q, goal_q, elbow,
+                                                     self.obstacles, self.margin_m, self.link_radii_m)
         self.num_posture_params = 0 if self._q_goal_fixed is not None else n - 2
         # why the compiled kernels cannot evaluate this problem (None: they can)
         self.numpy_reason = missing_compiled_form(self)
@@ -233,60 +200,6 @@ class PlanningProblem:
         self.no_feasible_motion = self._poses_that_cannot_be_held()
 
     # ------------------------------------------------------------------------ set-up
-    def _checked_angles(self, values, what: str) -> np.ndarray:
-        q = _vector(values, self.arm.n, f"the {what} joint angles")
-        lower, upper = self.arm.position_lower_rad, self.arm.position_upper_rad
-        outside = (q < lower - 1e-12) | (q > upper + 1e-12)
-        if outside.any():
-            j = int(np.argmax(outside))
-            raise ValueError(
-                f"the {what} angle {q[j]:.4g} rad of joint '{self.arm.joint_names[j]}' is outside "
-                f"its limits [{lower[j]:.4g}, {upper[j]:.4g}] rad"
-            )
-        return q
-
-    def _walled_off(self, q_goals: Sequence[np.ndarray], cells: int = 241) -> list[bool]:
-        """For each of a 2-link arm's ``q_goals``, whether the obstacles wall it off from the start:
-        the two poses lie in different connected parts of the collision-free joint box, seen on one
-        grid of ``cells`` per joint (False where a limit is infinite or a pose's own cell is not free)."""
-        lower, upper = self.arm.position_lower_rad, self.arm.position_upper_rad
-        if not self.obstacles or not np.all(np.isfinite(lower) & np.isfinite(upper)):
-            return [False] * len(q_goals)
-        grid = np.stack(np.meshgrid(*np.linspace(lower, upper, cells).T, indexing="ij"), axis=-1)
-        gaps = link_gaps(self.arm.chain_points(grid.reshape(-1, 2)), self.obstacles, self.margin_m, self.link_radii_m)
-        parts, _ = ndimage.label(gaps.min(axis=(1, 2)).reshape(cells, cells) > 0, structure=np.ones((3, 3)))
-        start, *goals = (parts[tuple(np.rint((q - lower) / (upper - lower) * (cells - 1)).astype(int))]
-                         for q in (self.q_start, *q_goals))
-        return [bool(start and goal and start != goal) for goal in goals]
-
-    def _turns_within_limits(self, q: np.ndarray, free: bool) -> list[list[float]]:
-        """For each joint, the angles q[j] + 2πk (k = 0, or with ``free`` also ±1) within its limits
-        widened by :data:`ENDPOINT_LIMIT_TOLERANCE_RAD`; an empty list where none is."""
-        lower = self.arm.position_lower_rad - ENDPOINT_LIMIT_TOLERANCE_RAD
-        upper = self.arm.position_upper_rad + ENDPOINT_LIMIT_TOLERANCE_RAD
-        turns = (-1, 0, 1) if free else (0,)
-        return [[angle + 2 * np.pi * k for k in turns if lower[j] <= angle + 2 * np.pi * k <= upper[j]]
-                for j, angle in enumerate(q)]
-
-    def _shortest_way_round(self, start_free: bool, goal_free: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Start and goal angles, those solved from points moved by whole turns within the joint
-        limits, so that each joint's straight path from start to goal is the short one (on a tie,
-        the fewest turns). An angle just past a limit (:data:`ENDPOINT_LIMIT_TOLERANCE_RAD`) is
-        taken at the limit; one that no turn brings within its limits is refused (ValueError)."""
-        arm, q_start, q_goal = self.arm, self.q_start.copy(), self._q_goal_fixed.copy()
-        starts, goals = self._turns_within_limits(q_start, start_free), self._turns_within_limits(q_goal, goal_free)
-        for j in range(arm.n):
-            for what, angle, found in (("start", q_start[j], starts[j]), ("goal", q_goal[j], goals[j])):
-                if not found:
-                    raise ValueError(
-                        f"the {what} point needs joint '{arm.joint_names[j]}' at {angle:.7g} rad, outside its limits "
-                        f"[{arm.position_lower_rad[j]:.7g}, {arm.position_upper_rad[j]:.7g}] rad (also a whole turn "
-                        "away)")
-            _, _, q_start[j], q_goal[j] = min((round(abs(g - s), 12), round(abs(s - q_start[j]) + abs(g - q_goal[j])),
-                                               s, g) for s in starts[j] for g in goals[j])
-        return (np.clip(q_start, arm.position_lower_rad, arm.position_upper_rad),
-                np.clip(q_goal, arm.position_lower_rad, arm.position_upper_rad))
-
     def _limits_kept_inside(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint limits less the joint margin, but never past the fixed start and goal angles."""
         fixed = [self.q_start] + ([self._q_goal_fixed] if self._q_goal_fixed is not None else [])
