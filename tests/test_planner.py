@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from abc_traj.planning import hybrid
 from abc_traj.planning.planner import plan
 from abc_traj.planning.problem import PlanningProblem
 
@@ -163,6 +164,8 @@ def test_a_time_limit_stops_the_search_with_the_best_plan_so_far(arm2, method):
     budget = 10_000_000  # far more than fits in the time: the time limit ends the search
     result = plan(problem, method=method, max_evals=budget, seed=0, time_limit_s=0.3)
     assert result.stopped_by_time and result.optimizer.nfev < budget
+    # the timing repair that follows has a share of the evaluations made, not of the budget
+    assert result.repair_nfev <= hybrid.repair_evaluations(result.optimizer.nfev - result.repair_nfev)
     assert np.isfinite(result.solution.terms.f) and len(result.solution.x) == problem.dim
     document = result_dict(result)["optimizer"]
     assert document["time_limit_s"] == 0.3 and document["stopped_by_time"] is True

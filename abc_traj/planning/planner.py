@@ -256,8 +256,10 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
                                 message=f"stopped when the time limit of {time_limit_s:g} s was up")
     history_f, history_v = record.history()
     best_x, best_value, best_violation = record.best
-    # stopped by the time limit, the repair keeps its own share, as the default planner's does
-    x, scale, repair_nfev = stretch_timing(problem, best_x, repair_evals if result.get("stopped_by_time")
+    # stopped by the time limit, the repair has the share of the evaluations made (the default sizes its
+    # budget to the time likewise): a share of a budget that the time cut short would outlast the time
+    stopped = result.get("stopped_by_time", False)
+    x, scale, repair_nfev = stretch_timing(problem, best_x, hybrid.repair_evaluations(record.nfev) if stopped
                                            else max_evals - record.nfev)
     wall_time = time.perf_counter() - started
     result.update(x=x, fun=best_value, violation=best_violation, nfev=record.nfev + repair_nfev,
@@ -268,7 +270,7 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
     return PlanResult(problem=problem, solution=problem.decode(x), optimizer=result, mode="penalty",
                       update="", polish=False, seed=seed, colony_size=0, max_evals=max_evals, limit=result.limit,
                       wall_time_s=wall_time, method=name, time_scale=scale, repair_nfev=repair_nfev,
-                      time_limit_s=time_limit_s, stopped_by_time=bool(result.get("stopped_by_time", False)))
+                      time_limit_s=time_limit_s, stopped_by_time=bool(stopped))
 
 
 def default_colony_size(method: str) -> int:
