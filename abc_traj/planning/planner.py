@@ -256,11 +256,11 @@ def _with_minimiser(problem: PlanningProblem, method: str | optimisers.Minimiser
                                 message=f"stopped when the time limit of {time_limit_s:g} s was up")
     history_f, history_v = record.history()
     best_x, best_value, best_violation = record.best
-    # stopped by the time limit, the repair has the share of the evaluations made (the default sizes its
-    # budget to the time likewise): a share of a budget that the time cut short would outlast the time
+    # The repair's share of the budget; stopped by the time limit, of the evaluations made (the default
+    # sizes its budget to the time likewise): a share of a budget that the time cut short would outlast it.
     stopped = result.get("stopped_by_time", False)
-    x, scale, repair_nfev = stretch_timing(problem, best_x, hybrid.repair_evaluations(record.nfev) if stopped
-                                           else max_evals - record.nfev)
+    repair_budget = hybrid.repair_evaluations(record.nfev) if stopped else min(repair_evals, max_evals - record.nfev)
+    x, scale, repair_nfev = stretch_timing(problem, best_x, max(repair_budget, 0))
     wall_time = time.perf_counter() - started
     result.update(x=x, fun=best_value, violation=best_violation, nfev=record.nfev + repair_nfev,
                   nit=result.get("nit", 0), nscout=result.get("nscout", 0), polish_nfev=result.get("polish_nfev", 0),
