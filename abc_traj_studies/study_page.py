@@ -28,6 +28,12 @@ def _percent(value: float) -> str:
     return "∞" if not np.isfinite(value) else f"{100 * value:+.2f} %"
 
 
+def _percentiles(gaps: np.ndarray, *quantiles: float) -> list[str]:
+    """Percentiles of some gaps as percentages, "–" for each where there are none (no scene
+    with a feasible run)."""
+    return [_percent(np.percentile(gaps, q, method="higher")) if len(gaps) else "–" for q in quantiles]
+
+
 def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budget: int, wall_time_s: float,
                 families: dict[str, str] | None = None, equal_time: bool = False) -> Path:
     """``docs/PLANNER_STUDY.md``: every method on random arms and scenes, gaps to the best run.
@@ -100,9 +106,9 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
     for m in methods:
         g = np.array(summary[m]["gaps"])
         runs = _run_gaps([r for r in records if r.optimiser == m], best)
-        lines.append(f"| {m} | {_percent(np.median(g))} | {_percent(g.max())} | "
-                     f"{_percent(np.percentile(runs, 90, method='higher'))} | {_percent(runs.max())} | "
-                     f"{summary[m]['feasible']}/{summary[m]['runs']} | {np.median(summary[m]['walls']):.1f} s | "
+        median = _percent(np.median(g)) if len(g) else "–"
+        lines.append(f"| {m} | {median} | {_percentiles(g, 100)[0]} | " + " | ".join(_percentiles(runs, 90, 100))
+                     + f" | {summary[m]['feasible']}/{summary[m]['runs']} | {np.median(summary[m]['walls']):.1f} s | "
                      f"{int(np.median(summary[m]['evals']))} |")
     names = list(dict.fromkeys(families[s] for s in scenes))
     if len(names) > 1:
@@ -113,7 +119,6 @@ def write_study(records: Sequence[RunRecord], path: Path, *, command: str, budge
             for name in names:
                 runs = _run_gaps([r for r in records if r.optimiser == m and families[r.case] == name], best)
                 cells.append("–" if not len(runs) else
-                             f"{_percent(np.median(runs))}, {_percent(np.percentile(runs, 90, method='higher'))}, "
-                             f"{_percent(runs.max())}")
+                             f"{_percent(np.median(runs))}, " + ", ".join(_percentiles(runs, 90, 100)))
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return write_text(path, "\n".join(lines) + "\n")

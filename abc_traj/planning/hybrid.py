@@ -184,13 +184,13 @@ def launched(problem: PlanningProblem, x: np.ndarray, keep_velocity: bool, shift
     that ends near the start hands the next segment a chosen acceleration: a family of motions
     on a face of the bounds that the colony seldom samples and refinements from inside do not reach.
     """
-    n, mp = problem.arm.n, problem.via_points
+    n, layout = problem.arm.n, problem.layout
     low, high = problem.bounds[:, 0], problem.bounds[:, 1]
-    first = 2 * mp * n  # index of T1
+    first = layout.segment_times.start  # index of T1
     out = np.array(x, float)
     out[:n] = problem.q_start
     if not keep_velocity:
-        out[mp * n : mp * n + n] = 0.0
+        out[layout.via_velocities.start : layout.via_velocities.start + n] = 0.0
     if shift_time:
         out[first + 1] += out[first] - low[first]
     out[first] = low[first]
@@ -223,13 +223,13 @@ class LaunchFace:
     """
 
     def __init__(self, problem: PlanningProblem, reach: float):
-        n, mp = problem.arm.n, problem.via_points
-        self.q_start, self.n, self.mp = problem.q_start, n, mp
+        n = problem.arm.n
+        self.q_start, self.n, self.first_via_velocity = problem.q_start, n, problem.layout.via_velocities.start
         self.full_bounds = problem.bounds
         margin = problem.joint_margin_rad
         inside = np.column_stack([problem.arm.position_lower_rad + margin, problem.arm.position_upper_rad - margin])
         self.via_bounds = np.where(inside[:, :1] < inside[:, 1:], inside, problem.bounds[:n])
-        self.t1 = 2 * mp * n
+        self.t1 = problem.layout.segment_times.start
         self.keep = np.delete(np.arange(len(problem.bounds)), self.t1)
         self.shortest_s = problem.bounds[self.t1, 0]
         widths = np.diff(problem.bounds[:n], axis=1)[:, 0]
@@ -239,11 +239,11 @@ class LaunchFace:
 
     def to_x(self, Y: np.ndarray) -> np.ndarray:
         """Face points (B, D − 1) → decision vectors (B, D)."""
-        n, mp, T = self.n, self.mp, self.shortest_s
+        n, T, v = self.n, self.shortest_s, self.first_via_velocity
         X = np.empty((len(Y), len(self.full_bounds)))
         X[:, self.keep] = Y
         X[:, self.t1] = T
-        X[:, :n] = np.clip(self.q_start + X[:, mp * n : mp * n + n] * T / 2 - Y[:, :n] * T**2 / 12,
+        X[:, :n] = np.clip(self.q_start + X[:, v : v + n] * T / 2 - Y[:, :n] * T**2 / 12,
                            self.via_bounds[:, 0], self.via_bounds[:, 1])
         return np.clip(X, self.full_bounds[:, 0], self.full_bounds[:, 1])
 

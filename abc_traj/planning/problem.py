@@ -1,10 +1,10 @@
 """A motion-planning problem: robot, start, goal, obstacles and weights behind a decision vector.
 
-The decision vector (docs/METHOD.md §2) is ``x = [via angles (mp·n), via velocities (mp·n), segment times
-(mp + 1), goal posture z (r)]``, with r = n − 2 when the goal is a point and the arm has three or
-more joints, else 0. :meth:`PlanningProblem.evaluate` turns a (B, D) batch of such vectors into
-fitness values and constraint violations in one vectorised pass: trajectory coefficients,
-samples, Pinocchio RNEA torques, plane kinematics, the cost terms.
+The decision vector (docs/METHOD.md §2, laid out by :class:`~abc_traj.motion.decision.DecisionLayout`)
+holds via angles and velocities, segment times and the goal posture. :meth:`PlanningProblem.evaluate`
+turns a (B, D) batch of such vectors into fitness values and constraint violations in one
+vectorised pass: trajectory coefficients, samples, Pinocchio RNEA torques, plane kinematics, the
+cost terms.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from ..model.robot import PlanarArm
 from ..motion.collision import urdf_link_radii_m
 from ..motion.constraints import Clearance, Constraint, JointLimits, TorqueLimits, VelocityLimits, broken_constraint
 from ..motion.cost import PAPER_TERMS, PENETRATION_GAIN_PER_M, CostTerms, Motion, combine, evaluate_terms, term_weights
+from ..motion.decision import DecisionLayout
 from ..motion.evaluation import Evaluation
 from ..motion.fused import FusedEvaluator, missing_compiled_form
 from ..motion.obstacles import Obstacle, link_gaps, obstacles_from, penetration_depth, swept_gaps
@@ -28,8 +29,6 @@ from .end_poses import checked_vector, end_poses
 __all__ = ["PlanningProblem", "Evaluation", "Solution", "DENSE_FACTOR", "LINK_RADII", "broken_constraint"]
 
 DENSE_FACTOR = 10  # the reported solution is re-checked at 10× the sampling density
-VIA_VELOCITY_BOUND_RAD_S = np.pi / 4  # eq. 22
-SEGMENT_TIME_BOUNDS_S = (0.1, 8.0)  # eq. 23
 # ρ of the objective other optimisers minimise, f·(1 + ρ·violation): the steep exact penalty the
 # default planner's refinements rank by (docs/METHOD.md §6)
 CONSTRAINT_PENALTY = 1000.0
@@ -194,7 +193,10 @@ class PlanningProblem:
         self.fused = self.numpy_reason is None if fused is None else bool(fused)
         self._fused = None  # the compiled evaluation, built on first use
         self._check_obstacles_clear_of_endpoints()
-        self._build_bounds()
+        self.layout = DecisionLayout(n, self.via_points, self.num_posture_params)
+        self.bounds = self.layout.bounds(np.maximum(-np.pi, arm.position_lower_rad),
+                                         np.minimum(np.pi, arm.position_upper_rad))
+        self.names = self.layout.names(arm.joint_names)  # with units, as result.json lists them
         self._kept_limits_rad = self._limits_kept_inside()
         self.constraints = self._constraints()
         self.no_feasible_motion = self._poses_that_cannot_be_held()
@@ -259,44 +261,15 @@ class PlanningProblem:
             raise ValueError(f"the obstacle ({obstacle.describe()}) and the safety margin "
                              f"{self.margin_m:g} m overlaps {what}")
 
-    def _build_bounds(self) -> None:
-        n, mp, r = self.arm.n, self.via_points, self.num_posture_params
-        angle_low = np.maximum(-np.pi, self.arm.position_lower_rad)
-        angle_high = np.minimum(np.pi, self.arm.position_upper_rad)
-        joints = self.arm.joint_names
-        rows, names = [], []
-        for v in range(1, mp + 1):
-            for j in range(n):
-                rows.append((angle_low[j], angle_high[j]))
-                names.append(f"via{v}_q[{joints[j]}] (rad)")
-        for v in range(1, mp + 1):
-            for j in range(n):
-                rows.append((-VIA_VELOCITY_BOUND_RAD_S, VIA_VELOCITY_BOUND_RAD_S))
-                names.append(f"via{v}_qd[{joints[j]}] (rad/s)")
-        for s in range(1, mp + 2):
-            rows.append(SEGMENT_TIME_BOUNDS_S)
-            names.append(f"T{s} (s)")
-        for k in range(1, r + 1):
-            rows.append((-np.pi, np.pi))
-            names.append(f"z{k} (rad)")
-        self.bounds = np.array(rows, float)
-        self.names = names
-
     # -------------------------------------------------------------------------- layout
     @property
     def dim(self) -> int:
         """Length D of the decision vector."""
-        return len(self.bounds)
+        return self.layout.dim
 
     def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(B, D) decision vectors → via_q (B, mp, n), via_qd (B, mp, n), times (B, mp+1), z (B, r)."""
-        n, mp = self.arm.n, self.via_points
-        batch = X.shape[0]
-        via_q = X[:, : mp * n].reshape(batch, mp, n)
-        via_qd = X[:, mp * n : 2 * mp * n].reshape(batch, mp, n)
-        times = X[:, 2 * mp * n : 2 * mp * n + mp + 1]
-        z = X[:, 2 * mp * n + mp + 1 :]
-        return via_q, via_qd, times, z
+        return self.layout.split(X)
 
     def q_goal(self, z: np.ndarray) -> np.ndarray:
         """(B, n) goal angles in rad for posture parameters z (B, r)."""
@@ -421,19 +394,9 @@ class PlanningProblem:
         )
 
     def time_scaled(self, x: np.ndarray, scales: np.ndarray) -> np.ndarray:
-        """The same path at other speeds: (S, D) decision vectors for (S,) time scales s.
-
-        Segment times are multiplied by s and via velocities divided by s; the polynomial through
-        the same boundary conditions is then q(t / s), so angles and the tip path are unchanged
-        while velocities scale by 1/s and accelerations by 1/s².
-        """
-        x = self._as_batch(x)[0]
-        scales = np.asarray(scales, float)[:, None]
-        n, mp = self.arm.n, self.via_points
-        X = np.repeat(x[None], len(scales), axis=0)
-        X[:, mp * n : 2 * mp * n] /= scales
-        X[:, 2 * mp * n : 2 * mp * n + mp + 1] *= scales
-        return X
+        """The same path at other speeds: (S, D) decision vectors for (S,) time scales s
+        (:meth:`DecisionLayout.time_scaled <abc_traj.motion.decision.DecisionLayout.time_scaled>`)."""
+        return self.layout.time_scaled(self._as_batch(x)[0], scales)
 
     def dense_excess(self, X: np.ndarray) -> np.ndarray:
         """(B,) torque, joint and velocity-limit excess at the dense re-check, against the true
