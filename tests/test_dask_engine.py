@@ -4,8 +4,10 @@ tasks run again and the time lost counted; scheduler addresses checked before an
 import math
 import os
 import signal
+import socket
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -20,6 +22,21 @@ def test_engine_yields_every_task_once_with_its_result_or_error():
     assert isinstance(outcomes[1][2], ValueError) and outcomes[0][2] is None
     assert list(map_tasks(math.sqrt, [])) == []
     assert (attempts.lost_workers, attempts.retries, attempts.lost_time_s(0)) == (0, 0, 0.0)
+
+
+def test_the_embedded_cluster_leaves_the_dashboard_port_of_another_cluster_alone():
+    held = socket.socket()
+    try:
+        held.bind(("", 8787))  # as a dask cluster of the user's would hold it (or something else already does)
+        held.listen()
+    except OSError:
+        pass
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # dask warns when the port it wants is in use
+            assert [r for _, r, _ in map_tasks(math.sqrt, [4.0], workers=1)] == [2.0]
+    finally:
+        held.close()
 
 
 def die_once(marker: str) -> str:

@@ -89,7 +89,9 @@ def _client(scheduler: str | None, workers: int):
     logger.setLevel(logging.WARNING)
     try:
         with SignalGuard() as guard:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+            # no dashboard; its HTTP server (health checks) on a free port, so that a dask cluster
+            # of the user's on 8787 brings no warning about a port in use
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                                    scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
         with cluster:
             guard.check()
