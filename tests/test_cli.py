@@ -560,12 +560,16 @@ def test_a_named_variant_is_refused_with_settings_that_contradict_it(argv, messa
 
 @pytest.mark.slow
 def test_a_registered_optimiser_plans_from_the_command_line_and_its_result_plans_again(tmp_path):
+    from abc_traj.planning.hybrid import repair_evaluations
+
     out = tmp_path / "out"
     proc = run_plan(PLANAR_2R, "--method", "random search", "--evals", 300, "--out", out)
     assert proc.returncode == 0, proc.stderr
     assert "method random search, 300 evaluations" in proc.stdout and "ABC colony" not in proc.stdout
     document = load_result(out)
-    assert document["optimizer"]["method"] == "random search" and document["optimizer"]["nfev"] <= 300
+    # the search has all but the timing repair's share, the repair at least one dense check (10) of that share
+    searched = 300 - repair_evaluations(300)
+    assert document["optimizer"]["method"] == "random search" and searched + 10 <= document["optimizer"]["nfev"] <= 300
     again = run_plan("--scene", out / "result.json", "--out", tmp_path / "again")
     assert again.returncode == 0, again.stderr
     assert load_result(tmp_path / "again")["solution"]["x"] == document["solution"]["x"]

@@ -224,7 +224,7 @@ class LaunchFace:
 
     def __init__(self, problem: PlanningProblem, reach: float):
         n = problem.arm.n
-        self.q_start, self.n, self.first_via_velocity = problem.q_start, n, problem.layout.via_velocities.start
+        self.q_start, self.n, self.via_velocity_index = problem.q_start, n, problem.layout.via_velocities.start
         self.full_bounds = problem.bounds
         margin = problem.joint_margin_rad
         inside = np.column_stack([problem.arm.position_lower_rad + margin, problem.arm.position_upper_rad - margin])
@@ -239,7 +239,7 @@ class LaunchFace:
 
     def to_x(self, Y: np.ndarray) -> np.ndarray:
         """Face points (B, D − 1) → decision vectors (B, D)."""
-        n, T, v = self.n, self.shortest_s, self.first_via_velocity
+        n, T, v = self.n, self.shortest_s, self.via_velocity_index
         X = np.empty((len(Y), len(self.full_bounds)))
         X[:, self.keep] = Y
         X[:, self.t1] = T

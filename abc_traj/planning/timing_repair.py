@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..motion.decision import SEGMENT_TIME_BOUNDS_S
 from .problem import DENSE_FACTOR, PlanningProblem
 
 __all__ = ["stretch_timing"]
@@ -27,8 +28,8 @@ def stretch_timing(problem: PlanningProblem, x: np.ndarray, max_evals: int) -> t
         return x, 1.0, min(DENSE_FACTOR, max_evals)
     nfev = DENSE_FACTOR
     batch = min(8, (max_evals - nfev) // DENSE_FACTOR)
-    times = problem.layout.segment_times
-    slowest = float(np.min(problem.bounds[times, 1] / np.asarray(x, float)[times]))
+    times = problem.split(np.atleast_2d(x))[2][0]
+    slowest = SEGMENT_TIME_BOUNDS_S[1] / times.max()
     if slowest <= 1.0 or batch < 1:
         return x, 1.0, nfev
     failed, held = 1.0, None
