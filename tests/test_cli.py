@@ -146,6 +146,14 @@ def test_the_default_plan_keeps_the_urdfs_velocity_limits_and_shows_its_speeds(t
     assert np.all(speeds <= 10.0) and speeds[0] > 9.9  # the fastest plan rides the shoulder's limit
     np.testing.assert_allclose(document["fitness"]["peak_velocity"], speeds)
     assert re.search(r"peak speed +shoulder 10 / 10 rad/s, elbow [0-9.e-]+ / 10 rad/s", proc.stdout)
+    # the timing repair stretched the search's best point for the dense check: the report and the
+    # progress bar (which follow the search) give both the search's f and the plan's
+    scale, searched = document["optimizer"]["time_scale"], document["history"]["best_f"][-1]
+    assert scale > 1 and document["fitness"]["f"] > searched
+    planned = document["fitness"]["f"]
+    assert (f"stretched x{scale:.6g} so that the dense check keeps the torque and velocity limits"
+            f" (the search's best f: {searched:.6g})") in proc.stdout
+    assert f"best feasible f {searched:.6g}, the plan's {planned:.6g} (timing x{scale:.6g})" in proc.stderr
     replanned = run_plan("--scene", tmp_path / "out" / "result.json", "--velocity-limits", "none",
                          "--out", tmp_path / "free")
     assert replanned.returncode == 0, replanned.stderr

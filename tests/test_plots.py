@@ -65,7 +65,13 @@ def test_the_convergence_of_a_retimed_plan_says_its_f_is_the_planned_timings(mon
     plots.plot_plan(run, tmp_path, retimed_f=15.4581, **options)
     plots.plot_plan(run, tmp_path, retimed_f=float("nan"), **options)  # a retimed file that does not give it
     plots.plot_plan(run, tmp_path, **options)
+    # the timing repair stretched the search's best point: the figure ends on the search's f and says so
+    plots.plot_plan(run, tmp_path, stretched=(1.00049, 15.5401), **options)
+    plots.plot_plan(run, tmp_path, stretched=(1.0, 15.5352), **options)
     titles = [figure.axes[0].get_title() for figure in figures[2::4]]
     assert titles[0].endswith("(the search's f, of the planned timing; the retimed motion shown: f = 15.4581)")
     assert titles[1].endswith("(the search's f, of the planned timing)")
-    assert "planned timing" not in titles[2]
+    assert "planned timing" not in titles[2] and "\n" not in titles[2]
+    assert titles[3].endswith("(the search's f; the plan, its timing stretched x1.00049 for the dense check:"
+                              " f = 15.5401)")
+    assert "\n" not in titles[4]

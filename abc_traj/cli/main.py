@@ -106,7 +106,7 @@ def _write_outputs(
             history=_history(document),
             obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
             robot=Path(arm.urdf_path).stem, link_radii_m=problem.link_radii_m,
-            retimed_f=reference.terms.f if retime else None,
+            retimed_f=reference.terms.f if retime else None, stretched=_stretched(document),
         ),
         lambda: replay.write_replay_html(staging / "replay.html", arm, run.t_s, run.q_rad, label=run.label,
                                          panel=panel_lines(document), **scene),
@@ -164,6 +164,10 @@ def _plan_and_write(
         result = plan(problem, **settings.plan_arguments(), progress=progress, time_limit_s=args.time_limit)
         if bar is not None:
             bar.update(result.optimizer.nfev - bar.n)  # the polish, if any, reports no cycles
+            if result.time_scale != 1.0:  # the bar's best is the search's; the plan is that, stretched
+                bar.set_postfix_str(f"best feasible f {result.optimizer.fun:.6g}, the plan's"
+                                    f" {result.solution.terms.f:.6g} (timing x{result.time_scale:.6g})",
+                                    refresh=False)
     finally:
         if bar is not None:
             bar.close()
@@ -192,6 +196,13 @@ def _plan_and_write(
     written = write_folder(args.out, fill)
     (run, document), = shown
     return result, written, run, document
+
+
+def _stretched(document: dict) -> tuple[float, float] | None:
+    """(time scale, the plan's f) where the timing repair stretched the search's best point (files
+    of earlier versions have no scale: None)."""
+    scale = document.get("optimizer", {}).get("time_scale", 1.0)
+    return None if scale == 1.0 else (float(scale), float(document["fitness"]["f"]))
 
 
 def _history(document: dict) -> tuple:
@@ -347,6 +358,7 @@ def _plot_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
         history=_history(r.document),
         obstacles=r.obstacles, margin_m=r.margin_m, start=r.start, goal=r.goal, robot=arm.urdf_path.stem,
         link_radii_m=r.link_radii_m, retimed_f=shown_fitness(r.document).get("f", math.nan) if r.retimed else None,
+        stretched=_stretched(r.document),
     ))
     print(f"wrote {', '.join(p.name for p in written)} to {out}/")
     return Done(0, f"the figures are in {out}/")

@@ -126,7 +126,8 @@ def format_report(result: PlanResult, retimed: TimeOptimal | None = None) -> str
     polish = f", {opt.polish_nfev} in the {local}" if opt.polish_nfev else ""
     if result.time_scale != 1.0:
         lines.append(f"  timing         stretched x{result.time_scale:.6g} "
-                     "so that the dense check keeps the torque and velocity limits")
+                     "so that the dense check keeps the torque and velocity limits"
+                     f" (the search's best f: {opt.fun:.6g})")
     if result.colony_size:  # the bee colony methods
         how = f"{opt.nit} ABC cycles, {opt.nscout} scouts{polish}"
     else:  # a minimiser of abc_traj.optimize.registry (the report keeps its words of the flat layout)

@@ -265,6 +265,7 @@ def plot_plan(
     robot: str | None = None,
     link_radii_m: np.ndarray | None = None,
     retimed_f: float | None = None,
+    stretched: tuple[float, float] | None = None,
 ) -> list[Path]:
     """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
     segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f) or
@@ -273,7 +274,9 @@ def plot_plan(
 
     ``retimed_f``: ``run`` is the plan's path retimed, whose f this is (NaN where a saved result
     does not give it); the convergence figure, the search's, then says its f is the planned
-    timing's and gives the retimed motion's beside it.
+    timing's and gives the retimed motion's beside it. ``stretched`` = (time scale, f): the plan is the
+    search's best point with its timing stretched by that scale for the dense check (the timing
+    repair), whose f this is; the convergence figure, which ends on the search's best f, says so.
     """
     out_dir = Path(out_dir)
     boundaries = [np.cumsum(segment_times_s)[:-1]]
@@ -282,6 +285,9 @@ def plot_plan(
     if retimed_f is not None:
         shown = "" if np.isnan(retimed_f) else f"; the retimed motion shown: f = {retimed_f:.6g}"
         title += f"\n(the search's f, of the planned timing{shown})"
+    elif stretched is not None and stretched[0] != 1.0:
+        title += (f"\n(the search's f; the plan, its timing stretched x{stretched[0]:.6g} for the dense check:"
+                  f" f = {stretched[1]:.6g})")
     return [
         plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
                           segment_boundaries_s=boundaries, robot=robot),
