@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from abc_traj.model.plane_geometry import posture_angles
 from abc_traj.motion.decision import DecisionLayout
 from abc_traj.motion.trajectory import ViaPointTrajectory
 
@@ -61,3 +62,29 @@ def test_a_time_scaled_vector_keeps_the_path_and_divides_velocities_by_s_and_acc
     np.testing.assert_allclose(after.qd, before.qd / scale, atol=1e-10)
     np.testing.assert_allclose(after.qdd, before.qdd / scale**2, atol=1e-9)
     np.testing.assert_array_equal(x, layout.time_scaled(x, [scale, 1.0])[1])  # the input is untouched
+
+
+def test_the_first_posture_parameter_closes_a_circle_and_wraps_onto_it():
+    layout = DecisionLayout(joints=4, via_points=1, posture_params=2)
+    np.testing.assert_array_equal(layout.periods[layout.posture], [2 * np.pi, 0.0])
+    assert not layout.periods[: layout.posture.start].any()
+    # z1 = −π and π are one pose, and poses either side of the cut are as near as the parameters
+    lengths, point = np.array([0.4, 0.3, 0.3, 0.2]), np.array([0.5, 0.4])
+    eps = 1e-6
+    z = np.array([[-np.pi, 0.3], [np.pi, 0.3], [-np.pi + eps, 0.3], [np.pi - eps, 0.3]])
+    angles = posture_angles(point, z, lengths)
+    np.testing.assert_allclose(angles[0], angles[1], atol=1e-12)
+    np.testing.assert_allclose(angles[2], angles[3], atol=1e-4)
+    tips = (lengths * np.stack([np.cos(angles), np.sin(angles)], axis=-1).transpose(0, 2, 1)).sum(axis=-1)
+    np.testing.assert_allclose(tips, np.tile(point, (4, 1)), atol=1e-9)
+    # wrapped takes a widened entry back by whole periods and leaves every other entry to the bit
+    X = np.random.default_rng(0).uniform(-1, 1, (3, layout.dim))
+    X[:, layout.posture.start] = [1.5 * np.pi, -1.75 * np.pi, 0.5]
+    out = layout.wrapped(X)
+    np.testing.assert_allclose(out[:, layout.posture.start], [-0.5 * np.pi, 0.25 * np.pi, 0.5], atol=1e-15)
+    np.testing.assert_array_equal(np.delete(out, layout.posture.start, 1), np.delete(X, layout.posture.start, 1))
+    assert out[2, layout.posture.start] == 0.5
+    # without a posture nothing is periodic and nothing changes
+    free = DecisionLayout(joints=2, via_points=1)
+    plain = X[:, : free.dim]
+    assert not free.periods.any() and free.wrapped(plain) is plain

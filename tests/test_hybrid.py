@@ -74,6 +74,47 @@ def test_a_point_of_the_launch_face_hands_the_second_segment_its_acceleration(ar
     np.testing.assert_allclose(samples.qdd[0, at_via], a, atol=1e-7)
 
 
+def test_the_launch_face_wraps_the_periodic_posture_parameter_onto_its_circle(arm3):
+    # a goal inside the reach, so that the posture matters (at full reach every z is the straight arm)
+    problem = PlanningProblem(arm3, (0, -0.76), (0.5, 0.1), velocity_limits_rad_s="none")
+    face = LaunchFace(problem, 0.025)
+    assert face.periods[-1] == 2 * np.pi and not face.periods[:-1].any()
+    y = np.array([[0.1, 0.2, 0.3, 0.1, -0.1, 0.2, 0.9, 1.5 * np.pi]])
+    x = face.to_x(y)[0]
+    assert x[problem.layout.posture.start] == pytest.approx(-0.5 * np.pi, abs=1e-15)
+    np.testing.assert_array_equal(problem.decode(x).q_goal, problem.q_goal(np.array([[-0.5 * np.pi]]))[0])
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_refinements_cross_the_cut_of_the_posture_circle_and_the_problem_sees_only_its_box(monkeypatch, periodic):
+    from abc_traj.motion.decision import DecisionLayout
+    from abc_traj_studies.experiments import problem_of
+
+    # a random 4-link scene whose good plans have z1 at ±π, where the problem's box cuts the circle
+    problem = problem_of("random 3869115933")
+    z1 = problem.layout.posture.start
+    beyond, seen = [], []
+    wrapped, evaluate = DecisionLayout.wrapped, problem.evaluate
+    monkeypatch.setattr(DecisionLayout, "wrapped",
+                        lambda self, X: beyond.append(np.abs(np.asarray(X)[..., z1]) > np.pi) or wrapped(self, X))
+    monkeypatch.setattr(problem, "evaluate", lambda X, **options: seen.append(np.array(X)) or evaluate(X, **options))
+    result = plan(problem, max_evals=3000, seed=0, settings=HybridSettings(periodic_posture=periodic))
+    crossed = int(sum(np.sum(b) for b in beyond))
+    points = np.concatenate(seen)
+    assert (points >= problem.bounds[:, 0]).all() and (points <= problem.bounds[:, 1]).all()
+    if periodic:
+        assert crossed > 0 and result.feasible and abs(result.solution.z[0]) > 3.1
+    else:
+        assert crossed == 0
+
+
+def test_without_a_periodic_entry_the_setting_changes_nothing(arm2):
+    problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")
+    plans = [plan(problem, max_evals=2000, seed=3, settings=HybridSettings(periodic_posture=periodic))
+             for periodic in (True, False)]
+    np.testing.assert_array_equal(plans[0].solution.x, plans[1].solution.x)
+
+
 def test_the_launch_face_search_finds_the_2r_optimum_that_lies_on_it(arm2):
     # The free 2R optimum waits 0.1 s at the start (docs/RESULTS.md): a point of the face with a = v = 0.
     problem = PlanningProblem(arm2, (0, -REACH_2R), (REACH_2R, 0), velocity_limits_rad_s="none")

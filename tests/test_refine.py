@@ -168,3 +168,14 @@ def test_distinct_best_skips_near_duplicates_in_debs_order():
     violations = np.array([0.0, 0.0, 0.0, 0.0, 3.0])  # the last is infeasible: ranked last
     chosen = distinct_best(points, values, violations, [(0, 10), (0, 10)], count=3, min_distance=0.1)
     np.testing.assert_array_equal(chosen, [[2.0, 2.0], [0.05, 0.0], [1.0, 1.0]])
+
+
+def test_distinct_best_measures_a_periodic_coordinate_the_short_way_round():
+    # the second point is the first a period on; the third is near the first across the cut at ±π
+    points = np.array([[0.5, 1.0], [0.5 + 2 * np.pi, 1.0], [-np.pi + 0.1, 1.0], [np.pi - 0.1, 1.0], [3.0, 9.0]])
+    values, violations = np.arange(5.0), np.zeros(5)
+    bounds = [(-2 * np.pi, 2 * np.pi), (0, 10)]
+    plain = distinct_best(points, values, violations, bounds, count=5, min_distance=0.1)
+    assert len(plain) == 5  # on the line every point is far from every other
+    cyclic = distinct_best(points, values, violations, bounds, count=5, min_distance=0.1, periods=[2 * np.pi, 0])
+    np.testing.assert_array_equal(cyclic, points[[0, 2, 4]])

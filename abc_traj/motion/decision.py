@@ -48,6 +48,24 @@ class DecisionLayout:
     def posture(self) -> slice:
         return slice(self.segment_times.stop, self.segment_times.stop + self.posture_params)
 
+    @property
+    def periods(self) -> np.ndarray:
+        """(D,) period of each entry in rad, 0 where it has none: the first posture parameter is an
+        angle on a circle (z₁ = −π and π are the same pose, docs/METHOD.md §1)."""
+        periods = np.zeros(self.dim)
+        periods[self.posture][:1] = 2 * np.pi
+        return periods
+
+    def wrapped(self, X: np.ndarray) -> np.ndarray:
+        """Decision vectors (B, D) or (D,) with their periodic entries taken into [−π, π] (the same poses);
+        entries already there are returned as they are, to the bit."""
+        periods = self.periods
+        if not periods.any():
+            return X
+        X = np.array(X, float)
+        X -= periods * np.round(np.divide(X, periods, out=np.zeros_like(X), where=periods > 0))
+        return X
+
     def split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(B, D) decision vectors → via angles (B, mp, n) rad, via velocities (B, mp, n) rad/s,
         segment times (B, mp + 1) s and posture z (B, r) rad, as views of X."""

@@ -287,15 +287,26 @@ def slsqp(
 
 def distinct_best(
     points: np.ndarray, values: np.ndarray, violations: np.ndarray, bounds: Any, count: int,
-    min_distance: float = 0.1,
+    min_distance: float = 0.1, periods: Any = None,
 ) -> np.ndarray:
     """Up to ``count`` of ``points`` (B, D), best first by Deb's rules, each at least
-    ``min_distance`` (a share of the bounds' widths, Euclidean) from those chosen before it."""
+    ``min_distance`` (a share of the bounds' widths, Euclidean) from those chosen before it.
+
+    ``periods`` (D,), 0 where none: a coordinate with a period is measured the short way round
+    its circle, so that two copies of one point a period apart count as the same."""
     bounds = np.asarray(bounds, float)
     span = bounds[:, 1] - bounds[:, 0]
+    periods = np.zeros(len(span)) if periods is None else np.asarray(periods, float)
+    cyclic = periods > 0
+
+    def apart(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        step = a - b
+        step[cyclic] -= periods[cyclic] * np.round(step[cyclic] / periods[cyclic])
+        return step
+
     chosen: list[np.ndarray] = []
     for i in deb_order(np.asarray(values, float), np.asarray(violations, float)):
-        if all(np.linalg.norm((points[i] - c) / span) >= min_distance for c in chosen):
+        if all(np.linalg.norm(apart(points[i], c) / span) >= min_distance for c in chosen):
             chosen.append(points[i])
         if len(chosen) == count:
             break

@@ -55,6 +55,8 @@ class HybridSettings:
     # (:func:`waits`)
     own_finish: float = 0.0  # share of each search's last refinement it runs itself; the rest of both goes to
     # the search with the better plan then (1: each search to its end, 0: all to the better one)
+    periodic_posture: bool = True  # refinements and polishes take the goal posture's periodic parameter round
+    # its whole circle from their start, wrapped back (false: within the problem's box, cut at ±π)
 
     def __post_init__(self) -> None:
         shares = ("global_share", "start_share", "sigma", "epsilon_share", "face_offset")
@@ -225,7 +227,7 @@ class LaunchFace:
     def __init__(self, problem: PlanningProblem, reach: float):
         n = problem.arm.n
         self.q_start, self.n, self.via_velocity_index = problem.q_start, n, problem.layout.via_velocities.start
-        self.full_bounds = problem.bounds
+        self.layout, self.full_bounds = problem.layout, problem.bounds
         margin = problem.joint_margin_rad
         inside = np.column_stack([problem.arm.position_lower_rad + margin, problem.arm.position_upper_rad - margin])
         self.via_bounds = np.where(inside[:, :1] < inside[:, 1:], inside, problem.bounds[:n])
@@ -236,16 +238,17 @@ class LaunchFace:
         reach_rad_s2 = 12 * reach * widths / self.shortest_s**2
         self.bounds = problem.bounds[self.keep].copy()
         self.bounds[:n] = np.column_stack([-reach_rad_s2, reach_rad_s2])
+        self.periods = problem.layout.periods[self.keep]
 
     def to_x(self, Y: np.ndarray) -> np.ndarray:
-        """Face points (B, D − 1) → decision vectors (B, D)."""
+        """Face points (B, D − 1) → decision vectors (B, D), periodic entries wrapped onto their circle."""
         n, T, v = self.n, self.shortest_s, self.via_velocity_index
         X = np.empty((len(Y), len(self.full_bounds)))
         X[:, self.keep] = Y
         X[:, self.t1] = T
         X[:, :n] = np.clip(self.q_start + X[:, v : v + n] * T / 2 - Y[:, :n] * T**2 / 12,
                            self.via_bounds[:, 0], self.via_bounds[:, 1])
-        return np.clip(X, self.full_bounds[:, 0], self.full_bounds[:, 1])
+        return np.clip(self.layout.wrapped(X), self.full_bounds[:, 0], self.full_bounds[:, 1])
 
 
 def evaluations_within(problem: PlanningProblem, seconds: float, colony_size: int, seed: int | None) -> tuple[int, int]:
@@ -327,16 +330,20 @@ def _search(problem: PlanningProblem, settings: HybridSettings, record: Recorder
         face_evals = 0
     own_finish = settings.own_finish if face_evals else 0.0  # alone, the box search gets the rest anyway
     seeds = np.random.SeedSequence(seed).spawn(5)
-    snaps = (lambda x: waits(problem, x)) if settings.wait_snaps else None
-    searches.append(_Search("box", record, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
-                            seeds[:2], progress, launch=lambda x, keep: launched(problem, x, keep),
-                            own_finish=own_finish, snaps=snaps))
+    layout = problem.layout
+    # Refinements may take a periodic posture parameter past ±π: the box search's points are wrapped back.
+    periodic = settings.periodic_posture and bool(layout.periods.any())
+    box_func = (lambda X, **options: record(layout.wrapped(X), **options)) if periodic else record
+    snaps = (lambda x: waits(problem, layout.wrapped(x))) if settings.wait_snaps else None
+    searches.append(_Search("box", box_func, problem.bounds, search_evals - face_evals, settings, colony_size, limit,
+                            seeds[:2], progress, launch=lambda x, keep: launched(problem, layout.wrapped(x), keep),
+                            own_finish=own_finish, snaps=snaps, periods=layout.periods if periodic else None))
     overall = progress and (lambda *_: progress(record.nfev, feasible_value(*record.best[1:])))
     if face_evals:
         face = LaunchFace(problem, settings.face_offset)
         searches.append(_Search("launch face", lambda Y, **options: record(face.to_x(Y), **options), face.bounds,
                                 face_evals, settings, colony_size, limit, seeds[2:4], overall, launch=None,
-                                own_finish=own_finish, snaps=None))
+                                own_finish=own_finish, snaps=None, periods=face.periods if periodic else None))
     # The rest of the search budget to the search with the better plan, in its coordinates.
     box, last = searches[0], searches[-1]
     winner = last if abc.deb_better(*last.record.best[1:], *box.record.best[1:]) else box
@@ -350,14 +357,18 @@ def _search(problem: PlanningProblem, settings: HybridSettings, record: Recorder
 
 class _Search:
     """Colony, refinements of its distinct best, launches of the best, and the best to the end:
-    ``budget`` evaluations of ``func`` in ``bounds``, of which this last refinement runs ``own_finish``."""
+    ``budget`` evaluations of ``func`` in ``bounds``, of which this last refinement runs ``own_finish``.
+    A coordinate with a period in ``periods`` (0: none) is measured round its circle when starts are
+    chosen, and refinements and polishes take it round the whole circle from their start (``func``
+    wraps it back)."""
 
     def __init__(self, name: str, func: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], bounds: np.ndarray,
                  budget: int, settings: HybridSettings, colony_size: int, limit: int | None,
                  seeds: list[np.random.SeedSequence], progress: Callable[[int, float], object] | None,
                  launch: Callable[[np.ndarray, bool], np.ndarray] | None, own_finish: float,
-                 snaps: Callable[[np.ndarray], np.ndarray] | None):
+                 snaps: Callable[[np.ndarray], np.ndarray] | None, periods: np.ndarray | None = None):
         self.name, self.bounds, self.settings, self.progress = name, bounds, settings, progress
+        self.periods = periods
         self.snaps = snaps
         self.record = record = Recorder(func, history=False)  # the run's record keeps the values
         colony_evals = max(int(settings.global_share * budget), colony_size // 2)
@@ -372,7 +383,7 @@ class _Search:
             # The colony kept violations less a tolerance that has run out since: rank by the true ones.
             values, violations = record(self.colony.population)
             starts = refine.distinct_best(self.colony.population, values, violations, bounds, settings.starts,
-                                          settings.start_distance)
+                                          settings.start_distance, periods)
         per_start = int(settings.start_share * budget)
         refined = all(self.refine_from(x0, min(per_start, budget - record.nfev), rng) for x0 in starts)
         for keep_velocity in settings.launch_velocities if refined and launch else ():
@@ -394,13 +405,25 @@ class _Search:
         evals -= snaps_used
         slsqp_budget = min(evals, slsqp_evals)
         if slsqp_budget > len(self.bounds):  # one gradient at least
-            slsqp_used = int(refine.slsqp(self.record, self.record.best[0], self.bounds, max_evals=slsqp_budget).nfev)
+            x0 = self.record.best[0]
+            slsqp_used = int(refine.slsqp(self.record, x0, self.around(x0), max_evals=slsqp_budget).nfev)
         if evals > slsqp_used:
-            nelder_mead_used = int(refine.nelder_mead(self.record, self.record.best[0], self.bounds,
+            x0 = self.record.best[0]
+            nelder_mead_used = int(refine.nelder_mead(self.record, x0, self.around(x0),
                                                       max_evals=evals - slsqp_used, penalty=self._penalty()).nfev)
         if self.progress is not None:
             self.progress(self.record.nfev, feasible_value(*self.record.best[1:]))
         return snaps_used, slsqp_used, nelder_mead_used
+
+    def around(self, x0: np.ndarray) -> np.ndarray:
+        """The box of a refinement or polish from ``x0``: the search's, with each periodic coordinate
+        on its whole circle centred on ``x0``, so that no wall cuts a basin where the circle is cut."""
+        if self.periods is None:
+            return self.bounds
+        cyclic = self.periods > 0
+        bounds = self.bounds.copy()
+        bounds[cyclic] = x0[cyclic, None] + np.outer(self.periods[cyclic] / 2, [-1.0, 1.0])
+        return bounds
 
     def _penalty(self) -> float | None:
         """The refinements' penalty weight, scaled by the best f so far so that it does not depend
@@ -415,7 +438,7 @@ class _Search:
         """CMA-ES from ``x0`` for ``evals``; False where too few are left for one generation."""
         settings, penalty = self.settings, self._penalty()
         try:
-            refine.cmaes(self.record, x0, self.bounds, max_evals=evals, sigma0=settings.sigma,
+            refine.cmaes(self.record, x0, self.around(x0), max_evals=evals, sigma0=settings.sigma,
                          restarts=restarts, tol_step=settings.converged_step,
                          population_growth=settings.population_growth, penalty=penalty,
                          restart_generations=restart_generations, rng=rng)
