@@ -75,3 +75,43 @@ def test_the_convergence_of_a_retimed_plan_says_its_f_is_the_planned_timings(mon
     assert titles[3].endswith("(the search's f; the plan, its timing stretched x1.00049 for the dense check:"
                               " f = 15.5401)")
     assert "\n" not in titles[4]
+
+
+def _figures(monkeypatch) -> list:
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    return figures
+
+
+def test_the_torque_axis_fits_a_gentle_motion_and_names_the_limits_left_off_it(monkeypatch, tmp_path, arm2):
+    figures = _figures(monkeypatch)
+    t = np.linspace(0, 1, 40)
+    tau = np.column_stack([1.2 * np.sin(3 * t), 0.4 * np.cos(3 * t)])  # peaks 1.2 and 0.4 N·m
+    run = plots.Run("2R", t, np.zeros((40, 2)), tau, arm2.chain_points(np.zeros((40, 2))))
+    plots.plot_torques([run], arm2.joint_names, np.array([45.0, 20.0]), tmp_path / "t.png")
+    plots.plot_torques([run], arm2.joint_names, np.array([1.0, np.inf]), tmp_path / "t.png")
+    gentle, over = (figure.axes[0] for figure in figures)
+    peak = np.abs(tau).max()
+    # limits of 45 and 20 N·m would squash a 1.2 N·m motion: the axis fits the motion, a note names them
+    assert gentle.get_ylim() == (-1.1 * peak, 1.1 * peak)
+    notes = [text.get_text() for text in gentle.texts]
+    assert "limits off this axis: shoulder ±45 N·m (peak 3 %), elbow ±20 N·m (peak 2 %)" in notes
+    assert not gentle.collections and "dashed" not in gentle.get_title()
+    # a limit the motion passes is drawn, and the torque beyond it shaded: from 1 to 1.2 N·m
+    assert over.get_ylim() == (-1.1 * peak, 1.1 * peak) and "dashed: limits" in over.get_title()
+    (shading,) = over.collections
+    assert shading.get_label() == "over the limit"
+    heights = shading.get_paths()[0].vertices[:, 1]
+    assert heights.min() >= 1.0 - 1e-12 and heights.max() == peak
+
+
+def test_the_joint_limits_legend_is_in_no_joints_colour(monkeypatch, tmp_path, arm2):
+    figures = _figures(monkeypatch)
+    q = np.linspace([-1.5, 0.0], [0.0, 0.5], 40)
+    run = plots.Run("2R", np.linspace(0, 1, 40), q, np.zeros_like(q), arm2.chain_points(q))
+    plots.plot_joint_angles([run], arm2.joint_names, tmp_path / "q.png",
+                            limits_rad=(arm2.position_lower_rad, arm2.position_upper_rad))
+    legend = figures[0].axes[0].get_legend()
+    entries = dict(zip([text.get_text() for text in legend.get_texts()], legend.get_lines(), strict=True))
+    assert entries["shoulder"].get_color() == "C0" and entries["elbow"].get_color() == "C1"
+    assert entries["joint limits (in each joint's colour)"].get_color() == "0.3"

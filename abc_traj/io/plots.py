@@ -91,9 +91,10 @@ def plot_joint_angles(
         for j, bounds in enumerate(zip(*limits_rad, strict=True)):
             for bound in bounds:
                 if np.isfinite(bound):
-                    ax.axhline(bound, color=colours[j], lw=0.9, ls=":", alpha=0.8,
-                               label=None if labelled else "joint limits")
+                    ax.axhline(bound, color=colours[j], lw=0.9, ls=":", alpha=0.8)
                     labelled = True
+        if labelled:  # one entry for every joint's limits, in no joint's colour
+            ax.plot([], [], color="0.3", lw=0.9, ls=":", label="joint limits (in each joint's colour)")
     labelled = False
     for r, boundaries in enumerate(segment_boundaries_s):
         for boundary in boundaries:
@@ -110,15 +111,37 @@ def plot_torques(
     runs: Sequence[Run], joint_names: Sequence[str], torque_limits_Nm: np.ndarray, path: Path,
     *, robot: str | None = None,
 ) -> Path:
-    """Joint torques against time with ± the torque limits (paper's figure 4)."""
+    """Joint torques against time with ± the torque limits (paper's figure 4), torque over a limit
+    shaded. The axis fits the motion: a limit more than twice the largest torque drawn is left off
+    it and named in a note with the peak's share of it, so that a gentle motion stays readable."""
     fig, ax, colours = _time_series(runs, joint_names, "tau_Nm", "torque (N·m)")
-    for j, limit in enumerate(np.asarray(torque_limits_Nm, float)):
-        if np.isfinite(limit):
+    limits = np.asarray(torque_limits_Nm, float)
+    peaks = np.max([np.abs(run.tau_Nm).max(axis=0) for run in runs], axis=0)  # (n,) N·m
+    reach = 1.1 * max(float(peaks.max()), 1e-9)
+    shown = np.isfinite(limits) & (limits <= 2 * peaks.max())
+    off_axis, shaded = [], False
+    for j, limit in enumerate(limits):
+        if shown[j]:
+            reach = max(reach, 1.1 * limit)
             ax.axhline(limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
             ax.axhline(-limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
             ax.annotate(f"±{limit:g} N·m", (0.0, limit), xycoords=("axes fraction", "data"),
                         fontsize=7, color=colours[j], va="bottom")
-    ax.set_title(_titled("Joint torques", robot, runs) + " (dashed: limits)")
+        elif np.isfinite(limit):
+            off_axis.append(f"{joint_names[j]} ±{limit:g} N·m (peak {100 * peaks[j] / limit:.0f} %)")
+        for run in runs if np.isfinite(limit) else ():
+            tau = run.tau_Nm[:, j]
+            over = np.abs(tau) > limit
+            if over.any():
+                ax.fill_between(run.t_s, np.clip(tau, -limit, limit), tau, where=over, color="C3", alpha=0.35,
+                                lw=0, label=None if shaded else "over the limit")
+                shaded = True
+    ax.set_ylim(-reach, reach)
+    if off_axis:
+        ax.annotate("limits off this axis: " + ", ".join(off_axis), (0.01, 0.02), xycoords="axes fraction",
+                    fontsize=7, color="0.3")
+    ax.legend(fontsize=8)
+    ax.set_title(_titled("Joint torques", robot, runs) + (" (dashed: limits)" if shown.any() else ""))
     return _save(fig, path)
 
 
