@@ -24,6 +24,7 @@ OUTPUTS = {
     "result.json",
     "trajectory.csv",
     "joint_angles.png",
+    "velocities.png",
     "torques.png",
     "convergence.png",
     "motion.png",
@@ -529,7 +530,7 @@ def test_plot_redraws_the_figures_of_a_saved_result(tmp_path):
     proc = abc_traj("plot", FIRST_FORMAT, "--out", tmp_path / "figures")
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == [
-        "convergence.png", "joint_angles.png", "motion.png", "torques.png"]
+        "convergence.png", "joint_angles.png", "motion.png", "torques.png", "velocities.png"]
 
 
 @pytest.mark.slow

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from abc_traj.cli import main
 
 PLAN = REPO / "scripts" / "plan.py"
-OUTPUTS = {"result.json", "trajectory.csv", "joint_angles.png", "torques.png", "convergence.png",
+OUTPUTS = {"result.json", "trajectory.csv", "joint_angles.png", "velocities.png", "torques.png", "convergence.png",
            "motion.png", "replay.html"}
 SMALL_RUN = ["--evals", "300", "--no-replay", "--quiet"]
 

@@ -115,3 +115,25 @@ def test_the_joint_limits_legend_is_in_no_joints_colour(monkeypatch, tmp_path, a
     entries = dict(zip([text.get_text() for text in legend.get_texts()], legend.get_lines(), strict=True))
     assert entries["shoulder"].get_color() == "C0" and entries["elbow"].get_color() == "C1"
     assert entries["joint limits (in each joint's colour)"].get_color() == "0.3"
+
+
+def test_a_plan_with_its_velocities_draws_them_against_the_velocity_limits(monkeypatch, tmp_path, arm2):
+    figures = _figures(monkeypatch)
+    t = np.linspace(0, 1, 40)
+    q = np.column_stack([np.sin(np.pi * t), 0.2 * t])
+    qd = np.column_stack([np.pi * np.cos(np.pi * t), np.full(40, 0.2)])  # the shoulder peaks at π rad/s
+    run = plots.Run("2R", t, q, np.zeros_like(q), arm2.chain_points(q), qd)
+    options = {"joint_names": arm2.joint_names, "torque_limits_Nm": np.array([45.0, 20.0]),
+               "limits_rad": (arm2.position_lower_rad, arm2.position_upper_rad), "segment_times_s": [0.5, 0.5],
+               "history": (np.arange(1.0, 4.0), np.array([3.0, 2.0, 1.0]))}
+    written = plots.plot_plan(run, tmp_path, velocity_limits_rad_s=np.array([3.0, np.inf]), **options)
+    assert [path.name for path in written] == ["joint_angles.png", "velocities.png", "torques.png",
+                                               "convergence.png", "motion.png"]
+    velocities = figures[1].axes[0]
+    assert velocities.get_ylabel() == "joint velocity (rad/s)" and "dashed: limits" in velocities.get_title()
+    np.testing.assert_array_equal(velocities.lines[0].get_ydata(), qd[:, 0])
+    (shading,) = velocities.collections  # the shoulder beyond its 3 rad/s, near t = 0 and t = 1
+    assert shading.get_label() == "over the limit"
+    # a run without velocities (a saved result of an earlier version) has no velocity figure
+    older = plots.Run("2R", t, q, np.zeros_like(q), arm2.chain_points(q))
+    assert "velocities.png" not in [path.name for path in plots.plot_plan(older, tmp_path, **options)]

@@ -29,6 +29,9 @@ def test_the_first_format_is_read_with_its_robot_and_scene(arm2):
     assert [(c.center, c.radius) for c in saved.obstacles] == [((0.3, -0.3), 0.05)]
     assert saved.margin_m == 0.01 and not saved.retimed
     np.testing.assert_array_equal(saved.torque_limits_Nm, [45.0, 20.0])
+    # its velocities are read for the figure; it planned with no velocity limits (none existed then)
+    np.testing.assert_array_equal(saved.qd_rad_s, document["samples"]["qd"])
+    np.testing.assert_array_equal(saved.velocity_limits_rad_s, [np.inf, np.inf])
     np.testing.assert_allclose(saved.segment_times_s.sum(), saved.t_s[-1])
     lines = panel_lines(saved.document)
     assert lines[0].startswith("f 9.766")
@@ -117,6 +120,11 @@ def test_a_result_moved_elsewhere_finds_its_robot_among_ours(tmp_path):
         (lambda d: d["robot"].update(joints="shoulder"), "robot.joints must be an array of 1 to 64 items"),
         (lambda d: d["scenario"].update(gravity=[0, 0, "down"]), "scenario.gravity[3] must be a number in [-1000"),
         (lambda d: d["scenario"].update(torque_limits=["45", 20]), "scenario.torque_limits[1] must be a number in (0,"),
+        # limits of another number of joints than the robot's
+        (lambda d: d["scenario"].update(torque_limits=[45, 20, 10]),
+         "its scenario.torque_limits has 3 values but its robot has 2 joints"),
+        (lambda d: d["scenario"].update(velocity_limits=[10]),
+         "its scenario.velocity_limits has 1 value but its robot has 2 joints"),
         (lambda d: d["fitness"].update(peak_torque=["a", "b"]), "fitness.peak_torque[1] must be a number, got a str"),
         (lambda d: d["fitness"].update(f={"value": 1}), "fitness.f must be a number, got an object"),
         (lambda d: d["fitness"].update(infeasibility=[{"time_s": "now"}]), "fitness.infeasibility[1].time_s must be"),

@@ -55,8 +55,8 @@ reach (in a vertical plane: from straight down to straight out along +x, at full
 """
 
 EPILOG = """\
-outputs in --out: result.json, trajectory.csv, joint_angles.png, torques.png,
-convergence.png, motion.png and replay.html (open it in a browser from disk).
+outputs in --out: result.json, trajectory.csv, joint_angles.png, velocities.png,
+torques.png, convergence.png, motion.png and replay.html (open it in a browser from disk).
 example: %(prog)s robots/planar_2r.urdf --obstacle 0.30 -0.30 0.05 --no-replay
 """
 

@@ -76,12 +76,13 @@ def _write_outputs(
         q_rad=dense.samples.q[0],
         tau_Nm=dense.tau_Nm[0],
         chain_m=dense.chain_m[0],
+        qd_rad_s=dense.samples.qd[0],
     )
     segment_times = solution.segment_times_s
     if retime:
         r = reference
         run = plots.Run(label=f"{run.label}, time-optimal", t_s=r.t_s, q_rad=r.q_rad, tau_Nm=r.tau_Nm,
-                        chain_m=r.chain_m)
+                        chain_m=r.chain_m, qd_rad_s=r.qd_rad_s)
         document["retimed_samples"] = {"t": r.t_s.tolist(), "q": r.q_rad.tolist(), "qd": r.qd_rad_s.tolist(),
                                        "qdd": r.qdd_rad_s2.tolist(), "tau": r.tau_Nm.tolist(),
                                        "tip": r.chain_m[:, -1].tolist()}
@@ -103,7 +104,7 @@ def _write_outputs(
         lambda: plots.plot_plan(
             run, staging, joint_names=arm.joint_names, torque_limits_Nm=problem.torque_limits_Nm,
             limits_rad=(arm.position_lower_rad, arm.position_upper_rad), segment_times_s=segment_times,
-            history=_history(document),
+            history=_history(document), velocity_limits_rad_s=problem.velocity_limits_rad_s,
             obstacles=problem.obstacles, margin_m=problem.margin_m, start=scene["start"], goal=scene["goal"],
             robot=Path(arm.urdf_path).stem, link_radii_m=problem.link_radii_m,
             retimed_f=reference.terms.f if retime else None, stretched=_stretched(document),
@@ -339,8 +340,8 @@ def plot_main(argv: Sequence[str] | None = None) -> int:
 
 
 def _plot_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
-    parser = _saved_parser(PLOT_PROG, "Redraw the figures of a saved result (joint_angles.png, torques.png, "
-                                      "convergence.png, motion.png); by default next to the result.")
+    parser = _saved_parser(PLOT_PROG, "Redraw the figures of a saved result (joint_angles.png, velocities.png, "
+                                      "torques.png, convergence.png, motion.png); by default next to the result.")
     parser.add_argument("result", type=Path, metavar="RESULT.json")
     args = parser.parse_args(argv)
     (r,) = _load_all([args.result], args.urdf)
@@ -352,7 +353,8 @@ def _plot_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
 
     arm = r.arm
     written = _write_checked(out, guard, lambda staging: plots.plot_plan(
-        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m), staging, joint_names=arm.joint_names,
+        plots.Run(r.label, r.t_s, r.q_rad, r.tau_Nm, r.chain_m, r.qd_rad_s), staging, joint_names=arm.joint_names,
+        velocity_limits_rad_s=r.velocity_limits_rad_s,
         torque_limits_Nm=r.torque_limits_Nm, limits_rad=(arm.position_lower_rad, arm.position_upper_rad),
         segment_times_s=[] if r.retimed else r.segment_times_s,
         history=_history(r.document),

@@ -17,21 +17,23 @@ from matplotlib.figure import Figure
 from ..motion.obstacles import Capsule, Obstacle
 from .outputs import atomic_path
 
-__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_convergence", "plot_feasible_convergence", "plot_motion",
-           "plot_plan"]
+__all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_velocities", "plot_convergence",
+           "plot_feasible_convergence", "plot_motion", "plot_plan"]
 
 _LINE_STYLES = ("-", "--", ":", "-.")
 
 
 @dataclass(frozen=True)
 class Run:
-    """One motion to draw: times (N,) s, q (N, n) rad, tau (N, n) N·m, chain (N, n+1, 2) m."""
+    """One motion to draw: times (N,) s, q (N, n) rad, tau (N, n) N·m, chain (N, n+1, 2) m and,
+    where known, joint velocities qd (N, n) rad/s."""
 
     label: str
     t_s: np.ndarray
     q_rad: np.ndarray
     tau_Nm: np.ndarray
     chain_m: np.ndarray
+    qd_rad_s: np.ndarray | None = None
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -112,11 +114,33 @@ def plot_torques(
     *, robot: str | None = None,
 ) -> Path:
     """Joint torques against time with ± the torque limits (paper's figure 4), torque over a limit
-    shaded. The axis fits the motion: a limit more than twice the largest torque drawn is left off
-    it and named in a note with the peak's share of it, so that a gentle motion stays readable."""
+    shaded; the axis fits the motion (see :func:`_limited`)."""
     fig, ax, colours = _time_series(runs, joint_names, "tau_Nm", "torque (N·m)")
-    limits = np.asarray(torque_limits_Nm, float)
-    peaks = np.max([np.abs(run.tau_Nm).max(axis=0) for run in runs], axis=0)  # (n,) N·m
+    shown = _limited(ax, runs, "tau_Nm", joint_names, torque_limits_Nm, "N·m", colours)
+    ax.set_title(_titled("Joint torques", robot, runs) + (" (dashed: limits)" if shown else ""))
+    return _save(fig, path)
+
+
+def plot_velocities(
+    runs: Sequence[Run], joint_names: Sequence[str], velocity_limits_rad_s: np.ndarray, path: Path,
+    *, robot: str | None = None,
+) -> Path:
+    """Joint velocities against time (every run must carry ``qd_rad_s``) with ± the velocity limits,
+    speed over a limit shaded; the axis fits the motion (see :func:`_limited`)."""
+    fig, ax, colours = _time_series(runs, joint_names, "qd_rad_s", "joint velocity (rad/s)")
+    shown = _limited(ax, runs, "qd_rad_s", joint_names, velocity_limits_rad_s, "rad/s", colours)
+    ax.set_title(_titled("Joint velocities", robot, runs) + (" (dashed: limits)" if shown else ""))
+    return _save(fig, path)
+
+
+def _limited(ax, runs: Sequence[Run], field: str, joint_names: Sequence[str], limits: np.ndarray, unit: str,
+             colours: list) -> bool:
+    """± each joint's limit on ``field`` (infinite: none) as dashed lines in its colour, the part of
+    a curve beyond its limit shaded, and the axis fitted to the motion: a limit more than twice
+    the largest value drawn is left off it and named in a note with the peak's share of it, so that
+    a gentle motion stays readable. True where a limit is drawn."""
+    limits = np.asarray(limits, float)
+    peaks = np.max([np.abs(getattr(run, field)).max(axis=0) for run in runs], axis=0)  # (n,)
     reach = 1.1 * max(float(peaks.max()), 1e-9)
     shown = np.isfinite(limits) & (limits <= 2 * peaks.max())
     off_axis, shaded = [], False
@@ -125,15 +149,15 @@ def plot_torques(
             reach = max(reach, 1.1 * limit)
             ax.axhline(limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
             ax.axhline(-limit, color=colours[j], lw=0.8, ls=(0, (6, 4)), alpha=0.7)
-            ax.annotate(f"±{limit:g} N·m", (0.0, limit), xycoords=("axes fraction", "data"),
+            ax.annotate(f"±{limit:g} {unit}", (0.0, limit), xycoords=("axes fraction", "data"),
                         fontsize=7, color=colours[j], va="bottom")
         elif np.isfinite(limit):
-            off_axis.append(f"{joint_names[j]} ±{limit:g} N·m (peak {100 * peaks[j] / limit:.0f} %)")
+            off_axis.append(f"{joint_names[j]} ±{limit:g} {unit} (peak {100 * peaks[j] / limit:.0f} %)")
         for run in runs if np.isfinite(limit) else ():
-            tau = run.tau_Nm[:, j]
-            over = np.abs(tau) > limit
+            values = getattr(run, field)[:, j]
+            over = np.abs(values) > limit
             if over.any():
-                ax.fill_between(run.t_s, np.clip(tau, -limit, limit), tau, where=over, color="C3", alpha=0.35,
+                ax.fill_between(run.t_s, np.clip(values, -limit, limit), values, where=over, color="C3", alpha=0.35,
                                 lw=0, label=None if shaded else "over the limit")
                 shaded = True
     ax.set_ylim(-reach, reach)
@@ -141,8 +165,7 @@ def plot_torques(
         ax.annotate("limits off this axis: " + ", ".join(off_axis), (0.01, 0.02), xycoords="axes fraction",
                     fontsize=7, color="0.3")
     ax.legend(fontsize=8)
-    ax.set_title(_titled("Joint torques", robot, runs) + (" (dashed: limits)" if shown.any() else ""))
-    return _save(fig, path)
+    return bool(shown.any())
 
 
 def plot_convergence(
@@ -281,6 +304,7 @@ def plot_plan(
     limits_rad: tuple[np.ndarray, np.ndarray],
     segment_times_s: Sequence[float],
     history: tuple[np.ndarray, ...],
+    velocity_limits_rad_s: np.ndarray | None = None,
     obstacles: Sequence[Obstacle] = (),
     margin_m: float = 0.0,
     start: np.ndarray | None = None,
@@ -290,8 +314,9 @@ def plot_plan(
     retimed_f: float | None = None,
     stretched: tuple[float, float] | None = None,
 ) -> list[Path]:
-    """The four figures of one plan into ``out_dir``: joint_angles.png (with joint limits and
-    segment boundaries), torques.png, convergence.png (``history`` = (evaluations, best f) or
+    """The figures of one plan into ``out_dir``: joint_angles.png (with joint limits and segment
+    boundaries), velocities.png (where ``run`` has its velocities, with ``velocity_limits_rad_s``,
+    none where None), torques.png, convergence.png (``history`` = (evaluations, best f) or
     (evaluations, best f, its violation), see :func:`plot_feasible_convergence`) and motion.png
     (links as capsules of ``link_radii_m``, m).
 
@@ -311,9 +336,14 @@ def plot_plan(
     elif stretched is not None and stretched[0] != 1.0:
         title += (f"\n(the search's f; the plan, its timing stretched x{stretched[0]:.6g} for the dense check:"
                   f" f = {stretched[1]:.6g})")
+    written = [plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
+                                 segment_boundaries_s=boundaries, robot=robot)]
+    if run.qd_rad_s is not None:
+        no_limits = np.full(len(joint_names), np.inf)
+        written.append(plot_velocities([run], joint_names, no_limits if velocity_limits_rad_s is None
+                                       else velocity_limits_rad_s, out_dir / "velocities.png", robot=robot))
     return [
-        plot_joint_angles([run], joint_names, out_dir / "joint_angles.png", limits_rad=limits_rad,
-                          segment_boundaries_s=boundaries, robot=robot),
+        *written,
         plot_torques([run], joint_names, torque_limits_Nm, out_dir / "torques.png", robot=robot),
         (plot_feasible_convergence(*history, out_dir / "convergence.png", title=title)
          if len(history) == 3 else

@@ -61,6 +61,8 @@ class SavedResult:
     torque_limits_Nm: np.ndarray
     retimed: bool = False
     link_radii_m: np.ndarray | None = None  # (n,) m, the links' capsule radii; None: lines (older files)
+    velocity_limits_rad_s: np.ndarray | None = None  # (n,) rad/s, inf: none (older files: none)
+    qd_rad_s: np.ndarray | None = None  # (N, n) rad/s, the samples' velocities; None where the file has none
 
     @property
     def label(self) -> str:
@@ -139,7 +141,7 @@ OBSTACLE = ObstacleSpec()
 def _samples() -> Table:
     rows = Array(Array(Number(_FINITE), min_length=1, max_length=_JOINTS), min_length=1, max_length=MAX_SAMPLES)
     return Table({"t": Field(Array(Number(_FINITE), min_length=1, max_length=MAX_SAMPLES), required=True),
-                  "q": Field(rows, required=True), "tau": Field(rows, required=True)}, open=True)
+                  "q": Field(rows, required=True), "tau": Field(rows, required=True), "qd": Field(rows)}, open=True)
 
 
 def result_schema(methods: Sequence[str] | Callable[[], Sequence[str]] | None = None) -> Table:
@@ -334,6 +336,9 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         raise SavedResultError(
             f"cannot replay '{path}': its samples disagree in length (t {t.size}, q {q.shape[0]}, tau {tau.shape[0]})"
         )
+    qd = None  # the velocities, where the file has them as q's (a figure only)
+    if "qd" in samples and {len(row) for row in samples["qd"]} == widths and len(samples["qd"]) == t.size:
+        qd = np.asarray(samples["qd"], float)
     if np.any(np.diff(t) <= 0):
         raise SavedResultError(f"cannot replay '{path}': its sample times do not increase")
     if t[-1] - t[0] > MAX_REPLAY_SPAN_S:
@@ -346,6 +351,11 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         )
     scenario = values.get("scenario", {})
     limits = scenario.get("torque_limits") or [None] * arm.n
+    velocity_limits = scenario.get("velocity_limits") or [None] * arm.n
+    for key, values in (("torque_limits", limits), ("velocity_limits", velocity_limits)):
+        if len(values) != arm.n:
+            raise SavedResultError(f"cannot replay '{path}': its scenario.{key} has {len(values)} "
+                                   f"value{'s' * (len(values) != 1)} but its robot has {arm.n} joints")
     radii = scenario.get("link_radii_m")
     return SavedResult(
         path=path,
@@ -360,6 +370,8 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
         start=None if scenario.get("start") is None else np.asarray(scenario["start"], float),
         goal=None if scenario.get("goal") is None else np.asarray(scenario["goal"], float),
         torque_limits_Nm=np.array([np.nan if v is None else float(v) for v in limits]),
+        velocity_limits_rad_s=np.array([np.inf if v is None else float(v) for v in velocity_limits]),
+        qd_rad_s=qd,
         retimed=kind == "retimed_samples",
         # older files have none: line links; radii of another arm's count are not this one's
         link_radii_m=None if radii is None or len(radii) != arm.n else np.asarray(radii, float),
