@@ -352,10 +352,10 @@ def load_result(path: str | Path, urdf: str | Path | None = None) -> SavedResult
     scenario = values.get("scenario", {})
     limits = scenario.get("torque_limits") or [None] * arm.n
     velocity_limits = scenario.get("velocity_limits") or [None] * arm.n
-    for key, values in (("torque_limits", limits), ("velocity_limits", velocity_limits)):
-        if len(values) != arm.n:
-            raise SavedResultError(f"cannot replay '{path}': its scenario.{key} has {len(values)} "
-                                   f"value{'s' * (len(values) != 1)} but its robot has {arm.n} joints")
+    for key, given in (("torque_limits", limits), ("velocity_limits", velocity_limits)):
+        if len(given) != arm.n:
+            raise SavedResultError(f"cannot replay '{path}': its scenario.{key} has {len(given)} "
+                                   f"value{'s' * (len(given) != 1)} but its robot has {arm.n} joints")
     radii = scenario.get("link_radii_m")
     return SavedResult(
         path=path,
