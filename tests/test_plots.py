@@ -1,14 +1,21 @@
-"""The figures: the motion's links drawn as thick as the optimiser saw them."""
+"""The figures: what each draws and says (links as thick as the optimiser saw them, axes fitted to the
+motion with its limits, the timing the plan shown has)."""
 
 import numpy as np
 
 from abc_traj.io import plots
 
 
-def _drawn_links(monkeypatch, tmp_path, arm, link_radii_m):
-    """The polygons of one motion.png (links and nothing else: no obstacles are given)."""
+def _figures(monkeypatch) -> list:
+    """The figures drawn, in order, instead of their PNGs."""
     figures = []
     monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    return figures
+
+
+def _drawn_links(monkeypatch, tmp_path, arm, link_radii_m):
+    """The polygons of one motion.png (links and nothing else: no obstacles are given)."""
+    figures = _figures(monkeypatch)
     q = np.linspace([-1.5, 0.0], [0.0, 0.5], 40)
     run = plots.Run("2R", np.linspace(0, 1, 40), q, np.zeros_like(q), arm.chain_points(q))
     plots.plot_motion(run, tmp_path / "motion.png", snapshots=5, link_radii_m=link_radii_m)
@@ -26,8 +33,7 @@ def test_links_with_a_radius_are_drawn_as_capsules_and_lines_as_lines(monkeypatc
 
 
 def test_the_convergence_of_a_plan_never_shows_a_best_that_rises(monkeypatch, tmp_path):
-    figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    figures = _figures(monkeypatch)
     # Deb's best point so far: while none is feasible its f rises (less violating, higher f points
     # replace it); from evaluation 40 on it is feasible and its f falls.
     evals = np.arange(1, 101, dtype=float)
@@ -45,8 +51,7 @@ def test_the_convergence_of_a_plan_never_shows_a_best_that_rises(monkeypatch, tm
 
 
 def test_a_history_that_is_feasible_throughout_is_one_falling_curve(monkeypatch, tmp_path):
-    figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    figures = _figures(monkeypatch)
     evals = np.arange(1, 11, dtype=float)
     plots.plot_feasible_convergence(evals, np.linspace(9.0, 5.0, 10), np.zeros(10), tmp_path / "c.png")
     (figure,) = figures
@@ -54,8 +59,7 @@ def test_a_history_that_is_feasible_throughout_is_one_falling_curve(monkeypatch,
 
 
 def test_the_convergence_of_a_retimed_plan_says_its_f_is_the_planned_timings(monkeypatch, tmp_path, arm2):
-    figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    figures = _figures(monkeypatch)
     q = np.linspace([-1.5, 0.0], [0.0, 0.5], 40)
     run = plots.Run("2R, time-optimal", np.linspace(0, 0.09, 40), q, np.zeros_like(q), arm2.chain_points(q))
     history = (np.arange(1.0, 11.0), np.linspace(19.0, 15.5352, 10), np.zeros(10))
@@ -75,12 +79,6 @@ def test_the_convergence_of_a_retimed_plan_says_its_f_is_the_planned_timings(mon
     assert titles[3].endswith("(the search's f; the plan, its timing stretched x1.00049 for the dense check:"
                               " f = 15.5401)")
     assert "\n" not in titles[4]
-
-
-def _figures(monkeypatch) -> list:
-    figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
-    return figures
 
 
 def test_the_torque_axis_fits_a_gentle_motion_and_names_the_limits_left_off_it(monkeypatch, tmp_path, arm2):
