@@ -568,7 +568,7 @@ def test_a_degenerate_shape_is_refused_in_one_sentence_or_measured_by_coal_and_t
     q = np.array([[-1.5, 0.0], [0.3, 0.8], [-0.6, -1.2]])
     exact = exact_clearance(arm2, [obstacle], q, np.arange(3.0))
     assert exact is not None and np.isfinite(exact.clearance_m) and abs(exact.clearance_m) < 2
-    vertices, _, normals, offsets, reach, inflated_sizes, sizes, _ = fused.compiled_obstacles([obstacle], 0.01)
+    vertices, _, normals, offsets, reach, inflated_sizes, sizes, _, _ = fused.compiled_obstacles([obstacle], 0.01)
     assert all(np.all(np.isfinite(a)) for a in (vertices, normals, offsets, reach, inflated_sizes, sizes))
     assert np.all(sizes > 0)
 

@@ -211,3 +211,80 @@ def test_a_users_compiled_core_is_checked_before_the_kernels_see_it(arms, core, 
 
     with pytest.raises(ValueError, match=f"compiled form of the obstacle circle .*{message}"):
         fused.compiled_obstacles([Core((0.3, -0.3), 0.05)], 0.01)
+
+
+def _many_vertices(arms):
+    """A problem whose obstacles have the vertices that make the RNEA run on the helper thread."""
+    return _problem(arms, "2R", [SHAPES["rectangle"], SHAPES["polygon"], SHAPES["capsule"]])
+
+
+def test_the_torques_on_the_helper_thread_give_the_same_bits(arms, monkeypatch):
+    problem = _many_vertices(arms)
+    assert problem._fused_evaluator().vertices >= fused.OVERLAP_MIN_VERTICES
+    X = _random(problem, seed=5)[:40]
+    monkeypatch.setattr(fused, "_SPARE_CORE", True)
+    threads = []
+    rnea = fused.pin.rneaInParallel
+
+    def recorded(*args):
+        threads.append(fused.threading.current_thread().name)
+        return rnea(*args)
+
+    monkeypatch.setattr(fused.pin, "rneaInParallel", recorded)
+    overlapped = problem.evaluate(X)
+    monkeypatch.setattr(fused, "OVERLAP_MIN_ROWS", 10**9)
+    alone = problem.evaluate(X)
+    assert threads[0] != fused.threading.current_thread().name  # the helper computed the first batch's torques
+    assert threads[1] == fused.threading.current_thread().name
+    for a, b in zip(overlapped, alone, strict=True):
+        np.testing.assert_array_equal(a, b)
+    reference = _reference(problem, X)
+    _assert_same_to_1e12_or_the_references_rounding(problem, X, overlapped, reference)
+
+
+def test_an_error_on_the_helper_thread_reaches_the_caller(arms, monkeypatch):
+    problem = _many_vertices(arms)
+    X = _random(problem, seed=6)[:20]
+    monkeypatch.setattr(fused, "_SPARE_CORE", True)
+    expected = problem.evaluate(X)
+    rnea = fused.pin.rneaInParallel
+
+    def failing(*args):
+        raise RuntimeError("no torques today")
+
+    monkeypatch.setattr(fused.pin, "rneaInParallel", failing)
+    with pytest.raises(RuntimeError, match="no torques today"):
+        problem.evaluate(X)
+    monkeypatch.setattr(fused.pin, "rneaInParallel", rnea)
+    np.testing.assert_array_equal(problem.evaluate(X)[0], expected[0])  # the helper serves the next batch
+
+
+_FORKED = {}
+
+
+def _evaluate_forked(seed):
+    problem = _FORKED["problem"]
+    return problem.evaluate(_random(problem, seed=seed)[:20])
+
+
+def test_a_forked_process_evaluates_without_its_parents_helper(arms, monkeypatch):
+    """A child forked after the parent's helper thread started has no such thread: it starts its own."""
+    import multiprocessing
+
+    problem = _many_vertices(arms)
+    monkeypatch.setattr(fused, "_SPARE_CORE", True)
+    expected = problem.evaluate(_random(problem, seed=7)[:20])  # starts this thread's helper
+    _FORKED["problem"] = problem
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        got = pool.apply_async(_evaluate_forked, (7,)).get(timeout=120)
+    for a, b in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_each_cores_bounding_circle_holds_the_core(shape):
+    core = np.asarray(SHAPES[shape].compiled_core(), float).reshape(-1, 2)
+    circles = fused.compiled_obstacles([SHAPES[shape]], 0.01)[-1]
+    centre, radius = circles[0, :2], circles[0, 2]
+    assert np.all(np.hypot(*(core - centre).T) <= radius)
+    assert np.max(np.hypot(*(core - centre).T)) >= radius * (1 - 1e-9) - 1e-15  # and touches it: no looser

@@ -4,22 +4,27 @@
 every intermediate (trajectory coefficients, samples, chain points, distances, interval bounds)
 with a few dozen numpy calls, which for a batch of 5 candidates cost several times the RNEA
 itself. The optimiser only needs f and the constraint violation, so :class:`FusedEvaluator`
-computes them in three or four calls:
+computes them in a few calls:
 
 0. for an arm whose goal posture is free, :func:`goal_postures`: the goal angles of every candidate;
 1. :func:`sample_motions`: the via-point polynomial coefficients (paper eqs. 4–17, the formulas of
    :class:`abc_traj.motion.trajectory.ViaPointTrajectory`) and q, q̇, q̈ at every sample, written straight
    into the (samples, n) arrays whose transposes Pinocchio reads without a copy;
-2. ``pinocchio.rneaInParallel``: every torque;
-3. :func:`cost_terms`: plane kinematics, the links' gaps to every obstacle at the samples, the
-   fitness terms, f and the torque/joint-limit excess and, for the violation with obstacles, the
+2. ``pinocchio.rneaInParallel``: every torque; with obstacles of many vertices, on a helper
+   thread while this one runs step 3 (Pinocchio holds the GIL, the kernels release it);
+3. :func:`motion_terms`: plane kinematics, the links' gaps to every obstacle at the samples, f's
+   terms but the torques', the joint-limit excess and, for the violation with obstacles, the
    swept lower bound on every gap between samples (:func:`abc_traj.motion.obstacles.swept_gaps`), one
-   pass over the samples with nothing stored, and :func:`joint_excess_between`: the joint-limit
-   excess between the samples.
+   pass over the samples with nothing stored; :func:`joint_excess_between`: the joint-limit
+   excess between the samples; :func:`velocity_excess_terms
+   <abc_traj.motion.constraints.velocity.velocity_excess_terms>`: the velocity limits';
+4. :func:`finish_terms`: the torque terms, f and the violation, summed in one fixed order.
 
 Every shipped obstacle shape is a convex core (a point, a segment or a polygon) grown by its
 curvature radius (:meth:`Obstacle.compiled_core <abc_traj.motion.obstacles.Obstacle.compiled_core>`),
-and the kernels compute that core's signed distance to each link, a capsule of the link's radius.
+and the kernels compute that core's signed distance to each link, a capsule of the link's radius
+(a segment or polygon core first by its bounding circle: where that alone shows the link far
+enough away, the distance is never needed, and f and the violation are the same to the bit).
 The arithmetic follows the numpy evaluation term by term; ``tests/test_fused.py`` checks f and
 the violation against it on random and on near-feasible candidates for every shape, with line
 and capsule links. A shape or cost term of the user's without a compiled form is evaluated with
@@ -29,7 +34,10 @@ numpy (:func:`missing_compiled_form` says why).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import os
+import threading
+from collections.abc import Callable, Sequence
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numba
@@ -38,7 +46,7 @@ import pinocchio as pin
 
 from ..model.plane_geometry import annulus
 from .constraints.joints import JOINT_LIMIT_TOLERANCE_RAD
-from .constraints.velocity import VelocityLimits, add_velocity_excess
+from .constraints.velocity import VelocityLimits, velocity_excess_terms
 from .cost import PAPER_TERMS
 from .obstacles import LARGEST_M, ConvexPolygon, Obstacle
 
@@ -46,11 +54,64 @@ if TYPE_CHECKING:
     from ..planning.problem import PlanningProblem
 
 __all__ = ["FusedEvaluator", "missing_compiled_form", "compiled_obstacles", "goal_postures", "sample_motions",
-           "cost_terms", "joint_excess_between"]
+           "motion_terms", "finish_terms", "joint_excess_between"]
 
 SAMPLED, NOT_FINITE, NOT_POSITIVE_TIME = 0, 1, 2
 _jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 _inline = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
+
+# A batch runs its RNEA on a helper thread while this one runs the kinematics and distances, when
+# the process may use a second core, the batch has this many samples and the obstacles' cores this
+# many vertices: with fewer, the distances cost less than the RNEA's hand-over between the threads
+# (each wakes the other; measured in scripts/bench.py, whole runs of circles only were no faster).
+OVERLAP_MIN_ROWS, OVERLAP_MIN_VERTICES = 400, 4
+_SPARE_CORE = len(os.sched_getaffinity(0)) > 1 if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1) > 1
+
+
+class _Helper:
+    """A thread that runs one call at a time for the thread that made it: :meth:`start` hands it
+    over, :meth:`result` waits for it (and raises what it raised). Two locks, not a pool's queue,
+    since a batch's hand-over must cost microseconds; the waiting thread sleeps, so on a busy
+    machine the call simply runs when a core is free."""
+
+    def __init__(self) -> None:
+        self._go, self._done = threading.Lock(), threading.Lock()
+        self._go.acquire()
+        self._done.acquire()
+        self._call: Callable[[], object] | None = None
+        self._out: tuple[bool, object] = (True, None)
+        threading.Thread(target=self._serve, name="abc-traj RNEA", daemon=True).start()
+
+    def _serve(self) -> None:
+        while True:
+            self._go.acquire()
+            try:
+                self._out = (True, self._call())
+            except BaseException as exc:  # handed to the waiting thread
+                self._out = (False, exc)
+            self._done.release()
+
+    def start(self, call: Callable[[], object]) -> None:
+        self._call = call
+        self._go.release()
+
+    def result(self) -> object:
+        self._done.acquire()
+        ok, out = self._out
+        if not ok:
+            raise out
+        return out
+
+
+_helpers = threading.local()  # one helper per thread that evaluates, so that threads never share one
+os.register_at_fork(after_in_child=lambda: _helpers.__dict__.clear())  # a forked child has no helper threads
+
+
+def _helper() -> _Helper:
+    helper = getattr(_helpers, "helper", None)
+    if helper is None:
+        helper = _helpers.helper = _Helper()
+    return helper
 
 
 @_jit
@@ -157,16 +218,16 @@ def goal_postures(X, first, point, lengths, annuli, link_angles, axis_signs, q_g
 
 
 @_inline
-def _chain(q, r, arm, px, py):
-    """Joint origins and tip (plane, m) of sample r into px, py (n + 1,)."""
+def _chain(q, r, arm, px, py, row):
+    """Joint origins and tip (plane, m) of sample r into row ``row`` of px, py (2, n + 1)."""
     angle, x, y = 0.0, 0.0, 0.0
-    px[0], py[0] = 0.0, 0.0
+    px[row, 0], py[row, 0] = 0.0, 0.0
     for j in range(q.shape[1]):
         angle += arm[0, j] * q[r, j]
         link = angle + arm[1, j]
         x += math.cos(link) * arm[2, j]
         y += math.sin(link) * arm[2, j]
-        px[j + 1], py[j + 1] = x, y
+        px[row, j + 1], py[row, j + 1] = x, y
 
 
 @_inline
@@ -263,8 +324,8 @@ def _core_kinds(counts: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance, excess):
-    """Add to ``excess`` (B,) the joint-limit excess between the samples, as
+def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance, terms, column):
+    """Write joint j's limit excess between the samples into ``terms[b, column + j]`` (0 where it has no limits), as
     :func:`abc_traj.motion.trajectory.between_samples_range` and
     :meth:`abc_traj.motion.constraints.JointLimits.excess_between` has it; true_limits (3, n): lower and upper
     limits and span, rad. Intervals whose cubic cannot reach a limit (its extremes lie within
@@ -274,6 +335,7 @@ def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance
     for b in range(batch):
         first = b * per
         for j in range(n):
+            terms[b, column + j] = 0.0
             if not arm[3, j]:
                 continue
             lower, upper = true_limits[0, j], true_limits[1, j]
@@ -301,7 +363,7 @@ def joint_excess_between(X, q, qd, per, mp, k_count, arm, true_limits, tolerance
                 low, high = min(low, lo), max(high, hi)
             if low <= high:
                 over = max(high - upper, lower - low)
-                excess[b] += max(over - tolerance, 0.0) / true_limits[2, j]
+                terms[b, column + j] = max(over - tolerance, 0.0) / true_limits[2, j]
 
 
 # Binomial coefficients C(p, k) in row k: the k-th Taylor coefficient of Σ_p θ_p s^p about s0 is
@@ -365,6 +427,23 @@ def _segment_movement(coefficients, b, i, duration, h, arm, theta, most_movement
     return most_movement
 
 
+@_inline
+def _circle_gap(ax, ay, bx, by, circles, m):
+    """Distance (m) from the link segment a → b to core m's bounding circle (centre, radius in
+    ``circles[m]``; negative inside): never above the distance to the core."""
+    return math.sqrt(_point_distance_sq(ax, ay, bx, by, circles[m, 0], circles[m, 1])) - circles[m, 2]
+
+
+@_inline
+def _core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m):
+    """Signed distance (m) from the link segment a → b to core m, of whichever kind."""
+    if counts[m] == 1:
+        return math.sqrt(_point_distance_sq(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1]))
+    if counts[m] == 2:
+        return _segment_core_gap(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1], cores[m, 1, 0], cores[m, 1, 1])
+    return _polygon_core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m)
+
+
 @_jit
 def _swept_low(g0, g1, movement, speed, acceleration, reach, h):
     """Lower bound (m) on a link's gap over an interval of length h (s) from its gaps g0, g1 at the
@@ -385,17 +464,19 @@ def _swept_low(g0, g1, movement, speed, acceleration, reach, h):
 
 
 @_jit
-def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, link_radii, weights, gain, margin,
-               with_swept, f, limit_excess, obstacle_excess):
-    """f (B,), the torque and joint-limit excess (B,) and, with ``with_swept``, the obstacle part
-    of the violation (B,) from the samples q (B·N, n), the torques tau (n, B·N) and the segments'
-    coefficients (B, mp + 1, n, 6).
+def motion_terms(X, q, coefficients, per, mp, k_count, arm, limits, shapes, link_radii, margin, with_swept, parts,
+                 terms, obstacle_excess):
+    """Everything of f and the violation but the torques, from the samples q (B·N, n) and the
+    segments' coefficients (B, mp + 1, n, 6): f_q, f_c, the motion time T (s) and the deepest
+    penetration (m) into ``parts`` (B, 4), joint j's joint-limit excess at the samples into
+    ``terms[b, j]`` (0 where it has no limits) and, with ``with_swept``, the obstacle part of the
+    violation into ``obstacle_excess`` (B,). :func:`finish_terms` adds the torques' part.
 
     arm (4, n): axis signs, link angles (rad) and lengths (m) at q = 0, and whether joint limits
     are given; limits (4, n): torque limits in N·m (NaN: none), the lower and upper joint limits
     kept while optimising and the true limits' span, rad; ``shapes`` the obstacles' compiled
-    form (:func:`compiled_obstacles`); link_radii (n,) the links' capsule radii, m; weights
-    β1..β4; gain κ; margin the safety margin, m.
+    form (:func:`compiled_obstacles`); link_radii (n,) the links' capsule radii, m; margin the
+    safety margin, m. It reads no torque, so it runs while Pinocchio computes them.
 
     The obstacle part is, for each obstacle, the deepest sampled depth in the inflated obstacle
     over its inflated size, plus the swept depth in the true obstacle over its size: over each
@@ -403,15 +484,124 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
     the larger of the first- and second-order lower bounds on each gap, never above the sampled
     gaps (:func:`abc_traj.motion.obstacles.swept_gaps`).
     """
-    cores, counts, normals, offsets, reach, inflated_sizes, sizes, kinds = shapes
+    cores, counts, normals, offsets, reach, inflated_sizes, sizes, kinds, circles = shapes
     batch, n, count = X.shape[0], q.shape[1], counts.shape[0]
     times0 = 2 * mp * arm.shape[1]
-    px, py = np.empty(n + 1), np.empty(n + 1)
+    px, py = np.empty((2, n + 1)), np.empty((2, n + 1))  # chain points at the sample before and at this one
     gaps = np.empty((2, n, count))  # at the sample before and at this one, by the row's parity
+    exact = np.empty((2, n, count), np.bool_)  # whether gaps holds the gap or a positive lower bound on it
     sampled, swept = np.empty(count), np.empty(count)
     theta = np.empty(6)
     movement, speed, acceleration, most_movement = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for b in range(batch):
+        first = b * per
+        # f_q and the joint-limit part
+        f_q = 0.0
+        for j in range(n):
+            low, high = q[first, j], q[first, j]
+            for r in range(first + 1, first + per):
+                f_q += abs(q[r, j] - q[r - 1, j])
+                low, high = min(low, q[r, j]), max(high, q[r, j])
+            terms[b, j] = 0.0
+            if arm[3, j]:
+                terms[b, j] = max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
+        # chain points, f_c, the gaps to each inflated obstacle and, between samples, the swept bound
+        for m in range(count):
+            sampled[m], swept[m] = np.inf, np.inf
+        f_c, tip_x, tip_y = 0.0, 0.0, 0.0
+        for r in range(first, first + per):
+            now = (r - first) & 1
+            before = 1 - now
+            _chain(q, r, arm, px, py, now)
+            x, y = px[now, n], py[now, n]
+            if r > first:
+                f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
+            tip_x, tip_y = x, y
+            # The gaps of each link to each inflated obstacle (the shapes' numpy gaps,
+            # abc_traj.motion.obstacles.geometry), one loop per kind of core (kinds: _core_kinds)
+            # with only its own arithmetic inside, written out here: a loop that branches on the
+            # kind, or a helper given arrays, costs several times the distances. A segment or
+            # polygon core first gets the gap to its bounding circle; where that is positive it
+            # stands in for the gap, which only counts where it is negative (the sampled depth)
+            # or the swept bound needs it: with the swept bound, a gap the link's movement over
+            # an interval of this segment could close is computed at once, and any other the swept
+            # bound needs below.
+            swept_here = with_swept and count and r > first
+            if swept_here:
+                interval = r - 1 - first
+                i, kk = interval // (k_count - 1), interval % (k_count - 1)
+                h = X[b, times0 + i] / (k_count - 1)
+                if kk == 0:
+                    _segment_movement(coefficients, b, i, X[b, times0 + i], h, arm, theta, most_movement)
+            for j in range(n if count else 0):
+                ax, ay, bx, by, radius = px[now, j], py[now, j], px[now, j + 1], py[now, j + 1], link_radii[j]
+                closer = most_movement[j] if swept_here else (np.inf if with_swept else 0.0)
+                for k in range(kinds[0, 0]):
+                    m = kinds[0, k + 1]
+                    gaps[now, j, m] = (math.sqrt(_point_distance_sq(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1]))
+                                       - reach[m] - radius)
+                    exact[now, j, m] = True
+                for k in range(kinds[1, 0]):
+                    m = kinds[1, k + 1]
+                    low = _circle_gap(ax, ay, bx, by, circles, m) - reach[m] - radius
+                    exact[now, j, m] = not low > closer
+                    gaps[now, j, m] = low if low > closer else (_segment_core_gap(
+                        ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1], cores[m, 1, 0], cores[m, 1, 1])
+                        - reach[m] - radius)
+                for k in range(kinds[2, 0]):
+                    m = kinds[2, k + 1]
+                    low = _circle_gap(ax, ay, bx, by, circles, m) - reach[m] - radius
+                    exact[now, j, m] = not low > closer
+                    gaps[now, j, m] = low if low > closer else (
+                        _polygon_core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m) - reach[m] - radius)
+                for m in range(count):
+                    sampled[m] = min(sampled[m], gaps[now, j, m])
+            if swept_here:
+                # Where even the segment's largest movement keeps a link out of the true obstacle
+                # (0.5·(g0 + g1 − V) ≥ −margin), its swept bound, which is never below that, adds
+                # nothing to the violation (only a bound below −margin counts): such a pair is
+                # skipped, and the interval's Taylor bounds are computed only for another.
+                moving = False
+                for j in range(n):
+                    for m in range(count):
+                        if not 0.5 * (gaps[before, j, m] + gaps[now, j, m] - most_movement[j]) < -margin:
+                            continue
+                        if not (exact[before, j, m] and exact[now, j, m]):  # a bounding circle's bound: the gaps
+                            for row in (before, now):
+                                if not exact[row, j, m]:
+                                    gaps[row, j, m] = (_core_gap(px[row, j], py[row, j], px[row, j + 1],
+                                                                 py[row, j + 1], cores, counts, normals, offsets, m)
+                                                       - reach[m] - link_radii[j])
+                                    exact[row, j, m] = True
+                            if not 0.5 * (gaps[before, j, m] + gaps[now, j, m] - most_movement[j]) < -margin:
+                                continue
+                        if not moving:
+                            _interval_motion(coefficients, b, i, h * kk, h, arm, theta, movement, speed, acceleration)
+                            moving = True
+                        swept[m] = min(swept[m], _swept_low(gaps[before, j, m], gaps[now, j, m], movement[j],
+                                                            speed[j], acceleration[j], reach[m] + link_radii[j], h))
+        penetration, obstacles = 0.0, 0.0
+        for m in range(count):
+            penetration = max(penetration, max(0.0, -sampled[m]))
+            obstacles += max(0.0, -sampled[m]) / inflated_sizes[m]
+            # the swept bound is never above the sampled gaps; the margin is kept at the samples only
+            obstacles += max(0.0, -(min(swept[m], sampled[m]) + margin)) / sizes[m]
+        t_total = 0.0
+        for i in range(mp + 1):
+            t_total += X[b, times0 + i]
+        parts[b, 0], parts[b, 1], parts[b, 2], parts[b, 3] = f_q, f_c, t_total, penetration
+        obstacle_excess[b] = obstacles
+
+
+@_jit
+def finish_terms(tau, per, limits, weights, gain, parts, terms, obstacle_excess, with_swept, f, violation):
+    """f (B,) and the violation (B,) into ``f`` and ``violation`` from the torques tau (n, B·N) and
+    :func:`motion_terms`' ``parts`` and ``obstacle_excess``: the torque terms, then ``terms``
+    (B, T) in their order (joint limits at and between the samples, velocity limits) and, with
+    ``with_swept``, the obstacle part; weights β1..β4, gain κ. The sums run in the order the
+    single kernel before this split had, so f and the violation are the same to the bit."""
+    n = tau.shape[0]
+    for b in range(parts.shape[0]):
         first = b * per
         # f_ot and the torque part of the limit excess
         f_ot, excess = 0.0, 0.0
@@ -423,79 +613,11 @@ def cost_terms(X, q, tau, coefficients, per, mp, k_count, arm, limits, shapes, l
             if not math.isnan(limit):
                 f_ot += max(0.0, peak - limit)
                 excess += max((peak - limit) / limit, 0.0)
-        # f_q and the joint-limit part
-        f_q = 0.0
-        for j in range(n):
-            low, high = q[first, j], q[first, j]
-            for r in range(first + 1, first + per):
-                f_q += abs(q[r, j] - q[r - 1, j])
-                low, high = min(low, q[r, j]), max(high, q[r, j])
-            if arm[3, j]:
-                excess += max(max(high - limits[2, j], limits[1, j] - low) / limits[3, j], 0.0)
-        # chain points, f_c, the gaps to each inflated obstacle and, between samples, the swept bound
-        for m in range(count):
-            sampled[m], swept[m] = np.inf, np.inf
-        f_c, tip_x, tip_y = 0.0, 0.0, 0.0
-        for r in range(first, first + per):
-            now = (r - first) & 1
-            before = 1 - now
-            _chain(q, r, arm, px, py)
-            x, y = px[n], py[n]
-            if r > first:
-                f_c += math.sqrt((x - tip_x) ** 2 + (y - tip_y) ** 2)
-            tip_x, tip_y = x, y
-            # The gaps of each link to each inflated obstacle (the shapes' numpy gaps,
-            # abc_traj.motion.obstacles.geometry), one loop per kind of core (kinds: _core_kinds)
-            # with only its own arithmetic inside, written out here: a loop that branches on the
-            # kind, or a helper given arrays, costs several times the distances.
-            for j in range(n if count else 0):
-                ax, ay, bx, by, radius = px[j], py[j], px[j + 1], py[j + 1], link_radii[j]
-                for k in range(kinds[0, 0]):
-                    m = kinds[0, k + 1]
-                    gaps[now, j, m] = (math.sqrt(_point_distance_sq(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1]))
-                                       - reach[m] - radius)
-                for k in range(kinds[1, 0]):
-                    m = kinds[1, k + 1]
-                    gaps[now, j, m] = (_segment_core_gap(ax, ay, bx, by, cores[m, 0, 0], cores[m, 0, 1], cores[m, 1, 0],
-                                                         cores[m, 1, 1]) - reach[m] - radius)
-                for k in range(kinds[2, 0]):
-                    m = kinds[2, k + 1]
-                    gaps[now, j, m] = (_polygon_core_gap(ax, ay, bx, by, cores, counts, normals, offsets, m)
-                                       - reach[m] - radius)
-                for m in range(count):
-                    sampled[m] = min(sampled[m], gaps[now, j, m])
-            if with_swept and count and r > first:
-                interval = r - 1 - first
-                i, kk = interval // (k_count - 1), interval % (k_count - 1)
-                h = X[b, times0 + i] / (k_count - 1)
-                if kk == 0:
-                    _segment_movement(coefficients, b, i, X[b, times0 + i], h, arm, theta, most_movement)
-                # Where even the segment's largest movement keeps a link out of the true obstacle
-                # (0.5·(g0 + g1 − V) ≥ −margin), its swept bound, which is never below that, adds
-                # nothing to the violation: the interval's Taylor bounds are needed elsewhere only.
-                needed = False
-                for j in range(n):
-                    for m in range(count):
-                        needed |= 0.5 * (gaps[before, j, m] + gaps[now, j, m] - most_movement[j]) < -margin
-                if needed:
-                    _interval_motion(coefficients, b, i, h * kk, h, arm, theta, movement, speed, acceleration)
-                    for j in range(n):
-                        for m in range(count):
-                            swept[m] = min(swept[m], _swept_low(gaps[before, j, m], gaps[now, j, m], movement[j],
-                                                                speed[j], acceleration[j], reach[m] + link_radii[j], h))
-        penetration, obstacles = 0.0, 0.0
-        for m in range(count):
-            penetration = max(penetration, max(0.0, -sampled[m]))
-            obstacles += max(0.0, -sampled[m]) / inflated_sizes[m]
-            # the swept bound is never above the sampled gaps; the margin is kept at the samples only
-            obstacles += max(0.0, -(min(swept[m], sampled[m]) + margin)) / sizes[m]
-        t_total = 0.0
-        for i in range(mp + 1):
-            t_total += X[b, times0 + i]
-        f_f = weights[0] * f_ot + weights[1] * f_q + weights[2] * f_c + weights[3] * t_total
-        f[b] = f_f / (1.0 / (1.0 + gain * penetration))
-        limit_excess[b] = excess
-        obstacle_excess[b] = obstacles
+        for t in range(terms.shape[1]):
+            excess += terms[b, t]
+        f_f = weights[0] * f_ot + weights[1] * parts[b, 0] + weights[2] * parts[b, 1] + weights[3] * parts[b, 2]
+        f[b] = f_f / (1.0 / (1.0 + gain * parts[b, 3]))
+        violation[b] = excess + obstacle_excess[b] if with_swept else excess
 
 
 def missing_compiled_form(problem: PlanningProblem) -> str | None:
@@ -546,7 +668,12 @@ def compiled_obstacles(obstacles: Sequence[Obstacle], margin_m: float) -> tuple[
     sizes = np.array([o.size_m for o in obstacles], float)
     reach = np.array([o.curvature_radius_m for o in obstacles], float) + margin_m
     counts = np.array([len(c) for c in cores], np.int64)
-    return vertices, counts, normals, offsets, reach, sizes + margin_m, sizes, _core_kinds(counts)
+    circles = np.zeros((len(cores), 3))  # each core's bounding circle: centre and radius, m
+    for m, core in enumerate(cores):
+        centre = (core.min(axis=0) + core.max(axis=0)) / 2
+        # grown by a few rounding errors, so that the circle holds every vertex as the kernels compute distances
+        circles[m] = (*centre, np.sqrt(np.max(np.sum((core - centre) ** 2, axis=1))) * (1 + 1e-12) + 1e-15)
+    return vertices, counts, normals, offsets, reach, sizes + margin_m, sizes, _core_kinds(counts), circles
 
 
 class FusedEvaluator:
@@ -568,9 +695,10 @@ class FusedEvaluator:
         self.true_limits = np.array([arm.position_lower_rad, arm.position_upper_rad,
                                      arm.position_upper_rad - arm.position_lower_rad], float)
         speeds = [c for c in problem.constraints if isinstance(c, VelocityLimits)]
-        self.velocity_limits = speeds[0].limits if speeds else None
+        self.velocity_limits = np.asarray(speeds[0].limits, float) if speeds else np.full(arm.n, np.nan)
         self.margin = float(problem.margin_m)
         self.shapes = compiled_obstacles(problem.obstacles, self.margin)
+        self.vertices = int(self.shapes[1].sum())  # of all the obstacles' cores
         self.link_radii = np.ascontiguousarray(problem.link_radii_m, float)
         self.weights = np.array(problem.weights, float)
         self.gain = float(problem.penetration_gain_per_m)
@@ -601,19 +729,25 @@ class FusedEvaluator:
         elif status == NOT_POSITIVE_TIME:
             raise ValueError("segment times must be positive")
         config = arm.configuration(q) if self.continuous else q
+        threads = arm.rnea_threads(len(q))
         # Eigen reads the transposes of these C-ordered arrays as column-major (n, rows): no copy.
-        tau = pin.rneaInParallel(arm.rnea_threads(len(q)), arm.pool, config.T, qd.T, qdd.T)
-        f, excess, obstacle_excess = np.empty(batch), np.empty(batch), np.empty(batch)
+        torques = partial(pin.rneaInParallel, threads, arm.pool, config.T, qd.T, qdd.T)
+        overlap = threads == 1 and len(q) >= OVERLAP_MIN_ROWS and self.vertices >= OVERLAP_MIN_VERTICES and _SPARE_CORE
+        if overlap:
+            helper = _helper()
+            helper.start(torques)  # the RNEA on another thread, while the kinematics below run here
         with_swept = bool(violation and len(problem.obstacles))
-        cost_terms(X, q, tau, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
-                   self.limits, self.shapes, self.link_radii, self.weights, self.gain, self.margin, with_swept, f,
-                   excess, obstacle_excess)
+        n, terms = arm.n, np.empty((batch, 3 * arm.n))
+        parts, obstacle_excess = np.empty((batch, 4)), np.empty(batch)
+        motion_terms(X, q, coefficients, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
+                     self.limits, self.shapes, self.link_radii, self.margin, with_swept, parts, terms, obstacle_excess)
         joint_excess_between(X, q, qd, self.per_candidate, self.mp, len(self.fractions), self.arm_table,
-                             self.true_limits, JOINT_LIMIT_TOLERANCE_RAD, excess)
-        if self.velocity_limits is not None:
-            add_velocity_excess(qd, self.per_candidate, self.velocity_limits, excess)
-        if with_swept:
-            excess += obstacle_excess
+                             self.true_limits, JOINT_LIMIT_TOLERANCE_RAD, terms, n)
+        velocity_excess_terms(qd, self.per_candidate, self.velocity_limits, terms, 2 * n)
+        tau = helper.result() if overlap else torques()
+        f, excess = np.empty(batch), np.empty(batch)
+        finish_terms(tau, self.per_candidate, self.limits, self.weights, self.gain, parts, terms, obstacle_excess,
+                     with_swept, f, excess)
         return f, excess
 
     def _buffers(self, batch: int) -> tuple[np.ndarray, ...]:
