@@ -511,7 +511,8 @@ def test_replay_of_an_earlier_format_and_a_new_result_writes_one_page(tmp_path):
     [
         (["replay", "missing.json", "--no-serve"], "cannot replay 'missing.json': no such file"),
         (["replay", "broken.json", "--no-serve"], "cannot replay 'broken.json': it is not valid JSON"),
-        (["plot", "broken.json"], "cannot replay 'broken.json': it is not valid JSON"),
+        (["plot", "broken.json"], "cannot plot 'broken.json': it is not valid JSON"),
+        (["export", "broken.json"], "cannot export 'broken.json': it is not valid JSON"),
         (["replay", "--no-serve"], "the following arguments are required: RESULT.json"),
         (["draw"], "unknown command 'draw'"),
         ([], "a command is needed"),

@@ -1,4 +1,4 @@
-"""The command line: ``abc-traj plan|replay|plot ...``; ``abc-traj-plan URDF [options]`` (also
+"""The command line: ``abc-traj plan|replay|plot|export ...``; ``abc-traj-plan URDF [options]`` (also
 ``python scripts/plan.py``) is ``abc-traj plan``, ``python scripts/replay.py`` is ``abc-traj replay``.
 
 Bad input ends with exit code 2 and one line on stderr, before anything is written. The arguments
@@ -277,13 +277,14 @@ def _saved_parser(prog: str, description: str) -> argparse.ArgumentParser:
     return p
 
 
-def _load_all(paths: Sequence[Path], urdf: Path | None):
+def _load_all(paths: Sequence[Path], urdf: Path | None, verb: str = "replay"):
+    """The saved results, or BadInput with the reader's sentence, which says what could not be done."""
     from ..io.saved import SavedResultError, load_result
 
     try:
         return [load_result(path, urdf) for path in paths]
     except SavedResultError as exc:
-        raise BadInput(str(exc)) from None
+        raise BadInput(str(exc).replace("cannot replay ", f"cannot {verb} ", 1)) from None
 
 
 def _write_checked(out: Path, guard: SignalGuard, write: Callable[[Path], object]) -> list[Path]:
@@ -344,7 +345,7 @@ def _plot_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
                                       "torques.png, convergence.png, motion.png); by default next to the result.")
     parser.add_argument("result", type=Path, metavar="RESULT.json")
     args = parser.parse_args(argv)
-    (r,) = _load_all([args.result], args.urdf)
+    (r,) = _load_all([args.result], args.urdf, "plot")
     out = args.out or r.path.parent
     check_output_folder(out)
     guard.check()
@@ -366,32 +367,79 @@ def _plot_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
     return Done(0, f"the figures are in {out}/")
 
 
+EXPORT_PROG = "abc-traj export"
+
+
+def export_main(argv: Sequence[str] | None = None) -> int:
+    """``abc-traj export RESULT.json --format csv|ros [--rate HZ]``: a saved plan for a controller."""
+    return run_command(EXPORT_PROG, lambda guard: _export_command(argv, guard))
+
+
+def _rate(text: str) -> float:
+    from ..io.export import MAX_RATE_HZ
+
+    try:
+        rate = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of Hz, not {text!r}") from None
+    if not (math.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
+        raise argparse.ArgumentTypeError(f"must be a number of Hz in (0, {MAX_RATE_HZ:g}], not {text!r}")
+    return rate
+
+
+def _export_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
+    from ..io.export import FORMATS, ExportError, exported_motion, write_export
+
+    parser = _saved_parser(EXPORT_PROG, "Write a saved plan's motion for a controller: CSV (t, q, q̇, q̈, τ, tip) or a "
+                                        "ROS 2 trajectory_msgs/JointTrajectory in YAML, at the plan's own samples or "
+                                        "resampled at --rate; by default next to the result.")
+    parser.add_argument("result", type=Path, metavar="RESULT.json")
+    parser.add_argument("--format", choices=sorted(FORMATS), default="ros",
+                        help="ros: trajectory.yaml (default); csv: trajectory.csv")
+    parser.add_argument("--rate", type=_rate, metavar="HZ",
+                        help="resample every 1/HZ s from the start (and at the end), as a controller runs")
+    args = parser.parse_args(argv)
+    (r,) = _load_all([args.result], args.urdf, "export")
+    out = args.out or r.path.parent
+    check_output_folder(out)
+    try:
+        motion = exported_motion(r, args.rate)
+    except ExportError as exc:
+        raise BadInput(str(exc)) from None
+    guard.check()
+    (path,) = _write_checked(out, guard, lambda staging: write_export(motion, args.format, staging, r.path.name))
+    rate = f" at {args.rate:g} Hz" if args.rate else " at the plan's samples"
+    print(f"wrote {out / path.name}: {len(motion.t_s)} points{rate}, {motion.t_s[-1]:.4g} s")
+    return Done(0, f"the export is in {out}/")
+
+
 def _batch_main(argv: Sequence[str]) -> int:
     from .batch import main as batch_main
 
     return batch_main(argv)
 
 
-_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main, "batch": _batch_main}
-_TOOL_USAGE = """usage: abc-traj {plan,replay,plot,batch} ...
+_COMMANDS = {"plan": main, "replay": replay_main, "plot": plot_main, "export": export_main, "batch": _batch_main}
+_TOOL_USAGE = """usage: abc-traj {plan,replay,plot,export,batch} ...
 
   plan URDF [options]            plan a motion (the same as abc-traj-plan)
   replay RESULT.json [MORE ...]  replay saved results in the browser, several on one time axis
   plot RESULT.json               redraw the figures of a saved result
+  export RESULT.json [options]   write a saved plan for a controller: ROS 2 JointTrajectory YAML or CSV
   batch TASKS.csv [options]      plan many motions on Dask, one table row and result.json each
 
 abc-traj COMMAND --help describes each."""
 
 
 def tool_main(argv: Sequence[str] | None = None) -> int:
-    """``abc-traj COMMAND ...``: plan, replay, plot or batch."""
+    """``abc-traj COMMAND ...``: plan, replay, plot, export or batch."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("-h", "--help"):
         print(_TOOL_USAGE)
         return 0
     if not argv or argv[0] not in _COMMANDS:
         given = f"unknown command '{argv[0]}'" if argv else "a command is needed"
-        print(f"abc-traj: error: {given}; choose plan, replay, plot or batch (see --help)", file=sys.stderr)
+        print(f"abc-traj: error: {given}; choose plan, replay, plot, export or batch (see --help)", file=sys.stderr)
         return EXIT_BAD_INPUT
     return _COMMANDS[argv[0]](argv[1:])
 
