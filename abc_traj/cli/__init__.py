@@ -1,4 +1,4 @@
-"""The command line: ``abc-traj plan|replay|plot|batch ...`` and ``abc-traj-plan``.
+"""The command line: ``abc-traj plan|replay|plot|export|batch ...`` and ``abc-traj-plan``.
 
 main    The commands: plan, write the outputs, serve the replay, plot, batch.
 command How every command runs: the signal guard, the terminal, the exit codes, the live replay.

@@ -1,4 +1,4 @@
-"""How every command runs (plan, replay, plot, batch): :func:`run_command` gives it the signal
+"""How every command runs (plan, replay, plot, export, batch): :func:`run_command` gives it the signal
 guard and a terminal that cannot fail, turns its exceptions into one sentence and an exit code,
 and serves its live replay, if it has one, until a signal stops it.
 
