@@ -1,8 +1,10 @@
 """Shared fixtures (the shipped robots and scenes, the example-robot-data folder, signal
-dispositions) and the ``browser`` marker."""
+dispositions), the installed command and the ``browser`` marker."""
 
 import json
 import signal
+import subprocess
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -16,6 +18,12 @@ PLANAR_2R = ROBOTS / "planar_2r.urdf"
 HUMAN_ARM = ROBOTS / "planar_3r_human_arm.urdf"
 ERD_ROBOTS = example_robot_data_dir() / "example-robot-data" / "robots"
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
+
+
+def abc_traj(*args, cwd=None) -> subprocess.CompletedProcess:
+    """The installed ``abc-traj`` console script."""
+    return subprocess.run([str(Path(sys.executable).parent / "abc-traj"), *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

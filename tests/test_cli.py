@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO, child_signals
+from conftest import ERD_ROBOTS, HUMAN_ARM, PLANAR_2R, REPO, abc_traj, child_signals
 
 from abc_traj.model.robot import PlanarArm
 from abc_traj.planning.planner import REPAIR_MIN_EVALS, REPAIR_SHARE
@@ -452,12 +452,6 @@ def test_the_live_replay_keeps_an_ignored_ctrl_c_ignored_and_stops_on_sigterm_or
 
 # ------------------------------------------------------------------------- abc-traj command
 FIRST_FORMAT = REPO / "tests" / "data" / "result_format_0_1_0.json"  # result.json of version 0.1.0
-
-
-def abc_traj(*args, cwd=None):
-    """The installed ``abc-traj`` console script."""
-    return subprocess.run([str(Path(sys.executable).parent / "abc-traj"), *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
 @pytest.mark.slow

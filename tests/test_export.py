@@ -10,18 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import PLANAR_2R
+from conftest import PLANAR_2R, REPO, abc_traj
 
 from abc_traj.io import export
 from abc_traj.io.saved import load_result
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def abc_traj(*args, cwd=None):
-    """The installed ``abc-traj`` console script."""
-    return subprocess.run([str(Path(sys.executable).parent / "abc-traj"), *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
 @pytest.fixture(scope="module")

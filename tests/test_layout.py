@@ -354,7 +354,8 @@ def test_every_moved_module_has_its_old_name():
     stayed |= {name for name in modules if name.startswith("abc_traj.replay.")}
     # new since the move, so without an old name
     stayed |= {"abc_traj.motion.evaluation", "abc_traj.cli.command", "abc_traj.io.schema",
-               "abc_traj.planning.scene_problem", "abc_traj.planning.end_poses", "abc_traj.motion.decision"}
+               "abc_traj.planning.scene_problem", "abc_traj.planning.end_poses", "abc_traj.motion.decision",
+               "abc_traj.io.export"}
     stayed |= {name for name in modules if name.startswith("abc_traj.motion.constraints.")}
     assert modules - stayed <= {new_name(old) for old in _old_names()}
     assert new_name("abc_traj.obstacles.shapes") == "abc_traj.motion.obstacles.shapes"

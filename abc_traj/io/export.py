@@ -19,7 +19,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from ..motion.trajectory import ViaPointTrajectory
-from . import outputs
+from .outputs import write_samples_csv, write_text
 from .saved import SavedResult
 
 __all__ = ["FORMATS", "MAX_RATE_HZ", "ExportError", "ExportedMotion", "exported_motion", "write_export",
@@ -130,6 +130,6 @@ def write_export(motion: ExportedMotion, fmt: str, folder: Path, source: str) ->
     """Write ``motion`` in format ``fmt`` (:data:`FORMATS`) into ``folder``; returns the file."""
     path = Path(folder) / FORMATS[fmt]
     if fmt == "ros":
-        return outputs.write_text(path, joint_trajectory_yaml(motion, source))
-    return outputs.write_samples_csv(path, motion.joint_names, motion.t_s, motion.q_rad, motion.qd_rad_s,
-                                     motion.qdd_rad_s2, motion.tau_Nm, motion.tip_m)
+        return write_text(path, joint_trajectory_yaml(motion, source))
+    return write_samples_csv(path, motion.joint_names, motion.t_s, motion.q_rad, motion.qd_rad_s, motion.qdd_rad_s2,
+                             motion.tau_Nm, motion.tip_m)
