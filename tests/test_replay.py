@@ -712,3 +712,57 @@ def test_every_obstacle_shape_is_a_pillar_over_its_outline(arm2):
         np.testing.assert_allclose(shape.link_gaps(np.stack([in_plane, in_plane], axis=1)), 0.0, atol=1e-6)
         along_normal = offset @ plane.normal
         assert along_normal.min() < 0 < along_normal.max()
+
+
+def test_meshcats_own_panel_is_hidden_and_shown_without_its_animation_folder(browser, replay_page):
+    page = open_page(browser, replay_page.as_uri())
+    try:
+        assert page.evaluate("getComputedStyle(viewer.gui.domElement).display") == "none"
+        page.click("#replay-meshcat")
+        assert page.evaluate("getComputedStyle(viewer.gui.domElement).display") == "block"
+        # its animation controls count the pause before the motion and meshcat's speed: kept hidden
+        assert page.evaluate("getComputedStyle(viewer.animator.folder.domElement.parentElement).display") == "none"
+        page.click("#replay-meshcat")
+        assert page.evaluate("getComputedStyle(viewer.gui.domElement).display") == "none"
+    finally:
+        page.close()
+    assert page.errors == []
+
+
+def test_reset_view_goes_back_to_the_pages_framing_after_a_zoom(browser, replay_page):
+    page = open_page(browser, replay_page.as_uri())
+    camera = "() => viewer.camera.getWorldPosition(new viewer.camera.position.constructor()).toArray()"
+    try:
+        page.click("#replay-play")  # paused: the screenshots compare the view, not the motion
+        framed, before = page.evaluate(camera), screenshot(page)
+        page.mouse.move(VIEWPORT["width"] / 2, VIEWPORT["height"] / 2)
+        for _ in range(5):
+            page.mouse.wheel(0, -300)  # zoom in, as a user does
+        moved = f"() => {{ var p = ({camera})(), f = {json.dumps(framed)}; " \
+                "return Math.hypot(p[0] - f[0], p[1] - f[1], p[2] - f[2]) > 1e-3; }"
+        page.wait_for_function(moved)
+        page.click("#replay-reset-view")
+        np.testing.assert_allclose(page.evaluate(camera), framed, atol=1e-9)
+        page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        after = screenshot(page)
+    finally:
+        page.close()
+    assert page.errors == []
+    assert abs(int(orange(after).sum()) - int(orange(before).sum())) <= 0.02 * orange(before).sum()
+
+
+def test_the_png_button_saves_the_view_with_the_arm_in_it(browser, replay_page, tmp_path):
+    page = open_page(browser, replay_page.as_uri())
+    try:
+        with page.expect_download() as download:
+            page.click("#replay-png")
+        assert download.value.suggested_filename == "replay.png"
+        saved = tmp_path / "replay.png"
+        download.value.save_as(saved)
+    finally:
+        page.close()
+    assert page.errors == []
+    assert saved.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    image = np.array(Image.open(saved).convert("RGB"))
+    assert image.shape[1] == VIEWPORT["width"] and image.shape[0] <= VIEWPORT["height"]
+    assert orange(image).sum() > 300 and blue(image).sum() > 300  # both links are in the picture

@@ -3,8 +3,11 @@
 Every page has the same on-page controls (no need to open meshcat's own panel): play / pause, a
 time slider with the motion's time, the speed (0.1× to 2×; motions shorter than
 :data:`~abc_traj.replay.scene.SHORT_MOTION_WALL_S` start slowed, see
-:func:`~abc_traj.replay.scene.default_speed`), and a panel of each motion's numbers (its ``panel``
-lines) that is also the legend.
+:func:`~abc_traj.replay.scene.default_speed`), a button back to the page's view, one that saves
+the view as a PNG, and a panel of each motion's numbers (its ``panel`` lines) that is also the
+legend. meshcat's own panel is hidden (its animation controls would disagree with these: they
+count the pause before the motion and show meshcat's speed, not the page's); a button shows it,
+without its animation folder, for its background, lights and grid.
 
 :func:`write_replay_html` (one motion) and :func:`write_motions_html` write one self-contained
 HTML page (the meshcat viewer's JavaScript and every scene command are embedded, recorded by a
@@ -141,6 +144,9 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
 #replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
 #replay-speed {{ width: 110px; }}
 #replay-speed-note {{ color: #555; white-space: nowrap; }}
+#replay-controls .replay-tool {{ width: auto; }}
+.dg.main {{ display: none; }}  /* meshcat's own panel, until the page's button shows it */
+body.replay-meshcat-panel .dg.main {{ display: block; }}
 #replay-panel {{ position: absolute; max-width: 46vw; max-height: 40vh; overflow: auto; padding: 4px 8px;
   background: rgba(255, 255, 255, 0.75); border: 1px solid #bbb; border-radius: 4px;
   font: 11px monospace; white-space: pre; }}
@@ -162,6 +168,9 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
 <input id="replay-speed" type="range" aria-label="speed (× real time)">
 <span id="replay-speed-value"></span>
 <span id="replay-speed-note"></span>
+<button id="replay-reset-view" class="replay-tool" type="button" title="back to the page's view">Reset view</button>
+<button id="replay-png" class="replay-tool" type="button" title="save the view as replay.png">PNG</button>
+<button id="replay-meshcat" class="replay-tool" type="button" title="meshcat's own panel">meshcat</button>
 </div>
 <script type="application/json" id="replay-config">{config}</script>
 {viewer}
@@ -233,10 +242,15 @@ _CONTROLS_JS = r"""
     panel.appendChild(head);
     panel.appendChild(document.createTextNode(p.lines.join("\n")));
   });
-  var mixer = null, dragging = false;
+  var mixer = null, dragging = false, viewSaved = false;
   function animator() {
     var a = window.viewer && viewer.animator;
     return a && a.actions.length ? a : null;
+  }
+  // The animation is the scene's last command: once it is there, the camera is where the page put
+  // it, and the orbit controls keep that as the view to reset to.
+  function saveView() {
+    if (!viewSaved && animator() && viewer.controls) { viewer.controls.saveState(); viewSaved = true; }
   }
   function motionTime(a) {
     var t = a.actions.reduce(function (m, x) { return Math.max(m, x.time); }, 0) - config.hold_s;
@@ -246,6 +260,7 @@ _CONTROLS_JS = r"""
     speedValue.textContent = Number(speed.value).toFixed(1) + "\u00d7";
     var a = animator();
     if (!a) { return; }
+    saveView();
     if (a.mixer !== mixer) { mixer = a.mixer; mixer.timeScale = Number(speed.value); }
     var t = motionTime(a);
     if (!dragging) { slider.value = t; }
@@ -271,6 +286,23 @@ _CONTROLS_JS = r"""
   speed.addEventListener("input", function () {
     if (mixer) { mixer.timeScale = Number(speed.value); }
     show();
+  });
+  $("replay-reset-view").addEventListener("click", function () {
+    saveView();
+    if (viewSaved) { viewer.controls.reset(); viewer.set_dirty(); }
+  });
+  $("replay-png").addEventListener("click", function () {
+    var link = document.createElement("a");
+    link.href = viewer.capture_image();  // the view as drawn now, without the page's bar and panel
+    link.download = "replay.png";
+    document.body.appendChild(link);
+    link.click();
+    link.remove();
+  });
+  $("replay-meshcat").addEventListener("click", function () {
+    var folder = viewer.animator && viewer.animator.folder;
+    if (folder && folder.domElement.parentElement) { folder.domElement.parentElement.style.display = "none"; }
+    document.body.classList.toggle("replay-meshcat-panel");
   });
   show();
   requestAnimationFrame(tick);
