@@ -727,3 +727,30 @@ def test_a_scene_file_is_never_command_line_text(tmp_path, monkeypatch):
     code, error = _in_process(["plan", "--scene", "scene.toml", "--no-replay", "--quiet", "--out", "out"])
     assert code == 2 and len(error.strip().splitlines()) == 1 and "--out=7" in error
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_replay_writes_the_motion_as_a_gif_and_an_mp4_beside_the_page(tmp_path):
+    from PIL import Image
+
+    proc = abc_traj("replay", FIRST_FORMAT, "--no-serve", "--out", tmp_path / "page", "--gif", tmp_path / "a.gif",
+                    "--mp4", tmp_path / "a.mp4", "--fps", 4)
+    assert proc.returncode == 0, proc.stderr
+    frames = int(re.search(r"a\.gif: (\d+) frames at 4 frames a second, ([\d.]+)× real time", proc.stdout).group(1))
+    assert frames > 2 and (tmp_path / "page" / "replay.html").exists()
+    with Image.open(tmp_path / "a.gif") as gif:
+        assert gif.n_frames == frames
+    assert (tmp_path / "a.mp4").read_bytes()[4:8] == b"ftyp"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--gif", "motion.png"], "--gif 'motion.png' must name a .gif file"),
+    (["--mp4", "motion.gif"], "--mp4 'motion.gif' must name a .mp4 file"),
+    (["--gif", "a/b/motion.gif"], "--gif 'a/b': its parent folder"),
+    (["--gif", "m.gif", "--fps", "0"], "must be a number of frames a second in [1, 60]"),
+])
+def test_bad_video_options_are_one_line_exit_2_and_write_nothing(tmp_path, args, message):
+    proc = abc_traj("replay", FIRST_FORMAT, "--no-serve", "--out", "page", *args, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -1,7 +1,8 @@
 """The figures: what each draws and says (links as thick as the optimiser saw them, axes fitted to the
-motion with its limits, the timing the plan shown has)."""
+motion with its limits, the timing the plan shown has) and the motion as a GIF or MP4."""
 
 import numpy as np
+import pytest
 
 from abc_traj.io import plots
 
@@ -135,3 +136,54 @@ def test_a_plan_with_its_velocities_draws_them_against_the_velocity_limits(monke
     # a run without velocities (a saved result of an earlier version) has no velocity figure
     older = plots.Run("2R", t, q, np.zeros_like(q), arm2.chain_points(q))
     assert "velocities.png" not in [path.name for path in plots.plot_plan(older, tmp_path, **options)]
+
+
+def _quarter_turn(arm, frames: int) -> plots.Run:
+    """The 2R arm's shoulder from hanging down to pointing along +x, the elbow straight."""
+    t = np.linspace(0.0, 1.0, frames)
+    q = np.column_stack([np.linspace(-np.pi / 2, 0.0, frames), np.zeros(frames)])
+    return plots.Run("quarter turn", t, q, np.zeros_like(q), arm.chain_points(q))
+
+
+def _arm_pixels(image) -> np.ndarray:
+    """(row, column) of the pixels in the arm's colour (matplotlib's C0, #1f77b4)."""
+    rgb = np.asarray(image.convert("RGB"), int)
+    return np.argwhere(np.abs(rgb - [31, 119, 180]).sum(axis=2) < 60)
+
+
+def test_the_gif_shows_the_arm_where_each_frame_puts_it(tmp_path, arm2):
+    from PIL import Image
+
+    run = _quarter_turn(arm2, 3)
+    path = plots.write_motion_video(tmp_path / "motion.gif", run.t_s, [run], fps=5, speed=0.5)
+    with Image.open(path) as gif:
+        assert gif.n_frames == 3 and gif.size == (600, 600)
+        centres = []
+        for k in (0, 2):
+            gif.seek(k)
+            pixels = _arm_pixels(gif)
+            assert len(pixels) > 500, f"frame {k} shows no arm"
+            centres.append(pixels.mean(axis=0))
+    (row0, col0), (row2, col2) = centres
+    assert row0 > 300 + 60 and abs(col0 - col2) > 100 and col2 > col0  # down first (below the centre), then right
+    assert [p.name for p in tmp_path.iterdir()] == ["motion.gif"]  # no temporary file left
+
+
+def test_the_mp4_has_a_frame_per_motion_time(tmp_path, arm2):
+    import imageio_ffmpeg
+
+    run = _quarter_turn(arm2, 10)
+    path = plots.write_motion_video(tmp_path / "motion.mp4", run.t_s, [run], fps=10)
+    assert path.read_bytes()[4:8] == b"ftyp"  # an MP4 (ISO base media) file
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
+    assert frames == 10 and seconds == pytest.approx(1.0, abs=0.11)
+
+
+def test_an_mp4_without_any_ffmpeg_says_what_to_install(monkeypatch, tmp_path):
+    import sys
+
+    monkeypatch.setattr(plots.shutil, "which", lambda name: None)
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # as if it were not installed
+    with pytest.raises(plots.VideoWriterMissing, match=r"install it on PATH .*pip install 'abc-traj\[video\]'"):
+        plots.check_video_writer(tmp_path / "motion.mp4")
+    plots.check_video_writer(tmp_path / "motion.gif")  # a GIF needs only Pillow

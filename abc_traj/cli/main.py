@@ -312,9 +312,18 @@ def _replay_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
                                         "together on one time axis, each arm in its own colour, to compare them.")
     parser.add_argument("results", type=Path, nargs="+", metavar="RESULT.json")
     parser.add_argument("--no-serve", action="store_true", help="write the page and exit (no live server)")
+    parser.add_argument("--gif", type=Path, metavar="FILE.gif", help="also write the motion as an animated GIF")
+    parser.add_argument("--mp4", type=Path, metavar="FILE.mp4",
+                        help="also write the motion as an MP4 video (needs ffmpeg, or pip install 'abc-traj[video]')")
+    parser.add_argument("--fps", type=_video_fps, default=25.0, metavar="FPS",
+                        help=f"frames a second of --gif and --mp4 (default 25, at most {MAX_VIDEO_FPS:g})")
     args = parser.parse_args(argv)
     out = args.out or Path("replay")
     check_output_folder(out)
+    videos = [path for path in (args.gif, args.mp4) if path is not None]
+    for option, path in (("--gif", args.gif), ("--mp4", args.mp4)):
+        if path is not None:
+            _check_video_path(option, path)
     saved = _load_all(args.results, args.urdf)
     guard.check()
     from .. import replay
@@ -327,12 +336,86 @@ def _replay_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
                                      goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel))
         print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
         print("\n".join("  " + line for line in panel))
+    frames = _video_frames(saved, args.fps) if videos else None
     _write_checked(out, guard, lambda staging: replay.write_motions_html(staging / "replay.html", motions))
     print(f"wrote {out / 'replay.html'} (open it in a browser; works from disk, no server)", flush=True)
+    for path in videos:
+        guard.check()
+        _write_video(path, saved, frames, args.fps)
     written = f"the page is in {out}/"
     if args.no_serve:
         return Done(0, written)
     return Done(0, written, lambda: replay.wait_until_interrupted(replay.serve_motions(motions)))
+
+
+MAX_VIDEO_FPS = 60.0
+MAX_VIDEO_FRAMES = 5000  # about 3 min at 25 frames a second
+
+
+def _video_fps(text: str) -> float:
+    try:
+        fps = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of frames a second, not {text!r}") from None
+    if not (math.isfinite(fps) and 1 <= fps <= MAX_VIDEO_FPS):
+        raise argparse.ArgumentTypeError(f"must be a number of frames a second in [1, {MAX_VIDEO_FPS:g}], not {text!r}")
+    return fps
+
+
+def _check_video_path(option: str, path: Path) -> None:
+    """BadInput unless ``path`` can be written as the video ``option`` asks for, before any work."""
+    from ..io.plots import VideoWriterMissing, check_video_writer
+
+    suffix = option.removeprefix("--")
+    if path.suffix.lower() != f".{suffix}":
+        raise BadInput(f"{option} '{path}' must name a .{suffix} file")
+    if path.is_dir():
+        raise BadInput(f"{option} '{path}' is a folder; name the .{suffix} file to write")
+    check_output_folder(path.parent if str(path.parent) else Path("."), option)
+    try:
+        check_video_writer(path)
+    except VideoWriterMissing as exc:
+        raise BadInput(f"{option} '{path}': {exc}") from None
+
+
+def _video_frames(saved: Sequence, fps: float) -> tuple:
+    """The videos' frame times (motion time, s), playback speed and each result's chains at them:
+    one time axis as long as the longest motion, slowed as the page is (a motion that ends first
+    rests on its last pose)."""
+    import numpy as np
+
+    from ..replay import default_speed
+
+    duration = max(float(r.t_s[-1] - r.t_s[0]) for r in saved)
+    speed = default_speed(duration)
+    count = math.ceil(duration / speed * fps) + 1
+    if count > MAX_VIDEO_FRAMES:
+        raise BadInput(f"the video of this {duration:.4g} s motion would have {count} frames, more than "
+                       f"{MAX_VIDEO_FRAMES}; lower --fps")
+    times = np.linspace(0.0, duration, count)
+    chains = []
+    for r in saved:
+        q = np.column_stack([np.interp(times, r.t_s - r.t_s[0], r.q_rad[:, j]) for j in range(r.q_rad.shape[1])])
+        chains.append(r.arm.chain_points(q))
+    return times, speed, chains
+
+
+def _write_video(path: Path, saved: Sequence, frames: tuple, fps: float) -> None:
+    import numpy as np
+
+    from ..io import plots
+
+    times, speed, chains = frames
+    first = saved[0]
+    obstacles = list({o.describe(): o for r in saved for o in r.obstacles}.values())  # each once, in order
+    runs = [plots.Run(r.label, times, np.empty((len(times), 0)), np.empty((len(times), 0)), chain)
+            for r, chain in zip(saved, chains, strict=True)]
+    plots.write_motion_video(path, times, runs, fps=fps, speed=speed, obstacles=obstacles, margin_m=first.margin_m,
+                             start=first.start if len(saved) == 1 else None,
+                             goal=first.goal if len(saved) == 1 else None,
+                             link_radii_m=[r.link_radii_m for r in saved],
+                             robot=first.arm.urdf_path.stem if len(saved) == 1 else None)
+    print(f"wrote {path}: {len(times)} frames at {fps:g} frames a second, {speed:g}× real time", flush=True)
 
 
 def plot_main(argv: Sequence[str] | None = None) -> int:

@@ -1,4 +1,5 @@
-"""Figures in the manner of the paper's figures 3–5, and a picture of the arm's motion.
+"""Figures in the manner of the paper's figures 3–5, a picture of the arm's motion, and its
+animation as a GIF or MP4.
 
 Every function draws on a fresh :class:`matplotlib.figure.Figure` (no pyplot, no global state,
 no display needed) and writes a PNG. Each takes one or more labelled runs so that, as in the
@@ -7,6 +8,7 @@ paper, free and obstacle cases can share a figure.
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +20,8 @@ from ..motion.obstacles import Capsule, Obstacle
 from .outputs import atomic_path
 
 __all__ = ["Run", "plot_joint_angles", "plot_torques", "plot_velocities", "plot_convergence",
-           "plot_feasible_convergence", "plot_motion", "plot_plan"]
+           "plot_feasible_convergence", "plot_motion", "plot_plan", "write_motion_video", "check_video_writer",
+           "VideoWriterMissing", "VIDEO_FORMATS"]
 
 _LINE_STYLES = ("-", "--", ":", "-.")
 
@@ -351,3 +354,106 @@ def plot_plan(
         plot_motion(run, out_dir / "motion.png", obstacles=obstacles, margin_m=margin_m, start=start, goal=goal,
                     robot=robot, link_radii_m=link_radii_m),
     ]
+
+
+VIDEO_FORMATS = (".gif", ".mp4")
+
+
+class VideoWriterMissing(RuntimeError):
+    """An MP4 was asked for and no ffmpeg is found (the message says what to install)."""
+
+
+def _ffmpeg() -> str:
+    """The ffmpeg that writes MP4: one on PATH, else imageio-ffmpeg's (``pip install 'abc-traj[video]'``)."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise VideoWriterMissing("an MP4 needs ffmpeg: install it on PATH (Debian's ffmpeg package) or "
+                                 "`pip install 'abc-traj[video]'` (imageio-ffmpeg)") from None
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+def check_video_writer(path: Path) -> None:
+    """Raise :class:`VideoWriterMissing` where ``path`` is an MP4 and nothing can write one."""
+    if Path(path).suffix.lower() == ".mp4":
+        _ffmpeg()
+
+
+def write_motion_video(
+    path: Path,
+    frame_times_s: np.ndarray,
+    runs: Sequence[Run],
+    *,
+    fps: float,
+    speed: float = 1.0,
+    obstacles: Sequence[Obstacle] = (),
+    margin_m: float = 0.0,
+    start: np.ndarray | None = None,
+    goal: np.ndarray | None = None,
+    link_radii_m: Sequence[np.ndarray | None] = (),
+    robot: str | None = None,
+) -> Path:
+    """An animation of the arms in their plane, GIF or MP4 by ``path``'s suffix: frame k shows
+    each run's chain (``run.chain_m``, (F, n + 1, 2) m, one row per frame) at motion time
+    ``frame_times_s[k]``, played at ``fps`` frames a second, ``speed`` × real time; each run in
+    its own colour over the obstacles, start and goal, its tip path faint behind it."""
+    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in VIDEO_FORMATS:
+        raise ValueError(f"a video is {' or '.join(VIDEO_FORMATS)}, not {suffix!r}")
+    fig = Figure(figsize=(6, 6), dpi=100)
+    ax = fig.subplots()
+    for k, c in enumerate(obstacles):
+        ax.add_patch(c.patch(color="0.55", alpha=0.5, zorder=1, label=None if k else "obstacle"))
+        if margin_m > 0:
+            ax.add_patch(c.patch(margin_m, fill=False, ls="--", color="0.45", zorder=1))
+    if start is not None:
+        ax.plot(*start, "s", color="C2", ms=8, label="start", zorder=4)
+    if goal is not None:
+        ax.plot(*goal, "*", color="C4", ms=12, label="goal", zorder=4)
+    ax.plot(0, 0, "k^", ms=8, zorder=4)
+    every = np.concatenate([run.chain_m.reshape(-1, 2) for run in runs])
+    reach = float(np.max(np.abs(every))) * 1.1 or 1.0
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    points_per_m = (ax.transData.transform((1.0, 0.0)) - ax.transData.transform((0.0, 0.0)))[0] * 72 / fig.dpi
+    arms = []
+    for i, run in enumerate(runs):
+        colour = f"C{(i + 5) % 10}" if len(runs) > 1 else "C0"  # C5..: none of the markers' colours
+        ax.plot(run.chain_m[:, -1, 0], run.chain_m[:, -1, 1], color=colour, lw=1, alpha=0.35, zorder=2)
+        radii = link_radii_m[i] if i < len(link_radii_m) and link_radii_m[i] is not None else None
+        width = max(2.0, 2 * float(np.max(radii)) * points_per_m) if radii is not None else 3.0
+        (line,) = ax.plot([], [], "-o", color=colour, lw=width, ms=4, solid_capstyle="round", alpha=0.9,
+                          zorder=3, label=run.label)
+        arms.append(line)
+    ax.legend(fontsize=8, loc="upper right")
+    clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", family="monospace")
+    playback = " (real time)" if speed == 1 else f" (played at {speed:g}×)"
+    ax.set_title(_titled("Motion in the plane", robot, runs), fontsize=10)
+
+    def draw(k: int):
+        for line, run in zip(arms, runs, strict=True):
+            line.set_data(run.chain_m[k, :, 0], run.chain_m[k, :, 1])
+        clock.set_text(f"t = {frame_times_s[k]:.3f} s{playback}")
+        return (*arms, clock)
+
+    animation = FuncAnimation(fig, draw, frames=len(frame_times_s), blit=False)
+    if suffix == ".gif":
+        writer = PillowWriter(fps=fps)
+    else:
+        import matplotlib as mpl
+
+        mpl.rcParams["animation.ffmpeg_path"] = _ffmpeg()
+        writer = FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+    with atomic_path(path) as temporary:  # matplotlib writes the file; outputs puts it in place
+        animation.save(temporary, writer=writer)
+    return Path(path)
