@@ -26,10 +26,12 @@ from conftest import ERD_ROBOTS, PLANAR_2R, REPO
 from PIL import Image
 
 from abc_traj.model.robot import PlanarArm
+from abc_traj.motion.obstacles import obstacles_from
 from abc_traj.replay import (
     LOCALHOST,
     Motion,
     SceneRecorder,
+    alerts,
     build_motions_scene,
     build_scene,
     default_speed,
@@ -38,7 +40,8 @@ from abc_traj.replay import (
     write_motions_html,
     write_replay_html,
 )
-from abc_traj.replay.scene import emptiest_corner
+from abc_traj.replay.alerts import LinkStates
+from abc_traj.replay.scene import ALERT_RGB, emptiest_corner
 
 DOUBLE_PENDULUM = ERD_ROBOTS / "double_pendulum_description" / "urdf" / "double_pendulum.urdf"
 VIEWPORT = {"width": 800, "height": 600}
@@ -766,3 +769,74 @@ def test_the_png_button_saves_the_view_with_the_arm_in_it(browser, replay_page, 
     image = np.array(Image.open(saved).convert("RGB"))
     assert image.shape[1] == VIEWPORT["width"] and image.shape[0] <= VIEWPORT["height"]
     assert orange(image).sum() > 300 and blue(image).sum() > 300  # both links are in the picture
+
+
+def _states_of_a_collision(times: np.ndarray, arm) -> tuple[LinkStates, np.ndarray]:
+    """Link 2 in collision from 0.8 s to 1.2 s, worst at 1.0 s; link 1 over a limit at 1.0 s."""
+    states = np.zeros((len(times), arm.n), np.int8)
+    window = (times >= 0.8) & (times <= 1.2)
+    states[window, 1] = alerts.COLLISION
+    worst = int(np.argmin(np.abs(times - 1.0)))
+    states[worst, 0] = alerts.OVER_LIMIT
+    return LinkStates(states, worst, "link 2 (elbow) in collision, 4 mm deep"), window
+
+
+def test_links_show_their_state_at_the_current_time_and_the_worst_instant_is_on_the_time_bar(browser, tmp_path,
+                                                                                           arm2):
+    times, q = motion_2r(81)
+    states, window = _states_of_a_collision(times, arm2)
+    path = write_replay_html(tmp_path / "replay.html", arm2, times, q, alerts=states)
+    page = open_page(browser, path.as_uri())
+    paths = page.evaluate("JSON.parse(document.getElementById('replay-config').textContent).alerts[0].paths")
+    shown = "p => viewer.scene_tree.find(p.split('/').filter(Boolean)).object.visible"
+    try:
+        tick = page.locator(".replay-worst")
+        assert tick.count() == 1 and "worst at t = 1.000 s, link 2 (elbow) in collision" in tick.get_attribute("title")
+        slider = page.locator("#replay-slider").bounding_box()
+        box = tick.bounding_box()
+        assert box["x"] + box["width"] / 2 == pytest.approx(slider["x"] + slider["width"] / 2, abs=3)  # 1 s of 2 s
+        tick.click()
+        assert page.inner_text("#replay-play") == "Play"  # paused there
+        assert motion_time(page) == pytest.approx(times[states.worst_index], abs=1e-3)
+        assert page.evaluate(shown, paths[1]) and page.evaluate(shown, paths[0])
+        colour = page.evaluate("p => viewer.scene_tree.find(p.split('/').filter(Boolean)).object"
+                               ".children[0].material.color.toArray()", paths[1])
+        np.testing.assert_allclose(colour, ALERT_RGB[alerts.COLLISION], atol=1e-6)
+        page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        shot = screenshot(page)
+        red = colour_mask(shot, 0, 8) | colour_mask(shot, 352, 360)
+        assert red.sum() > 200, "the colliding link is not drawn in red"
+        page.fill("#replay-slider", "0.5")  # before the window: every link as it is
+        assert not page.evaluate(shown, paths[1]) and not page.evaluate(shown, paths[0])
+        page.fill("#replay-slider", str(times[window][-1]))
+        assert page.evaluate(shown, paths[1]) and not page.evaluate(shown, paths[0])
+    finally:
+        page.close()
+    assert page.errors == []
+
+
+def test_link_states_name_the_overloaded_joint_the_colliding_link_and_the_near_one(arm2):
+    times, q = motion_2r(41)
+    tau = np.zeros_like(q)
+    tau[10, 1] = 25.0  # the elbow over its 20 N·m limit, by 25 %
+    limits = np.array([45.0, 20.0])
+    found = alerts.link_states(arm2, q, tau, limits)
+    assert found.states[10].tolist() == [alerts.OK, alerts.OVER_LIMIT] and found.states.sum() == alerts.OVER_LIMIT
+    assert found.worst_index == 10 and found.worst == "link 2 (elbow) over a limit, 25 % past it"
+    # the arm hanging straight down, still: a circle 5 mm into link 2's capsule at its middle ...
+    q = np.repeat(q[:1], 5, axis=0)
+    radii = np.array([0.02, 0.02])
+    chain = arm2.chain_points(q[0])
+    middle = (chain[1] + chain[2]) / 2
+    inside = (middle[0] + 0.02 + 0.01 - 0.005, middle[1], 0.01)
+    found = alerts.link_states(arm2, q, np.zeros_like(q), limits, obstacles=obstacles_from([inside]),
+                               margin_m=0.01, link_radii_m=radii)
+    assert found.states[0].tolist() == [alerts.OK, alerts.COLLISION] and found.worst_index == 0
+    assert found.worst == "link 2 (elbow) in collision, 5 mm deep"
+    # ... and one 5 mm away from it, within the 10 mm margin: near, not touching
+    near = (middle[0] + 0.02 + 0.01 + 0.005, middle[1], 0.01)
+    found = alerts.link_states(arm2, q, np.zeros_like(q), limits, obstacles=obstacles_from([near]), margin_m=0.01,
+                               link_radii_m=radii)
+    assert found.states[0].tolist() == [alerts.OK, alerts.NEAR] and found.worst == "link 2 (elbow) inside the " \
+        "safety margin, 5 mm from it"
+    assert alerts.link_states(arm2, q, np.zeros_like(q), limits).worst_index is None  # all well: nothing to mark

@@ -44,6 +44,15 @@ def _replay_scene(result: PlanResult) -> dict:
             "tip_path": result.solution.dense.chain_m[0, :, -1]}
 
 
+def _alerts(run, problem):
+    """Each link's state at the samples the replay shows (:func:`abc_traj.replay.alerts.link_states`)."""
+    from ..replay.alerts import link_states
+
+    return link_states(problem.arm, run.q_rad, run.tau_Nm, problem.torque_limits_Nm, qd_rad_s=run.qd_rad_s,
+                       velocity_limits_rad_s=problem.velocity_limits_rad_s, obstacles=problem.obstacles,
+                       margin_m=problem.margin_m, link_radii_m=problem.link_radii_m)
+
+
 def _write_outputs(
     result: PlanResult, staging: Path, check: Callable[[], None], reference: TimeOptimal | RetimeError, retime: bool
 ) -> tuple[Run, dict]:
@@ -97,7 +106,7 @@ def _write_outputs(
         def write_trajectory() -> None:
             write_trajectory_csv(solution, arm.joint_names, staging / "trajectory.csv")
 
-    scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+    scene = {**_replay_scene(result), "tip_path": run.chain_m[:, -1], "alerts": _alerts(run, problem)}
     steps = [
         lambda: write_json(staging / "result.json", document),
         write_trajectory,
@@ -263,7 +272,7 @@ def _plan_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
         return Done(planned, f"the results are in {args.out}/")
     from .. import replay
 
-    shown = {**_replay_scene(result), "tip_path": run.chain_m[:, -1]}
+    shown = {**_replay_scene(result), "tip_path": run.chain_m[:, -1], "alerts": _alerts(run, result.problem)}
     return Done(planned, f"the results are in {args.out}/", lambda: replay.serve_until_interrupted(
         result.problem.arm, run.t_s, run.q_rad, label=run.label, panel=panel_lines(document), **shown))
 
@@ -328,12 +337,16 @@ def _replay_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
     guard.check()
     from .. import replay
     from ..io.saved import panel_lines
+    from ..replay.alerts import link_states
 
     motions = []
     for r in saved:
         panel = tuple(panel_lines(r.document, r.arm.joint_names))
+        alerts = link_states(r.arm, r.q_rad, r.tau_Nm, r.torque_limits_Nm, qd_rad_s=r.qd_rad_s,
+                             velocity_limits_rad_s=r.velocity_limits_rad_s, obstacles=r.obstacles,
+                             margin_m=r.margin_m, link_radii_m=r.link_radii_m)
         motions.append(replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start,
-                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel))
+                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel, alerts=alerts))
         print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
         print("\n".join("  " + line for line in panel))
     frames = _video_frames(saved, args.fps) if videos else None

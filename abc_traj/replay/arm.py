@@ -87,6 +87,26 @@ class _ArmTracks:
     skeleton: bool
 
 
+def skeleton_radius_m(arm: PlanarArm) -> float:
+    """The radius (m) of the cylinders that draw an arm without visual geometry."""
+    return max(0.01, 0.02 * float(np.max(arm.link_lengths_m)))
+
+
+def _link_poses(arm: PlanarArm, chain: np.ndarray) -> list[tuple[int, float, np.ndarray]]:
+    """For each link of non-zero length: its index, its length (m) and the poses (F, 4, 4) of a
+    cylinder along it (meshcat's cylinders lie along y) at the chain points (F, n + 1, 2)."""
+    plane, out = arm.plane, []
+    for k in range(arm.n):
+        length = float(arm.link_lengths_m[k])
+        if length <= 0:
+            continue
+        a, b = plane.to_world(chain[:, k]), plane.to_world(chain[:, k + 1])
+        directions, middles = (b - a) / length, (a + b) / 2
+        out.append((k, length, np.array(
+            [_homogeneous(_rotation_y_to(d, plane.normal), m) for d, m in zip(directions, middles, strict=True)])))
+    return out
+
+
 def _draw_arm(
     visualizer: meshcat.Visualizer, arm: PlanarArm, q_frames: np.ndarray, node: str,
     colour: Sequence[float] | None,
@@ -125,20 +145,12 @@ def _draw_arm(
             out.normal_offsets.append(((world - plane.origin) @ plane.normal).ravel())
         viz.display(configs[0])
         return out
-    radius = max(0.01, 0.02 * float(np.max(arm.link_lengths_m)))
-    for k in range(arm.n):
-        length = float(arm.link_lengths_m[k])
-        if length <= 0:
-            continue
+    radius = skeleton_radius_m(arm)
+    for k, length, poses in _link_poses(arm, chain):
         path = f"{node}/robot/skeleton/link{k + 1}"
         rgb = colour if colour is not None else _SKELETON_RGB[k % len(_SKELETON_RGB)]
         material = mg.MeshPhongMaterial(color=_rgb_int(rgb))
         visualizer[path].set_object(mg.Cylinder(length, radius), material)
-        a, b = plane.to_world(chain[:, k]), plane.to_world(chain[:, k + 1])
-        directions, middles = (b - a) / length, (a + b) / 2
-        poses = np.array(
-            [_homogeneous(_rotation_y_to(d, plane.normal), m) for d, m in zip(directions, middles, strict=True)]
-        )
         out.tracks[path] = poses
         out.scales[path] = np.ones(3)
         visualizer[path].set_transform(poses[0])

@@ -5,7 +5,9 @@ time slider with the motion's time, the speed (0.1× to 2×; motions shorter tha
 :data:`~abc_traj.replay.scene.SHORT_MOTION_WALL_S` start slowed, see
 :func:`~abc_traj.replay.scene.default_speed`), a button back to the page's view, one that saves
 the view as a PNG, and a panel of each motion's numbers (its ``panel`` lines) that is also the
-legend. meshcat's own panel is hidden (its animation controls would disagree with these: they
+legend. A link out of order at the current time (:mod:`abc_traj.replay.alerts`) is drawn over in
+the colour of its state, and each motion's worst instant is marked on the time bar (a click goes
+there). meshcat's own panel is hidden (its animation controls would disagree with these: they
 count the pause before the motion and show meshcat's speed, not the page's); a button shows it,
 without its animation folder, for its background, lights and grid.
 
@@ -26,6 +28,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import meshcat
+import numpy as np
 import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
 from numpy.typing import ArrayLike
@@ -34,6 +37,7 @@ from ..io.outputs import write_text
 from ..model.robot import PlanarArm
 from .arm import _rgb_int
 from .scene import (
+    ALERT_RGB,
     MAX_SPEED,
     MIN_SPEED,
     MOTION_RGB,
@@ -142,9 +146,11 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
 #replay-controls input {{ accent-color: #666; }}  /* grey: no colour of the scene's */
 #replay-slider {{ flex: 1; }}
 #replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
-#replay-speed {{ width: 110px; }}
-#replay-speed-note {{ color: #555; white-space: nowrap; }}
-#replay-controls .replay-tool {{ width: auto; }}
+#replay-speed {{ width: 70px; }}
+#replay-speed-note {{ color: #555; white-space: nowrap; font-size: 11px; }}
+#replay-controls .replay-tool {{ width: auto; padding: 1px 4px; white-space: nowrap; }}
+.replay-worst {{ position: fixed; width: 4px; height: 22px; margin-left: -2px; cursor: pointer;
+  border-radius: 2px; }}
 .dg.main {{ display: none; }}  /* meshcat's own panel, until the page's button shows it */
 body.replay-meshcat-panel .dg.main {{ display: block; }}
 #replay-panel {{ position: absolute; max-width: 46vw; max-height: 40vh; overflow: auto; padding: 4px 8px;
@@ -168,7 +174,7 @@ body.replay-meshcat-panel .dg.main {{ display: block; }}
 <input id="replay-speed" type="range" aria-label="speed (× real time)">
 <span id="replay-speed-value"></span>
 <span id="replay-speed-note"></span>
-<button id="replay-reset-view" class="replay-tool" type="button" title="back to the page's view">Reset view</button>
+<button id="replay-reset-view" class="replay-tool" type="button" title="back to the page's view">Reset</button>
 <button id="replay-png" class="replay-tool" type="button" title="save the view as replay.png">PNG</button>
 <button id="replay-meshcat" class="replay-tool" type="button" title="meshcat's own panel">meshcat</button>
 </div>
@@ -256,13 +262,60 @@ _CONTROLS_JS = r"""
     var t = a.actions.reduce(function (m, x) { return Math.max(m, x.time); }, 0) - config.hold_s;
     return Math.min(Math.max(t, 0), config.motion_s);
   }
+  // Each link's state at the motion time t: its cylinder shown in the state's colour, or hidden.
+  function lastAtOrBefore(times, t) {
+    var lo = 0, hi = times.length - 1;
+    while (lo < hi) { var mid = (lo + hi + 1) >> 1; if (times[mid] <= t) { lo = mid; } else { hi = mid - 1; } }
+    return lo;
+  }
+  function colourLinks(t) {
+    config.alerts.forEach(function (al) {
+      var row = al.states[lastAtOrBefore(al.times, t)];
+      al.shown = al.shown || [];
+      row.forEach(function (state, j) {
+        if (!al.paths[j] || al.shown[j] === state) { return; }
+        var node = viewer.scene_tree.find(al.paths[j].split("/").filter(Boolean));
+        if (state > 0) { node.set_property("color", al.colours[String(state)]); }
+        node.set_property("visible", state > 0);
+        al.shown[j] = state;
+        viewer.set_dirty();
+      });
+    });
+  }
+  // The worst instant of each motion, marked over the time bar; a click goes there.
+  var ticks = config.alerts.map(function (al) {
+    var tick = document.createElement("div");
+    tick.className = "replay-worst";
+    tick.title = al.worst;
+    tick.style.background = al.tick;
+    tick.addEventListener("click", function () {
+      var a = animator();
+      if (!a) { return; }
+      if (a.playing) { a.pause(); }
+      a.seek(al.worst_s + config.hold_s);
+      show();
+    });
+    document.body.appendChild(tick);
+    return tick;
+  });
+  function placeTicks() {
+    var box = slider.getBoundingClientRect();
+    ticks.forEach(function (tick, i) {
+      tick.style.left = (box.left + box.width * config.alerts[i].worst_s / Math.max(config.motion_s, 1e-12)) + "px";
+      tick.style.top = (box.top + box.height / 2 - 11) + "px";
+    });
+  }
+  window.addEventListener("resize", placeTicks);
+  placeTicks();
   function show() {
     speedValue.textContent = Number(speed.value).toFixed(1) + "\u00d7";
     var a = animator();
     if (!a) { return; }
     saveView();
+    placeTicks();  // the bar's layout settles as its readouts fill
     if (a.mixer !== mixer) { mixer = a.mixer; mixer.timeScale = Number(speed.value); }
     var t = motionTime(a);
+    colourLinks(t);
     if (!dragging) { slider.value = t; }
     readout.textContent = "t = " + t.toFixed(3) + " s / " + config.motion_s.toFixed(3) + " s";
     button.textContent = a.playing ? "Pause" : "Play";
@@ -330,7 +383,21 @@ def _page_config(motions: Sequence[Motion], scene: ReplayScene) -> dict:
     ]
     return {"hold_s": scene.hold_s, "motion_s": scene.motion_duration_s, "speed": speed,
             "min_speed": MIN_SPEED, "max_speed": MAX_SPEED, "speed_note": note, "panels": panels,
-            "panel_corner": scene.panel_corner}
+            "panel_corner": scene.panel_corner,
+            "alerts": [_alerts_config(m, paths, panels[i]["label"], panels[i]["colour"])
+                       for i, (m, paths) in enumerate(zip(motions, scene.alert_paths, strict=True)) if paths]}
+
+
+def _alerts_config(motion: Motion, paths: list[str], label: str, colour: str | None) -> dict:
+    """A motion's link states for the page: the times (s from its start) where any link's state
+    changes, the states from each, the cylinders that show them, their colours and the worst instant."""
+    states, times = motion.alerts.states, motion.times_s - motion.times_s[0]
+    changes = np.flatnonzero(np.r_[True, np.any(states[1:] != states[:-1], axis=1)])
+    worst = motion.alerts.worst_index
+    return {"paths": paths, "times": times[changes].tolist(), "states": states[changes].tolist(),
+            "colours": {str(k): [*rgb, 0.6] for k, rgb in ALERT_RGB.items()},
+            "worst_s": float(times[worst]), "worst": f"{label}: worst at t = {times[worst]:.3f} s, "
+            f"{motion.alerts.worst}", "tick": colour or _hex(ALERT_RGB[int(states[worst].max())])}
 
 
 def _controls_page(title: str, caption: str, config: dict, viewer: str) -> str:

@@ -25,8 +25,10 @@ from meshcat.animation import Animation
 from numpy.typing import ArrayLike
 
 from ..model.robot import PlanarArm
+from ..motion.collision import urdf_link_radii_m
 from ..motion.obstacles import Obstacle, obstacles_from
-from .arm import _draw_arm, _homogeneous, _rgb_int
+from .alerts import COLLISION, NEAR, OVER_LIMIT, LinkStates
+from .arm import _draw_arm, _homogeneous, _link_poses, _rgb_int, skeleton_radius_m
 
 ROOT = "abc_traj"
 """Name of the scene node (below meshcat's ``/meshcat``) that holds everything drawn here."""
@@ -90,6 +92,10 @@ class ReplayScene:
         The corner of the view (``"top-left"``, ``"top-right"``, ``"bottom-right"`` or
         ``"bottom-left"``) where the fewest of the scene's points lie: the page puts its numbers
         panel there, so that it hides as little of the motion as it can.
+    alert_paths : list of list of str
+        For each motion, the meshcat paths of the hidden cylinders over its links that the page
+        shows in the colour of the link's state (:mod:`abc_traj.replay.alerts`); empty for a
+        motion without states or where every link is OK throughout.
     """
 
     animation: Animation
@@ -104,6 +110,7 @@ class ReplayScene:
     camera_distance_m: float = 1.0
     view_center_plane: np.ndarray = field(default_factory=lambda: np.zeros(2))
     panel_corner: str = "top-left"
+    alert_paths: list[list[str]] = field(default_factory=list)
 
 
 def _check_motion(
@@ -177,6 +184,7 @@ class Motion:
     goal: np.ndarray | None = None
     tip_path: np.ndarray | None = None
     panel: tuple[str, ...] = ()
+    alerts: LinkStates | None = None  # each link's state at each of times_s, coloured on the page
 
 
 def _checked_motion(motion: Motion) -> Motion:
@@ -185,8 +193,11 @@ def _checked_motion(motion: Motion) -> Motion:
     start = None if motion.start is None else _plane_points(motion.start, "start").reshape(2)
     goal = None if motion.goal is None else _plane_points(motion.goal, "goal").reshape(2)
     tip = motion.arm.tip_position(angles) if motion.tip_path is None else _plane_points(motion.tip_path, "tip_path")
+    alerts = motion.alerts
+    if alerts is not None and alerts.states.shape != angles.shape:
+        raise ReplayError(f"the motion's link states have shape {alerts.states.shape}, not its angles' {angles.shape}")
     return Motion(motion.arm, times, angles, motion.label, obstacles_from(motion.obstacles), start, goal, tip,
-                  tuple(motion.panel))
+                  tuple(motion.panel), alerts)
 
 
 def default_speed(motion_duration_s: float) -> float:
@@ -301,11 +312,13 @@ def build_motions_scene(
     extent_points: list[np.ndarray] = []
     normal_offsets: list[np.ndarray] = []
     skeleton = True
+    alert_paths: list[list[str]] = []
     for i, motion in enumerate(motions):
         q_frames = _angles_at(motion.times_s, motion.q, frames / fps)
         node = f"{ROOT}/motion{i}" if compare else ROOT
         drawn = _draw_arm(visualizer, motion.arm, q_frames, node, MOTION_RGB[i % len(MOTION_RGB)] if compare else None)
         tracks.update(drawn.tracks)
+        alert_paths.append(_draw_alerts(visualizer, motion, q_frames, i, tracks, scales))
         scales.update(drawn.scales)
         extent_points += drawn.extent_points + [motion.tip_path]
         normal_offsets += drawn.normal_offsets
@@ -406,7 +419,32 @@ def build_motions_scene(
         camera_distance_m=float(distance),
         view_center_plane=center_plane,
         panel_corner=emptiest_corner((pts - center_plane) / half),
+        alert_paths=alert_paths,
     )
+
+
+ALERT_RGB = {NEAR: (0.98, 0.75, 0.10), OVER_LIMIT: (0.85, 0.10, 0.85), COLLISION: (0.90, 0.05, 0.05)}
+
+
+def _draw_alerts(visualizer: meshcat.Visualizer, motion: Motion, q_frames: np.ndarray, i: int,
+                 tracks: dict[str, np.ndarray], scales: dict[str, np.ndarray]) -> list[str]:
+    """Hidden translucent cylinders over each link of ``motion`` (the i-th), animated with it
+    (added to ``tracks`` and ``scales``), for the page to show in the colour of the link's state; their paths
+    (one per link, '' for a link of zero length), or none where no link is ever out of order."""
+    if motion.alerts is None or motion.alerts.worst_index is None:
+        return []
+    arm = motion.arm
+    radius = max(2.0 * skeleton_radius_m(arm), 1.2 * float(np.max(urdf_link_radii_m(arm), initial=0.0)))
+    paths = [""] * arm.n
+    for k, length, poses in _link_poses(arm, arm.chain_points(q_frames)):
+        path = f"{ROOT}/alerts/{i}/link{k + 1}"
+        material = mg.MeshPhongMaterial(color=_rgb_int(ALERT_RGB[COLLISION]), opacity=0.55, transparent=True)
+        visualizer[path].set_object(mg.Cylinder(length, radius), material)
+        visualizer[path].set_property("visible", False)
+        visualizer[path].set_transform(poses[0])
+        tracks[path], scales[path] = poses, np.ones(3)
+        paths[k] = visualizer[path].path.lower()
+    return paths
 
 
 # (sign of the view's x, sign of its y) of each corner, in the order a tie is broken
@@ -424,7 +462,7 @@ def emptiest_corner(view_points: np.ndarray) -> str:
 
 def _one_motion(arm, times_s, q, label: str, panel: Sequence[str], scene_options: dict) -> tuple[Motion, dict]:
     """A :class:`Motion` from :func:`build_scene`'s arguments, and the animation options left over."""
-    drawn = ("obstacles", "start", "goal", "tip_path")
+    drawn = ("obstacles", "start", "goal", "tip_path", "alerts")
     scene = {k: v for k, v in scene_options.items() if k in drawn}
     options = {k: v for k, v in scene_options.items() if k not in drawn}
     return Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene), options
