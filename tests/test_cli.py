@@ -493,7 +493,9 @@ def test_replay_of_an_earlier_format_and_a_new_result_writes_one_page(tmp_path):
     text = (tmp_path / "page" / "replay.html").read_text()
     config_script = re.search(r'<script type="application/json" id="replay-config">(.*?)</script>', text, re.S)
     config = json.loads(config_script.group(1))
-    assert [p["label"].split(" (")[0] for p in config["panels"]] == ["planar_2r, abc seed 0"] * 2
+    # the earlier file names no method (the paper's ABC planned it); the new one names the default's
+    labels = [p["label"].split(" (")[0] for p in config["panels"]]
+    assert labels == ["planar_2r, abc seed 0", "planar_2r, hybrid seed 0"]
     assert len({p["colour"] for p in config["panels"]}) == 2
     assert "feasible NO (dense check)" in config["panels"][0]["lines"]
     durations = [json.loads(f.read_text())["fitness"]["t_T"] for f in (FIRST_FORMAT, new / "result.json")]

@@ -41,7 +41,8 @@ from abc_traj.replay import (
     write_replay_html,
 )
 from abc_traj.replay.alerts import LinkStates
-from abc_traj.replay.scene import ALERT_RGB, emptiest_corner
+from abc_traj.replay.arm import _rgb_int
+from abc_traj.replay.scene import ALERT_RGB, MOTION_RGB, emptiest_corner
 
 DOUBLE_PENDULUM = ERD_ROBOTS / "double_pendulum_description" / "urdf" / "double_pendulum.urdf"
 VIEWPORT = {"width": 800, "height": 600}
@@ -153,6 +154,13 @@ def open_page(browser, url: str):
 def recorded_commands(arm, times, q, **options) -> tuple[list[bytes], list[dict]]:
     recorder = SceneRecorder()
     build_scene(meshcat.Visualizer(window=recorder), arm, times, q, **options)
+    packed = recorder.commands()
+    return packed, [umsgpack.unpackb(c) for c in packed]
+
+
+def recorded_commands_of(motions) -> tuple[list[bytes], list[dict]]:
+    recorder = SceneRecorder()
+    build_motions_scene(meshcat.Visualizer(window=recorder), motions)
     packed = recorder.commands()
     return packed, [umsgpack.unpackb(c) for c in packed]
 
@@ -840,3 +848,37 @@ def test_link_states_name_the_overloaded_joint_the_colliding_link_and_the_near_o
     assert found.states[0].tolist() == [alerts.OK, alerts.NEAR] and found.worst == "link 2 (elbow) inside the " \
         "safety margin, 5 mm from it"
     assert alerts.link_states(arm2, q, np.zeros_like(q), limits).worst_index is None  # all well: nothing to mark
+
+
+def test_a_three_plan_comparison_colours_each_plans_obstacles_and_lists_every_plan(browser, tmp_path, arm2):
+    times, q = motion_2r()
+    shared, own = (0.3, -0.3, 0.05), (-0.2, -0.4, 0.03)
+    lines = [("f 1.5", "feasible yes (dense check)"), ("f 2.5", "feasible NO (dense check)", "  torque over ...",
+                                                      "min clearance 3 mm"), ("f 3.5", "feasible yes")]
+    motions = [Motion(arm2, times, q * (1 - 0.1 * i), label=f"plan {i}", panel=lines[i], start=(0.0, -0.6096),
+                      goal=(0.6096, 0.0) if i < 2 else (0.5, 0.1), obstacles=(shared, own) if i == 1 else (shared,))
+               for i in range(3)]
+    _, commands = recorded_commands_of(motions)
+    objects = {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+    colour = {p.rsplit("/", 2)[-2] + "/" + p.rsplit("/", 1)[1]: objects[p]["materials"][0]["color"] for p in objects
+              if "/obstacles/" in p or p.rsplit("/", 1)[1].startswith(("start", "goal"))}
+    grey = np.array([0.40, 0.42, 0.48])
+    plan1_obstacle, plan2 = _rgb_int((grey + MOTION_RGB[1]) / 2), _rgb_int(MOTION_RGB[2])
+    # shared by all: grey; plan 1's own: its colour, muted by the grey
+    assert colour["obstacles/0"] == _rgb_int(grey) and colour["obstacles/1"] == plan1_obstacle
+    assert colour["abc_traj/start"] == _rgb_int((0.20, 0.70, 0.30))  # every plan's start: the start's green
+    assert colour["abc_traj/goal"] == _rgb_int(MOTION_RGB[0]) and colour["abc_traj/goal1"] == plan2  # plans 0-1's, 2's
+    path = write_motions_html(tmp_path / "compare.html", motions)
+    page = open_page(browser, path.as_uri())
+    try:
+        rows = page.locator("#replay-panel .replay-plan summary")
+        assert rows.count() == 3
+        texts = [rows.nth(i).inner_text() for i in range(3)]
+        panel = page.locator("#replay-panel").bounding_box()
+        boxes = [rows.nth(i).bounding_box() for i in range(3)]
+    finally:
+        page.close()
+    assert page.errors == []
+    assert "plan 1" in texts[1] and "f 2.5" in texts[1] and "feasible NO" in texts[1]
+    assert all(panel["y"] <= b["y"] and b["y"] + b["height"] <= panel["y"] + panel["height"] + 1 for b in boxes)
+    assert panel["height"] < 0.2 * VIEWPORT["height"]  # one row a plan: small, nothing of the numbers hidden

@@ -298,3 +298,13 @@ def test_a_retimed_results_numbers_are_checked_as_the_plans(tmp_path):
     path.write_text(json.dumps(document))
     with pytest.raises(SavedResultError, match=r"retimed_fitness\.peak_torque\[1\] must be a number"):
         load_result(path)
+
+
+def test_the_label_names_the_method_that_planned_not_the_colony_every_file_names(tmp_path):
+    assert load_result(FIRST_FORMAT).label.startswith("planar_2r, abc seed 0 (")  # the first format: no method
+    document = json.loads(FIRST_FORMAT.read_text())
+    document["optimizer"] |= {"method": "scipy DE", "seed": 3}
+    path = tmp_path / "de" / "result.json"
+    path.parent.mkdir()
+    path.write_text(json.dumps(document))
+    assert load_result(path, PLANAR_2R).label == "planar_2r, scipy DE seed 3 (de)"

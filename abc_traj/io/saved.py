@@ -66,10 +66,11 @@ class SavedResult:
 
     @property
     def label(self) -> str:
-        """A short name: the robot, the optimiser and its seed, and the file's folder."""
+        """A short name: the robot, the method that planned and its seed, and the file's folder."""
         opt = self.document.get("optimizer", {})
         seed = opt.get("seed")
-        what = f"{opt.get('name', '?')}" + (f" seed {seed}" if seed is not None else "")
+        # "name" is "abc" in every file; "method", in all but the first format's, says which planned it
+        what = f"{opt.get('method') or opt.get('name', '?')}" + (f" seed {seed}" if seed is not None else "")
         timing = ", time-optimal" if self.retimed else ""
         return f"{self.arm.urdf_path.stem}, {what}{timing} ({self.path.parent.name or self.path.name})"
 

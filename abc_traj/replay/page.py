@@ -158,6 +158,7 @@ body.replay-meshcat-panel .dg.main {{ display: block; }}
   font: 11px monospace; white-space: pre; }}
 #replay-panel summary {{ font: 12px sans-serif; cursor: pointer; }}
 #replay-panel .replay-label {{ font: bold 12px sans-serif; }}
+#replay-panel .replay-plan summary {{ font: bold 11px sans-serif; white-space: nowrap; }}
 #replay-panel .replay-swatch {{ display: inline-block; width: 12px; height: 12px;
   margin-right: 5px; vertical-align: -1px; border: 1px solid #444; }}
 </style>
@@ -234,8 +235,11 @@ _CONTROLS_JS = r"""
   panel.style[corner[1]] = "10px";
   var numbers = config.panels.some(function (p) { return p.lines.length > 0; });
   if (!numbers && config.panels.length < 2) { panel.style.display = "none"; }
+  // One motion: its label and numbers. Several: one row each (label, f, feasibility) that opens
+  // on its numbers, so that the panel stays small however many plans it lists.
+  var several = config.panels.length > 1;
   config.panels.forEach(function (p, i) {
-    var head = document.createElement("div");
+    var head = document.createElement(several ? "summary" : "div");
     head.className = "replay-label";
     if (p.colour) {
       var swatch = document.createElement("span");
@@ -243,10 +247,22 @@ _CONTROLS_JS = r"""
       swatch.style.background = p.colour;
       head.appendChild(swatch);
     }
-    head.appendChild(document.createTextNode(p.label));
-    if (i > 0) { head.style.marginTop = "6px"; }
-    panel.appendChild(head);
-    panel.appendChild(document.createTextNode(p.lines.join("\n")));
+    // f and the feasibility, their first words: "f 5.451 = f_f ..." and "feasible NO (dense check)"
+    var f = p.lines[0] && p.lines[0].indexOf("f ") === 0 ? p.lines[0].split(" = ")[0].trim() : "";
+    var feasible = p.lines.filter(function (line) { return line.indexOf("feasible") === 0; })[0];
+    feasible = feasible ? feasible.split(" ").slice(0, 2).join(" ") : "";
+    var row = several ? [p.label, f, feasible].filter(Boolean).join("  \u00b7  ") : p.label;
+    head.appendChild(document.createTextNode(row));
+    if (!several) {
+      panel.appendChild(head);
+      panel.appendChild(document.createTextNode(p.lines.join("\n")));
+      return;
+    }
+    var plan = document.createElement("details");
+    plan.className = "replay-plan";
+    plan.appendChild(head);
+    plan.appendChild(document.createTextNode(p.lines.join("\n")));
+    panel.appendChild(plan);
   });
   var mixer = null, dragging = false, viewSaved = false;
   function animator() {

@@ -326,11 +326,21 @@ def build_motions_scene(
 
     # ------------------------------------------------------------------------ static scenery
     obstacles = list(dict.fromkeys(o for m in motions for o in m.obstacles))  # shared by several scenes: drawn once
-    markers = {}
-    for motion in motions:
+    markers: dict[tuple, np.ndarray] = {}
+    owners: dict[object, list[int]] = {}  # which motions each obstacle and marker belongs to
+    for i, motion in enumerate(motions):
+        for obstacle in dict.fromkeys(motion.obstacles):
+            owners.setdefault(obstacle, []).append(i)
         for name, point in (("start", motion.start), ("goal", motion.goal)):
             if point is not None:
-                markers.setdefault((name, tuple(np.round(point, 9))), point)
+                key = (name, tuple(np.round(point, 9)))
+                markers.setdefault(key, point)
+                owners.setdefault(key, []).append(i)
+
+    def own_colour(thing: object, shared: tuple[float, ...]) -> tuple[float, ...]:
+        """Its own colour where every motion shares it, else that of the first motion it belongs to."""
+        mine = owners[thing]
+        return shared if not compare or len(mine) == len(motions) else MOTION_RGB[mine[0] % len(MOTION_RGB)]
     extent_points += list(markers.values())
     extent_points += [o.extent() for o in obstacles]
     pts = np.vstack([np.reshape(p, (-1, 2)) for p in extent_points])
@@ -345,7 +355,7 @@ def build_motions_scene(
     for (name, _), point in markers.items():
         k = seen[name] = seen.get(name, -1) + 1
         node = visualizer[f"{ROOT}/{name}" + (f"{k}" if k else "")]
-        rgb = _START_RGB if name == "start" else _GOAL_RGB
+        rgb = own_colour((name, _), _START_RGB if name == "start" else _GOAL_RGB)
         node.set_object(mg.Sphere(marker_radius), mg.MeshPhongMaterial(color=_rgb_int(rgb)))
         node.set_transform(_homogeneous(np.eye(3), plane.to_world(point)))
 
@@ -356,7 +366,9 @@ def build_motions_scene(
     pillar_frame = _homogeneous(plane.rotation, plane.origin + pillar_mid * plane.normal)
     for i, obstacle in enumerate(obstacles):
         node = visualizer[f"{ROOT}/obstacles/{i}"]
-        material = mg.MeshPhongMaterial(color=_rgb_int(_OBSTACLE_RGBA), opacity=_OBSTACLE_RGBA[3])
+        # a plan's own obstacle in its colour, muted by the obstacles' grey so that it reads as no arm
+        tint = np.add(own_colour(obstacle, _OBSTACLE_RGBA[:3]), _OBSTACLE_RGBA[:3]) / 2
+        material = mg.MeshPhongMaterial(color=_rgb_int(tint), opacity=_OBSTACLE_RGBA[3])
         geometry, pose = obstacle.meshcat_geometry(pillar_height)
         node.set_object(geometry, material)
         node.set_transform(pillar_frame @ pose)
@@ -423,7 +435,8 @@ def build_motions_scene(
     )
 
 
-ALERT_RGB = {NEAR: (0.98, 0.75, 0.10), OVER_LIMIT: (0.85, 0.10, 0.85), COLLISION: (0.90, 0.05, 0.05)}
+# none of them a colour of MOTION_RGB, the arms' colours on a comparison page
+ALERT_RGB = {NEAR: (1.0, 0.90, 0.0), OVER_LIMIT: (0.50, 0.0, 1.0), COLLISION: (1.0, 0.0, 0.0)}
 
 
 def _draw_alerts(visualizer: meshcat.Visualizer, motion: Motion, q_frames: np.ndarray, i: int,
