@@ -882,3 +882,35 @@ def test_a_three_plan_comparison_colours_each_plans_obstacles_and_lists_every_pl
     assert "plan 1" in texts[1] and "f 2.5" in texts[1] and "feasible NO" in texts[1]
     assert all(panel["y"] <= b["y"] and b["y"] + b["height"] <= panel["y"] + panel["height"] + 1 for b in boxes)
     assert panel["height"] < 0.2 * VIEWPORT["height"]  # one row a plan: small, nothing of the numbers hidden
+
+
+def test_plots_beside_the_view_follow_the_time_slider(browser, tmp_path, arm2):
+    times, q = motion_2r(81)
+    qd = np.gradient(q, times, axis=0)
+    tau = np.column_stack([30 * np.sin(np.pi * times / 2), np.zeros_like(times)])  # the shoulder's peak at 1 s
+    states = alerts.link_states(arm2, q, tau, np.array([45.0, 20.0]), qd_rad_s=qd,
+                                velocity_limits_rad_s=np.array([10.0, 10.0]))
+    assert states.worst_index is None and np.nanmax(states.torque_share) == pytest.approx(30 / 45, rel=1e-3)
+    path = write_replay_html(tmp_path / "replay.html", arm2, times, q, alerts=states)
+    page = open_page(browser, path.as_uri())
+    try:
+        assert not page.locator("#replay-plots").is_visible()  # on the button's demand only
+        full = page.locator("#meshcat-pane").bounding_box()["width"]
+        page.click("#replay-plots-button")
+        titles = page.locator("#replay-plots .replay-plot-title").all_inner_texts()
+        assert titles[0].split() == ["\u25a0", "shoulder", "\u25a0", "elbow"]
+        assert [t.split(" (")[0] for t in titles[1:]] == ["joint angles, rad", "speed / its limit",
+                                                           "torque / its limit"]
+        assert "(0.00 to 1.05)" in titles[3]  # shares up to the limit line at least
+        assert page.locator("#meshcat-pane").bounding_box()["width"] < full - 250  # beside the view, not over it
+        page.click("#replay-play")
+        cursors = []
+        for t_set in (0.5, 1.5):
+            page.fill("#replay-slider", str(t_set))
+            page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            cursors.append(page.eval_on_selector_all("#replay-plots canvas", "cs => cs.map(c => +c.dataset.cursorX)"))
+    finally:
+        page.close()
+    assert page.errors == []
+    for t_set, xs in zip((0.5, 1.5), cursors, strict=True):
+        assert len(xs) == 3 and all(x == pytest.approx(4 + 278 * t_set / 2.0, abs=1.0) for x in xs)

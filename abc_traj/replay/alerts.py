@@ -31,6 +31,8 @@ class LinkStates:
     states: np.ndarray
     worst_index: int | None
     worst: str
+    torque_share: np.ndarray | None = None  # (N, n) |τ| over its limit, NaN where a joint has none
+    speed_share: np.ndarray | None = None  # (N, n) |q̇| over its limit, NaN where none (or no q̇ given)
 
 
 def link_states(
@@ -68,9 +70,14 @@ def link_states(
         states = np.where(gaps < 0, COLLISION, states)
         depth = -gaps
     states = states.astype(np.int8)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        torque_share = np.where(np.isfinite(torque_limits), np.abs(tau) / torque_limits, np.nan)
+        speed_share = None
+        if qd_rad_s is not None and velocity_limits_rad_s is not None:
+            speed_share = np.where(np.isfinite(speeds), np.abs(qd_rad_s) / speeds, np.nan)
     worst_state = int(states.max(initial=OK))
     if worst_state == OK:
-        return LinkStates(states, None, "")
+        return LinkStates(states, None, "", torque_share, speed_share)
     score = np.where(states == worst_state, np.where(worst_state == OVER_LIMIT, over, depth), -np.inf)
     index, link = np.unravel_index(int(np.argmax(score)), score.shape)
     what = f"link {link + 1} ({arm.joint_names[link]}) {STATE_NAMES[worst_state]}"
@@ -78,4 +85,4 @@ def link_states(
         what += f", {100 * over[index, link]:.3g} % past it"
     else:
         what += f", {1000 * abs(gaps[index, link]):.3g} mm {'deep' if worst_state == COLLISION else 'from it'}"
-    return LinkStates(states, int(index), what)
+    return LinkStates(states, int(index), what, torque_share, speed_share)

@@ -7,9 +7,11 @@ time slider with the motion's time, the speed (0.1× to 2×; motions shorter tha
 the view as a PNG, and a panel of each motion's numbers (its ``panel`` lines) that is also the
 legend. A link out of order at the current time (:mod:`abc_traj.replay.alerts`) is drawn over in
 the colour of its state, and each motion's worst instant is marked on the time bar (a click goes
-there). meshcat's own panel is hidden (its animation controls would disagree with these: they
-count the pause before the motion and show meshcat's speed, not the page's); a button shows it,
-without its animation folder, for its background, lights and grid.
+there); a button opens plots beside the view (joint angles, and speeds and torques as a share
+of their limits) with a cursor at the current time. meshcat's own panel is hidden (its
+animation controls would disagree with these: they count the pause before the motion and show
+meshcat's speed, not the page's); a button shows it, without its animation folder, for its
+background, lights and grid.
 
 :func:`write_replay_html` (one motion) and :func:`write_motions_html` write one self-contained
 HTML page (the meshcat viewer's JavaScript and every scene command are embedded, recorded by a
@@ -144,13 +146,19 @@ body {{ margin: 0; font: 13px sans-serif; color: #222; }}
   border-top: 1px solid #bbb; }}
 #replay-controls button {{ width: 64px; }}
 #replay-controls input {{ accent-color: #666; }}  /* grey: no colour of the scene's */
-#replay-slider {{ flex: 1; }}
+#replay-slider {{ flex: 1; min-width: 60px; }}
 #replay-time {{ font-variant-numeric: tabular-nums; white-space: nowrap; }}
 #replay-speed {{ width: 70px; }}
 #replay-speed-note {{ color: #555; white-space: nowrap; font-size: 11px; }}
 #replay-controls .replay-tool {{ width: auto; padding: 1px 4px; white-space: nowrap; }}
 .replay-worst {{ position: fixed; width: 4px; height: 22px; margin-left: -2px; cursor: pointer;
   border-radius: 2px; }}
+#replay-plots {{ position: absolute; right: 0; top: 0; bottom: 40px; width: 300px; display: none;
+  background: #fff; border-left: 1px solid #bbb; overflow: auto; font: 11px sans-serif; }}
+#replay-plots canvas {{ display: block; margin: 2px 6px 8px; }}
+#replay-plots .replay-plot-title {{ margin: 6px 6px 0; color: #333; }}
+body.replay-with-plots #replay-plots {{ display: block; }}
+body.replay-with-plots #meshcat-pane {{ width: calc(100vw - 301px); }}
 .dg.main {{ display: none; }}  /* meshcat's own panel, until the page's button shows it */
 body.replay-meshcat-panel .dg.main {{ display: block; }}
 #replay-panel {{ position: absolute; max-width: 46vw; max-height: 40vh; overflow: auto; padding: 4px 8px;
@@ -167,6 +175,7 @@ body.replay-meshcat-panel .dg.main {{ display: block; }}
 <div id="meshcat-pane"></div>
 <div id="replay-caption">{caption}</div>
 <details id="replay-panel" open><summary>numbers</summary></details>
+<div id="replay-plots"></div>
 <div id="replay-controls">
 <button id="replay-play" type="button">Pause</button>
 <input id="replay-slider" type="range" min="0" value="0" aria-label="time (s)">
@@ -176,6 +185,7 @@ body.replay-meshcat-panel .dg.main {{ display: block; }}
 <span id="replay-speed-value"></span>
 <span id="replay-speed-note"></span>
 <button id="replay-reset-view" class="replay-tool" type="button" title="back to the page's view">Reset</button>
+<button id="replay-plots-button" class="replay-tool" type="button" title="plots beside the view">plots</button>
 <button id="replay-png" class="replay-tool" type="button" title="save the view as replay.png">PNG</button>
 <button id="replay-meshcat" class="replay-tool" type="button" title="meshcat's own panel">meshcat</button>
 </div>
@@ -332,6 +342,7 @@ _CONTROLS_JS = r"""
     if (a.mixer !== mixer) { mixer = a.mixer; mixer.timeScale = Number(speed.value); }
     var t = motionTime(a);
     colourLinks(t);
+    plotCursor(t);
     if (!dragging) { slider.value = t; }
     readout.textContent = "t = " + t.toFixed(3) + " s / " + config.motion_s.toFixed(3) + " s";
     button.textContent = a.playing ? "Pause" : "Play";
@@ -368,6 +379,109 @@ _CONTROLS_JS = r"""
     link.click();
     link.remove();
   });
+  // Plots beside the view: joint angles, and speeds and torques as a share of their limits (one
+  // line a joint; several plans: each plan's largest share over its joints, in its colour), with a
+  // cursor at the current time. Each is drawn once; a frame redraws only the cursor.
+  var plotWidth = 286, plotHeight = 96, plots = [];
+  var jointColours = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"];
+  function addPlot(title, lines, limitLine) {
+    var values = [];
+    lines.forEach(function (line) { line.values.forEach(function (v) { if (v !== null) { values.push(v); } }); });
+    if (!values.length) { return; }
+    var lo = Math.min.apply(null, values), hi = Math.max.apply(null, values);
+    if (limitLine) { lo = 0; hi = Math.max(hi, 1.05); }
+    if (hi - lo < 1e-9) { hi = lo + 1; }
+    var heading = document.createElement("div");
+    heading.className = "replay-plot-title";
+    heading.textContent = title + "  (" + lo.toPrecision(3) + " to " + hi.toPrecision(3) + ")";
+    var canvas = document.createElement("canvas");
+    canvas.width = plotWidth;
+    canvas.height = plotHeight;
+    $("replay-plots").appendChild(heading);
+    $("replay-plots").appendChild(canvas);
+    var g = canvas.getContext("2d");
+    function x(t) { return 4 + (plotWidth - 8) * t / Math.max(config.motion_s, 1e-12); }
+    function y(v) { return plotHeight - 4 - (plotHeight - 8) * (v - lo) / (hi - lo); }
+    g.fillStyle = "#fff";
+    g.fillRect(0, 0, plotWidth, plotHeight);
+    g.strokeStyle = "#ccc";
+    g.strokeRect(0.5, 0.5, plotWidth - 1, plotHeight - 1);
+    if (limitLine) {
+      g.setLineDash([4, 3]);
+      g.strokeStyle = "#888";
+      g.beginPath(); g.moveTo(0, y(1)); g.lineTo(plotWidth, y(1)); g.stroke();
+      g.setLineDash([]);
+    }
+    lines.forEach(function (line) {
+      g.strokeStyle = line.colour;
+      g.lineWidth = 1.5;
+      g.beginPath();
+      var drawing = false;
+      line.values.forEach(function (v, i) {
+        if (v === null) { drawing = false; return; }
+        if (drawing) { g.lineTo(x(line.times[i]), y(v)); } else { g.moveTo(x(line.times[i]), y(v)); drawing = true; }
+      });
+      g.stroke();
+    });
+    plots.push({canvas: canvas, background: g.getImageData(0, 0, plotWidth, plotHeight), x: x});
+  }
+  function columns(rows, j) { return rows.map(function (row) { return row[j]; }); }
+  function largest(rows) {
+    return rows.map(function (row) {
+      var m = null;
+      row.forEach(function (v) { if (v !== null && (m === null || v > m)) { m = v; } });
+      return m;
+    });
+  }
+  (function () {
+    var curves = config.curves;
+    if (!curves.length) { $("replay-plots-button").style.display = "none"; return; }
+    if (curves.length === 1) {
+      var c = curves[0];
+      var perJoint = function (rows) {
+        return c.joints.map(function (name, j) {
+          return {values: columns(rows, j), times: c.times, colour: jointColours[j % jointColours.length]};
+        });
+      };
+      var legend = document.createElement("div");
+      legend.className = "replay-plot-title";
+      legend.innerHTML = c.joints.map(function (name, j) {
+        return '<span style="color:' + jointColours[j % jointColours.length] + '">\u25a0</span> ' +
+          name.replace(/[&<>"]/g, function (ch) { return "&#" + ch.charCodeAt(0) + ";"; });
+      }).join("  ");
+      $("replay-plots").appendChild(legend);
+      addPlot("joint angles, rad", perJoint(c.q), false);
+      if (c.speed) { addPlot("speed / its limit", perJoint(c.speed), true); }
+      if (c.torque) { addPlot("torque / its limit", perJoint(c.torque), true); }
+    } else {
+      var byPlan = function (key) {
+        return curves.filter(function (c) { return c[key]; }).map(function (c) {
+          return {values: largest(c[key]), times: c.times, colour: c.colour || "#333"};
+        });
+      };
+      addPlot("largest speed / its limit, each plan", byPlan("speed"), true);
+      addPlot("largest torque / its limit, each plan", byPlan("torque"), true);
+    }
+  })();
+  function plotCursor(t) {
+    if (!document.body.classList.contains("replay-with-plots")) { return; }
+    plots.forEach(function (p) {
+      var g = p.canvas.getContext("2d");
+      g.putImageData(p.background, 0, 0);
+      g.strokeStyle = "#d00";
+      g.lineWidth = 1;
+      var at = Math.round(p.x(t)) + 0.5;
+      g.beginPath(); g.moveTo(at, 0); g.lineTo(at, plotHeight); g.stroke();
+      p.canvas.dataset.cursorX = String(at);
+    });
+  }
+  $("replay-plots-button").addEventListener("click", function () {
+    document.body.classList.toggle("replay-with-plots");
+    var right = corner[1] === "right" && document.body.classList.contains("replay-with-plots");
+    panel.style.right = right ? "311px" : (corner[1] === "right" ? "10px" : "");
+    window.dispatchEvent(new Event("resize"));  // the viewer fits its canvas to the narrower pane
+    show();
+  });
   $("replay-meshcat").addEventListener("click", function () {
     var folder = viewer.animator && viewer.animator.folder;
     if (folder && folder.domElement.parentElement) { folder.domElement.parentElement.style.display = "none"; }
@@ -401,7 +515,29 @@ def _page_config(motions: Sequence[Motion], scene: ReplayScene) -> dict:
             "min_speed": MIN_SPEED, "max_speed": MAX_SPEED, "speed_note": note, "panels": panels,
             "panel_corner": scene.panel_corner,
             "alerts": [_alerts_config(m, paths, panels[i]["label"], panels[i]["colour"])
-                       for i, (m, paths) in enumerate(zip(motions, scene.alert_paths, strict=True)) if paths]}
+                       for i, (m, paths) in enumerate(zip(motions, scene.alert_paths, strict=True)) if paths],
+            "curves": [_curves_config(m, panels[i]["label"], panels[i]["colour"])
+                       for i, m in enumerate(motions) if m.alerts is not None]}
+
+
+PLOT_POINTS = 400  # samples of each curve the page plots, at most
+
+
+def _curves_config(motion: Motion, label: str, colour: str | None) -> dict:
+    """A motion's curves for the page's plots: joint angles (rad), and speeds and torques as a
+    share of their limits (None where a joint has none), at up to :data:`PLOT_POINTS` of its samples."""
+    picks = np.unique(np.linspace(0, len(motion.times_s) - 1, PLOT_POINTS).round().astype(int))
+
+    def rows(values: np.ndarray | None) -> list | None:
+        """Shares at the picked samples, None where a joint has no limit (JSON has no NaN)."""
+        if values is None or np.isnan(values).all():
+            return None
+        return [[None if np.isnan(v) else round(float(v), 5) for v in row] for row in values[picks]]
+
+    return {"label": label, "colour": colour, "joints": list(motion.arm.joint_names),
+            "times": np.round(motion.times_s[picks] - motion.times_s[0], 6).tolist(),
+            "q": np.round(motion.q[picks], 5).tolist(),
+            "torque": rows(motion.alerts.torque_share), "speed": rows(motion.alerts.speed_share)}
 
 
 def _alerts_config(motion: Motion, paths: list[str], label: str, colour: str | None) -> dict:
