@@ -810,6 +810,9 @@ def test_links_show_their_state_at_the_current_time_and_the_worst_instant_is_on_
         colour = page.evaluate("p => viewer.scene_tree.find(p.split('/').filter(Boolean)).object"
                                ".children[0].material.color.toArray()", paths[1])
         np.testing.assert_allclose(colour, ALERT_RGB[alerts.COLLISION], atol=1e-6)
+        overloaded = page.evaluate("p => viewer.scene_tree.find(p.split('/').filter(Boolean)).object"
+                                   ".children[0].material.color.toArray()", paths[0])
+        np.testing.assert_allclose(overloaded, ALERT_RGB[alerts.OVER_LIMIT], atol=1e-6)  # the shoulder's link
         page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         shot = screenshot(page)
         red = colour_mask(shot, 0, 8) | colour_mask(shot, 352, 360)
@@ -914,3 +917,24 @@ def test_plots_beside_the_view_follow_the_time_slider(browser, tmp_path, arm2):
     assert page.errors == []
     for t_set, xs in zip((0.5, 1.5), cursors, strict=True):
         assert len(xs) == 3 and all(x == pytest.approx(4 + 278 * t_set / 2.0, abs=1.0) for x in xs)
+
+
+def test_the_screenshot_script_pictures_a_page_with_its_plots(browser, replay_page, tmp_path, arm2):
+    import subprocess
+
+    times, q = motion_2r()
+    states = alerts.link_states(arm2, q, np.ones_like(q), np.array([45.0, 20.0]))
+    with_plots = write_replay_html(tmp_path / "replay.html", arm2, times, q, alerts=states)
+    shot = tmp_path / "shot.png"
+    script = REPO / "scripts" / "screenshot.py"
+    proc = subprocess.run([sys.executable, str(script), str(with_plots), str(shot), "--plots", "--time", "1"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    no_plots = subprocess.run([sys.executable, str(script), str(replay_page), str(shot), "--plots"],
+                              capture_output=True, text=True, timeout=120)
+    assert no_plots.returncode == 2 and "has no plots" in no_plots.stderr
+    image = np.array(Image.open(shot).convert("RGB"))
+    assert image.shape == (600, 960, 3) and orange(image).sum() > 300  # the arm, in a view beside the plots
+    missing = subprocess.run([sys.executable, str(script), str(tmp_path / "none.html"), str(shot)],
+                             capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 2 and "no page" in missing.stderr
