@@ -938,3 +938,17 @@ def test_the_screenshot_script_pictures_a_page_with_its_plots(browser, replay_pa
     missing = subprocess.run([sys.executable, str(script), str(tmp_path / "none.html"), str(shot)],
                              capture_output=True, text=True, timeout=60)
     assert missing.returncode == 2 and "no page" in missing.stderr
+
+
+def test_the_safety_margin_is_drawn_round_each_obstacle(arm2):
+    times, q = motion_2r()
+    motion = Motion(arm2, times, q, obstacles=((0.3, -0.3, 0.05),), margin_m=0.01)
+    _, commands = recorded_commands_of([motion])
+    ring = [c for c in commands if c["type"] == "set_object" and c["path"] == "/meshcat/abc_traj/margins/0"]
+    assert len(ring) == 1
+    geometry = ring[0]["object"]["geometries"][0]
+    points = np.frombuffer(geometry["data"]["attributes"]["position"]["array"].data, np.float32).reshape(-1, 3)
+    plane_points = arm2.plane.to_plane(points.astype(float))
+    np.testing.assert_allclose(np.hypot(*(plane_points - (0.3, -0.3)).T), 0.06, atol=1e-6)  # r 0.05 + 0.01 m
+    _, without = recorded_commands_of([Motion(arm2, times, q, obstacles=((0.3, -0.3, 0.05),))])
+    assert not any("/margins/" in c.get("path", "") for c in without)

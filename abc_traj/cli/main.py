@@ -41,7 +41,7 @@ def _replay_scene(result: PlanResult) -> dict:
 
     start, goal = endpoints(result)
     return {"obstacles": result.problem.obstacles, "start": start, "goal": goal,
-            "tip_path": result.solution.dense.chain_m[0, :, -1]}
+            "tip_path": result.solution.dense.chain_m[0, :, -1], "margin_m": result.problem.margin_m}
 
 
 def _alerts(run, problem):
@@ -346,7 +346,8 @@ def _replay_command(argv: Sequence[str] | None, guard: SignalGuard) -> Done:
                              velocity_limits_rad_s=r.velocity_limits_rad_s, obstacles=r.obstacles,
                              margin_m=r.margin_m, link_radii_m=r.link_radii_m)
         motions.append(replay.Motion(r.arm, r.t_s, r.q_rad, label=r.label, obstacles=r.obstacles, start=r.start,
-                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel, alerts=alerts))
+                                     goal=r.goal, tip_path=r.chain_m[:, -1], panel=panel, alerts=alerts,
+                                     margin_m=r.margin_m))
         print(f"{r.path}: {r.label}, {r.t_s[-1] - r.t_s[0]:.4g} s motion")
         print("\n".join("  " + line for line in panel))
     frames = _video_frames(saved, args.fps) if videos else None

@@ -185,6 +185,7 @@ class Motion:
     tip_path: np.ndarray | None = None
     panel: tuple[str, ...] = ()
     alerts: LinkStates | None = None  # each link's state at each of times_s, coloured on the page
+    margin_m: float = 0.0  # the safety margin (m) kept from the obstacles, drawn round each
 
 
 def _checked_motion(motion: Motion) -> Motion:
@@ -196,8 +197,10 @@ def _checked_motion(motion: Motion) -> Motion:
     alerts = motion.alerts
     if alerts is not None and alerts.states.shape != angles.shape:
         raise ReplayError(f"the motion's link states have shape {alerts.states.shape}, not its angles' {angles.shape}")
+    if not (np.isfinite(motion.margin_m) and motion.margin_m >= 0):
+        raise ReplayError(f"the safety margin must be a non-negative number of m, got {motion.margin_m!r}")
     return Motion(motion.arm, times, angles, motion.label, obstacles_from(motion.obstacles), start, goal, tip,
-                  tuple(motion.panel), alerts)
+                  tuple(motion.panel), alerts, float(motion.margin_m))
 
 
 def default_speed(motion_duration_s: float) -> float:
@@ -372,6 +375,13 @@ def build_motions_scene(
         geometry, pose = obstacle.meshcat_geometry(pillar_height)
         node.set_object(geometry, material)
         node.set_transform(pillar_frame @ pose)
+        margin = max(motions[k].margin_m for k in owners[obstacle])
+        if margin > 0:  # the margin's outline on the pillar's face towards the camera
+            ring = obstacle.outline(margin, arc_points=96)
+            ring = np.vstack([ring, ring[:1]])  # closed
+            points = plane.to_world(ring) + (n_hi + pad) * plane.normal
+            visualizer[f"{ROOT}/margins/{i}"].set_object(mg.Line(mg.PointsGeometry(points.T.astype(np.float32)),
+                                                                 mg.LineBasicMaterial(color=_rgb_int(tint))))
 
     for i, motion in enumerate(motions):
         if len(motion.tip_path) >= 2:
@@ -475,7 +485,7 @@ def emptiest_corner(view_points: np.ndarray) -> str:
 
 def _one_motion(arm, times_s, q, label: str, panel: Sequence[str], scene_options: dict) -> tuple[Motion, dict]:
     """A :class:`Motion` from :func:`build_scene`'s arguments, and the animation options left over."""
-    drawn = ("obstacles", "start", "goal", "tip_path", "alerts")
+    drawn = ("obstacles", "start", "goal", "tip_path", "alerts", "margin_m")
     scene = {k: v for k, v in scene_options.items() if k in drawn}
     options = {k: v for k, v in scene_options.items() if k not in drawn}
     return Motion(arm, times_s, q, label=label, panel=tuple(panel), **scene), options
