@@ -311,7 +311,7 @@ SPECIAL_INPUTS = {
     "scene": ([sys.executable, PLAN, "--scene", "{}", *SMALL_RUN], "cannot read the scene file"),
     "urdf": ([sys.executable, PLAN, "{}", *SMALL_RUN], "cannot read URDF"),
     "replay": ([ABC_TRAJ, "replay", "{}", "--no-serve"], "cannot replay"),
-    "plot": ([ABC_TRAJ, "plot", "{}"], "cannot replay"),
+    "plot": ([ABC_TRAJ, "plot", "{}"], "cannot plot"),
     "replay --urdf": ([ABC_TRAJ, "replay", FIRST_FORMAT, "--urdf", "{}", "--no-serve", "--out", "page"], "its URDF"),
     "batch table": ([ABC_TRAJ, "batch", "{}", "--quiet"], "cannot read the task list"),
     "batch robot": ([ABC_TRAJ, "batch", "tasks.csv", "--quiet"], "the robot file"),
