@@ -50,13 +50,19 @@ def link_states(
     """Each link's state at the samples q (N, n) rad with torques τ (N, n) N·m; limits NaN or inf
     where a joint has none. The joint limits are the arm's (a joint without limits has none)."""
     q, tau = np.asarray(q_rad, float), np.asarray(tau_Nm, float)
-    # relative excess over each limit of the joint that drives link j, 0 where kept: (N, n)
     torque_limits = np.asarray(torque_limits_Nm, float)
     with np.errstate(invalid="ignore", divide="ignore"):
-        over = np.where(np.isfinite(torque_limits), np.abs(tau) / torque_limits - 1.0, -np.inf)
+        # each joint's |τ| and |q̇| as a share of its limit, NaN where it has none: (N, n)
+        torque_share = np.where(np.isfinite(torque_limits), np.abs(tau) / torque_limits, np.nan)
+        speed_share = None
         if qd_rad_s is not None and velocity_limits_rad_s is not None:
             speeds = np.asarray(velocity_limits_rad_s, float)
-            over = np.maximum(over, np.where(np.isfinite(speeds), np.abs(qd_rad_s) / speeds - 1.0, -np.inf))
+            speed_share = np.where(np.isfinite(speeds), np.abs(qd_rad_s) / speeds, np.nan)
+        # relative excess over each limit of the joint that drives link j, 0 where kept: (N, n)
+        over = np.full_like(q, -np.inf)
+        for share in (torque_share, speed_share):
+            if share is not None:
+                over = np.maximum(over, np.where(np.isnan(share), -np.inf, share - 1.0))
         limited = np.asarray(arm.position_limits_given, bool)
         span = np.where(limited, arm.position_upper_rad - arm.position_lower_rad, 1.0)
         outside = np.maximum(arm.position_lower_rad - q, q - arm.position_upper_rad) / span
@@ -70,11 +76,6 @@ def link_states(
         states = np.where(gaps < 0, COLLISION, states)
         depth = -gaps
     states = states.astype(np.int8)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        torque_share = np.where(np.isfinite(torque_limits), np.abs(tau) / torque_limits, np.nan)
-        speed_share = None
-        if qd_rad_s is not None and velocity_limits_rad_s is not None:
-            speed_share = np.where(np.isfinite(speeds), np.abs(qd_rad_s) / speeds, np.nan)
     worst_state = int(states.max(initial=OK))
     if worst_state == OK:
         return LinkStates(states, None, "", torque_share, speed_share)
